@@ -1,0 +1,72 @@
+"""elastic-pin: robots with elastic joints and antagonistic variable-stiffness actuation.
+
+Pinocchio supplies the rigid arm (M(q), Coriolis, gravity, Jacobians); elastic-pin adds motor
+states and transmissions (Zollo et al. 2005 eqs. 1-2; Palli et al. 2007 eqs. 1-3, 37-39), the
+papers' controllers (``elastic_pin.control``), closed-loop analysis, and a digital-control
+simulator. Typical use::
+
+    import elastic_pin as ep
+    robot = ep.load_robot("dexter")
+    x0 = robot.rest_state(ep.robot_spec("dexter").start_configuration)
+    result = ep.simulate(robot, None, x0, t_final=1.0)
+"""
+
+import os as _os
+
+# In a source checkout the subpackages `elastic_pin.control` and `elastic_pin.urdf` live in the
+# top-level `control/` and `urdf/` folders (the installed wheel maps them into the package).
+# Let imports from the checkout find them the same way.
+_checkout = _os.path.abspath(_os.path.join(_os.path.dirname(__file__), _os.pardir))
+if _os.path.isfile(_os.path.join(_checkout, "pyproject.toml")) and _os.path.isfile(
+    _os.path.join(_checkout, "control", "__init__.py")
+):
+    __path__.append(_checkout)
+
+from .arm import Arm, ToolKinematics, example_robot_data_dir, load_arm, robot_names
+from .environment import ElasticWall, Environment
+from .errors import (
+    ControllerError,
+    ElasticPinError,
+    InvalidArgument,
+    SimulationDiverged,
+    SingularDecoupling,
+    UnknownFrame,
+    UnknownRobot,
+    URDFError,
+    WorkingRangeError,
+)
+from .models import ActuatedRobot, ElasticJointRobot, ElasticJointState, Linearization, Measurement
+from .robots import RobotSpec, load_robot, robot_spec
+from .simulation import SimulationResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ActuatedRobot",
+    "Arm",
+    "ControllerError",
+    "ElasticJointRobot",
+    "ElasticJointState",
+    "ElasticPinError",
+    "ElasticWall",
+    "Environment",
+    "InvalidArgument",
+    "Linearization",
+    "Measurement",
+    "RobotSpec",
+    "SimulationDiverged",
+    "SimulationResult",
+    "SingularDecoupling",
+    "ToolKinematics",
+    "URDFError",
+    "UnknownFrame",
+    "UnknownRobot",
+    "WorkingRangeError",
+    "__version__",
+    "example_robot_data_dir",
+    "load_arm",
+    "load_robot",
+    "robot_names",
+    "robot_spec",
+    "simulate",
+]

@@ -1,0 +1,79 @@
+"""Argument checks shared by the public constructors and functions.
+
+Each helper returns a fresh float array (never a view of the caller's data) or raises
+:class:`~elastic_pin.errors.InvalidArgument` naming the argument and the bad value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidArgument
+
+FloatArray = NDArray[np.float64]
+
+
+def _short(value: object) -> str:
+    text = (
+        np.array2string(np.asarray(value), precision=4, threshold=12)
+        if not isinstance(value, str)
+        else repr(value)
+    )
+    return text if len(text) < 200 else text[:197] + "..."
+
+
+def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
+    """Return ``value`` as a finite float vector of shape ``(size,)``."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be a numeric array, got {_short(value)}") from exc
+    if arr.shape != (size,):
+        raise InvalidArgument(f"`{name}` must have shape ({size},), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+    return arr
+
+
+def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArray:
+    """Return ``value`` as a finite float matrix of the given shape."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be a numeric matrix, got {_short(value)}") from exc
+    if arr.shape != shape:
+        raise InvalidArgument(f"`{name}` must have shape {shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+    return arr
+
+
+def per_joint(
+    name: str, value: ArrayLike, size: int, *, positive: bool = False, nonnegative: bool = False
+) -> FloatArray:
+    """Broadcast a scalar or check a vector of per-joint constants, with a sign condition."""
+    arr = np.array(value, dtype=float) if np.ndim(value) > 0 else None
+    if arr is None:
+        try:
+            scalar = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError) as exc:
+            raise InvalidArgument(f"`{name}` must be a number or ({size},) array") from exc
+        arr = np.full(size, scalar)
+    arr = as_vector(name, arr, size)
+    if positive and not np.all(arr > 0.0):
+        raise InvalidArgument(f"`{name}` must be positive, got {_short(arr)}")
+    if nonnegative and not np.all(arr >= 0.0):
+        raise InvalidArgument(f"`{name}` must be non-negative, got {_short(arr)}")
+    return arr
+
+
+def positive_scalar(name: str, value: object) -> float:
+    """Return ``value`` as a finite positive float."""
+    try:
+        val = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}") from exc
+    if not np.isfinite(val) or val <= 0.0:
+        raise InvalidArgument(f"`{name}` must be a positive number, got {val!r}")
+    return val

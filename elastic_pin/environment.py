@@ -1,0 +1,85 @@
+"""Elastic environments that push on the tool (Zollo §4.3, eqs. 40-43).
+
+An environment maps the tool position p and velocity ṗ (world frame) to the force it exerts on
+the tool. :class:`ElasticWall` is the paper's elastic contact h = K_e(x_e − x) along the normal
+of a plane, with optional damping, active only while the tool is behind the plane and never
+pulling. The simulator turns the force into joint torques J(q)ᵀh and records it like a load cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validation import FloatArray, as_vector
+from .errors import InvalidArgument
+
+__all__ = ["ElasticWall", "Environment"]
+
+
+class Environment:
+    """Base class: something that exerts a force on the tool origin."""
+
+    def force(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
+        """Force on the tool in [N], world frame, shape ``(3,)``."""
+        raise NotImplementedError
+
+    def in_contact(self, position: FloatArray) -> bool:
+        """Whether the tool at ``position`` touches the environment."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class ElasticWall(Environment):
+    """A plane that resists penetration like a spring-damper.
+
+    The free side is the one the normal points to. With penetration δ = (p_w − p)·n > 0 the
+    force on the tool is ``max(0, K_e δ − D_e ṗ·n) n``.
+
+    Args:
+        point: A point of the undeformed plane (x_e of eq. 42) in [m], shape ``(3,)``.
+        normal: Normal pointing into free space, shape ``(3,)``; normalized here.
+        stiffness: K_e in [N/m], positive.
+        damping: D_e in [N·s/m], non-negative.
+    """
+
+    point: FloatArray
+    normal: FloatArray
+    stiffness: float
+    damping: float = 0.0
+    _unit: FloatArray = field(init=False, repr=False, compare=False)
+
+    def __init__(
+        self, point: ArrayLike, normal: ArrayLike, stiffness: float, damping: float = 0.0
+    ) -> None:
+        p = as_vector("point", point, 3)
+        n = as_vector("normal", normal, 3)
+        norm = float(np.linalg.norm(n))
+        if norm < 1e-12:
+            raise InvalidArgument(f"`normal` must be a non-zero vector, got {n}")
+        k = float(stiffness)
+        if not np.isfinite(k) or k <= 0.0:
+            raise InvalidArgument(f"`stiffness` must be positive, got {stiffness!r}")
+        d = float(damping)
+        if not np.isfinite(d) or d < 0.0:
+            raise InvalidArgument(f"`damping` must be non-negative, got {damping!r}")
+        object.__setattr__(self, "point", p)
+        object.__setattr__(self, "normal", n / norm)
+        object.__setattr__(self, "stiffness", k)
+        object.__setattr__(self, "damping", d)
+
+    def penetration(self, position: FloatArray) -> float:
+        """δ = (p_w − p)·n in [m]; positive inside the wall."""
+        return float((self.point - position) @ self.normal)
+
+    def in_contact(self, position: FloatArray) -> bool:
+        return self.penetration(position) > 0.0
+
+    def force(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
+        delta = self.penetration(position)
+        if delta <= 0.0:
+            return np.zeros(3)
+        magnitude = self.stiffness * delta - self.damping * float(velocity @ self.normal)
+        return max(magnitude, 0.0) * self.normal

@@ -1,0 +1,66 @@
+"""The library's one error family.
+
+Every exception raised on purpose by elastic-pin derives from :class:`ElasticPinError`. Errors
+caused by a bad argument also derive from :class:`ValueError`, so ``except ValueError`` keeps
+working in user code. Messages name the argument (or the state) and the offending value.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ControllerError",
+    "ElasticPinError",
+    "InvalidArgument",
+    "SimulationDiverged",
+    "SingularDecoupling",
+    "URDFError",
+    "UnknownFrame",
+    "UnknownRobot",
+    "WorkingRangeError",
+]
+
+
+class ElasticPinError(Exception):
+    """Base class of every error raised by elastic-pin."""
+
+
+class InvalidArgument(ElasticPinError, ValueError):
+    """An argument has the wrong shape, sign, type or value."""
+
+
+class UnknownRobot(InvalidArgument):
+    """A robot name is neither bundled, nor in example-robot-data, nor a URDF path."""
+
+
+class UnknownFrame(InvalidArgument):
+    """A frame name does not exist in the model."""
+
+
+class URDFError(InvalidArgument):
+    """A URDF file cannot be parsed or describes an arm the library cannot model."""
+
+
+class WorkingRangeError(ElasticPinError, ValueError):
+    """A state lies outside a transmission element's working range (e.g. a slack cable)."""
+
+
+class SingularDecoupling(ElasticPinError, ArithmeticError):
+    """The decoupling matrix of feedback linearization is singular at the given state."""
+
+
+class ControllerError(ElasticPinError, RuntimeError):
+    """A controller returned torques of the wrong shape or non-finite values."""
+
+
+class SimulationDiverged(ElasticPinError, RuntimeError):
+    """A simulation produced a non-finite or runaway state.
+
+    Attributes:
+        time: Simulation time in [s] at which the divergence was detected.
+        state: The last state, shape ``(nx,)``.
+    """
+
+    def __init__(self, message: str, time: float, state: object) -> None:
+        super().__init__(message)
+        self.time = time
+        self.state = state

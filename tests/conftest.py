@@ -1,0 +1,45 @@
+"""Shared fixtures: the bundled arms, a one-link pendulum with closed forms, random states."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import elastic_pin as ep
+
+DATA = Path(__file__).parent / "data"
+BUNDLED_ELASTIC = ("two_link", "dexter")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "browser: needs headless Chromium")
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20070410)
+
+
+@pytest.fixture(params=BUNDLED_ELASTIC)
+def robot(request: pytest.FixtureRequest) -> ep.ElasticJointRobot:
+    r = ep.load_robot(request.param)
+    assert isinstance(r, ep.ElasticJointRobot)
+    return r
+
+
+@pytest.fixture
+def one_link_path() -> Path:
+    return DATA / "one_link.urdf"
+
+
+def random_state(robot: ep.ActuatedRobot, rng: np.random.Generator) -> np.ndarray:
+    """A random state: configuration within limits, moderate velocities and deflections."""
+    n = robot.n
+    q = robot.arm.random_configuration(rng)
+    x = np.asarray(robot.rest_state(q), dtype=float).copy()
+    x[n : 2 * n] = rng.uniform(-1.0, 1.0, n)
+    x[2 * n : 3 * n] += rng.uniform(-0.01, 0.01, n)
+    x[3 * n : 4 * n] = rng.uniform(-1.0, 1.0, n)
+    return x
