@@ -353,7 +353,8 @@ class Arm:
         J = pin.computeFrameJacobian(
             self.model, self.data, self._q(q), self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return np.array(J, dtype=float)
+        # Pinocchio returns a (6,) vector for a one-joint arm; keep the documented shape.
+        return np.array(J, dtype=float).reshape(6, self.nv)
 
     def analytic_jacobian(self, q: ArrayLike) -> FloatArray:
         """Analytic Jacobian ∂x/∂q of the pose 6-vector (position, RPY), shape ``(6, n)``.
@@ -372,7 +373,7 @@ class Arm:
         oMf = data.oMf[self.tool_frame_id]
         Jg = np.array(
             pin.getFrameJacobian(model, data, self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        )
+        ).reshape(6, self.nv)
         R = np.array(oMf.rotation)
         rpy = pin.rpy.matrixToRpy(R)
         if abs(np.cos(rpy[1])) < _RPY_SINGULAR_COS:

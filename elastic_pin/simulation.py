@@ -353,7 +353,7 @@ def _tool_position_velocity(
     n = robot.n
     J = pin.computeFrameJacobian(
         arm.model, arm.data, x[:n], arm.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
-    )[:3]
+    ).reshape(6, n)[:3]
     p = arm.data.oMf[arm.tool_frame_id].translation
     return np.array(p), J @ x[n : 2 * n], np.array(J)
 

@@ -30,9 +30,9 @@
     joint5  upper-arm roll  axis 1 0 0   origin (0.1 0 0)          limits [-2.90,  2.90] rad | link5  1.30 kg  upper arm, cylinder r 0.045 m, length 0.35 m along x
     joint6  elbow pitch     axis 0 1 0   origin (0.35 0 0)         limits [-2.50,  2.50] rad | link6  0.90 kg  forearm, cylinder r 0.035 m, length 0.45 m along x
     joint7  wrist pitch     axis 0 1 0   origin (0.45 0 0)         limits [-1.90,  1.90] rad | link7  0.35 kg  wrist pitch body, cylinder r 0.035 m, length 0.07 m along x
-    joint8  wrist roll      axis 1 0 0   origin (0.05 0 0)         limits [-2.90,  2.90] rad | link8  0.30 kg  wrist roll flange + small end effector, box 0.05 x 0.10 x 0.05 m
+    joint8  wrist roll      axis 1 0 0   origin (0.05 0 0)         limits [-2.90,  2.90] rad | link8  0.50 kg  wrist roll flange + two-finger gripper, box 0.05 x 0.14 x 0.06 m
     tool    fixed, 0.05 m along link8 x                                 | tool   massless frame
-    moving mass total 10.85 kg (base_link carries no inertia: it does not move).
+    moving mass total 11.05 kg (base_link carries no inertia: it does not move).
     Lengths: column 0.2, trunk 0.15, shoulder offset 0.05, upper arm 0.45 (0.1 + 0.35, the
     roll joint5 sits 0.1 from the shoulder), forearm 0.45, wrist 0.05, wrist-roll axis to tool 0.05;
     shoulder (joint4) to tool = 1 m, trunk pivot (joint2) to tool = 1.2 m.
@@ -208,14 +208,14 @@
     <limit lower="-2.9" upper="2.9" effort="5" velocity="3"/>
   </joint>
   <link name="link8">
-    <!-- wrist roll flange + small end effector, box 0.05 x 0.10 x 0.05 m -->
+    <!-- wrist roll flange + two-finger gripper, box 0.05 x 0.14 x 0.06 m -->
     <inertial>
       <origin xyz="0.025 0 0" rpy="0 0 0"/>
-      <mass value="0.3"/>
-      <inertia ixx="0.0003125" ixy="0" ixz="0" iyy="0.000125" iyz="0" izz="0.0003125"/>
+      <mass value="0.5"/>
+      <inertia ixx="0.00096667" ixy="0" ixz="0" iyy="0.00025417" iyz="0" izz="0.00092083"/>
     </inertial>
     <visual><origin xyz="0.025 0 0" rpy="0 1.5708 0"/><geometry><cylinder radius="0.03" length="0.05"/></geometry><material name="light_grey"/></visual>
-    <visual><origin xyz="0.04 0 0" rpy="0 0 0"/><geometry><box size="0.02 0.1 0.05"/></geometry><material name="orange"/></visual>
+    <visual><origin xyz="0.04 0 0" rpy="0 0 0"/><geometry><box size="0.02 0.14 0.06"/></geometry><material name="orange"/></visual>
   </link>
 
   <!-- tool frame: x axis = approach direction (wrist-roll axis); massless -->

@@ -1,0 +1,220 @@
+"""The digital-control simulator: energy, zero-order hold, sensors, contact, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import elastic_pin as ep
+
+
+def conservative(name: str) -> ep.ElasticJointRobot:
+    robot = ep.load_robot(name)
+    assert isinstance(robot, ep.ElasticJointRobot)
+    return ep.ElasticJointRobot(robot.arm, robot.joint_stiffness, robot.motor_inertia)
+
+
+def moving_start(robot: ep.ElasticJointRobot, name: str) -> np.ndarray:
+    q0 = ep.robot_spec(name).start_configuration
+    x0 = robot.rest_state(q0)
+    n = robot.n
+    x0[n : 2 * n] = 0.5  # links and motors moving: kinetic and elastic energy change
+    x0[3 * n :] = -0.5
+    return x0
+
+
+def oscillating_energy(res: ep.SimulationResult) -> float:
+    """The scale of the energy exchanged in the run: the largest kinetic energy reached."""
+    robot = res.robot
+    assert isinstance(robot, ep.ElasticJointRobot)
+    kinetic = [
+        robot.arm.kinetic_energy(q, dq) + 0.5 * dth @ (robot.motor_inertia * dth)
+        for q, dq, dth in zip(res.q, res.dq, res.dtheta, strict=True)
+    ]
+    return float(np.max(kinetic))
+
+
+@pytest.mark.parametrize("name", ["two_link", pytest.param("dexter", marks=pytest.mark.slow)])
+def test_energy_conserved_on_adaptive_path(name: str) -> None:
+    robot = conservative(name)
+    res = ep.simulate(
+        robot,
+        None,
+        moving_start(robot, name),
+        t_final=5.0,
+        dt_control=1e-2,
+        method="adaptive",
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    drift = np.max(np.abs(res.energy - res.energy[0])) / oscillating_energy(res)
+    assert drift < 1e-9
+
+
+@pytest.mark.parametrize(("name", "step_ratio"), [("two_link", None), ("dexter", 0.2)])
+def test_energy_drift_of_fixed_step_within_rk4_bound(name: str, step_ratio) -> None:
+    """Classical RK4 on an oscillator of frequency ω with step h keeps a fraction
+    |R(iωh)|² = 1 − (ωh)⁶/72 + (ωh)⁸/576 of the energy per step. Over N steps the energy of
+    the linearized system drifts by at most N·(ω_max h)⁶/72 of the oscillating energy.
+
+    two_link is checked at the default step. Dexter's stiffest mode (≈2100 rad/s, joints 1-2
+    with K = 1e5) makes that bound ≈ 1.9 at the default step_ratio 0.5 (true but empty), so
+    it is checked at step_ratio 0.2, where the bound is ≈ 0.03.
+    """
+    robot = conservative(name)
+    x0 = moving_start(robot, name)
+    kwargs = {} if step_ratio is None else {"step_ratio": step_ratio}
+    res = ep.simulate(robot, None, x0, t_final=5.0, **kwargs)
+    omega = robot.highest_frequency(x0)
+    steps = 5.0 / res.step
+    bound = steps * (omega * res.step) ** 6 / 72.0
+    drift = np.max(np.abs(res.energy - res.energy[0])) / oscillating_energy(res)
+    assert bound < 0.1  # a bound that says something
+    assert drift <= bound
+
+
+def test_zero_order_hold_and_sensor_model() -> None:
+    robot = ep.load_robot("two_link")
+    q0 = ep.robot_spec("two_link").start_configuration
+    x0 = robot.rest_state(q0)
+    calls: list[tuple[float, ep.Measurement]] = []
+
+    def controller(t: float, m: ep.Measurement) -> np.ndarray:
+        calls.append((t, m))
+        return robot.rest_torque(q0) + np.sin(50 * t)
+
+    res = ep.simulate(robot, controller, x0, t_final=0.1, dt_control=1e-2)
+    assert len(calls) == 11
+    assert np.allclose([t for t, _ in calls], res.time)
+    for (t, m), x, u in zip(calls, res.x, res.u, strict=True):
+        assert m.q is None and m.dq is None  # only motor encoders by default
+        assert np.array_equal(m.theta, x[4:6])
+        assert np.array_equal(m.dtheta, x[6:8])
+        assert np.allclose(u, robot.rest_torque(q0) + np.sin(50 * t))
+    # The command is held between samples: integrating each interval with its constant
+    # torque by hand reproduces the run.
+    x = x0.copy()
+    for k in range(10):
+        x = ep.simulate(robot, lambda _t, _m, u=res.u[k]: u, x, t_final=1e-2, dt_control=1e-2).x[
+            -1
+        ]
+        assert np.allclose(x, res.x[k + 1], rtol=0, atol=1e-12)
+
+    seen = []
+    ep.simulate(
+        robot, lambda t, m: seen.append(m) or np.zeros(2), x0, 0.01, 1e-2, sensors=("theta", "q")
+    )
+    assert seen[0].q is not None and seen[0].dtheta is None and seen[0].dq is None
+
+
+def test_result_fields() -> None:
+    robot = ep.load_robot("dexter")
+    x0 = robot.rest_state(ep.robot_spec("dexter").start_configuration)
+    res = ep.simulate(robot, None, x0, t_final=0.05)
+    assert res.time.shape == (51,)
+    assert res.x.shape == (51, 32) and res.u.shape == (51, 8)
+    assert res.q.shape == (51, 8) and res.theta.shape == (51, 8)
+    assert res.tool_pose.shape == (51, 6) and res.contact_force.shape == (51, 3)
+    assert np.allclose(res.tool_pose[0][:3], [0.65, 0.45, 0.0], atol=1e-3)
+    assert np.array_equal(res.x[0], x0)
+
+
+def test_torque_saturation() -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state(np.zeros(2))
+    res = ep.simulate(
+        robot, lambda t, m: np.array([100.0, -100.0]), x0, 0.01, torque_limit=[5.0, 2.0]
+    )
+    assert np.all(res.u == [5.0, -2.0])
+
+
+def test_wall_contact_force_balances_the_arm(one_link_path) -> None:
+    """A pendulum pushed by its motor against a vertical wall: the recorded contact force
+    is the one that balances motor and gravity torques at the steady state."""
+    arm = ep.load_arm(one_link_path)
+    robot = ep.ElasticJointRobot(
+        arm, stiffness=300.0, motor_inertia=0.05, motor_damping=0.5, link_damping=0.05
+    )
+    # Hanging at −60°, the tool is at x = 0.25 m; a wall at x = 0.3 faces −x.
+    q0 = np.array([-np.pi / 3])
+    wall = ep.ElasticWall(
+        point=[0.3, 0.0, 0.0], normal=[-1.0, 0.0, 0.0], stiffness=2e4, damping=50.0
+    )
+    push = 3.0  # N·m, lifting the pendulum towards +x, into the wall
+
+    res = ep.simulate(
+        robot, lambda t, m: np.array([push]), robot.rest_state(q0), 3.0, environment=wall
+    )
+    f = res.contact_force[-1]
+    q = res.q[-1]
+    assert f[0] < -1.0 and abs(f[1]) < 1e-12 and abs(f[2]) < 1e-12  # pushes back along −x
+    # Statics: u − g(q) + J_vᵀ f = 0 (spring transmits u at rest).
+    J = arm.geometric_jacobian(q)[:3]
+    residual = push - arm.gravity(q)[0] + float(J[:, 0] @ f)
+    assert abs(residual) < 1e-6 * push
+    # The wall's law: f = K_e·penetration at rest.
+    tip = arm.tool_pose(q)[:3]
+    assert -f[0] == pytest.approx(2e4 * (tip[0] - 0.3), rel=1e-6)
+    assert np.all(res.contact_force[0] == 0.0)  # no contact at the start
+
+
+def test_wall_validation() -> None:
+    with pytest.raises(ep.InvalidArgument, match="`normal`"):
+        ep.ElasticWall([0, 0, 0], [0, 0, 0], 1e3)
+    with pytest.raises(ep.InvalidArgument, match="`stiffness`"):
+        ep.ElasticWall([0, 0, 0], [0, 0, 1], -1.0)
+    with pytest.raises(ep.InvalidArgument, match="`damping`"):
+        ep.ElasticWall([0, 0, 0], [0, 0, 1], 1.0, damping=-2.0)
+    with pytest.raises(ep.InvalidArgument, match="`point`"):
+        ep.ElasticWall([0, 0], [0, 0, 1], 1.0)
+
+
+# -- failures are errors, at once and with the time -----------------------------------------
+def test_diverging_run_stops_with_time_and_state() -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state(np.zeros(2))
+
+    def unstable(t: float, m: ep.Measurement) -> np.ndarray:
+        return 1e4 * m.theta  # positive feedback
+
+    with pytest.raises(ep.SimulationDiverged, match=r"t = [0-9.]+ s") as info:
+        ep.simulate(robot, unstable, x0, t_final=10.0)
+    assert 0.0 < info.value.time < 10.0
+    assert info.value.state.shape == (8,)
+
+
+def test_non_finite_initial_state() -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state(np.zeros(2))
+    x0[3] = np.inf
+    with pytest.raises(ep.InvalidArgument, match="`x0`"):
+        ep.simulate(robot, None, x0, 1.0)
+
+
+def test_controller_returning_non_finite_or_wrong_shape() -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state(np.zeros(2))
+    with pytest.raises(ep.ControllerError, match="non-finite"):
+        ep.simulate(robot, lambda t, m: np.array([np.nan, 0.0]), x0, 1.0)
+    with pytest.raises(ep.ControllerError, match=r"shape \(3,\)"):
+        ep.simulate(robot, lambda t, m: np.zeros(3), x0, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "argument"),
+    [
+        ({"t_final": -1.0}, "t_final"),
+        ({"dt_control": 0.0}, "dt_control"),
+        ({"t_final": 0.0105}, "t_final"),
+        ({"method": "euler"}, "method"),
+        ({"sensors": ("dq",)}, "sensors"),
+        ({"torque_limit": [1.0, 0.0]}, "torque_limit"),
+        ({"environment": "wall"}, "environment"),
+    ],
+)
+def test_bad_simulation_arguments(kwargs, argument) -> None:
+    robot = ep.load_robot("two_link")
+    args = {"t_final": 0.01, "dt_control": 1e-3}
+    args.update(kwargs)
+    with pytest.raises(ep.InvalidArgument, match=f"`{argument}`"):
+        ep.simulate(robot, None, robot.rest_state(np.zeros(2)), **args)
