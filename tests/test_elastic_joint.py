@@ -43,7 +43,7 @@ def test_state_and_split_round_trip(robot, rng) -> None:
     assert x.shape == (4 * n,)
     for a, b in zip(robot.split(x), parts, strict=True):
         assert np.array_equal(a, b)
-    q, dq, theta, dtheta = robot.split(x)
+    q = robot.split(x).q
     q[0] += 1.0  # split returns copies: the state is not changed behind the caller
     assert x[0] == parts[0][0]
 
@@ -106,7 +106,7 @@ def power_balance(robot: ep.ElasticJointRobot, x, u, wrench=None) -> tuple[float
     dx = robot.dynamics(x, u, wrench)
     h = 1e-7
     dE = (robot.energy(x + h * dx) - robot.energy(x - h * dx)) / (2 * h)
-    q, dq, theta, dtheta = robot.split(x)
+    q, dq, _, dtheta = robot.split(x)
     power = float(dtheta @ u)
     power -= float(dq @ (robot.link_damping * dq)) + float(dtheta @ (robot.motor_damping * dtheta))
     if wrench is not None:
@@ -140,7 +140,7 @@ def test_coupling_conserves_power(robot, rng) -> None:
         # The motors feel the elastic torque through Cᵀ: power through the transmission is
         # the same on both sides.
         tau_joint = coupled.joint_torque(x)
-        _, _, theta, dtheta = coupled.split(x)
+        dtheta = coupled.split(x).dtheta
         assert float(dtheta @ coupled.motor_torque(tau_joint)) == pytest.approx(
             float((C @ dtheta) @ tau_joint), rel=1e-12
         )
@@ -164,9 +164,9 @@ def test_single_joint_two_mass_frequencies(one_link_path: Path) -> None:
     robot = ep.ElasticJointRobot(arm, stiffness=K, motor_inertia=B)
     q_rest = np.array([-np.pi / 2])  # hanging down
     x_rest = robot.rest_state(q_rest)
-    m, l, g0 = 1.0, 0.5, 9.81
-    M = m * l**2 / 3.0  # rod about its end
-    kg = m * g0 * l / 2.0  # gravity stiffness ∂g/∂q at the hanging rest
+    m, length, g0 = 1.0, 0.5, 9.81
+    M = m * length**2 / 3.0  # rod about its end
+    kg = m * g0 * length / 2.0  # gravity stiffness ∂g/∂q at the hanging rest
     # det([K + kg − Mω², −K; −K, K − Bω²]) = 0 → M B ω⁴ − (M K + B (K + kg)) ω² + K kg = 0
     a, b, c = M * B, -(M * K + B * (K + kg)), K * kg
     w2 = np.sort(np.roots([a, b, c]).real)
