@@ -1,7 +1,28 @@
 """Controllers for elastic-joint and antagonistic robots, imported as ``elastic_pin.control``.
 
 Each controller is a callable ``controller(t, measurement) -> u`` that reads only what the
-robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torques.
+robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torques:
+
+- :class:`CartesianCompliance`: Zollo et al. 2005, eq. 6 (constant gravity compensation) and
+  eq. 26 (on-line compensation at the gravity-biased motor position, eq. 7);
+- :class:`JointPD`: the joint-space counterparts (Tomei 1991; De Luca, Siciliano, Zollo 2005);
+- :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
+- :class:`QuinticLine`: straight-line pose path with a quintic time law.
 """
 
-__all__: list[str] = []
+from .compliance import CartesianCompliance
+from .ik import IKResult, default_task, solve_ik, task_error, track_path
+from .joint_pd import JointPD
+from .trajectory import QuinticLine, quintic_time_law
+
+__all__ = [
+    "CartesianCompliance",
+    "IKResult",
+    "JointPD",
+    "QuinticLine",
+    "default_task",
+    "quintic_time_law",
+    "solve_ik",
+    "task_error",
+    "track_path",
+]

@@ -1,0 +1,193 @@
+"""Cartesian compliance control of elastic-joint arms (Zollo et al. 2005, eqs. 6, 7, 26).
+
+``u = Jᵀ(θ̃) K_P (x_d − x(θ̃)) − K_D θ̇ + g_c`` with the gravity-biased motor position
+θ̃ = θ − K⁻¹g(q_d) (eq. 7), the direct kinematics x(·) and the analytic (roll-pitch-yaw)
+Jacobian J(·) of the task components evaluated at θ̃, and the gravity compensation g_c:
+
+- ``gravity="constant"``: g(q_d), eq. 6 (constant compensation at the desired configuration);
+- ``gravity="online"``: g(θ̃), eq. 26 (on-line compensation at the gravity-biased position);
+- ``gravity="static"``: g(q̄(θ)) at the static link-position estimate, the solution of
+  q̄ + K⁻¹g(q̄) = θ (beyond the paper, after Ott, Albu-Schäffer et al.), for comparison.
+
+Only motor positions and velocities are used. The task may be any m ≤ 6 pose components; x_d
+may be constant or a function of time (q_d is then the inverse kinematics of x_d at the end
+time, as the paper takes q_d = q_d(T)). Coupled (cable-driven) robots are handled in joint
+coordinates θ_j = Cθ with u = Cᵀτ_j.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin.errors import InvalidArgument
+from elastic_pin.models.base import Measurement
+from elastic_pin.models.elastic_joint import ElasticJointRobot
+
+from ._common import (
+    StaticLinkEstimate,
+    check_gravity_mode,
+    check_robot,
+    gain_matrix,
+    wrap_angle,
+)
+from .ik import check_task, solve_ik
+
+__all__ = ["CartesianCompliance"]
+
+PoseReference = ArrayLike | Callable[[float], ArrayLike]
+
+
+class CartesianCompliance:
+    """Zollo's Cartesian PD with gravity compensation, using motor measurements only.
+
+    Args:
+        robot: The elastic-joint robot the law is designed for.
+        x_d: Desired task components of the tool pose, shape ``(m,)`` in [m] and [rad], or a
+            function ``x_d(t)``.
+        K_P: Task stiffness, ``(m,)`` diagonal or ``(m, m)`` SPD, in [N/m] and [N·m/rad].
+        K_D: Motor damping gain, ``(n,)`` or ``(n, n)``, in [N·m·s/rad].
+        q_d: The configuration with x(q_d) = x_d (at the end time for a path); default: by
+            inverse kinematics from ``q_guess``.
+        gravity: ``"constant"`` (eq. 6), ``"online"`` (eq. 26) or ``"static"`` (g(q̄(θ))).
+        task: Pose components controlled; default all six for n ≥ 6, the moved position
+            components otherwise (x and z for the planar ``two_link``).
+        q_guess: Start of the inverse kinematics for q_d (default: the arm's neutral).
+        t_end: For a path x_d(t), the time whose pose defines q_d (default: 0 for constant).
+    """
+
+    def __init__(
+        self,
+        robot: ElasticJointRobot,
+        x_d: PoseReference,
+        K_P: ArrayLike,
+        K_D: ArrayLike,
+        q_d: ArrayLike | None = None,
+        gravity: str = "online",
+        *,
+        task: Sequence[int] | None = None,
+        q_guess: ArrayLike | None = None,
+        t_end: float | None = None,
+    ) -> None:
+        self.robot = check_robot(robot)
+        arm = robot.arm
+        n = robot.n
+        self.task = check_task(task, arm)
+        m = len(self.task)
+        self.gravity = check_gravity_mode(gravity)
+        self.K_P = gain_matrix("K_P", K_P, m)
+        self.K_D = gain_matrix("K_D", K_D, n)
+        if callable(x_d):
+            self._x_d_fun: Callable[[float], ArrayLike] | None = x_d
+            if t_end is None:
+                raise InvalidArgument("`t_end` is needed when `x_d` is a function of time")
+            x_final = as_vector("x_d(t_end)", x_d(t_end), m)
+            self._x_d_const = x_final
+        else:
+            self._x_d_fun = None
+            self._x_d_const = as_vector("x_d", x_d, m)
+            x_final = self._x_d_const
+        if q_d is None:
+            start = np.zeros(n) if q_guess is None else as_vector("q_guess", q_guess, n)
+            q_d = solve_ik(arm, x_final, start, task=self.task).q
+        self.q_d = as_vector("q_d", q_d, n)
+        #: Time at which x_d(t) reaches the pose that defines q_d (0 for a constant x_d).
+        self.t_end = 0.0 if t_end is None else float(t_end)
+        self._model = arm.model
+        self._data = arm.model.createData()  # the controller's own workspace
+        self._frame = arm.tool_frame_id
+        self._kinv = 1.0 / robot.joint_stiffness
+        self.g_d = np.array(pin.computeGeneralizedGravity(self._model, self._data, self.q_d))
+        self._bias = self._kinv * self.g_d  # K⁻¹g(q_d) of eq. 7
+        #: θ_d = q_d + K⁻¹g(q_d) in joint coordinates (eq. 11).
+        self.theta_d = self.q_d + self._bias
+        self._C = robot.coupling
+        self._rows = list(self.task)
+        self._angle_rows = [k for k, i in enumerate(self.task) if i >= 3]
+        self._needs_rpy = bool(self._angle_rows)
+        self._static = StaticLinkEstimate(robot) if self.gravity == "static" else None
+
+    # -- references ----------------------------------------------------------------------------
+    def target(self, t: float) -> FloatArray:
+        """Desired task components at time t, shape ``(m,)``."""
+        if self._x_d_fun is None:
+            return self._x_d_const
+        return np.asarray(self._x_d_fun(t), dtype=float)
+
+    @property
+    def x_d(self) -> FloatArray:
+        """The final (or constant) desired task components, shape ``(m,)``."""
+        return self._x_d_const
+
+    # -- the law ---------------------------------------------------------------------------------
+    def joint_coordinates(self, m: Measurement) -> tuple[FloatArray, FloatArray]:
+        """Motor positions and velocities in joint coordinates, θ_j = Cθ, θ̇_j = Cθ̇."""
+        if m.dtheta is None:
+            raise InvalidArgument("this law needs motor velocities: the measurement has none")
+        if self._C is None:
+            return m.theta, m.dtheta
+        return self._C @ m.theta, self._C @ m.dtheta
+
+    def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
+        """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7, shape ``(n,)``."""
+        return theta_joint - self._bias
+
+    def task_pose(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Task components of x(q) and their analytic Jacobian, ``(m,)`` and ``(m, n)``."""
+        model, data = self._model, self._data
+        pin.computeJointJacobians(model, data, q)
+        oMf = pin.updateFramePlacement(model, data, self._frame)
+        J = pin.getFrameJacobian(model, data, self._frame, pin.LOCAL_WORLD_ALIGNED)
+        J = J.reshape(6, model.nv)
+        if self._needs_rpy:
+            rpy = pin.rpy.matrixToRpy(oMf.rotation)
+            x = np.concatenate((oMf.translation, rpy))
+            # ω = E(rpy)·d(rpy)/dt in world axes, hence the analytic Jacobian rows E⁻¹J_ω.
+            Ja = np.vstack((J[:3], pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD) @ J[3:]))
+            return x[self._rows], Ja[self._rows]
+        return oMf.translation[self._rows], J[self._rows]
+
+    def task_error(self, t: float, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """e = x_d(t) − x(q) with wrapped angles, and the task Jacobian at q."""
+        x, J = self.task_pose(q)
+        e = self.target(t) - x
+        if self._angle_rows:
+            e[self._angle_rows] = wrap_angle(e[self._angle_rows])
+        return e, J
+
+    def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c of the chosen mode, shape ``(n,)``."""
+        if self.gravity == "constant":
+            return self.g_d
+        if self.gravity == "online":
+            return pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
+        assert self._static is not None
+        q_bar = self._static(theta_joint, self._gravity)
+        return pin.computeGeneralizedGravity(self._model, self._data, q_bar)
+
+    def _gravity(self, q: FloatArray) -> FloatArray:
+        return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+
+    def __call__(self, t: float, m: Measurement) -> FloatArray:
+        """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26)."""
+        theta_j, dtheta_j = self.joint_coordinates(m)
+        theta_tilde = theta_j - self._bias
+        e, J = self.task_error(t, theta_tilde)
+        tau = J.T @ (self.K_P @ e) - self.K_D @ dtheta_j
+        tau += self.gravity_compensation(theta_j, theta_tilde)
+        return tau if self._C is None else self._C.T @ tau
+
+    def reset(self) -> None:
+        """Forget the warm start of the static link estimate (before a new run)."""
+        if self._static is not None:
+            self._static.reset()
+
+    def __repr__(self) -> str:
+        return (
+            f"CartesianCompliance(gravity={self.gravity!r}, task={self.task}, "
+            f"K_P={np.diag(self.K_P)})"
+        )

@@ -1,0 +1,220 @@
+"""Equilibrium uniqueness, gravity bound, Lyapunov rate and force accommodation (Zollo §§3-4)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import elastic_pin as ep
+from elastic_pin import analysis, control
+
+ONE_LINK = Path(__file__).parent / "data" / "one_link.urdf"
+
+
+def undamped(name: str) -> ep.ElasticJointRobot:
+    robot = ep.load_robot(name)
+    assert isinstance(robot, ep.ElasticJointRobot)
+    return ep.ElasticJointRobot(robot.arm, robot.joint_stiffness, robot.motor_inertia)
+
+
+# -- property P3 -------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["two_link", "dexter", "panda", "ur5", str(ONE_LINK)])
+def test_certified_gravity_bound_is_never_below_sampled(name: str) -> None:
+    arm = ep.load_arm(name)
+    bound = analysis.gravity_lipschitz(arm, samples=300)
+    assert bound.sampled > 0.0
+    assert bound.certified >= bound.sampled * (1 - 1e-12)
+
+
+def test_gravity_bound_of_a_pendulum_is_m_g_l_over_2() -> None:
+    # g(q) = m g₀ (l/2) cos q, so ∂g/∂q = −m g₀ (l/2) sin q and α = m g₀ l/2 exactly.
+    bound = analysis.gravity_lipschitz(ep.load_arm(ONE_LINK), samples=2000)
+    assert bound.certified == pytest.approx(1.0 * 9.81 * 0.25, rel=1e-12)
+    assert bound.sampled == pytest.approx(1.0 * 9.81 * 0.25, rel=1e-5)
+
+
+# -- uniqueness of the equilibrium ---------------------------------------------------------------
+def two_link_compliance(gravity: str, KP: float = 3000.0) -> control.CartesianCompliance:
+    robot = ep.load_robot("two_link")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q_d = np.array([-0.37, 1.67])
+    return control.CartesianCompliance(
+        robot, robot.arm.tool_pose(q_d)[[0, 2]], KP, 5.0, q_d=q_d, gravity=gravity
+    )
+
+
+@pytest.mark.parametrize("gravity", ["constant", "online"])
+def test_positive_margin_gives_exactly_one_stable_equilibrium(gravity: str) -> None:
+    law = two_link_compliance(gravity)
+    margin = analysis.uniqueness_margin(law.robot, law)
+    assert not margin.redundant
+    assert margin.margin > 0.0
+    # One inverse-kinematics branch (elbow q₂ > 0, away from the singular q₂ = 0, π): the
+    # paper's uniqueness region.
+    eqs = analysis.find_equilibria(
+        law.robot, law, lower=[-np.pi, 0.1], upper=[np.pi, 3.0], starts=60
+    )
+    assert len(eqs) == 1
+    assert np.allclose(eqs[0].q, law.q_d, atol=1e-9)
+    assert eqs[0].stable and eqs[0].residual < 1e-9
+
+
+def test_whole_joint_space_holds_the_other_elbow_branch_too() -> None:
+    law = two_link_compliance("online")
+    eqs = analysis.find_equilibria(law.robot, law, starts=120)
+    tools = [law.robot.arm.tool_pose(e.q)[[0, 2]] for e in eqs]
+    # The other elbow branch settles near x_d, off by a few mm: the bias K⁻¹g(q_d) of eq. 7
+    # is q_d's, not that branch's (deflections ~K⁻¹g ≈ 0.02 rad on a 0.5 m link).
+    near = [e for e, x in zip(eqs, tools, strict=True) if np.allclose(x, law.x_d, atol=1e-2)]
+    assert len(near) == 2
+    assert all(e.stable for e in near)
+    assert np.allclose(tools[0], law.x_d, atol=1e-12)  # sorted: q_d itself first
+
+
+def test_violated_condition_several_equilibria_all_found() -> None:
+    """A pendulum with K = 1 N·m/rad < α = m g₀ l/2 ≈ 2.45 under the on-line joint PD.
+
+    The equilibria solve one scalar equation f(q) = 0; bracketing every sign change of f on a
+    fine grid finds all its roots independently of the multi-start solver.
+    """
+    arm = ep.load_arm(ONE_LINK)
+    robot = ep.ElasticJointRobot(
+        arm, stiffness=1.0, motor_inertia=0.01, motor_damping=0.05, link_damping=0.01
+    )
+    # With θ̃ = q + K⁻¹(g(q) − g(q_d)) far from q, f(q) = K_P(q_d − θ̃) + g(θ̃) − g(q)
+    # winds several times through zero.
+    law = control.JointPD(robot, q_d=[0.3], K_P=0.2, K_D=0.2, gravity="online")
+    margin = analysis.uniqueness_margin(robot, law)
+    assert margin.margin < 0.0
+
+    def f(q: float) -> float:
+        qv = np.array([q])
+        theta = robot.rest_motor_position(qv)
+        return float(
+            law(0.0, ep.Measurement(theta=theta, dtheta=np.zeros(1)))[0] - robot.rest_torque(qv)[0]
+        )
+
+    grid = np.linspace(-np.pi, np.pi, 20000)  # no grid point falls on a root
+    values = np.array([f(q) for q in grid])
+    roots = [
+        brentq(f, a, b, xtol=1e-14)
+        for a, b, fa, fb in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True)
+        if fa * fb < 0
+    ]
+    assert len(roots) >= 3
+
+    eqs = analysis.find_equilibria(robot, law, lower=[-np.pi], upper=[np.pi], starts=80)
+    found = sorted(e.q[0] for e in eqs)
+    assert np.allclose(found, sorted(roots), atol=1e-9)
+    # The desired one is among them, and at least one other equilibrium is unstable.
+    assert any(abs(q - 0.3) < 1e-9 for q in found)
+    assert any(not e.stable for e in eqs)
+
+
+def test_redundant_arm_margin_says_why() -> None:
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q_d = ep.robot_spec("dexter").start_configuration
+    law = control.CartesianCompliance(robot, robot.arm.tool_pose(q_d), 1e4, 1.0, q_d=q_d)
+    margin = analysis.uniqueness_margin(robot, law)
+    assert margin.redundant
+    assert margin.lambda_min == pytest.approx(0.0, abs=1e-6)
+    assert margin.margin < 0.0
+    assert "null" in margin.note and "cannot hold" in margin.note
+
+
+# -- Lyapunov function -------------------------------------------------------------------------
+def closed_loop(robot: ep.ElasticJointRobot, law, x0: np.ndarray, t_final: float, n: int):
+    """The continuous-time closed loop of the theorem (no sampling), integrated tightly."""
+
+    def f(t: float, x: np.ndarray) -> np.ndarray:
+        return robot.dynamics(x, law(t, robot.measure(x)))
+
+    t = np.linspace(0.0, t_final, n)
+    sol = solve_ivp(f, (0.0, t_final), x0, t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12)
+    assert sol.success
+    return t, sol.y.T, f
+
+
+@pytest.mark.parametrize("gravity", ["constant", "online"])
+@pytest.mark.parametrize("kind", ["cartesian", "joint"])
+def test_lyapunov_rate_is_minus_motor_damping(gravity: str, kind: str) -> None:
+    robot = undamped("two_link")
+    q_d = np.array([-0.37, 1.67])
+    if kind == "cartesian":
+        law = control.CartesianCompliance(
+            robot, robot.arm.tool_pose(q_d)[[0, 2]], 3000.0, [3.0, 1.0], q_d=q_d, gravity=gravity
+        )
+    else:
+        law = control.JointPD(robot, q_d, [300.0, 200.0], [3.0, 1.0], gravity=gravity)
+    assert analysis.lyapunov(law, robot.rest_state(q_d)) == pytest.approx(0.0, abs=1e-12)
+    x0 = robot.rest_state(q_d + np.array([0.3, -0.4]))
+    t, xs, f = closed_loop(robot, law, x0, 1.5, 3001)
+    V = np.array([analysis.lyapunov(law, x) for x in xs])
+    assert V[0] > 0.1
+    # Non-increasing, up to the integrator's error (rtol 1e-11 on states of size ~1).
+    assert np.all(np.diff(V) < 1e-8)
+    assert V[-1] < 0.5 * V[0]
+    # dV/dt = ∇V·f against −θ̇ᵀK_Dθ̇ at every sample (V differentiated along f by central
+    # differences, h = 1e-7: error ~1e-7 relative to the rate's scale).
+    h = 1e-7
+    for tk, x in zip(t[::100], xs[::100], strict=True):
+        dx = f(tk, x)
+        rate = (analysis.lyapunov(law, x + h * dx) - analysis.lyapunov(law, x - h * dx)) / (2 * h)
+        dtheta = x[6:8]
+        expected = -float(dtheta @ law.K_D @ dtheta)
+        assert rate == pytest.approx(expected, abs=1e-6 * max(1.0, abs(expected)))
+    # And the sampled trajectory's own V(t) has that slope (central differences in time,
+    # error ~Δt²·|V'''| ≈ 1e-5 · 1e2).
+    dt = t[1] - t[0]
+    slope = (V[2:] - V[:-2]) / (2 * dt)
+    expected = -np.einsum("ij,jk,ik->i", xs[1:-1, 6:8], law.K_D, xs[1:-1, 6:8])
+    assert np.max(np.abs(slope - expected)) < 1e-2 * max(1.0, np.max(np.abs(expected)))
+
+
+def test_lyapunov_refuses_static_estimate_law() -> None:
+    robot = undamped("two_link")
+    law = control.JointPD(robot, [0.1, 0.2], 100.0, 1.0, gravity="static")
+    with pytest.raises(ep.InvalidArgument, match="static"):
+        analysis.lyapunov(law, robot.rest_state([0.1, 0.2]))
+
+
+# -- force accommodation (§4.3) ----------------------------------------------------------------
+def steady_contact(KP: float, stiffness: float) -> tuple[float, float, float, float]:
+    """The two-link tool pushed along +x into a wall; returns (x, f, x_e, x_d) at rest."""
+    base = ep.load_robot("two_link")
+    assert isinstance(base, ep.ElasticJointRobot)
+    robot = ep.ElasticJointRobot(base.arm, stiffness, base.motor_inertia, 0.5, 0.1)
+    q_d = np.array([-0.37, 1.67])
+    x_free = robot.arm.tool_pose(q_d)[[0, 2]]
+    x_e = x_free[0] - 0.02  # the wall stands 2 cm before the desired position
+    x_d = x_free
+    Ke = 2e4
+    wall = ep.ElasticWall([x_e, 0.0, 0.0], [-1.0, 0.0, 0.0], stiffness=Ke, damping=100.0)
+    law = control.CartesianCompliance(robot, x_d, [KP, KP], [5.0, 5.0], q_d=q_d)
+    x0 = robot.rest_state(q_d + np.array([0.1, -0.2]))
+    res = ep.simulate(robot, law, x0, t_final=4.0, environment=wall)
+    assert np.max(np.abs(res.dq[-50:])) < 1e-6  # at rest
+    return float(res.tool_pose[-1][0]), float(-res.contact_force[-1][0]), x_e, float(x_d[0])
+
+
+def test_force_accommodation_balance_and_lower_gain_lower_force() -> None:
+    Ke = 2e4
+    # With stiff joints θ̃ ≈ q to ~K⁻¹·|torque| ≈ 1e-4 rad, the paper's approximation
+    # g(θ̃) ≈ g(q), J(θ̃) ≈ J(q), x(θ̃) ≈ x is good to ~1e-4 m, i.e. ~K_P·1e-4 N.
+    forces = {}
+    for KP in (1000.0, 300.0):
+        x, f, x_e, x_d = steady_contact(KP, stiffness=2e5)
+        assert f == pytest.approx(Ke * (x - x_e), rel=1e-6)  # the wall's own law
+        balance = Ke * (x_e - x) + KP * (x_d - x)  # Zollo's K_e(x_e − x) + K_P(x_d − x) ≈ 0
+        assert abs(balance) < 0.02 * KP * (x_d - x_e) + KP * 2e-4
+        forces[KP] = f
+    assert forces[300.0] < forces[1000.0]
+    # With the shipped (soft) joints the balance still holds within the paper's approximation,
+    # whose error is of the order of the joint deflection K⁻¹g ≈ 0.02 rad times |J| ≈ 0.5 m.
+    x, f, x_e, x_d = steady_contact(1000.0, stiffness=np.array([500.0, 300.0]))
+    assert abs(Ke * (x_e - x) + 1000.0 * (x_d - x)) < 1000.0 * 0.01
