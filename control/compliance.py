@@ -42,6 +42,10 @@ __all__ = ["CartesianCompliance"]
 PoseReference = ArrayLike | Callable[[float], ArrayLike]
 
 
+def _is_diagonal(A: FloatArray) -> bool:
+    return bool(np.array_equal(A, np.diag(np.diag(A))))
+
+
 class CartesianCompliance:
     """Zollo's Cartesian PD with gravity compensation, using motor measurements only.
 
@@ -110,6 +114,16 @@ class CartesianCompliance:
         self._angle_rows = [k for k, i in enumerate(self.task) if i >= 3]
         self._needs_rpy = bool(self._angle_rows)
         self._static = StaticLinkEstimate(robot) if self.gravity == "static" else None
+        # The law in 6-D form: K_P embedded on the task rows (zero elsewhere), x_d likewise.
+        S = np.zeros((m, 6))
+        S[np.arange(m), self._rows] = 1.0
+        self._KP6 = S.T @ self.K_P @ S
+        self._x_d6 = S.T @ self._x_d_const
+        # Diagonal gains act elementwise (cheaper than a matrix product in the hot path).
+        self._kp6 = np.diag(self._KP6).copy() if _is_diagonal(self._KP6) else None
+        self._kd = np.diag(self.K_D).copy() if _is_diagonal(self.K_D) else None
+        if not self._needs_rpy and any(i >= 3 for i in self.task):  # pragma: no cover
+            raise AssertionError("task rows and angle rows disagree")
 
     # -- references ----------------------------------------------------------------------------
     def target(self, t: float) -> FloatArray:
@@ -174,12 +188,40 @@ class CartesianCompliance:
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26)."""
-        theta_j, dtheta_j = self.joint_coordinates(m)
+        if m.dtheta is None:
+            raise InvalidArgument("this law needs motor velocities: the measurement has none")
+        C = self._C
+        theta_j = m.theta if C is None else C @ m.theta
+        dtheta_j = m.dtheta if C is None else C @ m.dtheta
         theta_tilde = theta_j - self._bias
-        e, J = self.task_error(t, theta_tilde)
-        tau = J.T @ (self.K_P @ e) - self.K_D @ dtheta_j
-        tau += self.gravity_compensation(theta_j, theta_tilde)
-        return tau if self._C is None else self._C.T @ tau
+        model, data, frame = self._model, self._data, self._frame
+        # One kinematics pass at θ̃: joint placements, tool placement and Jacobian.
+        J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
+        J = J.reshape(6, model.nv)
+        oMf = data.oMf[frame]
+        target = self._target6(t)
+        if self._needs_rpy:
+            rpy = pin.rpy.matrixToRpy(oMf.rotation)
+            e = target - np.concatenate((oMf.translation, rpy))
+            er, ep, ey = e[3], e[4], e[5]
+            if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely: wrap angles
+                e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
+            f = self._kp6 * e if self._kp6 is not None else self._KP6 @ e
+            # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
+            f[3:] = pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD).T @ f[3:]
+        else:
+            f = self._KP6[:3, :3] @ (target[:3] - oMf.translation)
+            J = J[:3]
+        damping = self._kd * dtheta_j if self._kd is not None else self.K_D @ dtheta_j
+        tau = f @ J - damping + self.gravity_compensation(theta_j, theta_tilde)
+        return tau if C is None else C.T @ tau
+
+    def _target6(self, t: float) -> FloatArray:
+        if self._x_d_fun is None:
+            return self._x_d6
+        x6 = np.zeros(6)
+        x6[self._rows] = self._x_d_fun(t)
+        return x6
 
     def reset(self) -> None:
         """Forget the warm start of the static link estimate (before a new run)."""

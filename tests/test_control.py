@@ -186,3 +186,21 @@ def test_quintic_line_boundary_conditions() -> None:
         assert np.allclose(path.velocity(t), (path(t + h) - path(t - h)) / (2 * h), atol=1e-8)
         acc = (path.velocity(t + h) - path.velocity(t - h)) / (2 * h)
         assert np.allclose(path.acceleration(t), acc, atol=1e-7)
+
+
+def test_orientation_error_is_wrapped_across_pi() -> None:
+    """A target yaw of π − 0.01 seen from a yaw of −π + 0.01 is 0.02 rad away, not 2π − 0.02."""
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q = ep.robot_spec("dexter").start_configuration.copy()
+    pose = robot.arm.tool_pose(q)
+    near = pose.copy()
+    near[5] += 0.02
+    law_near = control.CartesianCompliance(robot, near, KP_ONLINE, KD, q_d=q, gravity="constant")
+    # The same target written with yaw shifted by 2π must give the same torque.
+    far = near.copy()
+    far[5] += 2 * np.pi if far[5] < 0 else -2 * np.pi
+    law_far = control.CartesianCompliance(robot, far, KP_ONLINE, KD, q_d=q, gravity="constant")
+    m = robot.measure(robot.rest_state(q))
+    assert np.allclose(law_far(0.0, m), law_near(0.0, m), rtol=1e-12, atol=1e-12)
+    assert np.linalg.norm(law_near(0.0, m) - robot.rest_torque(q)) > 0.01
