@@ -11,6 +11,7 @@ __all__ = [
     "ControllerError",
     "ElasticPinError",
     "InvalidArgument",
+    "MissingDependency",
     "SimulationDiverged",
     "SingularDecoupling",
     "URDFError",
@@ -64,3 +65,7 @@ class SimulationDiverged(ElasticPinError, RuntimeError):
         super().__init__(message)
         self.time = time
         self.state = state
+
+
+class MissingDependency(ElasticPinError, ImportError):
+    """An optional dependency (matplotlib for plots, meshcat for the viewer) is not installed."""
