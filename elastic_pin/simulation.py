@@ -182,10 +182,13 @@ def simulate(
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
     rhs = robot._rhs
+    stepper = robot._rk4_stepper(step, substeps) if method == "rk4" and external is None else None
+    u_zero = np.zeros(robot.nu)
+    w_zero = robot._input_term(u_zero)
     warned = False
 
     for k in range(n_samples + 1):
-        t = float(times[k])
+        t = k * dt  # == times[k]
         violation = robot.working_range_violation(x)
         if violation is not None:
             message = f"at t = {t:.6g} s: {violation}"
@@ -194,7 +197,8 @@ def simulate(
             if not warned:
                 warnings.warn(message, RuntimeWarning, stacklevel=2)
                 warned = True
-        u = _command(controller, t, sense(t, x), robot.nu)
+        # With no controller nothing reads the measurement: skip building it.
+        u = u_zero if controller is None else _command(controller, t, sense(t, x), robot.nu)
         if limit is not None:
             u = np.clip(u, -limit, limit)
         xs[k] = x
@@ -203,12 +207,15 @@ def simulate(
             forces[k] = _contact_force(robot, envs, x)
         if k == n_samples:
             break
-        w = robot._input_term(u)
-        if method == "rk4":
+        w = w_zero if u is u_zero else robot._input_term(u)
+        if stepper is not None:
+            x = stepper(x, w)
+        elif method == "rk4":
             x = _rk4(rhs, external, x, w, step, substeps)
         else:
             x = _adaptive(rhs, external, x, w, t, dt, rtol, atol)
-        if not np.all(np.isfinite(x)) or float(np.max(np.abs(x))) > divergence_limit:
+        # One reduction: NaN fails the comparison, inf exceeds any limit.
+        if not float(np.abs(x).max()) <= divergence_limit:
             raise SimulationDiverged(
                 f"simulation diverged at t = {t + dt:.6g} s: state "
                 f"{np.array2string(x, precision=4)} (limit {divergence_limit:g}); check gains, "

@@ -218,3 +218,23 @@ def test_bad_simulation_arguments(kwargs, argument) -> None:
     args.update(kwargs)
     with pytest.raises(ep.InvalidArgument, match=f"`{argument}`"):
         ep.simulate(robot, None, robot.rest_state(np.zeros(2)), **args)
+
+
+def test_fused_rk4_stepper_matches_the_generic_loop() -> None:
+    """The elastic-joint model's fused RK4 (precomputed linear stage maps) is the same method."""
+    from elastic_pin.simulation import _rk4
+
+    robot = ep.load_robot("dexter")
+    rng = np.random.default_rng(4)
+    x = robot.rest_state(robot.arm.random_configuration(rng))
+    x[8:16] = rng.uniform(-1, 1, 8)
+    w = robot._input_term(rng.normal(size=8))
+    h, substeps = 2e-4, 5
+    stepper = robot._rk4_stepper(h, substeps)
+    assert stepper is not None
+    fused = stepper(x, w)
+    generic = _rk4(robot._rhs, None, x, w, h, substeps)
+    # Same arithmetic, re-associated: the fused maps sum terms of size h·|A| ≈ 2e-4 · 1e7, so
+    # rounding differences of ~1e-13 per stage are expected; 1e-10 over five steps is ample.
+    assert np.allclose(fused, generic, rtol=0, atol=1e-10)
+    assert not np.array_equal(fused, x)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,6 +128,17 @@ class ActuatedRobot(ABC):
 
         This is the simulator's inner call: no argument checks, no copies of ``x``.
         """
+
+    def _rk4_stepper(
+        self, h: float, substeps: int
+    ) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
+        """Optional fused ``substeps`` RK4 steps of size h (no external torque), or ``None``.
+
+        A model may return ``step(x, w) -> x_next`` equal to ``substeps`` classical RK4 steps
+        of :meth:`_rhs` up to rounding; the simulator then uses it instead of its own loop.
+        """
+        del h, substeps
+        return None
 
     def _fast_vector(self, name: str, value: ArrayLike, size: int) -> FloatArray:
         # The common case (a float64 array of the right shape) is used as is, without a copy

@@ -12,6 +12,7 @@ energy). The state is ``x = [q, q̇, θ, θ̇]``. The module also gives the ener
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -24,6 +25,8 @@ from ..errors import ElasticPinError, InvalidArgument
 from .base import ActuatedRobot, Linearization
 
 __all__ = ["ElasticJointRobot", "ElasticJointState"]
+
+_aba = pin.aba
 
 
 class ElasticJointState(NamedTuple):
@@ -99,6 +102,12 @@ class ElasticJointRobot(ActuatedRobot):
         L[dth, dth] = -Binv @ np.diag(self.motor_damping)
         self._L = L
         self._inv_b = 1.0 / self.motor_inertia
+        # Cached for _rhs, the simulator's inner call (saves the `n` property and attribute
+        # chains on every call).
+        self._model = arm.model
+        self._data = arm.data
+        self._q_block = q
+        self._v_block = dq
         self._motor_position_index = np.arange(2 * n, 3 * n)
         self._motor_velocity_index = np.arange(3 * n, 4 * n)
 
@@ -143,13 +152,68 @@ class ElasticJointRobot(ActuatedRobot):
         return w
 
     def _rhs(self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-        n = self.n
-        dx = self._L @ x + w
-        tau = dx[n : 2 * n]
+        v = self._v_block
+        dx = self._L @ x
+        dx += w
         if tau_ext is not None:
-            tau = tau + tau_ext
-        dx[n : 2 * n] = pin.aba(self.arm.model, self.arm.data, x[:n], x[n : 2 * n], tau)
+            dx[v] += tau_ext
+        dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v])
         return dx
+
+    def _rk4_stepper(
+        self, h: float, substeps: int
+    ) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
+        """``substeps`` classical RK4 steps of size h without external torque, as one call.
+
+        Everything in ẋ except ABA's q̈ is linear in (x, w), so within one RK4 step each
+        stage's ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps
+        of z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i). Precomputing them turns each stage
+        into one small matrix-vector product and one ABA call.
+        """
+        n, nx = self.n, self.nx
+        L = self._L
+        v = self._v_block
+        dz = 2 * nx + 4 * n
+        w_map = np.zeros((nx, dz))
+        w_map[:, nx : 2 * nx] = np.eye(nx)
+        L_k = L.copy()
+        L_k[v] = 0.0  # the q̈ rows of k come from ABA, not from L
+        w_k = w_map.copy()
+        w_k[v] = 0.0
+        X = np.zeros((nx, dz))
+        X[:, :nx] = np.eye(nx)
+        stage_maps: list[FloatArray] = []
+        ks: list[FloatArray] = []
+        for i, c in enumerate((0.0, 0.5 * h, 0.5 * h, h)):
+            Xi = X if i == 0 else X + c * ks[-1]
+            tau = L[v] @ Xi + w_map[v]
+            stage_maps.append(np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], tau))))
+            k = L_k @ Xi + w_k
+            k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
+            ks.append(k)
+        end = np.ascontiguousarray(X + (h / 6.0) * (ks[0] + 2.0 * (ks[1] + ks[2]) + ks[3]))
+        model, data = self._model, self._data
+        z = np.zeros(dz)
+        z_x, z_w = z[:nx], z[nx : 2 * nx]
+        g = np.empty(3 * n)
+        g_q, g_v, g_tau = g[:n], g[n : 2 * n], g[2 * n :]
+        plan = [(G, z[2 * nx + i * n : 2 * nx + (i + 1) * n]) for i, G in enumerate(stage_maps)]
+        x_end = np.empty(nx)
+        matmul, copyto = np.matmul, np.copyto
+        steps = range(substeps)
+
+        def step(x: FloatArray, w: FloatArray) -> FloatArray:
+            copyto(z_x, x)
+            copyto(z_w, w)
+            for _ in steps:
+                for G, a in plan:
+                    matmul(G, z, out=g)
+                    copyto(a, _aba(model, data, g_q, g_v, g_tau))
+                matmul(end, z, out=x_end)
+                copyto(z_x, x_end)
+            return x_end.copy()
+
+        return step
 
     def joint_torque(self, x: ArrayLike) -> FloatArray:
         """Elastic torque on the links, K(Cθ − q) in [N·m], shape ``(n,)``."""
