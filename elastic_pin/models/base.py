@@ -21,8 +21,13 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector
 from ..arm import Arm
+from ..errors import InvalidArgument
 
 __all__ = ["ActuatedRobot", "Linearization", "Measurement"]
+
+
+def _is_plain(value: object, size: int) -> bool:
+    return type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
 
 
 @dataclass(frozen=True)
@@ -140,20 +145,6 @@ class ActuatedRobot(ABC):
         del h, substeps
         return None
 
-    def _fast_vector(self, name: str, value: ArrayLike, size: int) -> FloatArray:
-        # The common case (a float64 array of the right shape) is used as is, without a copy
-        # (nothing here writes to it); finiteness is checked through one dot product, which is
-        # non-finite exactly when an entry is (or when entries beyond ~1e154 overflow, which is
-        # a runaway state anyway).
-        if (
-            type(value) is np.ndarray
-            and value.dtype == np.float64
-            and value.shape == (size,)
-            and math.isfinite(value @ value)
-        ):
-            return value
-        return as_vector(name, value, size)
-
     def dynamics(
         self, x: ArrayLike, u: ArrayLike | None = None, wrench: ArrayLike | None = None
     ) -> FloatArray:
@@ -165,13 +156,26 @@ class ActuatedRobot(ABC):
             wrench: External wrench h = ``[f, τ]`` in [N] and [N·m] applied to the tool frame
                 origin, expressed in world-aligned axes, shape ``(6,)`` (Zollo eq. 40, with
                 the geometric Jacobian since h is a physical wrench).
+
+        Raises:
+            InvalidArgument: A wrong shape, or a non-finite entry in ``x``, ``u`` or ``wrench``.
         """
-        xv = self._fast_vector("x", x, self.nx)
-        uv = np.zeros(self.nu) if u is None else self._fast_vector("u", u, self.nu)
-        tau_ext = None
-        if wrench is not None:
-            tau_ext = self.external_torque(xv[: self.n], wrench)
-        return self._rhs(xv, self._input_term(uv), tau_ext)
+        # Float64 arrays of the right shape are used as they are (nothing writes to them).
+        # Their finiteness is checked on the result: every entry of x and u reaches ẋ with a
+        # non-zero coefficient, so ẋ is finite exactly when the inputs are (and the arm's
+        # dynamics are defined there).
+        xv = x if _is_plain(x, self.nx) else self.check_state(x)
+        if u is None:
+            w = self._input_term(np.zeros(self.nu))
+        else:
+            w = self._input_term(u if _is_plain(u, self.nu) else self.check_input(u))
+        tau_ext = None if wrench is None else self.external_torque(xv[: self.n], wrench)
+        dx = self._rhs(xv, w, tau_ext)  # type: ignore[arg-type]
+        if not math.isfinite(dx.sum()):
+            self.check_state(x)  # name the argument that carried the non-finite value
+            self.check_input(u)
+            raise InvalidArgument(f"`x` {np.asarray(x)} gives a non-finite state derivative {dx}")
+        return dx
 
     def external_torque(self, q: FloatArray, wrench: ArrayLike) -> FloatArray:
         """Joint torques J(q)ᵀh of a world-aligned tool wrench h, shape ``(n,)``."""

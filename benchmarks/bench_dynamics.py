@@ -1,0 +1,316 @@
+"""Speed of the elastic-joint dynamics and of the fixed-step simulator, against bare Pinocchio.
+
+Run from the repository root::
+
+    python benchmarks/bench_dynamics.py            # full run (about half a minute)
+    python benchmarks/bench_dynamics.py --quick    # CI smoke run (a few seconds)
+    python benchmarks/bench_dynamics.py --json out.json
+
+It prints a table and writes the same numbers to JSON (default ``benchmarks/results/dynamics.json``
+beside this file). See ``benchmarks/README.md`` for what each line means.
+
+Method: every timing is ``time.perf_counter`` around a loop of many calls (micro-benchmarks, with
+the garbage collector paused as ``timeit`` does) or around one whole ``ep.simulate`` call. Each is
+repeated in rounds; within a round the bare ``pin.aba`` and the library calls of the same arm are
+run back to back in a rotating order, so both see the same machine load. The reported value is
+the median over rounds (the minimum is kept in the JSON too); ratios are the median of the
+per-round ratios (paired, which cancels slow drifts of the machine's load).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import elastic_pin as ep
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import calls_for as _calls_for
+from _timing import json_default as _json_default
+from _timing import loop_seconds as _loop_seconds
+from _timing import rotated as _rotated
+from _timing import stats as _stats
+
+ROBOTS = ("two_link", "dexter")
+DT_CONTROL = 1e-3
+STEP_RATIOS = (0.5, 0.8)  # 0.5 is simulate's default; 0.8 is the extra line
+TARGET_DYNAMICS_RATIO = 2.0  # robot.dynamics ≤ 2× bare pin.aba
+TARGET_RTF = {"dexter": 20.0}  # simulated seconds per wall second, default method
+DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "dynamics.json"
+
+
+# -- test inputs ------------------------------------------------------------------------------
+def _setup(name: str) -> dict[str, Any]:
+    """Robot, a generic state near the start pose, and the matching contiguous ABA arguments."""
+    robot = ep.load_robot(name)
+    assert isinstance(robot, ep.ElasticJointRobot)  # both benchmarked robots are
+    spec = ep.robot_spec(name)
+    n, nx = robot.n, robot.nx
+    rng = np.random.default_rng(12345)
+    x0 = robot.rest_state(spec.start_configuration)
+    # A generic state (nonzero velocities, deflections, torques) so no code path is special-cased.
+    x = x0 + np.concatenate(
+        (
+            0.05 * rng.standard_normal(n),
+            0.5 * rng.standard_normal(n),
+            0.05 * rng.standard_normal(n),
+            0.5 * rng.standard_normal(n),
+        )
+    )
+    assert x.shape == (nx,)
+    u = robot.rest_torque(x[:n]) + rng.standard_normal(robot.nu)
+    w = robot._input_term(u)
+    q = np.ascontiguousarray(x[:n]).copy()
+    v = np.ascontiguousarray(x[n : 2 * n]).copy()
+    # The torque the library hands to ABA at this state: the τ block of L x.
+    tau = np.ascontiguousarray((robot._L @ x + w)[n : 2 * n]).copy()
+    # Sanity: the three calls compute the same link acceleration.
+    model, data = robot.arm.model, robot.arm.data
+    ddq = np.array(pin.aba(model, data, q, v, tau))
+    assert np.allclose(robot.dynamics(x, u)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
+    assert np.allclose(robot._rhs(x, w, None)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
+    return {
+        "name": name,
+        "robot": robot,
+        "x0": x0,
+        "kernels": {
+            "aba": (pin.aba, (model, data, q, v, tau)),
+            "dynamics": (robot.dynamics, (x, u)),
+            "rhs": (robot._rhs, (x, w, None)),
+        },
+    }
+
+
+# -- 1. per-call cost ------------------------------------------------------------------------
+def bench_calls(setups: list[dict[str, Any]], repeats: int, loop_seconds: float) -> dict[str, Any]:
+    kernel_names = ("aba", "dynamics", "rhs")
+    calls = {
+        s["name"]: {k: _calls_for(s["kernels"][k], loop_seconds) for k in kernel_names}
+        for s in setups
+    }
+    us: dict[str, dict[str, list[float]]] = {
+        s["name"]: {k: [] for k in kernel_names} for s in setups
+    }
+    for r in range(repeats):
+        for s in _rotated(setups, r):
+            for k in _rotated(kernel_names, r):
+                fn, args = s["kernels"][k]
+                n_calls = calls[s["name"]][k]
+                us[s["name"]][k].append(1e6 * _loop_seconds(fn, args, n_calls) / n_calls)
+    out: dict[str, Any] = {}
+    for s in setups:
+        name, robot = s["name"], s["robot"]
+        t = us[name]
+        ratio_dyn = [d / a for d, a in zip(t["dynamics"], t["aba"], strict=True)]
+        ratio_rhs = [d / a for d, a in zip(t["rhs"], t["aba"], strict=True)]
+        out[name] = {
+            "n": robot.n,
+            "nx": robot.nx,
+            "calls_per_loop": calls[name],
+            "aba_us": _stats(t["aba"]),
+            "dynamics_us": _stats(t["dynamics"]),
+            "rhs_us": _stats(t["rhs"]),
+            "dynamics_over_aba": statistics.median(ratio_dyn),
+            "rhs_over_aba": statistics.median(ratio_rhs),
+            "target_dynamics_over_aba": TARGET_DYNAMICS_RATIO,
+            "meets_target": statistics.median(ratio_dyn) <= TARGET_DYNAMICS_RATIO,
+        }
+    return out
+
+
+# -- 2. simulation throughput ---------------------------------------------------------------
+def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, step_ratio: float):
+    start = time.perf_counter()
+    result = ep.simulate(
+        robot, None, x0, t_final=t_final, dt_control=DT_CONTROL, step_ratio=step_ratio
+    )
+    return time.perf_counter() - start, result
+
+
+def bench_simulation(
+    setups: list[dict[str, Any]], repeats: int, t_final: float, loop_seconds: float
+) -> dict[str, Any]:
+    cases = [(s, ratio) for s in setups for ratio in STEP_RATIOS]
+    walls: dict[tuple[str, float], list[float]] = {(s["name"], r): [] for s, r in cases}
+    aba_us: dict[str, list[float]] = {s["name"]: [] for s in setups}
+    aba_calls = {s["name"]: _calls_for(s["kernels"]["aba"], loop_seconds) for s in setups}
+    info: dict[tuple[str, float], dict[str, Any]] = {}
+    for s, ratio in cases:  # warm-up run; also records the step the simulator picks
+        _, result = _simulate(s["robot"], s["x0"], 10 * DT_CONTROL, ratio)
+        info[(s["name"], ratio)] = {
+            "step": result.step,
+            "substeps": round(DT_CONTROL / result.step),
+            "omega_max": s["robot"].highest_frequency(s["x0"]),
+        }
+    for r in range(repeats):
+        for s, ratio in _rotated(cases, r):
+            wall, result = _simulate(s["robot"], s["x0"], t_final, ratio)
+            assert result.step == info[(s["name"], ratio)]["step"]
+            walls[(s["name"], ratio)].append(wall)
+            # Bare ABA of the same arm right after, under the same load: the floor below.
+            fn, args = s["kernels"]["aba"]
+            n_calls = aba_calls[s["name"]]
+            aba_us[s["name"]].append(1e6 * _loop_seconds(fn, args, n_calls) / n_calls)
+    n_samples = round(t_final / DT_CONTROL)
+    out: dict[str, Any] = {}
+    for s in setups:
+        name = s["name"]
+        aba = statistics.median(aba_us[name])
+        runs = []
+        for ratio in STEP_RATIOS:
+            w = walls[(name, ratio)]
+            wall = statistics.median(w)
+            substeps = info[(name, ratio)]["substeps"]
+            rhs_calls = 4 * substeps
+            runs.append(
+                {
+                    "step_ratio": ratio,
+                    "default": ratio == 0.5,
+                    "step": info[(name, ratio)]["step"],
+                    "substeps": substeps,
+                    "wall_s": _stats(w),
+                    "real_time_factor": t_final / wall,
+                    "real_time_factor_best": t_final / min(w),
+                    "us_per_control_step": 1e6 * wall / n_samples,
+                    "rhs_calls_per_control_step": rhs_calls,
+                    # What the same steps would cost if each RHS were exactly one bare pin.aba
+                    # and nothing else ran: the ceiling any Python-side tuning can approach.
+                    "aba_floor_us_per_control_step": rhs_calls * aba,
+                    "aba_floor_real_time_factor": 1e6 * DT_CONTROL / (rhs_calls * aba),
+                    "target_real_time_factor": TARGET_RTF.get(name) if ratio == 0.5 else None,
+                }
+            )
+        out[name] = {
+            "t_final": t_final,
+            "dt_control": DT_CONTROL,
+            "omega_max": info[(name, 0.5)]["omega_max"],
+            "aba_us": _stats(aba_us[name]),
+            "runs": runs,
+        }
+    return out
+
+
+# -- report ------------------------------------------------------------------------------
+def _meta(
+    args: argparse.Namespace, repeats: int, sim_repeats: int, t_final: float
+) -> dict[str, Any]:
+    try:
+        load = os.getloadavg()
+    except OSError:  # not on every platform
+        load = None
+    return {
+        "quick": args.quick,
+        "statistic": "median over rounds (min also recorded); ratios: median of per-round ratios",
+        "repeats_calls": repeats,
+        "repeats_simulation": sim_repeats,
+        "t_final": t_final,
+        "dt_control": DT_CONTROL,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "elastic_pin": ep.__version__,
+        "machine": platform.machine(),
+        "processor": platform.processor() or None,
+        "cpu_count": os.cpu_count(),
+        "loadavg_start": load,
+        "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, Any]) -> None:
+    load = "n/a" if meta["loadavg_start"] is None else f"{meta['loadavg_start'][0]:.2f}"
+    print(
+        f"elastic-pin {meta['elastic_pin']}, pinocchio {meta['pinocchio']}, numpy "
+        f"{meta['numpy']}, Python {meta['python']}; {meta['cpu_count']} CPUs, load {load}"
+    )
+    print(
+        f"median of {meta['repeats_calls']} rounds (calls) / {meta['repeats_simulation']} rounds "
+        f"(simulation){'  [--quick]' if meta['quick'] else ''}"
+    )
+    print()
+    print("1. Cost per call in µs (bare pin.aba interleaved with the library calls)")
+    head = (
+        f"{'robot':<9} {'n':>2} {'pin.aba':>8} {'dynamics':>9} {'_rhs':>8} "
+        f"{'dyn/aba':>8} {'rhs/aba':>8}  target dyn/aba"
+    )
+    print(head)
+    print("-" * len(head))
+    for name, c in calls.items():
+        ok = "ok" if c["meets_target"] else "MISSED"
+        print(
+            f"{name:<9} {c['n']:>2} {c['aba_us']['median']:>8.2f} "
+            f"{c['dynamics_us']['median']:>9.2f} {c['rhs_us']['median']:>8.2f} "
+            f"{c['dynamics_over_aba']:>7.2f}x {c['rhs_over_aba']:>7.2f}x  "
+            f"<= {TARGET_DYNAMICS_RATIO:.0f}x {ok}"
+        )
+    print()
+    t_final = meta["t_final"]
+    print(
+        f"2. ep.simulate(robot, None, x0, t_final={t_final:g}, dt_control={DT_CONTROL:g}), "
+        "method='rk4'; RTF = simulated s per wall s"
+    )
+    head = (
+        f"{'robot':<9} {'ratio':>5} {'substeps':>8} {'step [s]':>9} {'wall [s]':>8} "
+        f"{'µs/ctrl':>8} {'RTF':>7} {'aba-floor':>9}  target RTF"
+    )
+    print(head)
+    print("-" * len(head))
+    for name, s in sim.items():
+        for run in s["runs"]:
+            target = run["target_real_time_factor"]
+            if target is None:
+                tgt = "-" if run["default"] else "(extra line)"
+            else:
+                tgt = f">= {target:.0f}x {'ok' if run['real_time_factor'] >= target else 'MISSED'}"
+            print(
+                f"{name:<9} {run['step_ratio']:>5.1f} {run['substeps']:>8d} "
+                f"{run['step']:>9.3g} {run['wall_s']['median']:>8.3f} "
+                f"{run['us_per_control_step']:>8.1f} {run['real_time_factor']:>6.1f}x "
+                f"{run['aba_floor_real_time_factor']:>8.1f}x  {tgt}"
+            )
+    print()
+    print(
+        "aba-floor: RTF if each of the 4*substeps RHS calls per control step cost exactly one "
+        "bare pin.aba and nothing else ran."
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
+    parser.add_argument(
+        "--json", type=Path, default=DEFAULT_JSON, help=f"output file (default {DEFAULT_JSON})"
+    )
+    args = parser.parse_args(argv)
+
+    if args.quick:
+        repeats, sim_repeats, t_final, loop_seconds = 3, 3, 1.0, 0.01
+    else:
+        repeats, sim_repeats, t_final, loop_seconds = 7, 5, 10.0, 0.1
+
+    setups = [_setup(name) for name in ROBOTS]
+    calls = bench_calls(setups, repeats, loop_seconds)
+    sim = bench_simulation(setups, sim_repeats, t_final, loop_seconds / 2)
+    meta = _meta(args, repeats, sim_repeats, t_final)
+    _print_tables(calls, sim, meta)
+
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"meta": meta, "calls": calls, "simulation": sim}
+    args.json.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
+    print(f"\nwrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
