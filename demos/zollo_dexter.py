@@ -1,0 +1,346 @@
+"""Zollo et al. 2005, §5, on the bundled Dexter-like arm: compliance control from motor sensors.
+
+The tool moves along a 10 s straight line with a quintic time law from x₀ (tool at
+[0.65, 0.45, 0.0] m) to x_d = [0.75, −0.06, 0.35] m, RPY [0, −π/4, 0]; q_d = q_d(T) comes from
+pseudo-inverse inverse kinematics along the line, started at the robot's configuration. The
+laws are eq. 26 (on-line gravity compensation at θ̃, K_P = diag{330,330,330,12,12,12}) and
+eq. 6 (constant compensation g(q_d), K_P = diag{120,120,120,12,12,12}), both with
+K_D = diag{10,10,9,3,2.5,2,0.1,0.1}, plus the lower gain {200,200,200,6,6,6} (Fig. 7), the
+reverse (downward) move (Figs. 4, 6), the variant compensating gravity at the static link
+estimate q̄(θ), an impact against an elastic wall for two K_P (Fig. 8), and a scan of the move's
+length that shows where the constant compensation loses stability. The figures, an HTML replay
+and ``summary.json`` with the measured steady errors and peak forces go to ``out_dir``.
+
+Run: ``elastic-pin demo zollo_dexter`` or ``python demos/zollo_dexter.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import elastic_pin as ep
+from elastic_pin import analysis, control
+
+#: Simulated time of each run when none is given [s]: the 10 s move and 4 s to settle.
+DURATION = 14.0
+#: The path's duration T [s] and the controller's sampling period [s].
+MOVE_TIME = 10.0
+DT = 1e-3
+X_D = np.array([0.75, -0.06, 0.35, 0.0, -np.pi / 4, 0.0])
+KP_ONLINE = [330.0] * 3 + [12.0] * 3
+KP_CONSTANT = [120.0] * 3 + [12.0] * 3
+KP_LOW = [200.0] * 3 + [6.0] * 3
+KD = [10.0, 10.0, 9.0, 3.0, 2.5, 2.0, 0.1, 0.1]
+#: The wall of the impact test: 60 % along the move, facing back along it; a padded load cell.
+WALL_FRACTION = 0.6
+WALL_STIFFNESS = 5e3  # [N/m]
+WALL_DAMPING = 20.0  # [N·s/m]
+#: Fractions of the move scanned for the stability of the constant compensation.
+SCAN = (0.02, 0.1, 0.3, 1.0)
+VIEWER_OPTIONS: dict[str, Any] = {"deflection_scale": 20.0}
+SNAPSHOT_TIME = 6.0
+README_FIGURE = "errors_online_vs_constant"
+TASK = (0, 1, 2, 3, 4, 5)
+
+
+@dataclass
+class Run:
+    """One closed-loop run: its law, path and result (``None`` if it diverged)."""
+
+    label: str
+    law: control.CartesianCompliance
+    path: control.QuinticLine
+    result: ep.SimulationResult | None
+    diverged_at: float | None = None
+
+
+def plan(robot: ep.ElasticJointRobot, q_start: np.ndarray, x_goal: np.ndarray):
+    """The straight line from the current tool pose and q_d = q_d(T) along it (Zollo §5)."""
+    path = control.QuinticLine(robot.arm.tool_pose(q_start), x_goal, MOVE_TIME)
+    q_d = control.track_path(robot.arm, path, np.linspace(0.0, MOVE_TIME, 101), q_start)[-1]
+    return path, q_d
+
+
+def run_law(
+    robot: ep.ElasticJointRobot,
+    q_start: np.ndarray,
+    x_goal: np.ndarray,
+    gravity: str,
+    K_P: list[float],
+    duration: float,
+    label: str,
+    environment: ep.Environment | None = None,
+) -> Run:
+    """Simulate one law from rest at q_start; a diverging run is recorded, not raised."""
+    path, q_d = plan(robot, q_start, x_goal)
+    law = control.CartesianCompliance(
+        robot, path, K_P, KD, q_d=q_d, gravity=gravity, t_end=MOVE_TIME
+    )
+    steps = max(1, round(duration / DT))
+    print(f"  {label}")
+    try:
+        result = ep.simulate(
+            robot,
+            law,
+            robot.rest_state(q_start),
+            t_final=steps * DT,
+            dt_control=DT,
+            environment=environment,
+            progress=True,
+        )
+    except ep.SimulationDiverged as exc:
+        return Run(label, law, path, None, diverged_at=exc.time)
+    return Run(label, law, path, result)
+
+
+def pose_errors(run: Run) -> tuple[np.ndarray, np.ndarray]:
+    """Norms of the position [m] and orientation (RPY) [rad] errors x_d(t) − x(q(t))."""
+    assert run.result is not None
+    e = np.array(
+        [
+            control.task_error(run.path(t), pose, TASK)
+            for t, pose in zip(run.result.time, run.result.tool_pose, strict=True)
+        ]
+    )
+    return np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)
+
+
+def simulate(duration: float | None = None) -> dict[str, Any]:
+    """All the runs of the demo, by label, plus the stability scan."""
+    t_final = DURATION if duration is None else duration
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = ep.robot_spec("dexter").start_configuration
+    x0 = robot.arm.tool_pose(q0)
+    _, q_goal = plan(robot, q0, X_D)
+    runs = {
+        "online": run_law(robot, q0, X_D, "online", KP_ONLINE, t_final, "eq. 26, upward move"),
+        "constant": run_law(robot, q0, X_D, "constant", KP_CONSTANT, t_final, "eq. 6, upward"),
+        "online_down": run_law(
+            robot, q_goal, x0, "online", KP_ONLINE, t_final, "eq. 26, downward move"
+        ),
+        "constant_down": run_law(
+            robot, q_goal, x0, "constant", KP_CONSTANT, t_final, "eq. 6, downward move"
+        ),
+        "online_low": run_law(robot, q0, X_D, "online", KP_LOW, t_final, "eq. 26, lower K_P"),
+        "static": run_law(robot, q0, X_D, "static", KP_ONLINE, t_final, "g(q̄(θ)), upward"),
+    }
+    # Fig. 8: the same move against a wall standing in the way.
+    p_wall = x0[:3] + WALL_FRACTION * (X_D[:3] - x0[:3])
+    normal = (x0[:3] - X_D[:3]) / np.linalg.norm(x0[:3] - X_D[:3])
+    wall = ep.ElasticWall(p_wall, normal, WALL_STIFFNESS, WALL_DAMPING)
+    for name, KP in (("wall_high", KP_ONLINE), ("wall_low", KP_LOW)):
+        runs[name] = run_law(
+            robot,
+            q0,
+            X_D,
+            "online",
+            KP,
+            t_final,
+            f"eq. 26 against a wall, K_P = {KP[0]:g}",
+            environment=wall,
+        )
+    scan = stability_scan(robot, q0, x0, t_final)
+    return {"robot": robot, "runs": runs, "wall": wall, "scan": scan}
+
+
+def stability_scan(
+    robot: ep.ElasticJointRobot, q0: np.ndarray, x0: np.ndarray, t_final: float
+) -> list[dict[str, Any]]:
+    """Final errors and the linearized closed loop at (q_d, θ_d) for moves of several lengths."""
+    rows = []
+    for fraction in SCAN:
+        goal = x0 + fraction * (X_D - x0)
+        row: dict[str, Any] = {"fraction": fraction}
+        for gravity, KP in (("constant", KP_CONSTANT), ("online", KP_ONLINE)):
+            run = run_law(
+                robot,
+                q0,
+                goal,
+                gravity,
+                KP,
+                t_final,
+                f"scan {fraction:.0%} of the move, {gravity}",
+            )
+            eig = analysis._closed_loop_eigenvalues(
+                robot, _regulator(run.law), 0.0, robot.rest_state(run.law.q_d)
+            )
+            final = None
+            if run.result is not None:
+                pos, ori = pose_errors(run)
+                final = {"position_m": float(pos[-1]), "orientation_rad": float(ori[-1])}
+            row[gravity] = {
+                "final_error": final,
+                "max_real_eigenvalue": float(eig.real.max()),
+                "diverged_at": run.diverged_at,
+            }
+        rows.append(row)
+    return rows
+
+
+def _regulator(law: control.CartesianCompliance) -> control.CartesianCompliance:
+    """The same law with the constant target x_d(T), for the equilibrium analysis."""
+    return control.CartesianCompliance(
+        law.robot, law.x_d, law.K_P, law.K_D, q_d=law.q_d, gravity=law.gravity
+    )
+
+
+def summary(data: dict[str, Any]) -> dict[str, Any]:
+    """The numbers the README quotes: steady errors, peak and steady contact forces."""
+    out: dict[str, Any] = {"runs": {}, "scan": data["scan"]}
+    for name, run in data["runs"].items():
+        if run.result is None:
+            out["runs"][name] = {"diverged_at_s": run.diverged_at}
+            continue
+        pos, ori = pose_errors(run)
+        force = np.linalg.norm(run.result.contact_force, axis=1)
+        out["runs"][name] = {
+            "label": run.label,
+            "final_position_error_mm": 1e3 * float(pos[-1]),
+            "final_orientation_error_mrad": 1e3 * float(ori[-1]),
+            "max_position_error_mm": 1e3 * float(pos.max()),
+            "peak_contact_force_N": float(force.max()),
+            "final_contact_force_N": float(force[-1]),
+            "max_motor_torque_Nm": float(np.abs(run.result.u).max()),
+        }
+    return out
+
+
+def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
+    from elastic_pin import plots
+
+    runs: dict[str, Run] = data["runs"]
+
+    def errors_figure(name: str, labels: list[tuple[str, str]], title: str) -> Path:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+        ax_p, ax_o = fig.subplots(2, 1, sharex=True)
+        for key, text in labels:
+            run = runs[key]
+            if run.result is None:
+                ax_p.plot([], [], label=f"{text} (diverged at {run.diverged_at:.2f} s)")
+                continue
+            pos, ori = pose_errors(run)
+            ax_p.plot(run.result.time, 1e3 * pos, label=text)
+            ax_o.plot(run.result.time, 1e3 * ori, label=text)
+        ax_p.set_ylabel("position error ‖p_d − p‖ [mm]")
+        ax_o.set_ylabel("orientation error ‖Δrpy‖ [mrad]")
+        ax_o.set_xlabel("time [s]")
+        for ax in (ax_p, ax_o):
+            ax.set_yscale("log")
+            ax.grid(True, alpha=0.3)
+        ax_p.legend(fontsize=8)
+        fig.suptitle(title)
+        return plots.save_figure(fig, out_dir / f"{name}.png")
+
+    paths = [
+        errors_figure(
+            "errors_online_vs_constant",
+            [
+                ("online", "on-line g(θ̃), K_P = 330/12 (eq. 26)"),
+                ("constant", "constant g(q_d), K_P = 120/12 (eq. 6)"),
+            ],
+            "Zollo Figs. 4-5: upward move on Dexter",
+        ),
+        errors_figure(
+            "errors_downward",
+            [("online_down", "on-line, downward"), ("constant_down", "constant, downward")],
+            "Zollo Figs. 4, 6: downward move (reverse path)",
+        ),
+        errors_figure(
+            "errors_lower_gain",
+            [("online", "on-line, K_P = 330/12"), ("online_low", "on-line, K_P = 200/6")],
+            "Zollo Fig. 7: lower proportional gains",
+        ),
+        errors_figure(
+            "errors_static_estimate",
+            [("online", "g(θ̃), eq. 26"), ("static", "g(q̄(θ)), static link estimate")],
+            "Gravity at θ̃ against gravity at the static link estimate q̄(θ)",
+        ),
+    ]
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 3.2), layout="constrained")
+    ax = fig.subplots()
+    for key in ("wall_high", "wall_low"):
+        run = runs[key]
+        if run.result is not None:
+            ax.plot(
+                run.result.time, np.linalg.norm(run.result.contact_force, axis=1), label=run.label
+            )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("contact force [N]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle("Zollo Fig. 8: impact against an elastic wall (load cell)")
+    paths.append(plots.save_figure(fig, out_dir / "contact_force.png"))
+
+    fig = Figure(figsize=(7.5, 3.2), layout="constrained")
+    ax = fig.subplots()
+    scan = data["scan"]
+    fractions = [row["fraction"] for row in scan]
+    for gravity, marker in (("constant", "o"), ("online", "s")):
+        values = [row[gravity]["max_real_eigenvalue"] for row in scan]
+        ax.plot(fractions, values, marker=marker, label=f"{gravity} compensation")
+    ax.axhline(0.0, color="k", linewidth=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("length of the move (fraction of x₀ → x_d)")
+    ax.set_ylabel("max Re λ at (q_d, θ_d) [1/s]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle("Stability of the closed loop at the goal (> 0: unstable)")
+    paths.append(plots.save_figure(fig, out_dir / "stability_scan.png"))
+    return paths
+
+
+def write_outputs(data: dict[str, Any], out_dir: Path) -> list[Path]:
+    """Figures, the replay of the on-line run, and ``summary.json``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = _figures(data, out_dir)
+    online = data["runs"]["online"]
+    if online.result is not None:
+        paths.append(
+            ep.export_html(
+                online.result, out_dir / "replay.html", target=online.path, **VIEWER_OPTIONS
+            )
+        )
+    numbers = summary(data)
+    path = out_dir / "summary.json"
+    path.write_text(json.dumps(numbers, indent=2) + "\n")
+    paths.append(path)
+    for name, row in numbers["runs"].items():
+        if "final_position_error_mm" in row:
+            print(
+                f"  {name:14s} final error {row['final_position_error_mm']:8.3f} mm "
+                f"{row['final_orientation_error_mrad']:8.3f} mrad, "
+                f"peak force {row['peak_contact_force_N']:6.2f} N"
+            )
+        else:
+            print(f"  {name:14s} diverged at {row['diverged_at_s']:.2f} s")
+    return paths
+
+
+def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> list[Path]:
+    """Simulate, write figures, replay and numbers to ``out_dir``; ``viewer`` serves it live."""
+    data = simulate(duration)
+    paths = write_outputs(data, out_dir)
+    online = data["runs"]["online"]
+    if viewer and online.result is not None:
+        ep.Viewer(online.result.robot, live=True, target=online.path, **VIEWER_OPTIONS).play(
+            online.result
+        )
+    return paths
+
+
+if __name__ == "__main__":
+    from elastic_pin.cli import main
+
+    raise SystemExit(main(["demo", "zollo_dexter", *sys.argv[1:]]))
