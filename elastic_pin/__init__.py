@@ -12,6 +12,7 @@ simulator. Typical use::
 """
 
 import os as _os
+from typing import TYPE_CHECKING as _TYPE_CHECKING
 
 # In a source checkout the subpackages `elastic_pin.control` and `elastic_pin.urdf` live in the
 # top-level `control/` and `urdf/` folders (the installed wheel maps them into the package).
@@ -28,6 +29,7 @@ from .errors import (
     ControllerError,
     ElasticPinError,
     InvalidArgument,
+    MissingDependency,
     SimulationDiverged,
     SingularDecoupling,
     UnknownFrame,
@@ -53,6 +55,7 @@ __all__ = [
     "InvalidArgument",
     "Linearization",
     "Measurement",
+    "MissingDependency",
     "RobotSpec",
     "SimulationDiverged",
     "SimulationResult",
@@ -70,3 +73,24 @@ __all__ = [
     "robot_spec",
     "simulate",
 ]
+
+# The presentation layer is optional and heavy (meshcat, matplotlib): it is imported on first
+# use, `ep.Viewer`, `ep.export_html`, `ep.viewer`, `ep.plots`, never by `import elastic_pin`.
+_LAZY = {"Viewer": "viewer", "export_html": "viewer"}
+_LAZY_MODULES = ("viewer", "plots")
+
+if _TYPE_CHECKING:
+    from . import plots as plots
+    from . import viewer as viewer
+    from .viewer import Viewer as Viewer
+    from .viewer import export_html as export_html
+
+
+def __getattr__(name: str) -> object:
+    import importlib
+
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
