@@ -1300,6 +1300,7 @@ def screenshot(
     time_budget_ms: int = 3000,
     chromium: str | None = None,
     timeout: float = 120.0,
+    at_time: float | None = None,
 ) -> Path:
     """Render an HTML page (e.g. a replay from :func:`export_html`) to PNG with headless Chromium.
 
@@ -1311,6 +1312,8 @@ def screenshot(
         time_budget_ms: Virtual time the page runs before the shot in [ms].
         chromium: Browser executable; default :func:`find_chromium`.
         timeout: Wall-clock limit of the browser run in [s].
+        at_time: Pause the page's replay at this replay time in [s] (the simulation time for
+            a replay at normal speed starting at 0) before the shot; default: as the page is.
 
     Raises:
         ElasticPinError: No browser, or it failed to write the screenshot.
@@ -1329,6 +1332,8 @@ def screenshot(
     if out.exists():
         out.unlink()
     with tempfile.TemporaryDirectory(prefix="elastic-pin-chromium-") as profile:
+        if at_time is not None:
+            page = _paused_copy(page, float(at_time), Path(profile))
         cmd = chromium_command(
             exe, profile, width=width, height=height, time_budget_ms=time_budget_ms
         )
@@ -1345,3 +1350,18 @@ def screenshot(
             f"Chromium {exe} wrote no screenshot of {page} (exit {proc.returncode}): {tail}"
         )
     return out
+
+
+def _paused_copy(page: Path, at_time: float, folder: Path) -> Path:
+    """A copy of ``page`` whose meshcat replay stops at ``at_time`` [s] once loaded."""
+    html = page.read_text(encoding="utf-8")
+    pause = (
+        "<script>(function () { var a = viewer.animator;"
+        " if (a && a.actions.length) { a.pause();"
+        f" a.seek({at_time!r}); }} }})();</script>\n</body>"
+    )
+    if "</body>" not in html:
+        raise InvalidArgument(f"`html_path` {str(page)!r} is not a meshcat page (no </body>)")
+    copy = folder / "paused.html"
+    copy.write_text(html.replace("</body>", pause, 1), encoding="utf-8")
+    return copy

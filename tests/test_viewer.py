@@ -267,6 +267,26 @@ def test_rigid_arm_without_urdf_is_drawn_as_sticks(one_link_path: Path) -> None:
     assert not any("/ghost/" in p for p in paths)
 
 
+def test_live_viewer_serves_the_scene_on_localhost(two_link: ep.ElasticJointRobot) -> None:
+    viewer = V.Viewer(two_link, live=True)
+    server = viewer._window.live
+    try:
+        assert viewer.url is not None and viewer.url.startswith("http://127.0.0.1:")
+        q = np.array([0.1, 0.2])
+        viewer.display(q)
+        # The server keeps the scene for browsers that connect later: ask it for its page.
+        served = server.get_scene()
+        blobs = re.findall(r"octet-binary;base64,([A-Za-z0-9+/=]+)", served)
+        commands = [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+        ours = transforms(scene_commands(viewer.static_html()))
+        theirs = transforms(commands)
+        path = link_node(two_link, "link", "joint2")
+        assert np.allclose(theirs[path], ours[path])
+    finally:
+        viewer.close()
+    assert server.server_proc.poll() is not None  # close() ends the server it started
+
+
 # -- the exported file --------------------------------------------------------------------------
 
 _EXTERNAL = re.compile(
