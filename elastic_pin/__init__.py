@@ -40,6 +40,15 @@ from .errors import (
 from .models import ActuatedRobot, ElasticJointRobot, ElasticJointState, Linearization, Measurement
 from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import SimulationResult, simulate
+from .transmissions import (
+    CustomSpring,
+    ExponentialSpring,
+    LinearSpring,
+    QuadraticSpring,
+    SinhSpring,
+    TransmissionElement,
+    WorkingRange,
+)
 
 __version__ = "0.1.0"
 
@@ -47,23 +56,30 @@ __all__ = [
     "ActuatedRobot",
     "Arm",
     "ControllerError",
+    "CustomSpring",
     "ElasticJointRobot",
     "ElasticJointState",
     "ElasticPinError",
     "ElasticWall",
     "Environment",
+    "ExponentialSpring",
     "InvalidArgument",
+    "LinearSpring",
     "Linearization",
     "Measurement",
     "MissingDependency",
+    "QuadraticSpring",
     "RobotSpec",
     "SimulationDiverged",
     "SimulationResult",
     "SingularDecoupling",
+    "SinhSpring",
     "ToolKinematics",
+    "TransmissionElement",
     "URDFError",
     "UnknownFrame",
     "UnknownRobot",
+    "WorkingRange",
     "WorkingRangeError",
     "__version__",
     "example_robot_data_dir",
