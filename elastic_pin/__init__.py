@@ -37,7 +37,15 @@ from .errors import (
     URDFError,
     WorkingRangeError,
 )
-from .models import ActuatedRobot, ElasticJointRobot, ElasticJointState, Linearization, Measurement
+from .models import (
+    ActuatedRobot,
+    AntagonisticRobot,
+    AntagonisticState,
+    ElasticJointRobot,
+    ElasticJointState,
+    Linearization,
+    Measurement,
+)
 from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import SimulationResult, simulate
 from .transmissions import (
@@ -54,6 +62,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ActuatedRobot",
+    "AntagonisticRobot",
+    "AntagonisticState",
     "Arm",
     "ControllerError",
     "CustomSpring",

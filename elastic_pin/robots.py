@@ -16,10 +16,12 @@ from typing import Any
 import numpy as np
 
 from ._validation import FloatArray
-from .arm import bundled_robot_file, load_arm, robot_names
+from .arm import Arm, bundled_robot_file, load_arm, robot_names
 from .errors import InvalidArgument, UnknownRobot
+from .models.antagonistic import AntagonisticRobot
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
+from .transmissions import element_from_spec
 
 __all__ = ["RobotSpec", "load_robot", "robot_spec"]
 
@@ -36,6 +38,8 @@ class RobotSpec:
         kind: ``"elastic_joint"`` (or ``"antagonistic"``).
         start_configuration: Link positions the demos start from in [rad], shape ``(n,)``.
         raw: The whole parsed file, reasons included.
+        start_stiffness: Joint stiffness the demos of an antagonistic robot start with in
+            [N·m/rad], shape ``(n,)``; ``None`` for elastic-joint robots.
     """
 
     name: str
@@ -45,6 +49,7 @@ class RobotSpec:
     kind: str
     start_configuration: FloatArray
     raw: dict[str, Any] = field(repr=False)
+    start_stiffness: FloatArray | None = None
 
 
 def robot_spec(name_or_path: str | Path) -> RobotSpec:
@@ -72,6 +77,11 @@ def robot_spec(name_or_path: str | Path) -> RobotSpec:
             kind=str(raw["kind"]),
             start_configuration=np.array(raw["start_configuration"], dtype=float),
             raw=raw,
+            start_stiffness=(
+                None
+                if raw.get("start_stiffness") is None
+                else np.array(raw["start_stiffness"], dtype=float)
+            ),
         )
     except KeyError as exc:
         raise InvalidArgument(f"parameter file of {name!r} lacks the entry {exc}") from exc
@@ -107,4 +117,40 @@ def load_robot(name_or_path: str | Path) -> ActuatedRobot:
             coupling=None if coupling is None else np.array(coupling, dtype=float),
             name=spec.name,
         )
+    if spec.kind == "antagonistic":
+        return _antagonistic(spec, arm, names)
     raise InvalidArgument(f"robot {spec.name!r} has unknown kind {spec.kind!r}")
+
+
+def _antagonistic(spec: RobotSpec, arm: Arm, names: list[str]) -> AntagonisticRobot:
+    """An antagonistic robot from per-joint entries: ``spring`` (an object with ``law`` and its
+    constants), ``motor_radius``, ``joint_radius``, ``link_damping`` and ``motor_inertia``,
+    ``motor_damping`` (one number for both motors of the joint, or ``[α, β]``)."""
+    joints = {j["name"]: j for j in spec.raw["joints"]}
+    missing = [j for j in names if j not in joints or "spring" not in joints[j]]
+    if missing:
+        raise InvalidArgument(
+            f"parameter file of {spec.name!r} has no spring for joints {missing}"
+        )
+    springs = [element_from_spec(joints[j]["spring"], f"{j}.spring") for j in names]
+
+    def per_motor(key: str) -> FloatArray:
+        pairs = np.array(
+            [np.broadcast_to(np.asarray(joints[j][key], dtype=float), (2,)) for j in names]
+        )
+        return np.concatenate((pairs[:, 0], pairs[:, 1]))
+
+    try:
+        motor_inertia, motor_damping = per_motor("motor_inertia"), per_motor("motor_damping")
+    except KeyError as exc:
+        raise InvalidArgument(f"parameter file of {spec.name!r} lacks the entry {exc}") from exc
+    return AntagonisticRobot(
+        arm,
+        spring=springs,
+        motor_radius=_joint_values(spec, "motor_radius", names),
+        joint_radius=_joint_values(spec, "joint_radius", names),
+        motor_inertia=motor_inertia,
+        motor_damping=motor_damping,
+        link_damping=_joint_values(spec, "link_damping", names),
+        name=spec.name,
+    )

@@ -1,12 +1,30 @@
 """Actuated robot models: the rigid arm plus motors and transmissions (DESIGN.md layer 2)."""
 
+from .antagonistic import (
+    AntagonisticRobot,
+    AntagonisticState,
+    Deflections,
+    JointTorqueDerivatives,
+    MotorLoads,
+    MotorPositions,
+    StiffnessDerivatives,
+    StiffnessRange,
+)
 from .base import ActuatedRobot, Linearization, Measurement
 from .elastic_joint import ElasticJointRobot, ElasticJointState
 
 __all__ = [
     "ActuatedRobot",
+    "AntagonisticRobot",
+    "AntagonisticState",
+    "Deflections",
     "ElasticJointRobot",
     "ElasticJointState",
+    "JointTorqueDerivatives",
     "Linearization",
     "Measurement",
+    "MotorLoads",
+    "MotorPositions",
+    "StiffnessDerivatives",
+    "StiffnessRange",
 ]

@@ -1,0 +1,616 @@
+"""Robots with antagonistic variable-stiffness joints (Palli et al. 2007, eqs. 1-11, 37-52).
+
+Each of the n joints is driven by two motors α and β through nonlinear transmission elements
+(:mod:`elastic_pin.transmissions`) with deflections ε_α = r_m α + r_j q and ε_β = r_m β − r_j q
+(eqs. 37-38; Palli's θ is the library's q). The link equation is M(q)q̈ + C(q,q̇)q̇ + D q̇ +
+g(q) + φ = J(q)ᵀh (eq. 1 plus the tool wrench h) with the joint torque φ = r_j(F(ε_α) −
+F(ε_β)) (eq. 39), the motor equations are J_m α̈ + B_m α̇ + r_m F(ε_α) = τ_α and J_m β̈ +
+B_m β̇ + r_m F(ε_β) = τ_β (eqs. 2-3 with 41-42, 48-49), the state is x = [q, q̇, α, α̇, β, β̇]
+(eq. 6) and the input u = [τ_α, τ_β] (eq. 4). These are the Euler-Lagrange equations of the
+potential U_g(q) + Σ P(ε_α) + P(ε_β), so the energy is conserved without damping and input.
+The module gives the joint torque, motor loads, joint stiffness S = ∂φ/∂q = r_j²(F'(ε_α) +
+F'(ε_β)) (eqs. 5, 44, 51) and its derivatives (eqs. 19-21), the analytic linearization, and
+the static presets: motor positions that hold the link at q with a prescribed stiffness.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, _short, as_vector, per_joint
+from ..arm import Arm
+from ..errors import InvalidArgument, WorkingRangeError
+from ..transmissions import TransmissionElement, combine_elements
+from .base import ActuatedRobot, Linearization
+
+__all__ = [
+    "AntagonisticRobot",
+    "AntagonisticState",
+    "Deflections",
+    "JointTorqueDerivatives",
+    "MotorLoads",
+    "MotorPositions",
+    "StiffnessDerivatives",
+    "StiffnessRange",
+]
+
+_F64 = np.dtype(np.float64)
+
+
+class AntagonisticState(NamedTuple):
+    """The six blocks of an antagonistic state (Palli eq. 6), each shape ``(n,)``."""
+
+    q: FloatArray
+    dq: FloatArray
+    alpha: FloatArray
+    dalpha: FloatArray
+    beta: FloatArray
+    dbeta: FloatArray
+
+
+class MotorPositions(NamedTuple):
+    """Positions of the two motor groups in [rad], each shape ``(n,)``."""
+
+    alpha: FloatArray
+    beta: FloatArray
+
+
+class MotorLoads(NamedTuple):
+    """Torques of the transmissions on the two motor groups in [N·m] (Palli's ϕ and ψ)."""
+
+    alpha: FloatArray
+    beta: FloatArray
+
+
+class Deflections(NamedTuple):
+    """Deflections ε_α, ε_β of the transmission elements in [m] (Palli eqs. 37-38)."""
+
+    alpha: FloatArray
+    beta: FloatArray
+
+
+class StiffnessDerivatives(NamedTuple):
+    """Partial derivatives of the joint stiffness S, each shape ``(n,)`` (S_i depends only on
+    q_i, α_i, β_i, so the Jacobians are diagonal).
+
+    Attributes:
+        d_alpha: ∂S/∂α in [N·m/rad²].
+        d_beta: ∂S/∂β in [N·m/rad²].
+        d_q: ∂S/∂q in [N·m/rad²].
+    """
+
+    d_alpha: FloatArray
+    d_beta: FloatArray
+    d_q: FloatArray
+
+
+class JointTorqueDerivatives(NamedTuple):
+    """Partial derivatives of the joint torque φ (diagonal), each shape ``(n,)`` in [N·m/rad].
+
+    Attributes:
+        d_q: ∂φ/∂q, the joint stiffness S.
+        d_alpha: ∂φ/∂α = r_j r_m F'(ε_α) (eq. 16).
+        d_beta: ∂φ/∂β = −r_j r_m F'(ε_β) (eq. 17).
+    """
+
+    d_q: FloatArray
+    d_alpha: FloatArray
+    d_beta: FloatArray
+
+
+class StiffnessRange(NamedTuple):
+    """Open interval of joint stiffnesses reachable at rest, in [N·m/rad], each ``(n,)``."""
+
+    lower: FloatArray
+    upper: FloatArray
+
+
+def _per_motor(
+    name: str, value: ArrayLike, n: int, *, positive: bool = False, nonnegative: bool = False
+) -> FloatArray:
+    """A constant per motor, shape ``(2n,)`` ordered [α motors, β motors]."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be a number or array, got {_short(value)}") from exc
+    if arr.ndim == 0:
+        arr = np.full(2 * n, float(arr))
+    elif arr.shape == (n,):
+        arr = np.concatenate((arr, arr))
+    elif arr.shape != (2 * n,):
+        raise InvalidArgument(
+            f"`{name}` must be a number, shape ({n},) (per joint, both motors) or ({2 * n},) "
+            f"(per motor, α then β), got shape {arr.shape}"
+        )
+    return per_joint(name, arr, 2 * n, positive=positive, nonnegative=nonnegative)
+
+
+def _joint_element(spring: object, n: int) -> TransmissionElement:
+    if isinstance(spring, TransmissionElement):
+        shapes = [p.shape for p in spring.parameters().values()]
+        shapes += [spring._range.lower.shape, spring._range.upper.shape]
+        bad = [s for s in shapes if s not in ((), (n,))]
+        if bad:
+            raise InvalidArgument(
+                f"`spring` {spring!r} has constants of shape {bad[0]}; they must be scalars or "
+                f"one per joint, shape ({n},)"
+            )
+        return spring
+    if isinstance(spring, Sequence) and not isinstance(spring, str):
+        if len(spring) != n:
+            raise InvalidArgument(
+                f"`spring` must be one element or a sequence of {n} (one per joint), got "
+                f"{len(spring)}"
+            )
+        return combine_elements(spring)
+    raise InvalidArgument(
+        "`spring` must be a TransmissionElement or a sequence of them, got "
+        f"{type(spring).__name__}"
+    )
+
+
+class AntagonisticRobot(ActuatedRobot):
+    """An arm whose joints are each driven by two antagonistic motors through elastic elements.
+
+    The state is ``x = [q, q̇, α, α̇, β, β̇]`` (shape ``(6n,)``), the input ``u = [τ_α, τ_β]``
+    (shape ``(2n,)``); :class:`~elastic_pin.models.base.Measurement` ``.theta`` is ``[α, β]``.
+    Like :class:`~elastic_pin.arm.Arm`, a robot is not thread-safe (it shares the arm's
+    ``pin.Data`` and keeps work buffers).
+
+    Args:
+        arm: The rigid arm (its ``model.armature`` must be zero).
+        spring: One transmission element for all joints (its constants scalars or one per
+            joint), or a sequence of n elements, one per joint; the α and β elements of a joint
+            are equal (Palli §V).
+        motor_radius: Motor pulley radius r_m in [m], positive, scalar or ``(n,)``.
+        joint_radius: Joint pulley radius r_j in [m], positive, scalar or ``(n,)``.
+        motor_inertia: Motor inertia J_m in [kg·m²] (Palli's J), positive: scalar, ``(n,)``
+            (both motors of a joint) or ``(2n,)`` (α motors, then β motors).
+        motor_damping: Motor viscous friction B_m in [N·m·s/rad] (Palli's B), non-negative,
+            same shapes as ``motor_inertia``.
+        link_damping: Joint viscous friction D in [N·m·s/rad], non-negative, scalar or ``(n,)``.
+        name: Label of the robot.
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        spring: TransmissionElement | Sequence[TransmissionElement],
+        motor_radius: ArrayLike,
+        joint_radius: ArrayLike,
+        motor_inertia: ArrayLike,
+        motor_damping: ArrayLike = 0.0,
+        link_damping: ArrayLike = 0.0,
+        *,
+        name: str | None = None,
+    ) -> None:
+        if not isinstance(arm, Arm):
+            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        n = arm.nv
+        self.arm = arm
+        self.name = name if name is not None else arm.name
+        self.nx = 6 * n
+        self.nu = 2 * n
+        self.spring = _joint_element(spring, n)
+        self.motor_radius = per_joint("motor_radius", motor_radius, n, positive=True)
+        self.joint_radius = per_joint("joint_radius", joint_radius, n, positive=True)
+        self.motor_inertia = _per_motor("motor_inertia", motor_inertia, n, positive=True)
+        self.motor_damping = _per_motor("motor_damping", motor_damping, n, nonnegative=True)
+        self.link_damping = per_joint("link_damping", link_damping, n, nonnegative=True)
+        self._motor_position_index = np.concatenate(
+            (np.arange(2 * n, 3 * n), np.arange(4 * n, 5 * n))
+        )
+        self._motor_velocity_index = np.concatenate(
+            (np.arange(3 * n, 4 * n), np.arange(5 * n, 6 * n))
+        )
+        self._build_hot_path()
+
+    # -- precomputed matrices of the right-hand side ------------------------------------------
+    def _build_hot_path(self) -> None:
+        # ẋ = L x + G F(E x) + w, where E x stacks [ε_α; ε_β] (eqs. 37-38), G spreads the element
+        # forces into the link torque handed to ABA (−φ of eq. 39) and the motor accelerations
+        # (eqs. 2-3), and L holds the velocity and damping terms. The law's kernel
+        # F = s_out·h(s_in·ε) + c_lin·ε + c_0 lets the linear part join L and the scales join
+        # E and G, so one call costs two small products, one ufunc and one ABA.
+        n = self.n
+        rm, rj = self.motor_radius, self.joint_radius
+        jm, bm = self.motor_inertia, self.motor_damping
+        idx = np.arange(n)
+        q, dq, al, dal, be, dbe = (slice(i * n, (i + 1) * n) for i in range(6))
+        E = np.zeros((2 * n, 6 * n))
+        E[idx, idx] = rj
+        E[idx, 2 * n + idx] = rm
+        E[n + idx, idx] = -rj
+        E[n + idx, 4 * n + idx] = rm
+        G = np.zeros((6 * n, 2 * n))
+        G[n + idx, idx] = -rj
+        G[n + idx, n + idx] = rj
+        G[3 * n + idx, idx] = -rm / jm[:n]
+        G[5 * n + idx, n + idx] = -rm / jm[n:]
+        L = np.zeros((6 * n, 6 * n))
+        L[q, dq] = np.eye(n)
+        L[dq, dq] = -np.diag(self.link_damping)
+        L[al, dal] = np.eye(n)
+        L[dal, dal] = -np.diag(bm[:n] / jm[:n])
+        L[be, dbe] = np.eye(n)
+        L[dbe, dbe] = -np.diag(bm[n:] / jm[n:])
+        kernel = self.spring._kernel()
+
+        def flat(v: ArrayLike) -> FloatArray:
+            return np.broadcast_to(np.asarray(v, dtype=float), (2, n)).reshape(2 * n).copy()
+
+        s_in, s_out = flat(kernel.scale_in), flat(kernel.scale_out)
+        lin, off = flat(kernel.linear), flat(kernel.offset)
+        H_x = L + G @ (lin[:, None] * E)
+        # Work vector y = [x; h(s_in·E x); 1; u] (6n + 2n + 1 + 2n): ẋ before ABA is
+        # H y[:8n+1] in the simulator's _rhs (the 1 carries the constant term G c_0) and
+        # H_u y in dynamics, where u enters through the same product. The extra last row of
+        # H_u sums y: it is non-finite exactly when an entry of x, u or h is (or the sum
+        # overflows, a runaway state anyway), a finiteness check for free.
+        B = np.zeros((6 * n, 2 * n))
+        B[3 * n + idx, idx] = 1.0 / jm[:n]
+        B[5 * n + idx, n + idx] = 1.0 / jm[n:]
+        H = np.hstack((H_x, G * s_out[None, :], (G @ off)[:, None]))
+        H_u = np.vstack((np.hstack((H, B)), np.ones((1, 10 * n + 1))))
+        self._H = np.ascontiguousarray(H)
+        self._H_u = np.ascontiguousarray(H_u)
+        self._E = E
+        self._E_in = np.ascontiguousarray(s_in[:, None] * E)
+        self._G = G
+        self._y_full = np.zeros(10 * n + 1)
+        self._y_full[8 * n] = 1.0
+        self._y = self._y_full[: 8 * n + 1]
+        self._y_x = self._y_full[: 6 * n]
+        self._y_h2 = self._y_full[6 * n : 8 * n].reshape(2, n)
+        self._y_u = self._y_full[8 * n + 1 :]
+        self._z = np.zeros(2 * n)
+        self._z2 = self._z.reshape(2, n)
+        # Everything the two hot calls read, unpacked in one step (cheaper than attribute
+        # look-ups at this call rate).
+        func = kernel.func
+        edot = self._E_in.dot
+        self._hot_rhs = (
+            n,
+            self._y_x,
+            edot,
+            self._z,
+            func,
+            self._z2,
+            self._y_h2,
+            self._H.dot,
+            self._y,
+            pin.aba,
+            self.arm.model,
+            self.arm.data,
+        )
+        self._hot_dyn = (
+            n,
+            6 * n,
+            self._y_x,
+            self._y_u,
+            edot,
+            self._z,
+            func,
+            self._z2,
+            self._y_h2,
+            self._H_u.dot,
+            self._y_full,
+            pin.aba,
+            self.arm.model,
+            self.arm.data,
+        )
+        self._n = n
+        self._inv_jm = 1.0 / jm
+        self._lower = np.broadcast_to(self.spring._range.lower, (2, n)).copy()
+        self._upper = np.broadcast_to(self.spring._range.upper, (2, n)).copy()
+
+    # -- state ----------------------------------------------------------------------------------
+    def state(
+        self,
+        q: ArrayLike,
+        dq: ArrayLike | None = None,
+        alpha: ArrayLike | None = None,
+        dalpha: ArrayLike | None = None,
+        beta: ArrayLike | None = None,
+        dbeta: ArrayLike | None = None,
+        *,
+        stiffness: ArrayLike | None = None,
+    ) -> FloatArray:
+        """Stack ``[q, q̇, α, α̇, β, β̇]`` (Palli eq. 6), shape ``(6n,)``.
+
+        Velocities default to zero. Motor positions left out are the rest positions of
+        :meth:`motor_positions_for` for ``stiffness`` [N·m/rad], which is then required.
+        """
+        n = self.n
+        qv = as_vector("q", q, n)
+        dqv = np.zeros(n) if dq is None else as_vector("dq", dq, n)
+        if alpha is None or beta is None:
+            if stiffness is None:
+                raise InvalidArgument(
+                    "`alpha` and `beta` default to the rest positions for a joint stiffness: "
+                    "give both, or give `stiffness`"
+                )
+            rest = self.motor_positions_for(qv, stiffness)
+        alv = rest.alpha if alpha is None else as_vector("alpha", alpha, n)
+        bev = rest.beta if beta is None else as_vector("beta", beta, n)
+        dalv = np.zeros(n) if dalpha is None else as_vector("dalpha", dalpha, n)
+        dbev = np.zeros(n) if dbeta is None else as_vector("dbeta", dbeta, n)
+        return np.concatenate((qv, dqv, alv, dalv, bev, dbev))
+
+    def split(self, x: ArrayLike) -> AntagonisticState:
+        """The blocks ``(q, q̇, α, α̇, β, β̇)`` of a state, as copies."""
+        xv = self.check_state(x)
+        n = self.n
+        return AntagonisticState(*(xv[i * n : (i + 1) * n] for i in range(6)))
+
+    # -- transmissions (eqs. 37-42, 47-51) -----------------------------------------------------
+    def _eps(self, xv: FloatArray) -> FloatArray:
+        """[ε_α; ε_β] of a checked state, shape ``(2, n)``."""
+        return (self._E @ xv).reshape(2, self._n)
+
+    def deflections(self, x: ArrayLike) -> Deflections:
+        """Deflections ε_α = r_m α + r_j q, ε_β = r_m β − r_j q in [m] (eqs. 37-38)."""
+        eps = self._eps(self.check_state(x))
+        return Deflections(eps[0].copy(), eps[1].copy())
+
+    def joint_torque(self, x: ArrayLike) -> FloatArray:
+        """Transmission torque on the links φ = r_j(F(ε_α) − F(ε_β)) in [N·m] (eq. 39)."""
+        F = self.spring._eval(self._eps(self.check_state(x)), 0)
+        return np.asarray(self.joint_radius * (F[0] - F[1]))
+
+    def motor_loads(self, x: ArrayLike) -> MotorLoads:
+        """Transmission torques on the motors r_m F(ε_α), r_m F(ε_β) in [N·m] (eqs. 41-42)."""
+        F = self.spring._eval(self._eps(self.check_state(x)), 0)
+        return MotorLoads(self.motor_radius * F[0], self.motor_radius * F[1])
+
+    def stiffness(self, x: ArrayLike) -> FloatArray:
+        """Joint stiffness S = ∂φ/∂q = r_j²(F'(ε_α) + F'(ε_β)) in [N·m/rad] (eqs. 5, 44, 51)."""
+        F1 = self.spring._eval(self._eps(self.check_state(x)), 1)
+        return np.asarray(self.joint_radius**2 * (F1[0] + F1[1]))
+
+    def stiffness_derivatives(self, x: ArrayLike) -> StiffnessDerivatives:
+        """∂S/∂α = r_j² r_m F''(ε_α), ∂S/∂β = r_j² r_m F''(ε_β), ∂S/∂q = r_j³(F''(ε_α) −
+        F''(ε_β)), in [N·m/rad²] (the entries of eqs. 19-21)."""
+        F2 = self.spring._eval(self._eps(self.check_state(x)), 2)
+        rj2 = self.joint_radius**2
+        return StiffnessDerivatives(
+            d_alpha=rj2 * self.motor_radius * F2[0],
+            d_beta=rj2 * self.motor_radius * F2[1],
+            d_q=rj2 * self.joint_radius * (F2[0] - F2[1]),
+        )
+
+    def joint_torque_derivatives(self, x: ArrayLike) -> JointTorqueDerivatives:
+        """∂φ/∂q = S, ∂φ/∂α = r_j r_m F'(ε_α), ∂φ/∂β = −r_j r_m F'(ε_β) in [N·m/rad]."""
+        F1 = self.spring._eval(self._eps(self.check_state(x)), 1)
+        rj, rm = self.joint_radius, self.motor_radius
+        return JointTorqueDerivatives(
+            d_q=rj**2 * (F1[0] + F1[1]), d_alpha=rj * rm * F1[0], d_beta=-rj * rm * F1[1]
+        )
+
+    def commanded_link_position(self, x: ArrayLike) -> FloatArray:
+        """Link position q̄ the motors command, where φ(q̄; α, β) = 0, in [rad], ``(n,)``.
+
+        For a strictly increasing law (every built-in one in its working range) F(ε_α) =
+        F(ε_β) only when ε_α = ε_β, so by eqs. 37-38 q̄ = r_m(β − α)/(2r_j): the equilibrium
+        the motors set without gravity or load.
+        """
+        s = self.split(x)
+        return np.asarray(self.motor_radius * (s.beta - s.alpha) / (2.0 * self.joint_radius))
+
+    def working_range_violation(self, x: FloatArray) -> str | None:
+        """Which joint, motor and deflection leave the elements' working range, or ``None``."""
+        eps = self._eps(np.asarray(x, dtype=float))
+        inside = (eps > self._lower) & (eps < self._upper)
+        if inside.all():
+            return None
+        names = self.arm.joint_names
+        meaning = self.spring._bound_meaning
+        parts = []
+        for side, j in zip(*np.nonzero(~inside), strict=True):
+            lo, hi, e = self._lower[side, j], self._upper[side, j], eps[side, j]
+            motor = "αβ"[side]
+            why = meaning[0] if e <= lo else meaning[1]
+            parts.append(
+                f"joint {names[j]!r} (index {j}), motor {motor}: deflection ε_{motor} = "
+                f"{e:.6g} m outside the working range ({lo:.6g}, {hi:.6g}) m ({why})"
+            )
+        return "; ".join(parts) + f" of {self.spring!r}"
+
+    # -- dynamics (eqs. 1-3, 7-10) -------------------------------------------------------------
+    def _input_term(self, u: FloatArray) -> FloatArray:
+        w = np.zeros(self.nx)
+        w[self._motor_velocity_index] = u * self._inv_jm
+        return w
+
+    def dynamics(
+        self, x: ArrayLike, u: ArrayLike | None = None, wrench: ArrayLike | None = None
+    ) -> FloatArray:
+        """State derivative ẋ = f(x) + g(x)u (Palli eqs. 7-10) plus the tool wrench, ``(6n,)``.
+
+        Args:
+            x: State ``[q, q̇, α, α̇, β, β̇]``, shape ``(6n,)``.
+            u: Motor torques ``[τ_α, τ_β]`` in [N·m], shape ``(2n,)``; ``None`` for zero.
+            wrench: External wrench h = ``[f, τ]`` in [N] and [N·m] at the tool frame origin,
+                world-aligned axes, shape ``(6,)``.
+        """
+        # Same contract as ActuatedRobot.dynamics, fused: x and u are copied into the work
+        # vector y, and one matrix product gives the state and input terms of ẋ and, in its
+        # last entry, the finiteness check of x and u.
+        n, nx, yx, yu, edot, z, func, z2, yh2, hdot, y, aba, model, data = self._hot_dyn
+        if not (type(x) is np.ndarray and x.dtype == _F64 and x.shape == (nx,)):
+            x = as_vector("x", x, nx)
+        yx[...] = x
+        if u is None:
+            yu[...] = 0.0
+        else:
+            if not (type(u) is np.ndarray and u.dtype == _F64 and u.shape == (2 * n,)):
+                u = as_vector("u", u, 2 * n)
+            yu[...] = u
+        if func is not None:
+            edot(x, out=z)
+            func(z2, yh2)
+        dx_check = hdot(y)
+        if not math.isfinite(dx_check[nx]):
+            as_vector("x", x, nx)  # name the argument that carried the non-finite value
+            if u is not None:
+                as_vector("u", u, 2 * n)
+            raise InvalidArgument(
+                f"`x` {_short(x)} gives non-finite transmission forces (the elements "
+                "overflow): a runaway state"
+            )
+        dx = dx_check[:nx]
+        tau = dx[n : 2 * n]
+        if wrench is not None:
+            tau = tau + self.external_torque(x[:n], wrench)
+        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
+        return dx
+
+    def _rhs(self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+        n, yx, edot, z, func, z2, yh2, hdot, y, aba, model, data = self._hot_rhs
+        yx[...] = x
+        if func is not None:
+            edot(x, out=z)
+            func(z2, yh2)
+        dx = hdot(y)
+        dx += w
+        tau = dx[n : 2 * n]
+        if tau_ext is not None:
+            tau = tau + tau_ext
+        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
+        return dx
+
+    def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
+        """Analytic ∂ẋ/∂x and ∂ẋ/∂u (Pinocchio's ABA derivatives and F', chain rule)."""
+        xv = self.check_state(x)
+        self.check_input(u)  # the dynamics are affine in u: B does not depend on it
+        n = self.n
+        q, dq, al, dal, be, dbe = (slice(i * n, (i + 1) * n) for i in range(6))
+        eps = self._eps(xv)
+        F = self.spring._eval(eps, 0)
+        F1 = self.spring._eval(eps, 1)
+        rj, rm, jm = self.joint_radius, self.motor_radius, self.motor_inertia
+        tau = -rj * (F[0] - F[1]) - self.link_damping * xv[dq]
+        ddq_dq, ddq_dv, Minv = self._aba_derivatives(xv[q], xv[dq], tau)
+        S = rj**2 * (F1[0] + F1[1])
+        A = np.zeros((self.nx, self.nx))
+        A[q, dq] = np.eye(n)
+        # q̈ = ABA(q, q̇, τ) with τ = −φ(q, α, β) − D q̇: ∂q̈/∂τ = M⁻¹ and ∂τ/∂q = −S (diagonal).
+        A[dq, q] = ddq_dq - Minv * S[None, :]
+        A[dq, dq] = ddq_dv - Minv * self.link_damping[None, :]
+        A[dq, al] = -Minv * (rj * rm * F1[0])[None, :]
+        A[dq, be] = Minv * (rj * rm * F1[1])[None, :]
+        A[al, dal] = np.eye(n)
+        A[dal, q] = np.diag(-rm * rj * F1[0] / jm[:n])
+        A[dal, al] = np.diag(-(rm**2) * F1[0] / jm[:n])
+        A[dal, dal] = np.diag(-self.motor_damping[:n] / jm[:n])
+        A[be, dbe] = np.eye(n)
+        A[dbe, q] = np.diag(rm * rj * F1[1] / jm[n:])
+        A[dbe, be] = np.diag(-(rm**2) * F1[1] / jm[n:])
+        A[dbe, dbe] = np.diag(-self.motor_damping[n:] / jm[n:])
+        B = np.zeros((self.nx, self.nu))
+        B[dal, :n] = np.diag(1.0 / jm[:n])
+        B[dbe, n:] = np.diag(1.0 / jm[n:])
+        return Linearization(A=A, B=B)
+
+    def energy(self, x: ArrayLike) -> float:
+        """½q̇ᵀMq̇ + ½Σ J_m(α̇² + β̇²) + U_g(q) + Σ P(ε_α) + P(ε_β) in [J]."""
+        xv = self.check_state(x)
+        n = self.n
+        dth = xv[self._motor_velocity_index]
+        q, dq = xv[:n], xv[n : 2 * n]
+        return (
+            self.arm.kinetic_energy(q, dq)
+            + 0.5 * float(dth @ (self.motor_inertia * dth))
+            + self.arm.potential_energy(q)
+            + float(np.sum(self.spring._potential(self._eps(xv))))
+        )
+
+    # -- static presets ---------------------------------------------------------------------
+    def motor_positions_for(
+        self, q: ArrayLike, stiffness: ArrayLike, *, method: str = "auto"
+    ) -> MotorPositions:
+        """Motor positions holding the links still at q with the given joint stiffness.
+
+        At rest the transmission carries gravity, φ = −g(q), and S = r_j²(F'(ε_α) + F'(ε_β));
+        per joint this is two equations in (ε_α, ε_β), solved in closed form for the
+        quadratic (eqs. 43-44), exponential (eqs. 50-51), sinh and linear laws and by a
+        safeguarded Newton iteration otherwise (see
+        :meth:`~elastic_pin.transmissions.TransmissionElement.antagonistic_deflections`);
+        then α = (ε_α − r_j q)/r_m and β = (ε_β + r_j q)/r_m (eqs. 37-38).
+
+        Args:
+            q: Link positions in [rad], shape ``(n,)``.
+            stiffness: Joint stiffness S in [N·m/rad], positive, scalar or ``(n,)``.
+            method: ``"auto"`` or ``"newton"`` (force the iterative solve, for any law).
+
+        Raises:
+            WorkingRangeError: The request needs deflections outside the elements' working
+                range (e.g. a stiffness above the exponential law's maximum 2kb·r_j² minus
+                the gravity share), or no pair of deflections gives it at all; the message
+                names the joint and, where known, the reachable interval.
+            InvalidArgument: Bad shapes or non-positive stiffness.
+        """
+        n = self.n
+        qv = as_vector("q", q, n)
+        S = per_joint("stiffness", stiffness, n, positive=True)
+        rj, rm = self.joint_radius, self.motor_radius
+        T = -self.arm.gravity(qv) / rj
+        C = S / rj**2
+        sol = self.spring.antagonistic_deflections(T, C, method=method)
+        if np.any(sol.failed):
+            bounds = self.spring.stiffness_sum_bounds(T)
+            names = self.arm.joint_names
+            lines = []
+            for j in np.nonzero(sol.failed)[0]:
+                line = (
+                    f"joint {names[j]!r} (index {j}) at q = {qv[j]:.6g} rad cannot have "
+                    f"stiffness {S[j]:.6g} N·m/rad"
+                )
+                if bounds is not None:
+                    lo = float(np.broadcast_to(bounds.lower, (n,))[j]) * rj[j] ** 2
+                    hi = float(np.broadcast_to(bounds.upper, (n,))[j]) * rj[j] ** 2
+                    reach = "empty" if not lo < hi else f"({lo:.6g}, {hi:.6g}) N·m/rad"
+                    line += f" at rest (reachable there: {reach})"
+                lines.append(f"{line}: {sol.reason[j]}")
+            raise WorkingRangeError(f"{self.spring!r}: " + "; ".join(lines))
+        return MotorPositions((sol.eps_alpha - rj * qv) / rm, (sol.eps_beta + rj * qv) / rm)
+
+    def rest_stiffness_range(self, q: ArrayLike) -> StiffnessRange:
+        """The open interval of joint stiffnesses that can hold the links at rest at q.
+
+        Raises:
+            InvalidArgument: The transmission law has no closed form for it (use
+                :meth:`motor_positions_for` and catch its error instead).
+        """
+        qv = as_vector("q", q, self.n)
+        rj = self.joint_radius
+        bounds = self.spring.stiffness_sum_bounds(-self.arm.gravity(qv) / rj)
+        if bounds is None:
+            raise InvalidArgument(f"{self.spring!r} has no closed-form reachable stiffness range")
+        n = self.n
+        return StiffnessRange(
+            np.broadcast_to(bounds.lower, (n,)) * rj**2,
+            np.broadcast_to(bounds.upper, (n,)) * rj**2,
+        )
+
+    def rest_state(self, q: ArrayLike, stiffness: ArrayLike) -> FloatArray:
+        """The static equilibrium with links at q, joint stiffness S, zero velocities.
+
+        It is an equilibrium under the holding torques :meth:`rest_torque` (the motors must
+        pull against their transmissions' loads), shape ``(6n,)``.
+        """
+        return self.state(q, stiffness=stiffness)
+
+    def rest_torque(self, q: ArrayLike, stiffness: ArrayLike) -> FloatArray:
+        """Motor torques holding :meth:`rest_state`: u = [r_m F(ε_α), r_m F(ε_β)] in [N·m]."""
+        loads = self.motor_loads(self.rest_state(q, stiffness))
+        return np.concatenate((loads.alpha, loads.beta))
+
+    def __repr__(self) -> str:
+        return f"AntagonisticRobot({self.name!r}, n={self.n}, spring={self.spring!r})"
