@@ -33,6 +33,7 @@ SPRINGS = {
     "sinh": lambda: ep.SinhSpring(k=200.0, a=20.0),
     "custom": duffing,
     "mixed": lambda: [ep.ExponentialSpring(2000.0, 10.0), ep.SinhSpring(200.0, 20.0)],
+    "linear": lambda: ep.LinearSpring(1e4),
 }
 # Joint stiffnesses [N·m/rad] every configuration of the two-link arm can have at rest with
 # these laws (checked in test_rest_state_is_equilibrium_with_the_requested_stiffness).
@@ -190,6 +191,7 @@ def test_exponential_closed_forms_eqs_50_to_52(rng) -> None:
 
 
 # -- derivatives against finite differences --------------------------------------------------
+@pytest.mark.parametrize("kind", [*KINDS, "linear"])
 def test_torque_and_stiffness_derivatives_match_finite_differences(kind, rng) -> None:
     robot = make(kind)
     n = robot.n
@@ -220,7 +222,9 @@ def test_torque_and_stiffness_derivatives_match_finite_differences(kind, rng) ->
         assert np.max(np.abs(J - np.diag(diag))) <= 1e-6 * scale, (out, wrt)
 
 
-@pytest.mark.parametrize("kind", ["two_link_vsa", "dexter_exponential", "custom", "mixed"])
+@pytest.mark.parametrize(
+    "kind", ["two_link_vsa", "dexter_exponential", "quadratic", "custom", "mixed"]
+)
 def test_linearization_matches_finite_differences(kind, rng) -> None:
     robot = make(kind, damped=True)
     for _ in range(2):
@@ -238,7 +242,7 @@ def test_linearization_matches_finite_differences(kind, rng) -> None:
         )
 
 
-@pytest.mark.parametrize("kind", ["two_link_vsa", "quadratic", "custom", "mixed"])
+@pytest.mark.parametrize("kind", ["two_link_vsa", "quadratic", "custom", "mixed", "linear"])
 def test_power_balance(kind, rng) -> None:
     """dE/dt = uᵀθ̇ − q̇ᵀDq̇ − θ̇ᵀB_mθ̇ + q̇ᵀJᵀh: the sign convention of eqs. 1-3, 39 is the
     Euler-Lagrange one (a sign error in φ or in a motor load would break this)."""
