@@ -139,12 +139,14 @@ def load_arm(
         rel, default_joints, default_tool = _EXAMPLE_ROBOT_DATA_ARMS[name]
         data_dir = example_robot_data_dir()
         path = data_dir / rel
-        package_dirs = [str(data_dir.parent)]
+        # Meshes are referenced as package://example-robot-data/robots/...: the package
+        # directory is the `share` folder above the data directory.
+        package_dirs = [str(data_dir.parent.parent)]
         label = name
     elif Path(name).suffix == "" and (example_robot_data_dir() / f"{name}_description").is_dir():
         data_dir = example_robot_data_dir()
         path = data_dir / f"{name}_description" / "urdf" / f"{name}.urdf"
-        package_dirs = [str(data_dir.parent)]
+        package_dirs = [str(data_dir.parent.parent)]
         label = name
     else:
         path = Path(name).expanduser()

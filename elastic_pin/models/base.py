@@ -164,13 +164,14 @@ class ActuatedRobot(ABC):
         # Their finiteness is checked on the result: every entry of x and u reaches ẋ with a
         # non-zero coefficient, so ẋ is finite exactly when the inputs are (and the arm's
         # dynamics are defined there).
-        xv = x if _is_plain(x, self.nx) else self.check_state(x)
+        xv: FloatArray = x if _is_plain(x, self.nx) else self.check_state(x)  # type: ignore[assignment]
         if u is None:
-            w = self._input_term(np.zeros(self.nu))
+            uv = np.zeros(self.nu)
         else:
-            w = self._input_term(u if _is_plain(u, self.nu) else self.check_input(u))
+            uv = u if _is_plain(u, self.nu) else self.check_input(u)  # type: ignore[assignment]
+        w = self._input_term(uv)
         tau_ext = None if wrench is None else self.external_torque(xv[: self.n], wrench)
-        dx = self._rhs(xv, w, tau_ext)  # type: ignore[arg-type]
+        dx = self._rhs(xv, w, tau_ext)
         if not math.isfinite(dx.sum()):
             self.check_state(x)  # name the argument that carried the non-finite value
             self.check_input(u)
