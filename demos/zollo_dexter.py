@@ -46,6 +46,7 @@ SCAN = (0.02, 0.1, 0.3, 1.0)
 VIEWER_OPTIONS: dict[str, Any] = {"deflection_scale": 20.0}
 SNAPSHOT_TIME = 6.0
 README_FIGURE = "errors_online_vs_constant"
+README_EXTRA_FIGURES = ("contact_force", "stability_scan")
 TASK = (0, 1, 2, 3, 4, 5)
 
 

@@ -2,7 +2,8 @@
 
 For each demo of the registry (``elastic_pin.demos.DEMOS``, or the names given) the demo runs
 headless with its default duration into a temporary folder; its figure ``README_FIGURE`` is
-copied to ``docs/images/<name>_plot.png`` and its HTML replay, paused at ``SNAPSHOT_TIME``, is
+copied to ``docs/images/<name>_plot.png`` (and any ``README_EXTRA_FIGURES`` to
+``docs/images/<name>_<stem>.png``) and its HTML replay, paused at ``SNAPSHOT_TIME``, is
 rendered by headless Chromium to ``docs/images/<name>_viewer.png``. Nothing is drawn by hand.
 
 Usage (from the repository root, with elastic-pin installed and Chromium available)::
@@ -41,6 +42,11 @@ def make_images(name: str, out_dir: Path) -> list[Path]:
         out_dir.mkdir(parents=True, exist_ok=True)
         plot = out_dir / f"{name}_plot.png"
         shutil.copyfile(figure, plot)
+        # Further figures a demo wants in the README: docs/images/<name>_<stem>.png.
+        extra = []
+        for stem in getattr(module, "README_EXTRA_FIGURES", ()):
+            source = next(p for p in figures if p.stem == stem)
+            extra.append(Path(shutil.copyfile(source, out_dir / f"{name}_{stem}.png")))
         shot = viewer.screenshot(
             pages[0],
             out_dir / f"{name}_viewer.png",
@@ -48,7 +54,7 @@ def make_images(name: str, out_dir: Path) -> list[Path]:
             height=HEIGHT,
             at_time=float(getattr(module, "SNAPSHOT_TIME", 0.0)),
         )
-    return [shot, plot]
+    return [shot, plot, *extra]
 
 
 def main(argv: list[str] | None = None) -> int:

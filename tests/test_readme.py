@@ -11,10 +11,15 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 
 @pytest.mark.skipif(not README.is_file(), reason="README.md is not beside the tests")
-def test_readme_python_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
+def test_readme_python_examples_run(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.DOTALL)
-    assert blocks, "the README has a python example"
+    assert len(blocks) >= 2, "the README has python examples"
+    monkeypatch.chdir(tmp_path)  # examples may write files
     for block in blocks:
+        if "live=True" in block:
+            continue  # starts a Meshcat server; the viewer tests cover it
         exec(compile(block, str(README), "exec"), {"__name__": "readme"})
     out = capsys.readouterr().out
     assert "redundant" in out or "m = 6 < n = 8" in out
