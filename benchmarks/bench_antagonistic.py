@@ -24,15 +24,9 @@ kept in the JSON too); ratios are the median of the per-round ratios.
 from __future__ import annotations
 
 import argparse
-import gc
-import itertools
 import json
-import os
-import platform
-import statistics
 import sys
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +34,10 @@ import numpy as np
 import pinocchio as pin
 
 import elastic_pin as ep
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import json_default, median_ratio, paired_us, stats
+from _timing import meta as run_meta
 
 TARGET_DYNAMICS_RATIO = 2.5  # robot.dynamics ≤ 2.5× bare pin.aba
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "antagonistic.json"
@@ -67,44 +65,6 @@ def dexter_vsa() -> ep.AntagonisticRobot:
         link_damping=DEXTER_LINK_DAMPING,
         name="dexter_vsa",
     )
-
-
-# -- timing primitives ----------------------------------------------------------------------
-def _loop_seconds(fn: Callable[..., Any], args: tuple[Any, ...], calls: int) -> float:
-    """Wall time of ``calls`` back-to-back calls ``fn(*args)``, garbage collector paused."""
-    repeat = itertools.repeat(None, calls)
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        start = time.perf_counter()
-        for _ in repeat:
-            fn(*args)
-        return time.perf_counter() - start
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-
-
-def _calls_for(kernel: tuple[Callable[..., Any], tuple[Any, ...]], seconds: float) -> int:
-    """Number of calls whose loop lasts about ``seconds`` (at least 1000)."""
-    fn, args = kernel
-    _loop_seconds(fn, args, 200)  # warm caches
-    per_call = _loop_seconds(fn, args, 2000) / 2000
-    return max(1000, int(seconds / per_call))
-
-
-def _stats(samples: Sequence[float]) -> dict[str, Any]:
-    return {
-        "median": statistics.median(samples),
-        "min": min(samples),
-        "max": max(samples),
-        "samples": list(samples),
-    }
-
-
-def _rotated(items: Sequence[Any], k: int) -> list[Any]:
-    k %= len(items)
-    return list(items[k:]) + list(items[:k])
 
 
 # -- test inputs ------------------------------------------------------------------------------
@@ -157,68 +117,31 @@ def _setup(name: str) -> dict[str, Any]:
 
 
 def bench_calls(setups: list[dict[str, Any]], repeats: int, loop_seconds: float) -> dict[str, Any]:
-    kernel_names = ("aba", "dynamics", "rhs")
-    calls = {
-        s["name"]: {k: _calls_for(s["kernels"][k], loop_seconds) for k in kernel_names}
-        for s in setups
-    }
-    us: dict[str, dict[str, list[float]]] = {
-        s["name"]: {k: [] for k in kernel_names} for s in setups
-    }
-    for r in range(repeats):
-        for s in _rotated(setups, r):
-            for k in _rotated(kernel_names, r):
-                fn, args = s["kernels"][k]
-                n_calls = calls[s["name"]][k]
-                us[s["name"]][k].append(1e6 * _loop_seconds(fn, args, n_calls) / n_calls)
     out: dict[str, Any] = {}
     for s in setups:
-        name, robot = s["name"], s["robot"]
-        t = us[name]
-        ratio_dyn = [d / a for d, a in zip(t["dynamics"], t["aba"], strict=True)]
-        ratio_rhs = [d / a for d, a in zip(t["rhs"], t["aba"], strict=True)]
-        out[name] = {
+        robot = s["robot"]
+        t = paired_us(s["kernels"], repeats, loop_seconds)
+        ratio_dyn = median_ratio(t["dynamics"], t["aba"])
+        out[s["name"]] = {
             "n": robot.n,
             "nx": robot.nx,
             "nu": robot.nu,
             "spring": repr(robot.spring),
-            "calls_per_loop": calls[name],
-            "aba_us": _stats(t["aba"]),
-            "dynamics_us": _stats(t["dynamics"]),
-            "rhs_us": _stats(t["rhs"]),
-            "dynamics_over_aba": statistics.median(ratio_dyn),
-            "rhs_over_aba": statistics.median(ratio_rhs),
+            "aba_us": stats(t["aba"]),
+            "dynamics_us": stats(t["dynamics"]),
+            "rhs_us": stats(t["rhs"]),
+            "dynamics_over_aba": ratio_dyn,
+            "rhs_over_aba": median_ratio(t["rhs"], t["aba"]),
             # Ratio of the fastest rounds: the least disturbed by other load on the machine.
             "dynamics_over_aba_best": min(t["dynamics"]) / min(t["aba"]),
             "rhs_over_aba_best": min(t["rhs"]) / min(t["aba"]),
             "target_dynamics_over_aba": TARGET_DYNAMICS_RATIO,
-            "meets_target": statistics.median(ratio_dyn) <= TARGET_DYNAMICS_RATIO,
+            "meets_target": ratio_dyn <= TARGET_DYNAMICS_RATIO,
         }
     return out
 
 
 # -- report ------------------------------------------------------------------------------
-def _meta(args: argparse.Namespace, repeats: int) -> dict[str, Any]:
-    try:
-        load = os.getloadavg()
-    except OSError:  # not on every platform
-        load = None
-    return {
-        "quick": args.quick,
-        "statistic": "median over rounds (min also recorded); ratios: median of per-round ratios",
-        "repeats_calls": repeats,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "pinocchio": pin.__version__,
-        "elastic_pin": ep.__version__,
-        "machine": platform.machine(),
-        "processor": platform.processor() or None,
-        "cpu_count": os.cpu_count(),
-        "loadavg_start": load,
-        "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
-
-
 def _print_table(calls: dict[str, Any], meta: dict[str, Any]) -> None:
     load = "n/a" if meta["loadavg_start"] is None else f"{meta['loadavg_start'][0]:.2f}"
     print(
@@ -262,22 +185,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     setups = [_setup("two_link_vsa"), _setup("dexter_vsa")]
     calls = bench_calls(setups, repeats, loop_seconds)
-    meta = _meta(args, repeats)
+    meta = run_meta(args.quick, repeats_calls=repeats)
     _print_table(calls, meta)
 
     args.json.parent.mkdir(parents=True, exist_ok=True)
     payload = {"meta": meta, "calls": calls}
-    args.json.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
+    args.json.write_text(json.dumps(payload, indent=2, default=json_default) + "\n")
     print(f"\nwrote {args.json}")
     return 0
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 if __name__ == "__main__":

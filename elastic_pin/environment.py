@@ -8,6 +8,7 @@ pulling. The simulator turns the force into joint torques J(q)ᵀh and records i
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +17,7 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_vector
 from .errors import InvalidArgument
 
-__all__ = ["ElasticWall", "Environment"]
+__all__ = ["ElasticWall", "Environment", "as_environments"]
 
 
 class Environment:
@@ -83,3 +84,16 @@ class ElasticWall(Environment):
             return np.zeros(3)
         magnitude = self.stiffness * delta - self.damping * float(velocity @ self.normal)
         return max(magnitude, 0.0) * self.normal
+
+
+def as_environments(environment: Environment | Iterable[Environment] | None) -> list[Environment]:
+    """``environment`` (one, several or ``None``) as a checked list."""
+    if environment is None:
+        return []
+    envs = [environment] if isinstance(environment, Environment) else list(environment)
+    for e in envs:
+        if not isinstance(e, Environment):
+            raise InvalidArgument(
+                f"`environment` must be an Environment or a list of them, got {type(e).__name__}"
+            )
+    return envs

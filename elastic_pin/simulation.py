@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ._validation import FloatArray, per_joint
-from .environment import Environment
+from .environment import Environment, as_environments
 from .errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from .models.base import ActuatedRobot, Measurement
 
@@ -163,7 +163,7 @@ def simulate(
         if torque_limit is None
         else per_joint("torque_limit", torque_limit, robot.nu, positive=True)
     )
-    envs = _environments(environment)
+    envs = as_environments(environment)
     external = _external_torque(robot, envs)
     report = _progress(progress)
 
@@ -339,18 +339,6 @@ def _command(controller: Controller | None, t: float, m: Measurement, nu: int) -
     if not np.all(np.isfinite(u)):
         raise ControllerError(f"controller returned non-finite torques {u} at t = {t:.6g} s")
     return u
-
-
-def _environments(environment: Environment | Iterable[Environment] | None) -> list[Environment]:
-    if environment is None:
-        return []
-    envs = [environment] if isinstance(environment, Environment) else list(environment)
-    for e in envs:
-        if not isinstance(e, Environment):
-            raise InvalidArgument(
-                f"`environment` must be an Environment or a list of them, got {type(e).__name__}"
-            )
-    return envs
 
 
 def _tool_position_velocity(

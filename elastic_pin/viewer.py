@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, as_vector
 from .arm import Arm
-from .environment import ElasticWall, Environment
+from .environment import ElasticWall, Environment, as_environments
 from .errors import ElasticPinError, InvalidArgument, MissingDependency
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
@@ -492,7 +492,7 @@ class Viewer:
         if not math.isfinite(scale) or scale <= 0.0:
             raise InvalidArgument(f"`deflection_scale` must be positive, got {deflection_scale!r}")
         self.deflection_scale = scale
-        self._walls = [e for e in _environments(environment) if isinstance(e, ElasticWall)]
+        self._walls = [e for e in as_environments(environment) if isinstance(e, ElasticWall)]
         self._has_environment = environment is not None
         self._target = _target_function(target, controller)
         self._variable_stiffness = _is_variable_stiffness(self.robot)
@@ -1089,18 +1089,6 @@ def _interpolate(at: FloatArray, times: FloatArray, values: FloatArray) -> Float
     if len(times) == 1:
         return np.repeat(values[:1], len(at), axis=0)
     return np.column_stack([np.interp(at, times, values[:, i]) for i in range(values.shape[1])])
-
-
-def _environments(environment: Environment | Iterable[Environment] | None) -> list[Environment]:
-    if environment is None:
-        return []
-    envs = [environment] if isinstance(environment, Environment) else list(environment)
-    for e in envs:
-        if not isinstance(e, Environment):
-            raise InvalidArgument(
-                f"`environment` must be an Environment or a list of them, got {type(e).__name__}"
-            )
-    return envs
 
 
 def _positive(name: str, value: float) -> float:

@@ -34,6 +34,16 @@ def one_link_path() -> Path:
     return DATA / "one_link.urdf"
 
 
+def numeric_jacobian(f, x: np.ndarray, h: float) -> np.ndarray:
+    """Central-difference Jacobian of ``f`` at ``x`` with step ``h`` (columns: ∂f/∂x_i)."""
+    cols = []
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = h
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
 def random_state(robot: ep.ActuatedRobot, rng: np.random.Generator) -> np.ndarray:
     """A random state: configuration within limits, moderate velocities and deflections."""
     n = robot.n

@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from conftest import numeric_jacobian
 
 import elastic_pin as ep
 from elastic_pin.robots import robot_spec
@@ -81,15 +82,6 @@ def random_state(robot: ep.AntagonisticRobot, rng: np.random.Generator) -> np.nd
     x = robot.state(q, dq, alpha, dal, beta, dbe)
     assert robot.working_range_violation(x) is None
     return x
-
-
-def numeric_jacobian(f, x: np.ndarray, h: float) -> np.ndarray:
-    cols = []
-    for i in range(x.size):
-        e = np.zeros_like(x)
-        e[i] = h
-        cols.append((f(x + e) - f(x - e)) / (2 * h))
-    return np.stack(cols, axis=1)
 
 
 @pytest.fixture(params=KINDS)

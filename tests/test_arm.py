@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from conftest import numeric_jacobian
 
 import elastic_pin as ep
 
@@ -24,12 +25,7 @@ def arm(request: pytest.FixtureRequest) -> ep.Arm:
 
 
 def central_difference(f, q: np.ndarray, h: float = H) -> np.ndarray:
-    cols = []
-    for i in range(q.size):
-        e = np.zeros_like(q)
-        e[i] = h
-        cols.append((np.asarray(f(q + e)) - np.asarray(f(q - e))) / (2 * h))
-    return np.stack(cols, axis=-1)
+    return numeric_jacobian(f, q, h)
 
 
 def configurations(arm: ep.Arm, rng: np.random.Generator, count: int = 5):

@@ -6,19 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import random_state
+from conftest import numeric_jacobian, random_state
 from scipy.integrate import solve_ivp
 
 import elastic_pin as ep
-
-
-def numeric_jacobian(f, x: np.ndarray, h: float) -> np.ndarray:
-    cols = []
-    for i in range(x.size):
-        e = np.zeros_like(x)
-        e[i] = h
-        cols.append((f(x + e) - f(x - e)) / (2 * h))
-    return np.stack(cols, axis=1)
 
 
 def undamped(robot: ep.ElasticJointRobot, coupling=None, stiffness=None) -> ep.ElasticJointRobot:
