@@ -169,8 +169,8 @@ def stability_scan(
                 t_final,
                 f"scan {fraction:.0%} of the move, {gravity}",
             )
-            eig = analysis._closed_loop_eigenvalues(
-                robot, _regulator(run.law), 0.0, robot.rest_state(run.law.q_d)
+            eig = analysis.closed_loop_eigenvalues(
+                robot, _regulator(run.law), robot.rest_state(run.law.q_d)
             )
             final = None
             if run.result is not None:

@@ -32,6 +32,7 @@ __all__ = [
     "Equilibrium",
     "GravityBound",
     "UniquenessMargin",
+    "closed_loop_eigenvalues",
     "find_equilibria",
     "gravity_lipschitz",
     "lyapunov",
@@ -294,7 +295,7 @@ def find_equilibria(
         if any(np.max(np.abs(e.q - q)) < distinct for e in found):
             continue
         theta = motor_positions(q)
-        eig = _closed_loop_eigenvalues(robot, law, t, robot.state(q, zero, theta, zero))
+        eig = closed_loop_eigenvalues(robot, law, robot.state(q, zero, theta, zero), t)
         found.append(
             Equilibrium(
                 q=q, theta=theta, residual=r, eigenvalues=eig, stable=bool(np.max(eig.real) < 0.0)
@@ -304,9 +305,19 @@ def find_equilibria(
     return found
 
 
-def _closed_loop_eigenvalues(
-    robot: ElasticJointRobot, law: RegulationLaw, t: float, x: FloatArray
+def closed_loop_eigenvalues(
+    robot: ElasticJointRobot, law: RegulationLaw, x: ArrayLike, t: float = 0.0
 ) -> np.ndarray:
+    """Eigenvalues of the closed loop ``ẋ = f(x, law(t, measure(x)))`` linearized at ``x``.
+
+    The plant's Jacobians are analytic (:meth:`ElasticJointRobot.linearization`); the law's
+    Jacobian with respect to the motor positions and velocities it reads is taken by central
+    differences. A real part above zero means the state ``x`` (an equilibrium) is unstable.
+
+    Returns:
+        The ``4n`` eigenvalues in [1/s].
+    """
+    x = robot.check_state(x)
     lin = robot.linearization(x, law(t, robot.measure(x)))
     n = robot.n
     # ∂u/∂x: the law reads θ and θ̇ only; central differences with h = 1e-7 are accurate to

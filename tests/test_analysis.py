@@ -218,3 +218,22 @@ def test_force_accommodation_balance_and_lower_gain_lower_force() -> None:
     # whose error is of the order of the joint deflection K⁻¹g ≈ 0.02 rad times |J| ≈ 0.5 m.
     x, f, x_e, x_d = steady_contact(1000.0, stiffness=np.array([500.0, 300.0]))
     assert abs(Ke * (x_e - x) + 1000.0 * (x_d - x)) < 1000.0 * 0.01
+
+
+def test_constant_compensation_is_unstable_on_redundant_dexter() -> None:
+    """The README's finding: on the 8-joint arm the law of eq. 6 leaves the self-motion under
+    uncompensated gravity (unstable, Re λ ≈ +0.9 1/s), the law of eq. 26 does not (≈ 0)."""
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = ep.robot_spec("dexter").start_configuration
+    x_d = np.array([0.75, -0.06, 0.35, 0.0, -np.pi / 4, 0.0])
+    path = control.QuinticLine(robot.arm.tool_pose(q0), x_d, 10.0)
+    q_d = control.track_path(robot.arm, path, np.linspace(0, 10, 101), q0)[-1]
+    KD = [10, 10, 9, 3, 2.5, 2, 0.1, 0.1]
+    rates = {}
+    for gravity, KP in (("constant", [120] * 3 + [12] * 3), ("online", [330] * 3 + [12] * 3)):
+        law = control.CartesianCompliance(robot, x_d, KP, KD, q_d=q_d, gravity=gravity)
+        eig = analysis.closed_loop_eigenvalues(robot, law, robot.rest_state(q_d))
+        rates[gravity] = float(eig.real.max())
+    assert rates["constant"] > 0.5
+    assert abs(rates["online"]) < 0.01
