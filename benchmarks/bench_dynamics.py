@@ -44,10 +44,12 @@ from _timing import stats as _stats
 
 ROBOTS = ("two_link", "dexter")
 DT_CONTROL = 1e-3
-STEP_RATIOS = (0.5, 0.8)  # 0.5 is simulate's default; 0.8 is the extra line
+STEP_RATIOS = (0.5, 1.1)  # 0.5 is simulate's default; 1.1: two RK4 steps per ms on Dexter
 TARGET_DYNAMICS_RATIO = 2.0  # robot.dynamics ≤ 2× bare pin.aba
 TARGET_RTF = {"dexter": 20.0}  # simulated seconds per wall second, default method
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "dynamics.json"
+#: Simulated time of the accuracy check against the adaptive reference [s].
+ACCURACY_TIME = 1.0
 
 
 # -- test inputs ------------------------------------------------------------------------------
@@ -146,12 +148,24 @@ def bench_simulation(
     aba_us: dict[str, list[float]] = {s["name"]: [] for s in setups}
     aba_calls = {s["name"]: _calls_for(s["kernels"]["aba"], loop_seconds) for s in setups}
     info: dict[tuple[str, float], dict[str, Any]] = {}
-    for s, ratio in cases:  # warm-up run; also records the step the simulator picks
-        _, result = _simulate(s["robot"], s["x0"], 10 * DT_CONTROL, ratio)
+    references = {
+        s["name"]: ep.simulate(
+            s["robot"],
+            None,
+            s["x0"],
+            t_final=ACCURACY_TIME,
+            dt_control=DT_CONTROL,
+            method="adaptive",
+        ).q[-1]
+        for s in setups
+    }
+    for s, ratio in cases:  # warm-up run; records the step and the accuracy it gives
+        _, result = _simulate(s["robot"], s["x0"], ACCURACY_TIME, ratio)
         info[(s["name"], ratio)] = {
             "step": result.step,
             "substeps": round(DT_CONTROL / result.step),
             "omega_max": s["robot"].highest_frequency(s["x0"]),
+            "link_error_at_1s": float(np.max(np.abs(result.q[-1] - references[s["name"]]))),
         }
     for r in range(repeats):
         for s, ratio in _rotated(cases, r):
@@ -179,6 +193,7 @@ def bench_simulation(
                     "default": ratio == 0.5,
                     "step": info[(name, ratio)]["step"],
                     "substeps": substeps,
+                    "max_link_error_at_1s_rad": info[(name, ratio)]["link_error_at_1s"],
                     "wall_s": _stats(w),
                     "real_time_factor": t_final / wall,
                     "real_time_factor_best": t_final / min(w),
@@ -262,7 +277,7 @@ def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, An
     )
     head = (
         f"{'robot':<9} {'ratio':>5} {'substeps':>8} {'step [s]':>9} {'wall [s]':>8} "
-        f"{'µs/ctrl':>8} {'RTF':>7} {'aba-floor':>9}  target RTF"
+        f"{'µs/ctrl':>8} {'RTF':>7} {'aba-floor':>9} {'|Δq| 1 s':>9}  target RTF"
     )
     print(head)
     print("-" * len(head))
@@ -277,12 +292,14 @@ def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, An
                 f"{name:<9} {run['step_ratio']:>5.1f} {run['substeps']:>8d} "
                 f"{run['step']:>9.3g} {run['wall_s']['median']:>8.3f} "
                 f"{run['us_per_control_step']:>8.1f} {run['real_time_factor']:>6.1f}x "
-                f"{run['aba_floor_real_time_factor']:>8.1f}x  {tgt}"
+                f"{run['aba_floor_real_time_factor']:>8.1f}x "
+                f"{run['max_link_error_at_1s_rad']:>9.1e}  {tgt}"
             )
     print()
     print(
         "aba-floor: RTF if each of the 4*substeps RHS calls per control step cost exactly one "
-        "bare pin.aba and nothing else ran."
+        "bare pin.aba and nothing else ran. |Δq| 1 s: largest link-position difference [rad] "
+        "after 1 s from the adaptive DOP853 reference (rtol 1e-10)."
     )
 
 
