@@ -1,0 +1,710 @@
+"""Exact higher-order dynamics for feedback linearization (Palli et al. 2007, eqs. 14-22).
+
+Static feedback linearization of an antagonistic arm differentiates the link output four times
+and the stiffness output twice (eqs. 14-20), so it needs the second time derivative of the rigid
+body dynamics along a trajectory. With τ(t) the torque the transmissions apply to the links,
+the link equation is RNEA(q, q̇, q̈) = τ, hence ``M q⁽³⁾ + c₃(q, q̇, q̈) = τ̇`` and
+``M q⁽⁴⁾ + c₄(q, q̇, q̈, q⁽³⁾) = τ̈``. :class:`HigherOrderDynamics` evaluates τ, τ̇ and τ̈ of
+any arm of revolute, prismatic or helical joints exactly (no finite differences) by a
+Newton-Euler pass that carries velocity, acceleration, jerk and snap of every body in world
+coordinates (the method of Buondonno & De Luca, RA-L 2016, written for a vectorized
+evaluation over the bodies, see the class docstring); :class:`AntagonisticOutputDynamics`
+adds the transmissions (eqs. 37-39) and returns the Lie derivatives L_f h … L_f⁴ h of the
+link output, L_f h, L_f² h of the stiffness output, and the decoupling matrix Q(x) of
+eqs. 21-22 with its singularities, which raise :class:`~elastic_pin.errors.SingularDecoupling`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ._validation import FloatArray, _short, as_vector
+from .arm import Arm
+from .errors import InvalidArgument, SingularDecoupling, URDFError
+from .models.antagonistic import AntagonisticRobot
+
+__all__ = [
+    "AntagonisticOutputDynamics",
+    "DecouplingDeterminants",
+    "ForwardDynamicsDerivatives",
+    "HigherOrderDynamics",
+    "InverseDynamicsDerivatives",
+    "LieDerivatives",
+    "OutputDerivatives",
+    "decoupling_matrix",
+    "lie_derivatives",
+]
+
+# Joints whose motion subspace S is a constant 6-vector in the joint's own frame: the world
+# axis s = ⁰X_i S then moves with the body, ṡ = V_i × s, which the recursion relies on.
+_SUPPORTED_JOINTS = frozenset(
+    {
+        "JointModelRX",
+        "JointModelRY",
+        "JointModelRZ",
+        "JointModelRevoluteUnaligned",
+        "JointModelPX",
+        "JointModelPY",
+        "JointModelPZ",
+        "JointModelPrismaticUnaligned",
+        "JointModelHX",
+        "JointModelHY",
+        "JointModelHZ",
+        "JointModelHelicalUnaligned",
+    }
+)
+
+
+def _skew(w: FloatArray) -> FloatArray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _row_cross_tensors() -> tuple[FloatArray, FloatArray]:
+    """E_m, E_f of shape (6, 36) with ``x @ E_m`` = crm(x)ᵀ and ``x @ E_f`` = crf(x)ᵀ flattened.
+
+    Motion vectors are ``[v; ω]`` (Pinocchio's order): crm(x) m = x × m =
+    [ω × v_m + v × ω_m; ω × ω_m] and crf(x) f = x ×* f = [ω × f; ω × n + v × f] = −crm(x)ᵀ f.
+    With vectors stored as rows, ``y @ crm(x)ᵀ`` is (x × y)ᵀ and ``f @ crf(x)ᵀ`` is (x ×* f)ᵀ.
+    """
+    em = np.zeros((6, 36))
+    ef = np.zeros((6, 36))
+    for k in range(6):
+        x = np.zeros(6)
+        x[k] = 1.0
+        v, w = _skew(x[:3]), _skew(x[3:])
+        crm = np.block([[w, v], [np.zeros((3, 3)), w]])
+        em[k] = crm.T.ravel()
+        ef[k] = (-crm).ravel()
+    return em, ef
+
+
+_ROW_CROSS = _row_cross_tensors()
+
+
+class InverseDynamicsDerivatives(NamedTuple):
+    """The inverse dynamics τ(t) = RNEA(q(t), q̇(t), q̈(t)) and its two time derivatives.
+
+    Attributes:
+        tau: τ = M q̈ + C q̇ + g in [N·m] (or [N] for prismatic joints), shape ``(n,)``.
+        dtau: τ̇ = M q⁽³⁾ + c₃(q, q̇, q̈) in [N·m/s], shape ``(n,)``.
+        ddtau: τ̈ = M q⁽⁴⁾ + c₄(q, q̇, q̈, q⁽³⁾) in [N·m/s²], shape ``(n,)``.
+    """
+
+    tau: FloatArray
+    dtau: FloatArray
+    ddtau: FloatArray
+
+
+class ForwardDynamicsDerivatives(NamedTuple):
+    """Link acceleration, jerk and snap implied by a torque and its two time derivatives.
+
+    Attributes:
+        ddq: q̈ = M⁻¹(τ − C q̇ − g) in [rad/s²], shape ``(n,)``.
+        dddq: q⁽³⁾ = M⁻¹(τ̇ − c₃) in [rad/s³], shape ``(n,)``.
+        ddddq: q⁽⁴⁾ = M⁻¹(τ̈ − c₄) in [rad/s⁴], shape ``(n,)``.
+    """
+
+    ddq: FloatArray
+    dddq: FloatArray
+    ddddq: FloatArray
+
+
+class HigherOrderDynamics:
+    """τ, τ̇ and τ̈ of the rigid arm along a trajectory, exactly, by a jerk/snap Newton-Euler pass.
+
+    Method. In world coordinates (spatial vectors ``[v; ω]`` at the world origin) the velocity
+    of body k is the sum of its supporting joint axes, V_k = Σ_{j ⪯ k} s_j q̇_j, and each axis
+    moves with its body, ṡ_j = V_j × s_j. Differentiating three more times gives, with the
+    support matrix P (P_jk = 1 when joint j supports body k), for all bodies at once:
+
+    - A = Pᵀ(ṡ q̇ + s q̈) and s̈ = V × ṡ + A × s;
+    - J = Pᵀ(s̈ q̇ + 2ṡ q̈ + s q⁽³⁾) and s⁽³⁾ = V × s̈ + 2A × ṡ + J × s;
+    - Σ = Pᵀ(s⁽³⁾ q̇ + 3s̈ q̈ + 3ṡ q⁽³⁾ + s q⁽⁴⁾),
+
+    the spatial acceleration, jerk and snap of every body (Buondonno & De Luca 2016 carry the
+    same quantities body by body). A world inertia moves as İ = V×* I − I V×, so d/dt(I y) =
+    V×*(I y) + I(ẏ − V × y). The net force f = d/dt(I V) − I a_g (a_g: gravity) is
+    f = V×*φ₀ + φ_A with φ₀ = I V, φ_A = I A', A' = A − a_g; applying the rule twice gives
+    ḟ = A×*φ₀ + V×*φ̇₀ + φ̇_A and f̈ = J×*φ₀ + 2A×*φ̇₀ + V×*φ̈₀ + φ̈_A, where φ̇₀ = V×*φ₀ + I A,
+    φ̇_A = V×*φ_A + I𝒟A', φ̈₀ = A×*φ₀ + V×*φ̇₀ + V×*(I A) + I𝒟A, φ̈_A = A×*φ_A + V×*φ̇_A +
+    V×*(I𝒟A') + I𝒟²A', with 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g and 𝒟²A' = Σ + A × a_g −
+    2V × J + V × (V × A'). The joint forces are the subtree sums F = P f and the torques
+    τ_j = s_jᵀF_j, τ̇_j = ṡ_jᵀF_j + s_jᵀḞ_j, τ̈_j = s̈_jᵀF_j + 2ṡ_jᵀḞ_j + s_jᵀF̈_j.
+
+    Cost. One ``pin.computeRNEADerivatives`` in C++ (it gives M, τ, c₃ = ∂τ/∂q q̇ + ∂τ/∂v q̈,
+    the world axes s and the composite inertias, from which the body inertias follow by one
+    product), a read of the n composite inertias, and a fixed number of NumPy operations
+    (about 45: products of ``(n, k, 6)`` row stacks with per-body ``6 × 6`` cross-product
+    matrices and two ``n × n`` products with P). The arithmetic is O(n) per body plus O(n²)
+    for the products with P; for the arms of this library (n ≤ 10) the time is set by the
+    fixed number of NumPy calls and grows slowly with n (measured in
+    ``benchmarks/bench_feedback_linearization.py``). Results are exact up to rounding.
+
+    An instance keeps work buffers and its own ``pin.Data``: it is not thread-safe, and the
+    arrays it returns are fresh.
+
+    Args:
+        arm: The rigid arm; every joint must have one coordinate and a constant motion
+            subspace (revolute, prismatic or helical, aligned or not).
+
+    Raises:
+        URDFError: The arm has another kind of joint.
+    """
+
+    def __init__(self, arm: Arm) -> None:
+        if not isinstance(arm, Arm):
+            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        model = arm.model
+        bad = [
+            f"{model.names[i]} ({model.joints[i].shortname()})"
+            for i in range(1, model.njoints)
+            if model.joints[i].shortname() not in _SUPPORTED_JOINTS or model.joints[i].nv != 1
+        ]
+        if bad:
+            raise URDFError(
+                f"arm {arm.name!r}: joints {bad} are not revolute, prismatic or helical; the "
+                "jerk/snap recursion needs one coordinate and a constant axis per joint"
+            )
+        n = arm.nv
+        if [model.joints[i].idx_v for i in range(1, model.njoints)] != list(range(n)):
+            raise URDFError(f"arm {arm.name!r}: joint velocity indices are not 0..n-1 in order")
+        self.arm = arm
+        self.n = n
+        self._model = model
+        self._data = model.createData()  # own workspace: never disturbs arm.data
+        # Support matrix P[j, k] = 1 when joint j is joint k or one of its ancestors; body
+        # inertias from composite ones: I_k = Y_k − Σ_{c child of k} Y_c.
+        P = np.zeros((n, n))
+        children = np.eye(n)
+        for k in range(n):
+            for j in model.supports[k + 1]:
+                if j > 0:
+                    P[j - 1, k] = 1.0
+            parent = model.parents[k + 1]
+            if parent > 0:
+                children[parent - 1, k] = -1.0
+        self._P = P
+        self._Pt = np.ascontiguousarray(P.T)
+        self._children = children
+        self._composite = self._data.oYcrb
+        self._g = np.array(model.gravity.vector, dtype=float)
+        self._alloc()
+
+    def _alloc(self) -> None:
+        n = self.n
+        em, ef = _ROW_CROSS
+        self._em, self._ef = em, ef
+        self._em2, self._ef2 = 2.0 * em, 2.0 * ef
+        # Per-body cross-product matrices, rows convention: y @ crm(x)ᵀ = (x × y)ᵀ and
+        # f @ crf(x)ᵀ = (x ×* f)ᵀ. Km = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ], Kf = [crf(V)ᵀ, 2crf(A)ᵀ,
+        # crf(J)ᵀ], laid out so that the stacked products below read contiguous blocks.
+        self._Km = np.zeros((n, 3, 6, 6))
+        self._Kf = np.zeros((n, 3, 6, 6))
+        self._Km_flat = [self._Km[:, k].reshape(n, 36) for k in range(3)]
+        self._Kf_flat = [self._Kf[:, k].reshape(n, 36) for k in range(3)]
+        self._Km_AV = self._Km[:, 1:].reshape(n, 12, 6)
+        self._Km_all = self._Km.reshape(n, 18, 6)
+        self._Kf_VA = self._Kf[:, :2].reshape(n, 12, 6)
+        self._Kf_AJ = self._Kf[:, 1:].reshape(n, 12, 6)
+        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums and the final projections) and H = [s/2, ṡ]
+        # (s̈ = (s/2)·2crm(A)ᵀ + ṡ·crm(V)ᵀ).
+        self._B = np.zeros((n, 4, 6))
+        self._H = np.zeros((n, 2, 6))
+        self._coef = np.zeros((n, 4))
+        self._PtE = np.ascontiguousarray(self._Pt[:, :, None])
+        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g sits beside A
+        # so that one product gives [V × A, V × a_g]).
+        self._Ym = np.zeros((n, 7, 6))
+        self._Ym[:, 4] = self._g
+        self._VxJ_rows = np.zeros((n, 2, 6))
+        self._H2 = np.zeros((n, 2, 6))
+        # Force rows [[φ̇_A, φ̇₀], [φ̇₀, 0]] against [crf(V)ᵀ; 2crf(A)ᵀ].
+        self._Rf = np.zeros((n, 2, 12))
+        self._forces = np.zeros((n, 3, 6))
+        crm_g = self._g @ em  # crm(a_g)ᵀ flattened
+        self._minus_crm_g_T = -crm_g.reshape(6, 6).T.copy()  # A @ this = (A × a_g)ᵀ... see below
+        # (A × a_g) = −(a_g × A) = −crm(a_g) A, i.e. the row A @ (−crm(a_g)ᵀ).
+        self._minus_crm_g_T = -crm_g.reshape(6, 6)
+        # [τ, τ̇, τ̈] from the Gram matrix G_ab = B_a · F_b of [s, ṡ, s̈] and [F, Ḟ, F̈].
+        W = np.zeros((9, 3))
+        W[0, 0] = 1.0  # s·F
+        W[1, 1], W[3, 1] = 1.0, 1.0  # s·Ḟ + ṡ·F
+        W[2, 2], W[4, 2], W[6, 2] = 1.0, 2.0, 1.0  # s·F̈ + 2ṡ·Ḟ + s̈·F
+        self._W = W
+
+    # -- public ------------------------------------------------------------------------------
+    def inverse(
+        self,
+        q: ArrayLike,
+        dq: ArrayLike,
+        ddq: ArrayLike,
+        dddq: ArrayLike,
+        ddddq: ArrayLike | None = None,
+    ) -> InverseDynamicsDerivatives:
+        """τ, τ̇, τ̈ of the inverse dynamics along a trajectory through (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾).
+
+        With ``ddddq = None`` (zero) the result's ``ddtau`` is c₄(q, q̇, q̈, q⁽³⁾), the part of τ̈
+        that does not depend on q⁽⁴⁾; with ``dddq`` zero too, ``dtau`` is c₃(q, q̇, q̈).
+
+        Args:
+            q: Link positions in [rad] ([m] for prismatic joints), shape ``(n,)``.
+            dq: Velocities q̇, shape ``(n,)``.
+            ddq: Accelerations q̈, shape ``(n,)``.
+            dddq: Jerks q⁽³⁾, shape ``(n,)``.
+            ddddq: Snaps q⁽⁴⁾, shape ``(n,)``; ``None`` for zero.
+        """
+        n = self.n
+        qv, v, a, j = (
+            as_vector(name, value, n)
+            for name, value in (("q", q), ("dq", dq), ("ddq", ddq), ("dddq", dddq))
+        )
+        sn = None if ddddq is None else as_vector("ddddq", ddddq, n)
+        M, c3 = self._prepare(qv, v, a)
+        tau = np.array(self._data.tau)
+        ddtau = self._second(j, sn)
+        return InverseDynamicsDerivatives(tau, M @ j + c3, ddtau)
+
+    def forward(
+        self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, dtau: ArrayLike, ddtau: ArrayLike
+    ) -> ForwardDynamicsDerivatives:
+        """q̈, q⁽³⁾ and q⁽⁴⁾ of the arm driven by τ(t) with the given τ, τ̇, τ̈ at this instant.
+
+        Args:
+            q: Link positions, shape ``(n,)``.
+            dq: Velocities q̇, shape ``(n,)``.
+            tau: Joint torques τ in [N·m], shape ``(n,)``.
+            dtau: τ̇ in [N·m/s], shape ``(n,)``.
+            ddtau: τ̈ in [N·m/s²], shape ``(n,)``.
+        """
+        n = self.n
+        named = (("q", q), ("dq", dq), ("tau", tau), ("dtau", dtau), ("ddtau", ddtau))
+        qv, v, t0, t1, t2 = (as_vector(name, value, n) for name, value in named)
+        a = np.array(pin.aba(self._model, self._data, qv, v, t0))
+        M, c3 = self._prepare(qv, v, a)
+        j = np.asarray(np.linalg.solve(M, t1 - c3), dtype=np.float64)
+        c4 = self._second(j, None)
+        snap = np.asarray(np.linalg.solve(M, t2 - c4), dtype=np.float64)
+        return ForwardDynamicsDerivatives(a, j, snap)
+
+    # -- the two halves of the pass ------------------------------------------------------------
+    def _prepare(
+        self, q: FloatArray, v: FloatArray, a: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Kinematics, M, c₃ and the body inertias at (q, q̇, q̈); returns (M, c₃) as copies."""
+        data = self._data
+        pin.computeRNEADerivatives(self._model, data, q, v, a)
+        s = self._B[:, 0]
+        s[...] = data.J.T  # world axes s_j
+        np.multiply(s, 0.5, out=self._H[:, 0])
+        composite = self._composite
+        Y = np.array([composite[i].matrix() for i in range(1, self.n + 1)])
+        self._I0 = (self._children @ Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
+        self._v = v
+        self._a = a
+        c3 = data.dtau_dq @ v + data.dtau_dv @ a
+        return np.array(data.M), c3
+
+    def _second(self, j: FloatArray, sn: FloatArray | None) -> FloatArray:
+        """τ̈ along the trajectory of :meth:`_prepare`'s (q, q̇, q̈) with q⁽³⁾ = j, q⁽⁴⁾ = sn."""
+        n = self.n
+        v, a = self._v, self._a
+        B, H, Km, Kf, Ym, c = self._B, self._H, self._Km, self._Kf, self._Ym, self._coef
+        PtE = self._PtE
+        s = B[:, 0]
+        Bflat = B.reshape(4 * n, 6)
+        B[:, 1:] = 0.0
+        # Velocity and ṡ = V × s.
+        V = Ym[:, 2]
+        np.matmul(self._Pt, s * v[:, None], out=V)
+        np.matmul(V, self._em, out=self._Km_flat[2])
+        np.matmul(V, self._ef, out=self._Kf_flat[0])
+        np.matmul(s[:, None, :], Km[:, 2], out=B[:, 1:2])
+        H[:, 1] = B[:, 1]
+        # Acceleration A = Pᵀ(ṡ q̇ + s q̈), s̈ = V × ṡ + A × s, [V × A, V × a_g], A × a_g.
+        A = Ym[:, 3]
+        c[:, 0] = a
+        c[:, 1] = v
+        c[:, 2:] = 0.0
+        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=A)
+        np.matmul(A, self._em2, out=self._Km_flat[1])
+        np.matmul(A, self._ef2, out=self._Kf_flat[1])
+        np.matmul(H.reshape(n, 1, 12), self._Km_AV, out=B[:, 2:3])
+        VxA, VxG = (Ym[:, 3:5] @ Km[:, 2]).transpose(1, 0, 2)
+        AxG = A @ self._minus_crm_g_T
+        # Jerk J = Pᵀ(s̈ q̇ + 2ṡ q̈ + s q⁽³⁾), s⁽³⁾ = J × s + 2A × ṡ + V × s̈, V × J, V × (V × A').
+        rows = self._VxJ_rows
+        J = rows[:, 0]
+        c[:, 0] = j
+        np.multiply(a, 2.0, out=c[:, 1])
+        c[:, 2] = v
+        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=J)
+        np.matmul(J, self._em, out=self._Km_flat[0])
+        np.matmul(J, self._ef, out=self._Kf_flat[2])
+        np.matmul(B[:, :3].reshape(n, 1, 18), self._Km_all, out=B[:, 3:4])
+        np.subtract(VxA, VxG, out=rows[:, 1])
+        VxJ, VxVxAp = (rows @ Km[:, 2]).transpose(1, 0, 2)
+        # Snap Σ = Pᵀ(s⁽³⁾ q̇ + 3s̈ q̈ + 3ṡ q⁽³⁾ + s q⁽⁴⁾) and the motion rows [𝒟A', A', V, A,
+        # a_g, 𝒟A, 𝒟²A'] the inertias multiply.
+        if sn is None:
+            c[:, 0] = 0.0
+        else:
+            c[:, 0] = sn
+        np.multiply(j, 3.0, out=c[:, 1])
+        np.multiply(a, 3.0, out=c[:, 2])
+        c[:, 3] = v
+        DDAp = Ym[:, 6]
+        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=DDAp)
+        DDAp += AxG - 2.0 * VxJ + VxVxAp
+        np.subtract(J, VxA, out=Ym[:, 5])
+        np.add(Ym[:, 5], VxG, out=Ym[:, 0])
+        np.subtract(A, self._g, out=Ym[:, 1])
+        IY = Ym @ self._I0  # rows (I y)ᵀ: world inertias are symmetric
+        IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY.transpose(1, 0, 2)
+        # Forces (class docstring); Kf = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ].
+        VIDAp, VphiA, Vphi0, VIA = (IY[:, :4] @ Kf[:, 0]).transpose(1, 0, 2)
+        H2 = self._H2
+        np.multiply(phiA, 0.5, out=H2[:, 0])
+        H2[:, 1] = phi0
+        AphiA_Jphi0 = (H2.reshape(n, 1, 12) @ self._Kf_AJ)[:, 0]
+        Aphi0_2 = (phi0[:, None, :] @ Kf[:, 1])[:, 0]  # 2A ×* φ₀
+        forces, Rf = self._forces, self._Rf
+        np.add(Vphi0, phiA, out=forces[:, 0])
+        dphi0 = Rf[:, 1, :6]
+        np.add(Vphi0, IA, out=dphi0)
+        Rf[:, 0, 6:] = dphi0
+        np.add(VphiA, IDAp, out=Rf[:, 0, :6])
+        VdphiA_2Adphi0, Vdphi0 = (Rf @ self._Kf_VA).transpose(1, 0, 2)
+        half_Aphi0_Vdphi0 = 0.5 * Aphi0_2 + Vdphi0
+        np.add(half_Aphi0_Vdphi0, Rf[:, 0, :6], out=forces[:, 1])
+        ddphi0 = half_Aphi0_Vdphi0 + VIA + IDA
+        Vddphi0 = (ddphi0[:, None, :] @ Kf[:, 0])[:, 0]
+        np.add(AphiA_Jphi0 + VdphiA_2Adphi0, Vddphi0 + VIDAp + IDDAp, out=forces[:, 2])
+        F = self._P @ forces.reshape(n, 18)
+        G = B[:, :3] @ F.reshape(n, 3, 6).transpose(0, 2, 1)
+        return G.reshape(n, 9) @ self._W[:, 2]
+
+
+# -- the antagonistic robot: Lie derivatives and decoupling matrix (Palli eqs. 14-22) --------
+class LieDerivatives(NamedTuple):
+    """Lie derivatives of the outputs y = [q, S] along the drift f(x) (Palli eqs. 14-20).
+
+    The link output has relative degree 4 and the stiffness output relative degree 2:
+    ``q⁽⁴⁾ = snap + Q_q u`` and ``S̈ = stiffness_acceleration + Q_S u`` with the decoupling
+    matrix ``Q = [Q_q; Q_S]`` (eqs. 21-22). Palli's θ is the library's q.
+
+    Attributes:
+        q: h_q = q in [rad], shape ``(n,)``.
+        dq: L_f h_q = q̇ in [rad/s].
+        ddq: L_f² h_q = q̈ in [rad/s²].
+        dddq: L_f³ h_q = q⁽³⁾ in [rad/s³].
+        snap: L_f⁴ h_q in [rad/s⁴], the part of q⁽⁴⁾ that does not depend on u.
+        stiffness: h_S = S in [N·m/rad], shape ``(n,)``.
+        stiffness_rate: L_f h_S = Ṡ in [N·m/(rad·s)].
+        stiffness_acceleration: L_f² h_S in [N·m/(rad·s²)], the part of S̈ without u.
+        decoupling: Q(x) = [L_g L_f³ h_q; L_g L_f h_S], shape ``(2n, 2n)``, columns ordered
+            like u = [τ_α, τ_β].
+    """
+
+    q: FloatArray
+    dq: FloatArray
+    ddq: FloatArray
+    dddq: FloatArray
+    snap: FloatArray
+    stiffness: FloatArray
+    stiffness_rate: FloatArray
+    stiffness_acceleration: FloatArray
+    decoupling: FloatArray
+
+    @property
+    def z(self) -> FloatArray:
+        """Linearizing coordinates Φ(x) = [q, q̇, q̈, q⁽³⁾, S, Ṡ] (eqs. 14, 28), shape ``(6n,)``."""
+        return np.concatenate(
+            (self.q, self.dq, self.ddq, self.dddq, self.stiffness, self.stiffness_rate)
+        )
+
+    @property
+    def drift(self) -> FloatArray:
+        """[L_f⁴ h_q; L_f² h_S], the input-free part of [q⁽⁴⁾; S̈] (eq. 23), shape ``(2n,)``."""
+        return np.concatenate((self.snap, self.stiffness_acceleration))
+
+
+class OutputDerivatives(NamedTuple):
+    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``."""
+
+    snap: FloatArray
+    stiffness_acceleration: FloatArray
+
+
+class DecouplingDeterminants(NamedTuple):
+    """Per-joint factors of det Q(x) = Π det_i / det M(q).
+
+    Q(x) = diag(M⁻¹, I)·R with R made of diagonal blocks, so joint i contributes the 2×2
+    determinant det_i = −a_α b_β − a_β b_α of ``[[−a_α, a_β], [b_α, b_β]]``, where a_α =
+    r_j r_m F'(ε_α)/J_α and a_β = r_j r_m F'(ε_β)/J_β (how the motor torques reach the link
+    snap, eqs. 16-17) and b_α = r_j² r_m F''(ε_α)/J_α, b_β = r_j² r_m F''(ε_β)/J_β (how they
+    reach S̈, eqs. 19-20).
+
+    Attributes:
+        det: det_i, shape ``(n,)``.
+        scale: |a_α b_β| + |a_β b_α|, the size det_i is compared with, shape ``(n,)``.
+        singular: ``True`` where |det_i| ≤ tol·scale_i (or scale_i = 0).
+    """
+
+    det: FloatArray
+    scale: FloatArray
+    singular: np.ndarray
+
+
+class _Evaluation(NamedTuple):
+    """Everything one state gives, for the law and for :class:`LieDerivatives`."""
+
+    q: FloatArray
+    dq: FloatArray
+    ddq: FloatArray
+    dddq: FloatArray
+    M: FloatArray
+    ddtau_drift_minus_c4: FloatArray  # τ̈ with u = 0 minus c₄: M L_f⁴h
+    stiffness: FloatArray
+    stiffness_rate: FloatArray
+    stiffness_acceleration: FloatArray
+    a_alpha: FloatArray
+    a_beta: FloatArray
+    b_alpha: FloatArray
+    b_beta: FloatArray
+    eps: FloatArray
+
+
+class AntagonisticOutputDynamics:
+    """Lie derivatives, decoupling matrix and its singularities for an antagonistic robot.
+
+    With the transmission torque φ = r_j(F(ε_α) − F(ε_β)) (eqs. 37-39), the link torque is
+    τ = −φ − D q̇ and RNEA(q, q̇, q̈) = τ. Its derivatives follow from the element's F', F'',
+    F''' and the motor equations J_m α̈ = τ_α − B_m α̇ − r_m F(ε_α) (eqs. 2-3): τ̇ = −φ̇ − D q̈
+    with φ̇ = r_j(F'_α ε̇_α − F'_β ε̇_β), and τ̈ = −φ̈ − D q⁽³⁾ with φ̈ = r_j(F''_α ε̇_α² + F'_α ε̈_α −
+    F''_β ε̇_β² − F'_β ε̈_β), where ε̈_α = r_m α̈ + r_j q̈ carries τ_α. Then q⁽³⁾ = M⁻¹(τ̇ − c₃) and
+    q⁽⁴⁾ = M⁻¹(τ̈ − c₄) (:class:`HigherOrderDynamics`), S = r_j²(F'_α + F'_β), Ṡ = r_j²(F''_α ε̇_α
+    + F''_β ε̇_β) and S̈ = r_j²(F'''_α ε̇_α² + F''_α ε̈_α + F'''_β ε̇_β² + F''_β ε̈_β).
+
+    The decoupling matrix is Q = [[−M⁻¹ diag(r_j r_m F'_α/J_α), M⁻¹ diag(r_j r_m F'_β/J_β)],
+    [diag(r_j² r_m F''_α/J_α), diag(r_j² r_m F''_β/J_β)]], i.e. Palli's eq. 21 with
+    ∂φ/∂α = r_j r_m F'_α, ∂φ/∂β = −r_j r_m F'_β, ∂S/∂α = r_j² r_m F''_α, ∂S/∂β = r_j² r_m F''_β,
+    except for the sign of the link rows: eq. 1 puts +φ on the left, so q⁽⁴⁾ contains −M⁻¹φ_α α̈
+    and eqs. 16-17 have lost a minus sign (re-derived here; eqs. 45 and 52 inherit it). The
+    external tool wrench is not part of these outputs.
+
+    Args:
+        robot: The antagonistic robot (revolute, prismatic or helical joints).
+        singularity_tol: Relative threshold of the per-joint determinant test, see
+            :class:`DecouplingDeterminants`.
+    """
+
+    def __init__(self, robot: AntagonisticRobot, *, singularity_tol: float = 1e-9) -> None:
+        if not isinstance(robot, AntagonisticRobot):
+            raise InvalidArgument(
+                f"`robot` must be an AntagonisticRobot, got {type(robot).__name__}"
+            )
+        tol = float(singularity_tol)
+        if not (np.isfinite(tol) and 0.0 <= tol < 1.0):
+            raise InvalidArgument(f"`singularity_tol` must be in [0, 1), got {singularity_tol!r}")
+        self.robot = robot
+        self.singularity_tol = tol
+        self.dynamics = HigherOrderDynamics(robot.arm)
+        n = robot.n
+        self.n = n
+        self._law = robot.spring._eval  # the element's hook for checked float arrays
+        self._rj = np.array(robot.joint_radius, dtype=float)
+        self._rm = np.array(robot.motor_radius, dtype=float)
+        jm = np.array(robot.motor_inertia, dtype=float)
+        bm = np.array(robot.motor_damping, dtype=float)
+        self._inv_jm = (1.0 / jm).reshape(2, n)
+        self._bm_over_jm = (bm / jm).reshape(2, n)
+        self._damping = np.array(robot.link_damping, dtype=float)
+        # ε = E x and ε̇ = E ẋ-part: ε_α = r_m α + r_j q, ε_β = r_m β − r_j q (eqs. 37-38).
+        idx = np.arange(n)
+        E = np.zeros((2 * n, 6 * n))
+        E[idx, idx] = self._rj
+        E[idx, 2 * n + idx] = self._rm
+        E[n + idx, idx] = -self._rj
+        E[n + idx, 4 * n + idx] = self._rm
+        self._E = E
+        self._Ed = np.roll(E, n, axis=1)  # the same on [q̇, α̇, β̇]
+        self._sign = np.array([[1.0], [-1.0]])
+        self._motor_velocity = np.concatenate(
+            (np.arange(3 * n, 4 * n), np.arange(5 * n, 6 * n))
+        ).reshape(2, n)
+        # M⁻¹b by the articulated-body algorithm on a gravity-free copy with zero velocity.
+        model0 = pin.Model(robot.arm.model)
+        model0.gravity = pin.Motion.Zero()
+        self._model0 = model0
+        self._data0 = model0.createData()
+        self._zero = np.zeros(n)
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def _solve_M(self, q: FloatArray, b: FloatArray) -> FloatArray:
+        return np.array(pin.aba(self._model0, self._data0, q, self._zero, b))
+
+    def _evaluate(self, x: FloatArray) -> _Evaluation:
+        n = self.n
+        q, dq = x[:n], x[n : 2 * n]
+        law, rj, rm, sign = self._law, self._rj, self._rm, self._sign
+        eps = (self._E @ x).reshape(2, n)
+        deps = (self._Ed @ x).reshape(2, n)
+        F0, F1, F2, F3 = law(eps, 0), law(eps, 1), law(eps, 2), law(eps, 3)
+        D = self._damping
+        tau = rj * (F0[1] - F0[0]) - D * dq
+        ho = self.dynamics
+        ddq = np.array(pin.aba(ho._model, ho._data, q, dq, tau))
+        # Motor accelerations without input (eqs. 2-3) and ε̈ without input.
+        ddm = -self._bm_over_jm * x[self._motor_velocity] - self._inv_jm * (rm * F0)
+        dde = rm * ddm + sign * (rj * ddq)
+        F1de = F1 * deps
+        dtau = rj * (F1de[1] - F1de[0]) - D * ddq
+        M, c3 = ho._prepare(q, dq, ddq)
+        dddq = self._solve_M(q, dtau - c3)
+        c4 = ho._second(dddq, None)
+        F2dede = F2 * deps * deps
+        ddphi = F2dede + F1 * dde
+        ddtau = rj * (ddphi[1] - ddphi[0]) - D * dddq
+        rj2 = rj * rj
+        S = rj2 * (F1[0] + F1[1])
+        F2de = F2 * deps
+        dS = rj2 * (F2de[0] + F2de[1])
+        ddS_terms = F3 * deps * deps + F2 * dde
+        ddS = rj2 * (ddS_terms[0] + ddS_terms[1])
+        inv_jm = self._inv_jm
+        a = (rj * rm) * F1 * inv_jm
+        b = (rj2 * rm) * F2 * inv_jm
+        return _Evaluation(
+            q=q,
+            dq=dq,
+            ddq=ddq,
+            dddq=dddq,
+            M=M,
+            ddtau_drift_minus_c4=ddtau - c4,
+            stiffness=S,
+            stiffness_rate=dS,
+            stiffness_acceleration=ddS,
+            a_alpha=a[0],
+            a_beta=a[1],
+            b_alpha=b[0],
+            b_beta=b[1],
+            eps=eps,
+        )
+
+    # -- public -----------------------------------------------------------------------------------
+    def lie_derivatives(self, x: ArrayLike, *, check: bool = False) -> LieDerivatives:
+        """L_f h … L_f⁴ h of the link output, L_f h, L_f² h of the stiffness output, and Q(x).
+
+        Args:
+            x: State ``[q, q̇, α, α̇, β, β̇]``, shape ``(6n,)``.
+            check: Raise :class:`~elastic_pin.errors.SingularDecoupling` where Q(x) is singular.
+        """
+        xv = self.robot.check_state(x)
+        ev = self._evaluate(xv)
+        if check:
+            self._raise_if_singular(xv, ev)
+        snap = self._solve_M(ev.q, ev.ddtau_drift_minus_c4)
+        return LieDerivatives(
+            q=ev.q.copy(),
+            dq=ev.dq.copy(),
+            ddq=ev.ddq,
+            dddq=ev.dddq,
+            snap=snap,
+            stiffness=ev.stiffness,
+            stiffness_rate=ev.stiffness_rate,
+            stiffness_acceleration=ev.stiffness_acceleration,
+            decoupling=self._decoupling(ev),
+        )
+
+    def _decoupling(self, ev: _Evaluation) -> FloatArray:
+        n = self.n
+        Minv = np.linalg.inv(ev.M)
+        Q = np.zeros((2 * n, 2 * n))
+        Q[:n, :n] = -Minv * ev.a_alpha[None, :]
+        Q[:n, n:] = Minv * ev.a_beta[None, :]
+        idx = np.arange(n)
+        Q[n + idx, idx] = ev.b_alpha
+        Q[n + idx, n + idx] = ev.b_beta
+        return Q
+
+    def decoupling_matrix(self, x: ArrayLike) -> FloatArray:
+        """Q(x) (eqs. 21-22 with the sign of eq. 1, see the class docstring), ``(2n, 2n)``."""
+        return self._decoupling(self._evaluate(self.robot.check_state(x)))
+
+    def output_derivatives(self, x: ArrayLike, u: ArrayLike | None = None) -> OutputDerivatives:
+        """q⁽⁴⁾ and S̈ at state x under motor torques u = [τ_α, τ_β] (``None``: zero)."""
+        lie = self.lie_derivatives(x)
+        uv = self.robot.check_input(u)
+        out = lie.drift + lie.decoupling @ uv
+        n = self.n
+        return OutputDerivatives(out[:n], out[n:])
+
+    def determinants(self, x: ArrayLike) -> DecouplingDeterminants:
+        """The per-joint factors of det Q(x) and which of them vanish."""
+        return self._determinants(self._evaluate(self.robot.check_state(x)))
+
+    def _determinants(self, ev: _Evaluation) -> DecouplingDeterminants:
+        p = ev.a_alpha * ev.b_beta
+        r = ev.a_beta * ev.b_alpha
+        det = -p - r
+        scale = np.abs(p) + np.abs(r)
+        singular = (np.abs(det) <= self.singularity_tol * scale) | (scale == 0.0)
+        return DecouplingDeterminants(det=det, scale=scale, singular=singular)
+
+    def check_decoupling(self, x: ArrayLike) -> DecouplingDeterminants:
+        """The determinants of :meth:`determinants`; raises where Q(x) is singular.
+
+        Raises:
+            SingularDecoupling: Q(x) is singular; the message gives the state, the joint and
+                the reason (eqs. 19-21, 45-46).
+        """
+        xv = self.robot.check_state(x)
+        ev = self._evaluate(xv)
+        return self._raise_if_singular(xv, ev)
+
+    def _raise_if_singular(self, x: FloatArray, ev: _Evaluation) -> DecouplingDeterminants:
+        dets = self._determinants(ev)
+        if np.any(dets.singular):
+            raise SingularDecoupling(self._singularity_message(x, ev, dets))
+        return dets
+
+    def _singularity_message(
+        self, x: FloatArray, ev: _Evaluation, dets: DecouplingDeterminants
+    ) -> str:
+        names = self.robot.arm.joint_names
+        F1, F2 = self._law(ev.eps, 1), self._law(ev.eps, 2)
+        parts = []
+        for i in np.nonzero(dets.singular)[0]:
+            head = (
+                f"joint {names[i]!r} (index {i}) at eps_alpha = {ev.eps[0, i]:.6g} m, "
+                f"eps_beta = {ev.eps[1, i]:.6g} m, S = {ev.stiffness[i]:.6g} N·m/rad, "
+                f"F' = ({F1[0, i]:.6g}, {F1[1, i]:.6g}) N/m, "
+                f"F'' = ({F2[0, i]:.6g}, {F2[1, i]:.6g}) N/m^2"
+            )
+            if F2[0, i] == 0.0 and F2[1, i] == 0.0:
+                why = (
+                    "dS/dalpha = dS/dbeta = 0: the motors cannot change this joint's "
+                    "stiffness (a linear element, k2 = 0 in eq. 40)"
+                )
+            else:
+                why = (
+                    "F'(eps_alpha) F''(eps_beta) + F'(eps_beta) F''(eps_alpha) = 0: the motors "
+                    "cannot set link torque and stiffness independently (for the quadratic "
+                    "law this is S = 0, eq. 46)"
+                )
+            parts.append(f"{head}: {why} (det = {dets.det[i]:.3g}, scale {dets.scale[i]:.3g})")
+        return f"decoupling matrix Q(x) is singular at x = {_short(x)}: " + "; ".join(parts)
+
+
+def lie_derivatives(robot: AntagonisticRobot, x: ArrayLike) -> LieDerivatives:
+    """:meth:`AntagonisticOutputDynamics.lie_derivatives` of a one-off evaluator."""
+    return AntagonisticOutputDynamics(robot).lie_derivatives(x)
+
+
+def decoupling_matrix(robot: AntagonisticRobot, x: ArrayLike) -> FloatArray:
+    """:meth:`AntagonisticOutputDynamics.decoupling_matrix` of a one-off evaluator."""
+    return AntagonisticOutputDynamics(robot).decoupling_matrix(x)
