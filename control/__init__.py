@@ -7,19 +7,35 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
   eq. 26 (on-line compensation at the gravity-biased motor position, eq. 7);
 - :class:`JointPD`: the joint-space counterparts (Tomei 1991; De Luca, Siciliano, Zollo 2005);
 - :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
-- :class:`QuinticLine`: straight-line pose path with a quintic time law.
+- :class:`QuinticLine`: straight-line pose path with a quintic time law;
+- references with exact derivatives (:class:`FilteredSteps`, :class:`PolynomialSegments`,
+  :class:`Sinusoid`, :class:`Constant`, and their sums) for Palli et al. 2007, eqs. 30-35.
 """
 
 from .compliance import CartesianCompliance
 from .ik import IKResult, default_task, solve_ik, task_error, track_path
 from .joint_pd import JointPD
+from .references import (
+    Constant,
+    FilteredSteps,
+    PolynomialSegments,
+    Reference,
+    ReferenceSum,
+    Sinusoid,
+)
 from .trajectory import QuinticLine, quintic_time_law
 
 __all__ = [
     "CartesianCompliance",
+    "Constant",
+    "FilteredSteps",
     "IKResult",
     "JointPD",
+    "PolynomialSegments",
     "QuinticLine",
+    "Reference",
+    "ReferenceSum",
+    "Sinusoid",
     "default_task",
     "quintic_time_law",
     "solve_ik",
