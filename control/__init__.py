@@ -9,10 +9,12 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
 - :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
 - :class:`QuinticLine`: straight-line pose path with a quintic time law;
 - references with exact derivatives (:class:`FilteredSteps`, :class:`PolynomialSegments`,
-  :class:`Sinusoid`, :class:`Constant`, and their sums) for Palli et al. 2007, eqs. 30-35.
+  :class:`Sinusoid`, :class:`Constant`, and their sums) and the sampled state-variable
+  filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI.
 """
 
 from .compliance import CartesianCompliance
+from .filters import FilteredSensors, StateVariableFilter
 from .ik import IKResult, default_task, solve_ik, task_error, track_path
 from .joint_pd import JointPD
 from .references import (
@@ -28,6 +30,7 @@ from .trajectory import QuinticLine, quintic_time_law
 __all__ = [
     "CartesianCompliance",
     "Constant",
+    "FilteredSensors",
     "FilteredSteps",
     "IKResult",
     "JointPD",
@@ -36,6 +39,7 @@ __all__ = [
     "Reference",
     "ReferenceSum",
     "Sinusoid",
+    "StateVariableFilter",
     "default_task",
     "quintic_time_law",
     "solve_ik",
