@@ -8,12 +8,15 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
 - :class:`JointPD`: the joint-space counterparts (Tomei 1991; De Luca, Siciliano, Zollo 2005);
 - :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
 - :class:`QuinticLine`: straight-line pose path with a quintic time law;
+- :class:`FeedbackLinearization`: Palli et al. 2007, eqs. 23 and 30-36, decoupled position and
+  stiffness tracking of antagonistic arms, with :class:`FeedbackGains` (poles or CARE);
 - references with exact derivatives (:class:`FilteredSteps`, :class:`PolynomialSegments`,
   :class:`Sinusoid`, :class:`Constant`, and their sums) and the sampled state-variable
   filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI.
 """
 
 from .compliance import CartesianCompliance
+from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
 from .filters import FilteredSensors, StateVariableFilter
 from .ik import IKResult, default_task, solve_ik, task_error, track_path
 from .joint_pd import JointPD
@@ -30,6 +33,8 @@ from .trajectory import QuinticLine, quintic_time_law
 __all__ = [
     "CartesianCompliance",
     "Constant",
+    "FeedbackGains",
+    "FeedbackLinearization",
     "FilteredSensors",
     "FilteredSteps",
     "IKResult",
@@ -40,6 +45,7 @@ __all__ = [
     "ReferenceSum",
     "Sinusoid",
     "StateVariableFilter",
+    "TrackingErrors",
     "default_task",
     "quintic_time_law",
     "solve_ik",

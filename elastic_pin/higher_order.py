@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, _short, as_vector
 from .arm import Arm
-from .errors import InvalidArgument, SingularDecoupling, URDFError
+from .errors import InvalidArgument, SingularDecoupling, URDFError, WorkingRangeError
 from .models.antagonistic import AntagonisticRobot
 
 __all__ = [
@@ -642,6 +642,80 @@ class AntagonisticOutputDynamics:
         out = lie.drift + lie.decoupling @ uv
         n = self.n
         return OutputDerivatives(out[:n], out[n:])
+
+    def state_from_outputs(
+        self,
+        q: ArrayLike,
+        dq: ArrayLike,
+        ddq: ArrayLike,
+        dddq: ArrayLike,
+        stiffness: ArrayLike,
+        stiffness_rate: ArrayLike,
+    ) -> FloatArray:
+        """The state x with Φ(x) = [q, q̇, q̈, q⁽³⁾, S, Ṡ]: the inverse of eq. 14.
+
+        The link equation gives the transmission torque φ = −RNEA(q, q̇, q̈) − D q̇; with the
+        stiffness S this fixes the two deflections of each joint (the element's
+        ``antagonistic_deflections``), hence α and β (eqs. 37-38). Differentiating,
+        φ̇ = −(M q⁽³⁾ + c₃) − D q̈ and Ṡ are linear in (ε̇_α, ε̇_β) with the 2×2 matrix
+        [[r_j F'_α, −r_j F'_β], [r_j² F''_α, r_j² F''_β]], regular exactly where Q(x) is.
+
+        Args:
+            q: Link positions in [rad], shape ``(n,)``.
+            dq: q̇ in [rad/s], shape ``(n,)``.
+            ddq: q̈ in [rad/s²], shape ``(n,)``.
+            dddq: q⁽³⁾ in [rad/s³], shape ``(n,)``.
+            stiffness: S in [N·m/rad], positive, shape ``(n,)``.
+            stiffness_rate: Ṡ in [N·m/(rad·s)], shape ``(n,)``.
+
+        Raises:
+            WorkingRangeError: No deflections in the working range give φ and S.
+            SingularDecoupling: The velocity equations are singular there.
+        """
+        n = self.n
+        named = (("q", q), ("dq", dq), ("ddq", ddq), ("dddq", dddq))
+        qv, v, a, j = (as_vector(name, value, n) for name, value in named)
+        S = as_vector("stiffness", stiffness, n)
+        dS = as_vector("stiffness_rate", stiffness_rate, n)
+        if np.any(S <= 0.0):
+            raise InvalidArgument(f"`stiffness` must be positive, got {_short(S)}")
+        rj, rm, D = self._rj, self._rm, self._damping
+        ho = self.dynamics
+        M, c3 = ho._prepare(qv, v, a)
+        phi = -np.array(ho._data.tau) - D * v
+        sol = self.robot.spring.antagonistic_deflections(phi / rj, S / rj**2)
+        if np.any(sol.failed):
+            bad = "; ".join(f"joint {i}: {sol.reason[i]}" for i in np.nonzero(sol.failed)[0])
+            raise WorkingRangeError(
+                f"no deflections of {self.robot.spring!r} give the torque {_short(phi)} N·m "
+                f"and stiffness {_short(S)} N·m/rad: {bad}"
+            )
+        eps = np.array([sol.eps_alpha, sol.eps_beta])
+        dphi = -(M @ j + c3) - D * a
+        F1, F2 = self._law(eps, 1), self._law(eps, 2)
+        # rj(F'_α ε̇_α − F'_β ε̇_β) = φ̇ and rj²(F''_α ε̇_α + F''_β ε̇_β) = Ṡ, joint by joint.
+        a11, a12 = rj * F1[0], -rj * F1[1]
+        a21, a22 = rj**2 * F2[0], rj**2 * F2[1]
+        det = a11 * a22 - a12 * a21
+        scale = np.abs(a11 * a22) + np.abs(a12 * a21)
+        if np.any((np.abs(det) <= self.singularity_tol * scale) | (scale == 0.0)):
+            raise SingularDecoupling(
+                f"the stiffness and torque rates cannot be set independently at deflections "
+                f"eps_alpha = {_short(eps[0])} m, eps_beta = {_short(eps[1])} m (Q(x) is "
+                "singular there)"
+            )
+        de_alpha = (dphi * a22 - a12 * dS) / det
+        de_beta = (a11 * dS - a21 * dphi) / det
+        return np.concatenate(
+            (
+                qv,
+                v,
+                (eps[0] - rj * qv) / rm,
+                (de_alpha - rj * v) / rm,
+                (eps[1] + rj * qv) / rm,
+                (de_beta + rj * v) / rm,
+            )
+        )
 
     def determinants(self, x: ArrayLike) -> DecouplingDeterminants:
         """The per-joint factors of det Q(x) and which of them vanish."""

@@ -519,3 +519,18 @@ def test_module_functions_and_argument_errors() -> None:
         AntagonisticOutputDynamics(robot, singularity_tol=-1.0)
     with pytest.raises(ep.InvalidArgument, match="`x`"):
         lie_derivatives(robot, np.zeros(5))
+
+
+def test_state_from_outputs_inverts_the_linearizing_coordinates(vsa: ep.AntagonisticRobot) -> None:
+    """Φ⁻¹ of eq. 14: the state with given [q, q̇, q̈, q⁽³⁾, S, Ṡ], and Φ(Φ⁻¹(z)) = z."""
+    rng = np.random.default_rng(14)
+    od = AntagonisticOutputDynamics(vsa)
+    for _ in range(3):
+        x = random_vsa_state(vsa, rng)
+        lie = od.lie_derivatives(x)
+        back = od.state_from_outputs(
+            lie.q, lie.dq, lie.ddq, lie.dddq, lie.stiffness, lie.stiffness_rate
+        )
+        assert np.allclose(back, x, rtol=0, atol=1e-9 * np.abs(x).max())
+    with pytest.raises(ep.WorkingRangeError, match="no deflections"):
+        od.state_from_outputs(*([np.zeros(vsa.n)] * 4), np.full(vsa.n, 1e6), np.zeros(vsa.n))
