@@ -84,7 +84,7 @@ def run_law(
         robot, path, K_P, KD, q_d=q_d, gravity=gravity, t_end=MOVE_TIME
     )
     steps = max(1, round(duration / DT))
-    print(f"  {label}")
+    print(f"  {label}", file=sys.stderr)
     try:
         result = ep.simulate(
             robot,
@@ -322,10 +322,11 @@ def write_outputs(data: dict[str, Any], out_dir: Path) -> list[Path]:
             print(
                 f"  {name:14s} final error {row['final_position_error_mm']:8.3f} mm "
                 f"{row['final_orientation_error_mrad']:8.3f} mrad, "
-                f"peak force {row['peak_contact_force_N']:6.2f} N"
+                f"peak force {row['peak_contact_force_N']:6.2f} N",
+                file=sys.stderr,
             )
         else:
-            print(f"  {name:14s} diverged at {row['diverged_at_s']:.2f} s")
+            print(f"  {name:14s} diverged at {row['diverged_at_s']:.2f} s", file=sys.stderr)
     return paths
 
 

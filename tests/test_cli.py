@@ -107,3 +107,16 @@ def test_console_script_is_declared() -> None:
         e for e in metadata.entry_points(group="console_scripts") if e.name == "elastic-pin"
     ]
     assert script.value == "elastic_pin.cli:main"
+
+
+def test_zollo_dexter_demo_headless(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out_dir = tmp_path / "zollo"
+    assert cli.main(["demo", "zollo_dexter", "--duration", "0.05", "--out", str(out_dir)]) == 0
+    captured = capsys.readouterr()
+    paths = check_outputs(
+        [p for p in captured.out.splitlines() if p.endswith((".png", ".html"))], out_dir
+    )
+    names = {p.name for p in paths}
+    assert {"errors_online_vs_constant.png", "contact_force.png", "stability_scan.png"} <= names
+    assert (out_dir / "summary.json").stat().st_size > 0
+    assert "final error" in captured.err
