@@ -15,6 +15,7 @@ estimated) state; Q is inverted joint by joint in closed form, and a singular Q 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,6 +30,8 @@ from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
 
 from .references import Reference, as_reference
+
+_F64 = np.dtype(np.float64)
 
 __all__ = ["FeedbackGains", "FeedbackLinearization", "TrackingErrors", "companion_matrix"]
 
@@ -278,6 +281,8 @@ class FeedbackLinearization:
         self._Kq = np.ascontiguousarray(gains.position.T)  # (4, n)
         self._Ks = np.ascontiguousarray(gains.stiffness.T)  # (2, n)
         self._Z = np.zeros((4, n))
+        self._Zs = np.zeros((2, n))
+        self._tol2 = self.outputs.singularity_tol**2
         self._n = n
 
     # -- the law -------------------------------------------------------------------------------
@@ -308,8 +313,8 @@ class FeedbackLinearization:
         Raises:
             SingularDecoupling: Q(x) is singular (state, joint and reason in the message).
         """
-        xv = x if type(x) is np.ndarray and x.shape == (6 * self._n,) else None
-        if xv is None or not np.all(np.isfinite(xv)):
+        xv = x if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (6 * self._n,) else None
+        if xv is None or not math.isfinite(xv.sum()):
             xv = self.robot.check_state(x)
         out = self.outputs
         ev = out._evaluate(xv)
@@ -317,9 +322,10 @@ class FeedbackLinearization:
         rs = self.stiffness_reference._derivatives(t, 2)
         Z = self._Z
         Z[0], Z[1], Z[2], Z[3] = ev.q, ev.dq, ev.ddq, ev.dddq
-        Ks = self._Ks
+        Zs = self._Zs
+        Zs[0], Zs[1] = ev.stiffness, ev.stiffness_rate
         v_q = rq[4] + (self._Kq * (rq[:4] - Z)).sum(axis=0)
-        v_s = rs[2] + Ks[1] * (rs[1] - ev.stiffness_rate) + Ks[0] * (rs[0] - ev.stiffness)
+        v_s = rs[2] + (self._Ks * (rs[:2] - Zs)).sum(axis=0)
         # Q = diag(M⁻¹, I)[[−a_α, a_β], [b_α, b_β]] (diagonal blocks): with M q⁽⁴⁾ = M L_f⁴h
         # − a_α τ_α + a_β τ_β and S̈ = L_f²h_S + b_α τ_α + b_β τ_β, solve joint by joint.
         r1 = ev.M @ v_q - ev.ddtau_drift_minus_c4
@@ -327,9 +333,15 @@ class FeedbackLinearization:
         aa, ab, ba, bb = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
         p, r = aa * bb, ab * ba
         det = -p - r
-        if np.any(np.abs(det) <= out.singularity_tol * (np.abs(p) + np.abs(r))):
+        # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
+        # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
+        pmr = p - r
+        if not np.all(det * det > self._tol2 * (pmr * pmr)):
             out._raise_if_singular(xv, ev)
-        return np.concatenate(((r1 * bb - ab * r2) / det, (-aa * r2 - ba * r1) / det))
+        u = np.empty(2 * self._n)
+        u[: self._n] = (r1 * bb - ab * r2) / det
+        u[self._n :] = (-aa * r2 - ba * r1) / det
+        return u
 
     # -- analysis ------------------------------------------------------------------------------
     def lie_derivatives(self, x: ArrayLike) -> LieDerivatives:

@@ -20,12 +20,14 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.lib.stride_tricks import as_strided
 from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, _short, as_vector
 from .arm import Arm
 from .errors import InvalidArgument, SingularDecoupling, URDFError, WorkingRangeError
 from .models.antagonistic import AntagonisticRobot
+from .transmissions import ExponentialSpring
 
 __all__ = [
     "AntagonisticOutputDynamics",
@@ -196,45 +198,60 @@ class HigherOrderDynamics:
 
     def _alloc(self) -> None:
         n = self.n
+        N = 6 * n
         em, ef = _ROW_CROSS
-        self._em, self._ef = em, ef
-        self._em2, self._ef2 = 2.0 * em, 2.0 * ef
-        # Per-body cross-product matrices, rows convention: y @ crm(x)ᵀ = (x × y)ᵀ and
-        # f @ crf(x)ᵀ = (x ×* f)ᵀ. Km = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ], Kf = [crf(V)ᵀ, 2crf(A)ᵀ,
-        # crf(J)ᵀ], laid out so that the stacked products below read contiguous blocks.
-        self._Km = np.zeros((n, 3, 6, 6))
-        self._Kf = np.zeros((n, 3, 6, 6))
-        self._Km_flat = [self._Km[:, k].reshape(n, 36) for k in range(3)]
-        self._Kf_flat = [self._Kf[:, k].reshape(n, 36) for k in range(3)]
-        self._Km_AV = self._Km[:, 1:].reshape(n, 12, 6)
-        self._Km_all = self._Km.reshape(n, 18, 6)
-        self._Kf_VA = self._Kf[:, :2].reshape(n, 12, 6)
-        self._Kf_AJ = self._Kf[:, 1:].reshape(n, 12, 6)
-        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums and the final projections) and H = [s/2, ṡ]
-        # (s̈ = (s/2)·2crm(A)ᵀ + ṡ·crm(V)ᵀ).
-        self._B = np.zeros((n, 4, 6))
-        self._H = np.zeros((n, 2, 6))
-        self._coef = np.zeros((n, 4))
-        self._PtE = np.ascontiguousarray(self._Pt[:, :, None])
-        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g sits beside A
-        # so that one product gives [V × A, V × a_g]).
-        self._Ym = np.zeros((n, 7, 6))
-        self._Ym[:, 4] = self._g
-        self._VxJ_rows = np.zeros((n, 2, 6))
-        self._H2 = np.zeros((n, 2, 6))
-        # Force rows [[φ̇_A, φ̇₀], [φ̇₀, 0]] against [crf(V)ᵀ; 2crf(A)ᵀ].
-        self._Rf = np.zeros((n, 2, 12))
-        self._forces = np.zeros((n, 3, 6))
-        crm_g = self._g @ em  # crm(a_g)ᵀ flattened
-        self._minus_crm_g_T = -crm_g.reshape(6, 6).T.copy()  # A @ this = (A × a_g)ᵀ... see below
-        # (A × a_g) = −(a_g × A) = −crm(a_g) A, i.e. the row A @ (−crm(a_g)ᵀ).
-        self._minus_crm_g_T = -crm_g.reshape(6, 6)
-        # [τ, τ̇, τ̈] from the Gram matrix G_ab = B_a · F_b of [s, ṡ, s̈] and [F, Ḟ, F̈].
-        W = np.zeros((9, 3))
-        W[0, 0] = 1.0  # s·F
-        W[1, 1], W[3, 1] = 1.0, 1.0  # s·Ḟ + ṡ·F
-        W[2, 2], W[4, 2], W[6, 2] = 1.0, 2.0, 1.0  # s·F̈ + 2ṡ·Ḟ + s̈·F
-        self._W = W
+        # Vectors of all bodies are stored "vector-major", an (n, 6) block per vector, so that a
+        # row of several vectors is one contiguous (6n,) or (k·6n,) array. Per-body linear maps
+        # become block-diagonal (6n, 6n) matrices and a stack of them one 2-D product:
+        # K[0] = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ] and K[1] = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ] (blocks
+        # ordered so that the products below read contiguous stacks); y @ crm(x)ᵀ = (x × y)ᵀ
+        # and f @ crf(x)ᵀ = (x ×* f)ᵀ.
+        self._E2 = np.hstack((em, ef))  # x @ E2 → [crm(x)ᵀ | crf(x)ᵀ] flattened
+        self._E2_twice = 2.0 * self._E2
+        K = np.zeros((2, 3, N, N))
+        self._K = K
+        # diag[level]: one (2, n, 6, 6) view of the diagonal blocks of K[0, slot_m] and
+        # K[1, slot_f], written from [crm(X)ᵀ | crf(X)ᵀ] by one assignment.
+        st = K.strides
+        step = st[2] * 6 + st[3] * 6
+        self._diag = {}
+        for level, (slot_m, slot_f) in {"V": (2, 0), "A": (1, 1), "J": (0, 2)}.items():
+            gap = st[0] + (slot_f - slot_m) * st[1]
+            self._diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
+        self._Km_all = K[0].reshape(3 * N, N)  # [crm(J)ᵀ; 2crm(A)ᵀ; crm(V)ᵀ]
+        self._Km_AV = K[0, 1:].reshape(2 * N, N)
+        self._Km_V = K[0, 2]
+        self._Kf_V = K[1, 0]
+        self._Kf_VA = K[1, :2].reshape(2 * N, N)
+        self._Kf_AJ = K[1, 1:].reshape(2 * N, N)
+        self._Kf_A2 = K[1, 1]
+        self._tmp = np.zeros((n, 72))
+        self._tmp_blocks = self._tmp.reshape(n, 2, 6, 6).transpose(1, 0, 2, 3)
+        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums, s⁽³⁾), H = [s/2, ṡ] (s̈ = (s/2)·2crm(A)ᵀ +
+        # ṡ·crm(V)ᵀ) and Bw = [s̈, 2ṡ, s] (τ̈ = Σ Bw·[F, Ḟ, F̈]). A chain sum Pᵀ(Σ_k c_k y_k)
+        # is one product of [Pᵀc_0 | Pᵀc_1 | …] (n, kn) with the stacked rows (kn, 6).
+        self._B = np.zeros((4, n, 6))
+        self._H = np.zeros((2, n, 6))
+        self._Bw = np.zeros((3, n, 6))
+        self._coef = np.zeros((4, n))
+        self._Pt3 = np.ascontiguousarray(self._Pt[:, None, :])
+        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g next to A: one
+        # product gives [V × A, V × a_g]).
+        self._Ym = np.zeros((7, n, 6))
+        self._Ym[4] = self._g
+        self._VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
+        self._H2 = np.zeros((2, n, 6))  # [φ_A/2, φ₀]
+        self._Rf = np.zeros((2, 2, n, 6))  # [[φ̇_A, φ̇₀], [φ̇₀, 0]]
+        self._forces = np.zeros((3, n, 6))
+        self._BI = np.zeros((N, N))  # block-diagonal world inertias
+        self._BI_diag = as_strided(
+            self._BI,
+            (n, 6, 6),
+            (self._BI.strides[0] * 6 + self._BI.strides[1] * 6, *self._BI.strides),
+        )
+        # A × a_g = −a_g × A: the row A @ (−crm(a_g))ᵀ.
+        self._axg = -(self._g @ em).reshape(6, 6)
+        self._tau_weights = np.array([1.0, 2.0, 1.0])[:, None, None]
 
     # -- public ------------------------------------------------------------------------------
     def inverse(
@@ -297,95 +314,94 @@ class HigherOrderDynamics:
         """Kinematics, M, c₃ and the body inertias at (q, q̇, q̈); returns (M, c₃) as copies."""
         data = self._data
         pin.computeRNEADerivatives(self._model, data, q, v, a)
-        s = self._B[:, 0]
-        s[...] = data.J.T  # world axes s_j
-        np.multiply(s, 0.5, out=self._H[:, 0])
+        B = self._B
+        B[0] = data.J.T  # world axes s_j
+        np.multiply(B[0], 0.5, out=self._H[0])
+        self._Bw[2] = B[0]
+        # Chain-sum coefficients of [s, ṡ, s̈, s⁽³⁾] that depend on q̇, q̈ only.
+        self._C_A = (self._Pt3 * np.array([a, v])).reshape(self.n, 2 * self.n)
+        self._Pv = self._Pt * v
         composite = self._composite
         Y = np.array([composite[i].matrix() for i in range(1, self.n + 1)])
-        self._I0 = (self._children @ Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
-        self._v = v
-        self._a = a
+        self._BI_diag[...] = (self._children @ Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
+        self._v_row = v
+        self._a_row = a
         c3 = data.dtau_dq @ v + data.dtau_dv @ a
         return np.array(data.M), c3
 
     def _second(self, j: FloatArray, sn: FloatArray | None) -> FloatArray:
         """τ̈ along the trajectory of :meth:`_prepare`'s (q, q̇, q̈) with q⁽³⁾ = j, q⁽⁴⁾ = sn."""
         n = self.n
-        v, a = self._v, self._a
-        B, H, Km, Kf, Ym, c = self._B, self._H, self._Km, self._Kf, self._Ym, self._coef
-        PtE = self._PtE
-        s = B[:, 0]
+        N = 6 * n
+        B, H, Bw, Ym, c = self._B, self._H, self._Bw, self._Ym, self._coef
         Bflat = B.reshape(4 * n, 6)
-        B[:, 1:] = 0.0
-        # Velocity and ṡ = V × s.
-        V = Ym[:, 2]
-        np.matmul(self._Pt, s * v[:, None], out=V)
-        np.matmul(V, self._em, out=self._Km_flat[2])
-        np.matmul(V, self._ef, out=self._Kf_flat[0])
-        np.matmul(s[:, None, :], Km[:, 2], out=B[:, 1:2])
-        H[:, 1] = B[:, 1]
-        # Acceleration A = Pᵀ(ṡ q̇ + s q̈), s̈ = V × ṡ + A × s, [V × A, V × a_g], A × a_g.
-        A = Ym[:, 3]
-        c[:, 0] = a
-        c[:, 1] = v
-        c[:, 2:] = 0.0
-        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=A)
-        np.matmul(A, self._em2, out=self._Km_flat[1])
-        np.matmul(A, self._ef2, out=self._Kf_flat[1])
-        np.matmul(H.reshape(n, 1, 12), self._Km_AV, out=B[:, 2:3])
-        VxA, VxG = (Ym[:, 3:5] @ Km[:, 2]).transpose(1, 0, 2)
-        AxG = A @ self._minus_crm_g_T
-        # Jerk J = Pᵀ(s̈ q̇ + 2ṡ q̈ + s q⁽³⁾), s⁽³⁾ = J × s + 2A × ṡ + V × s̈, V × J, V × (V × A').
+        s, sd, sdd, s3 = B[0], B[1], B[2], B[3]
+        E2, diag, tmp, blocks = self._E2, self._diag, self._tmp, self._tmp_blocks
+        # Velocity V = Pᵀ(s q̇), ṡ = V × s, acceleration A = Pᵀ(ṡ q̇ + s q̈).
+        V, A = Ym[2], Ym[3]
+        np.matmul(self._Pv, s, out=V)
+        np.matmul(V, E2, out=tmp)
+        diag["V"][...] = blocks
+        np.matmul(s.reshape(1, N), self._Km_V, out=sd.reshape(1, N))
+        H[1] = sd
+        np.multiply(sd, 2.0, out=Bw[1])
+        np.matmul(self._C_A, Bflat[: 2 * n], out=A)
+        np.matmul(A, self._E2_twice, out=tmp)
+        diag["A"][...] = blocks
+        # s̈ = V × ṡ + A × s; [V × A, V × a_g]; A × a_g.
+        np.matmul(H.reshape(1, 2 * N), self._Km_AV, out=sdd.reshape(1, N))
+        Bw[0] = sdd
+        VxA, VxG = (Ym[3:5].reshape(2, N) @ self._Km_V).reshape(2, n, 6)
+        AxG = A @ self._axg
+        # Jerk J = Pᵀ(s q⁽³⁾ + 2ṡ q̈ + s̈ q̇); s⁽³⁾ = J × s + 2A × ṡ + V × s̈; V × J, V × (V × A').
         rows = self._VxJ_rows
-        J = rows[:, 0]
-        c[:, 0] = j
-        np.multiply(a, 2.0, out=c[:, 1])
-        c[:, 2] = v
-        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=J)
-        np.matmul(J, self._em, out=self._Km_flat[0])
-        np.matmul(J, self._ef, out=self._Kf_flat[2])
-        np.matmul(B[:, :3].reshape(n, 1, 18), self._Km_all, out=B[:, 3:4])
-        np.subtract(VxA, VxG, out=rows[:, 1])
-        VxJ, VxVxAp = (rows @ Km[:, 2]).transpose(1, 0, 2)
-        # Snap Σ = Pᵀ(s⁽³⁾ q̇ + 3s̈ q̈ + 3ṡ q⁽³⁾ + s q⁽⁴⁾) and the motion rows [𝒟A', A', V, A,
-        # a_g, 𝒟A, 𝒟²A'] the inertias multiply.
-        if sn is None:
-            c[:, 0] = 0.0
-        else:
-            c[:, 0] = sn
-        np.multiply(j, 3.0, out=c[:, 1])
-        np.multiply(a, 3.0, out=c[:, 2])
-        c[:, 3] = v
-        DDAp = Ym[:, 6]
-        np.matmul((PtE * c).reshape(n, 4 * n), Bflat, out=DDAp)
+        J = rows[0]
+        c[0] = j
+        c[1] = 2.0 * self._a_row
+        c[2] = self._v_row
+        c[3] = 0.0
+        np.matmul((self._Pt3 * c[:3]).reshape(n, 3 * n), Bflat[: 3 * n], out=J)
+        np.matmul(J, E2, out=tmp)
+        diag["J"][...] = blocks
+        np.matmul(B[:3].reshape(1, 3 * N), self._Km_all, out=s3.reshape(1, N))
+        np.subtract(VxA, VxG, out=rows[1])
+        VxJ, VxVxAp = (rows.reshape(2, N) @ self._Km_V).reshape(2, n, 6)
+        # Snap Σ = Pᵀ(s q⁽⁴⁾ + 3ṡ q⁽³⁾ + 3s̈ q̈ + s⁽³⁾ q̇), then 𝒟²A' = Σ + A × a_g − 2V × J +
+        # V × (V × A'), 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g, A' = A − a_g.
+        c[0] = 0.0 if sn is None else sn
+        c[1] = 3.0 * j
+        c[2] = 3.0 * self._a_row
+        c[3] = self._v_row
+        DDAp = Ym[6]
+        np.matmul((self._Pt3 * c).reshape(n, 4 * n), Bflat, out=DDAp)
         DDAp += AxG - 2.0 * VxJ + VxVxAp
-        np.subtract(J, VxA, out=Ym[:, 5])
-        np.add(Ym[:, 5], VxG, out=Ym[:, 0])
-        np.subtract(A, self._g, out=Ym[:, 1])
-        IY = Ym @ self._I0  # rows (I y)ᵀ: world inertias are symmetric
-        IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY.transpose(1, 0, 2)
-        # Forces (class docstring); Kf = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ].
-        VIDAp, VphiA, Vphi0, VIA = (IY[:, :4] @ Kf[:, 0]).transpose(1, 0, 2)
+        np.subtract(J, VxA, out=Ym[5])
+        np.add(Ym[5], VxG, out=Ym[0])
+        np.subtract(A, self._g, out=Ym[1])
+        IY = (Ym.reshape(7, N) @ self._BI).reshape(7, n, 6)  # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
+        IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY
+        # Forces (class docstring).
+        VIDAp, VphiA, Vphi0, VIA = (IY[:4].reshape(4, N) @ self._Kf_V).reshape(4, n, 6)
         H2 = self._H2
-        np.multiply(phiA, 0.5, out=H2[:, 0])
-        H2[:, 1] = phi0
-        AphiA_Jphi0 = (H2.reshape(n, 1, 12) @ self._Kf_AJ)[:, 0]
-        Aphi0_2 = (phi0[:, None, :] @ Kf[:, 1])[:, 0]  # 2A ×* φ₀
+        np.multiply(phiA, 0.5, out=H2[0])
+        H2[1] = phi0
+        AphiA_Jphi0 = (H2.reshape(1, 2 * N) @ self._Kf_AJ).reshape(n, 6)
+        Aphi0_2 = (phi0.reshape(1, N) @ self._Kf_A2).reshape(n, 6)  # 2A ×* φ₀
         forces, Rf = self._forces, self._Rf
-        np.add(Vphi0, phiA, out=forces[:, 0])
-        dphi0 = Rf[:, 1, :6]
+        np.add(Vphi0, phiA, out=forces[0])
+        dphi0 = Rf[1, 0]
         np.add(Vphi0, IA, out=dphi0)
-        Rf[:, 0, 6:] = dphi0
-        np.add(VphiA, IDAp, out=Rf[:, 0, :6])
-        VdphiA_2Adphi0, Vdphi0 = (Rf @ self._Kf_VA).transpose(1, 0, 2)
-        half_Aphi0_Vdphi0 = 0.5 * Aphi0_2 + Vdphi0
-        np.add(half_Aphi0_Vdphi0, Rf[:, 0, :6], out=forces[:, 1])
-        ddphi0 = half_Aphi0_Vdphi0 + VIA + IDA
-        Vddphi0 = (ddphi0[:, None, :] @ Kf[:, 0])[:, 0]
-        np.add(AphiA_Jphi0 + VdphiA_2Adphi0, Vddphi0 + VIDAp + IDDAp, out=forces[:, 2])
-        F = self._P @ forces.reshape(n, 18)
-        G = B[:, :3] @ F.reshape(n, 3, 6).transpose(0, 2, 1)
-        return G.reshape(n, 9) @ self._W[:, 2]
+        Rf[0, 1] = dphi0
+        np.add(VphiA, IDAp, out=Rf[0, 0])
+        VdphiA_2Adphi0, Vdphi0 = (Rf.reshape(2, 2 * N) @ self._Kf_VA).reshape(2, n, 6)
+        Aphi0_Vdphi0 = 0.5 * Aphi0_2 + Vdphi0
+        np.add(Aphi0_Vdphi0, Rf[0, 0], out=forces[1])
+        ddphi0 = Aphi0_Vdphi0 + VIA + IDA
+        Vddphi0 = (ddphi0.reshape(1, N) @ self._Kf_V).reshape(n, 6)
+        np.add(AphiA_Jphi0 + VdphiA_2Adphi0, Vddphi0 + VIDAp + IDDAp, out=forces[2])
+        # Joint forces F = P f; τ̈_j = s̈ᵀF + 2ṡᵀḞ + sᵀF̈.
+        F = self._P @ forces
+        return np.asarray((Bw * F).sum(axis=(0, 2)))
 
 
 # -- the antagonistic robot: Lie derivatives and decoupling matrix (Palli eqs. 14-22) --------
@@ -516,6 +532,15 @@ class AntagonisticOutputDynamics:
         n = robot.n
         self.n = n
         self._law = robot.spring._eval  # the element's hook for checked float arrays
+        self._forces_and_derivatives = self._generic_law
+        spring = robot.spring
+        if type(spring) is ExponentialSpring:
+            # F = k(e^{bε} − 1), F⁽ᵏ⁾ = k bᵏ e^{bε}: one exponential for all four (eq. 47).
+            k = np.broadcast_to(spring.k, (n,)).astype(float)
+            b = np.broadcast_to(spring.b, (n,)).astype(float)
+            self._exp_rate = b
+            self._exp_scale = np.stack([k * b**order for order in range(4)])[:, None, :]
+            self._forces_and_derivatives = self._exponential_law
         self._rj = np.array(robot.joint_radius, dtype=float)
         self._rm = np.array(robot.motor_radius, dtype=float)
         jm = np.array(robot.motor_inertia, dtype=float)
@@ -547,13 +572,22 @@ class AntagonisticOutputDynamics:
     def _solve_M(self, q: FloatArray, b: FloatArray) -> FloatArray:
         return np.array(pin.aba(self._model0, self._data0, q, self._zero, b))
 
+    def _generic_law(self, eps: FloatArray) -> FloatArray:
+        law = self._law
+        return np.array([law(eps, 0), law(eps, 1), law(eps, 2), law(eps, 3)])
+
+    def _exponential_law(self, eps: FloatArray) -> FloatArray:
+        out = self._exp_scale * np.exp(self._exp_rate * eps)
+        out[0] -= self._exp_scale[0]  # k(e^{bε} − 1); ε < 0 keeps the difference well scaled
+        return out
+
     def _evaluate(self, x: FloatArray) -> _Evaluation:
         n = self.n
         q, dq = x[:n], x[n : 2 * n]
-        law, rj, rm, sign = self._law, self._rj, self._rm, self._sign
+        rj, rm, sign = self._rj, self._rm, self._sign
         eps = (self._E @ x).reshape(2, n)
         deps = (self._Ed @ x).reshape(2, n)
-        F0, F1, F2, F3 = law(eps, 0), law(eps, 1), law(eps, 2), law(eps, 3)
+        F0, F1, F2, F3 = self._forces_and_derivatives(eps)
         D = self._damping
         tau = rj * (F0[1] - F0[0]) - D * dq
         ho = self.dynamics
