@@ -70,6 +70,13 @@ DEMOS: dict[str, Demo] = {
             "(motor PD around the static presets)",
         ),
         Demo(
+            "palli_two_link",
+            "palli_two_link",
+            "Palli et al. 2007 Figs. 3-4: feedback linearization of the two-link VSA, joint "
+            "steps, sinusoid and coordinated move with a sinusoidal stiffness, velocities from "
+            "state-variable filters",
+        ),
+        Demo(
             "zollo_dexter",
             "zollo_dexter",
             "Zollo et al. 2005 section 5 on Dexter: compliance control with on-line vs constant "

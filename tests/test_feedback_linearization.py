@@ -290,3 +290,16 @@ def test_argument_errors() -> None:
         law(0.0, robot.measure(x))
     with pytest.raises(ep.InvalidArgument, match="sensors="):
         ep.simulate(robot, law, x, 0.01, 1e-3)
+
+
+def test_palli_demo_runs_headless(tmp_path) -> None:
+    """The demo's short run writes Figs. 3-4, the standard figures, the replay and numbers."""
+    import json
+
+    from elastic_pin import demos
+
+    paths = demos.get("palli_two_link").run(tmp_path, duration=0.05)
+    names = {p.name for p in paths}
+    assert {"fig3_positions.png", "stiffness.png", "replay.html", "summary.json"} <= names
+    numbers = json.loads((tmp_path / "summary.json").read_text())
+    assert max(numbers["filtered"]["max_position_error_rad"]) < 1e-3  # started on the reference
