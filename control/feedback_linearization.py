@@ -336,7 +336,7 @@ class FeedbackLinearization:
         # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
         # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
         pmr = p - r
-        if not np.all(det * det > self._tol2 * (pmr * pmr)):
+        if not (det * det > self._tol2 * (pmr * pmr)).all():
             out._raise_if_singular(xv, ev)
         u = np.empty(2 * self._n)
         u[: self._n] = (r1 * bb - ab * r2) / det

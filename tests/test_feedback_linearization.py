@@ -192,7 +192,7 @@ def test_reference_state_has_zero_errors_and_stays_on_the_reference() -> None:
 # -- sampled-data loops in ep.simulate ------------------------------------------------------
 def test_zero_order_hold_deviation_is_first_order_in_the_sampling_period() -> None:
     """With ep.simulate the torque is held for dt_control, so the error leaves the designed
-    solution by O(dt) (measured 4.2e-4 rad at 1 ms, 2.1e-4 rad at 0.5 ms over 1 s)."""
+    solution by O(dt) (measured 3.7e-4 rad at 1 ms, 1.9e-4 rad at 0.5 ms over 1 s)."""
     robot = two_link()
     gains = control.FeedbackGains.from_poles(2, POSITION_POLES, STIFFNESS_POLES)
     law = control.FeedbackLinearization(robot, position_reference(), stiffness_reference(), gains)
