@@ -139,12 +139,13 @@ class HigherOrderDynamics:
 
     Cost. One ``pin.computeRNEADerivatives`` in C++ (it gives M, τ, c₃ = ∂τ/∂q q̇ + ∂τ/∂v q̈,
     the world axes s and the composite inertias, from which the body inertias follow by one
-    product), a read of the n composite inertias, and a fixed number of NumPy operations
-    (about 45: products of ``(n, k, 6)`` row stacks with per-body ``6 × 6`` cross-product
-    matrices and two ``n × n`` products with P). The arithmetic is O(n) per body plus O(n²)
-    for the products with P; for the arms of this library (n ≤ 10) the time is set by the
-    fixed number of NumPy calls and grows slowly with n (measured in
-    ``benchmarks/bench_feedback_linearization.py``). Results are exact up to rounding.
+    product), a read of the n composite inertias, and a fixed number of NumPy calls (about 50,
+    independent of n): each stage is one product of a row of stacked body vectors with
+    block-diagonal (6n × 6n) cross-product or inertia matrices, and the chain sums are products
+    with P. That is O(n²) arithmetic per stage, negligible next to the per-call overhead for
+    the arms of this library (n ≤ 10: about 65 µs for two joints and 80 µs for eight on the
+    benchmark machine, ``benchmarks/bench_feedback_linearization.py``); beyond a few tens of
+    joints a body-by-body pass would be cheaper. Results are exact up to rounding.
 
     An instance keeps work buffers and its own ``pin.Data``: it is not thread-safe, and the
     arrays it returns are fresh.
