@@ -8,13 +8,16 @@ the median over rounds and ratios are medians of per-round ratios.
 
 from __future__ import annotations
 
+import argparse
 import gc
 import itertools
+import json
 import os
 import platform
 import statistics
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -109,3 +112,20 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, np.bool_):
         return bool(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def parse_args(doc: str, default_json: Path, argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command line every benchmark takes: ``[--quick] [--json PATH]``."""
+    parser = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
+    parser.add_argument(
+        "--json", type=Path, default=default_json, help=f"output file (default {default_json})"
+    )
+    return parser.parse_args(argv)
+
+
+def write_json(path: Path, payload: dict[str, Any]) -> None:
+    """Write the results (folder created) and say where."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(payload, indent=2, default=json_default) + "\n")
+    print(f"\nwrote {path}")

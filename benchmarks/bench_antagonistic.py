@@ -23,8 +23,6 @@ kept in the JSON too); ratios are the median of the per-round ratios.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -36,7 +34,7 @@ import pinocchio as pin
 import elastic_pin as ep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import json_default, median_ratio, paired_us, stats
+from _timing import median_ratio, paired_us, parse_args, stats, write_json
 from _timing import meta as run_meta
 
 TARGET_DYNAMICS_RATIO = 2.5  # robot.dynamics ≤ 2.5× bare pin.aba
@@ -175,12 +173,7 @@ def _print_table(calls: dict[str, Any], meta: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
-    parser.add_argument(
-        "--json", type=Path, default=DEFAULT_JSON, help=f"output file (default {DEFAULT_JSON})"
-    )
-    args = parser.parse_args(argv)
+    args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
     repeats, loop_seconds = (3, 0.01) if args.quick else (9, 0.2)
 
     setups = [_setup("two_link_vsa"), _setup("dexter_vsa")]
@@ -188,10 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     meta = run_meta(args.quick, repeats_calls=repeats)
     _print_table(calls, meta)
 
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"meta": meta, "calls": calls}
-    args.json.write_text(json.dumps(payload, indent=2, default=json_default) + "\n")
-    print(f"\nwrote {args.json}")
+    write_json(args.json, {"meta": meta, "calls": calls})
     return 0
 
 

@@ -15,8 +15,6 @@ the law's step over them (median of per-round ratios, see ``_timing.py``).
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,7 +27,7 @@ import elastic_pin as ep
 from elastic_pin import control
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import json_default, median_ratio, meta, paired_us, stats
+from _timing import median_ratio, meta, paired_us, parse_args, stats, write_json
 
 TARGET_RATIO = 2.0
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "control.json"
@@ -80,10 +78,7 @@ def bench(repeats: int, seconds: float) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
-    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="output file")
-    args = parser.parse_args(argv)
+    args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
     repeats, seconds = (3, 0.02) if args.quick else (7, 0.2)
     info = meta(args.quick, repeats=repeats)
     results = bench(repeats, seconds)
@@ -97,12 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{gravity:<9} {r['bare_us']['median']:>10.2f} {r['step_us']['median']:>8.2f} "
             f"{r['step_over_bare']:>6.2f}x  <= {TARGET_RATIO:.0f}x {ok}"
         )
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(
-        json.dumps({"meta": info, "cartesian_compliance": results}, indent=2, default=json_default)
-        + "\n"
-    )
-    print(f"\nwrote {args.json}")
+    write_json(args.json, {"meta": info, "cartesian_compliance": results})
     return 0
 
 

@@ -20,7 +20,6 @@ per-round ratios (paired, which cancels slow drifts of the machine's load).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -37,8 +36,8 @@ import elastic_pin as ep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import calls_for as _calls_for
-from _timing import json_default as _json_default
 from _timing import loop_seconds as _loop_seconds
+from _timing import parse_args, write_json
 from _timing import rotated as _rotated
 from _timing import stats as _stats
 
@@ -304,12 +303,7 @@ def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, An
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
-    parser.add_argument(
-        "--json", type=Path, default=DEFAULT_JSON, help=f"output file (default {DEFAULT_JSON})"
-    )
-    args = parser.parse_args(argv)
+    args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
 
     if args.quick:
         repeats, sim_repeats, t_final, loop_seconds = 3, 3, 1.0, 0.01
@@ -322,10 +316,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     meta = _meta(args, repeats, sim_repeats, t_final)
     _print_tables(calls, sim, meta)
 
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"meta": meta, "calls": calls, "simulation": sim}
-    args.json.write_text(json.dumps(payload, indent=2, default=_json_default) + "\n")
-    print(f"\nwrote {args.json}")
+    write_json(args.json, {"meta": meta, "calls": calls, "simulation": sim})
     return 0
 
 

@@ -21,8 +21,6 @@ two links, ≤ 200 µs for eight, and their ratio ≤ 5.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,7 +33,7 @@ import elastic_pin as ep
 from elastic_pin import control
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import json_default, median_ratio, meta, paired_us, stats
+from _timing import median_ratio, meta, paired_us, parse_args, stats, write_json
 from bench_antagonistic import DEXTER_STIFFNESS, dexter_vsa
 
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "feedback_linearization.json"
@@ -105,10 +103,7 @@ def bench(repeats: int, seconds: float) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short CI smoke run")
-    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="output file")
-    args = parser.parse_args(argv)
+    args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
     repeats, seconds = (3, 0.02) if args.quick else (7, 0.2)
     info = meta(args.quick, repeats=repeats)
     results = bench(repeats, seconds)
@@ -130,14 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"\n8 joints / 2 joints: step {ratio['step']:.2f}x, rigid pass {ratio['rigid']:.2f}x"
         f"  (target step <= {TARGET_RATIO:.0f}x {ok})"
     )
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(
-        json.dumps(
-            {"meta": info, "feedback_linearization": results}, indent=2, default=json_default
-        )
-        + "\n"
-    )
-    print(f"\nwrote {args.json}")
+    write_json(args.json, {"meta": info, "feedback_linearization": results})
     return 0
 
 
