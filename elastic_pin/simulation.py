@@ -123,8 +123,10 @@ def simulate(
         environment: An :class:`~elastic_pin.environment.Environment` (or several) pushing on
             the tool.
         method: ``"rk4"`` (fixed step) or ``"adaptive"`` (DOP853 with ``rtol``/``atol``).
-        step_ratio: RK4 step bound as a fraction of the stiffest period: h ≤ step_ratio/ω_max,
-            with ω_max from the plant linearized at ``x0``.
+        step_ratio: RK4 step bound h ≤ step_ratio/ω_max, with ω_max the largest eigenvalue
+            modulus of the plant linearized at ``x0`` (the default 0.5 gives at least 12.6
+            steps per period of the stiffest mode; RK4 is stable up to 2.83, and 1.1 halves the
+            cost on Dexter for a ~1e-5 rad deviation after 1 s, see ``benchmarks/``).
         max_step: Optional upper bound on the RK4 step in [s].
         sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
             ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
