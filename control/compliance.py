@@ -132,6 +132,13 @@ class CartesianCompliance:
             return self._x_d_const
         return np.asarray(self._x_d_fun(t), dtype=float)
 
+    def target_pose(self, t: float) -> FloatArray:
+        """Full desired tool pose at time t, shape ``(6,)`` (for viewers): the task components
+        of x_d(t), the other components as the tool has them at q_d."""
+        pose = self.robot.arm.tool_pose(self.q_d)
+        pose[self._rows] = self.target(t)
+        return pose
+
     @property
     def x_d(self) -> FloatArray:
         """The final (or constant) desired task components, shape ``(m,)``."""

@@ -59,7 +59,7 @@ class JointPD:
         self._C = robot.coupling
         self._static = StaticLinkEstimate(robot) if self.gravity == "static" else None
 
-    def target(self, t: float) -> FloatArray:
+    def target_pose(self, t: float) -> FloatArray:
         """Tool pose at q_d, shape ``(6,)`` (for viewers)."""
         del t
         return self.robot.arm.tool_pose(self.q_d)

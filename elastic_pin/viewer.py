@@ -407,7 +407,9 @@ def _target_function(
     source: Any = target
     name = "target"
     if source is None and controller is not None:
-        for attr in ("target", "x_d"):
+        # target_pose(t): the full pose for display (a law on m < 6 pose components keeps the
+        # others at their value at q_d); target / x_d: a law whose target is a full pose.
+        for attr in ("target_pose", "target", "x_d"):
             value = getattr(controller, attr, None)
             if value is not None:
                 source, name = value, f"controller.{attr}"
@@ -434,8 +436,9 @@ class Viewer:
             as a translucent plate (other environments are not drawn).
         target: Target tool pose ``[x, y, z, roll, pitch, yaw]`` in [m] and [rad], shape
             ``(6,)``, or a function of time [s] returning it.
-        controller: Read for a target when ``target`` is ``None``: ``controller.target(t)`` or
-            ``controller.x_d`` (pose or function of time).
+        controller: Read for a target when ``target`` is ``None``:
+            ``controller.target_pose(t)``, ``controller.target(t)`` or ``controller.x_d`` (pose
+            or function of time).
         live: Start (or connect to, with ``zmq_url``) a local Meshcat server and stream the
             scene to it; the page's URL is printed and available as :attr:`url`.
         open: With ``live``, also open the page in the default browser.

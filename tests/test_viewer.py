@@ -394,3 +394,18 @@ def test_headless_chromium_builds_every_mesh(
     )
     moving = sum(g.parentJoint != 0 for g in geom.geometryObjects)
     assert int(match.group(1)) == len(geom.geometryObjects) + moving  # links + ghost
+
+
+def test_replay_shows_the_target_of_a_planar_compliance_law(tmp_path: Path) -> None:
+    """A law on m < 6 pose components gives the viewer a full pose through target_pose."""
+    from elastic_pin import control
+
+    robot = ep.load_robot("two_link")
+    q_d = np.array([-0.37, 1.67])
+    law = control.CartesianCompliance(
+        robot, robot.arm.tool_pose(q_d)[[0, 2]], 3000.0, 5.0, q_d=q_d
+    )
+    assert np.allclose(law.target_pose(0.0), robot.arm.tool_pose(q_d))
+    res = ep.simulate(robot, law, robot.rest_state(q_d + 0.1), 0.05)
+    page = ep.export_html(res, tmp_path / "replay.html", controller=law)
+    assert page.stat().st_size > 0
