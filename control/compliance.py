@@ -145,14 +145,6 @@ class CartesianCompliance:
         return self._x_d_const
 
     # -- the law ---------------------------------------------------------------------------------
-    def joint_coordinates(self, m: Measurement) -> tuple[FloatArray, FloatArray]:
-        """Motor positions and velocities in joint coordinates, θ_j = Cθ, θ̇_j = Cθ̇."""
-        if m.dtheta is None:
-            raise InvalidArgument("this law needs motor velocities: the measurement has none")
-        if self._C is None:
-            return m.theta, m.dtheta
-        return self._C @ m.theta, self._C @ m.dtheta
-
     def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
         """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7, shape ``(n,)``."""
         return theta_joint - self._bias

@@ -132,6 +132,9 @@ def test_coupling_conserves_power(robot, rng) -> None:
         # the same on both sides.
         tau_joint = coupled.joint_torque(x)
         dtheta = coupled.split(x).dtheta
+        theta = coupled.split(x).theta
+        assert np.allclose(coupled.joint_to_motor(coupled.motor_to_joint(theta)), theta)
+        assert np.allclose(coupled.motor_to_joint(theta), C @ theta, rtol=0, atol=1e-15)
         assert float(dtheta @ coupled.motor_torque(tau_joint)) == pytest.approx(
             float((C @ dtheta) @ tau_joint), rel=1e-12
         )
