@@ -23,3 +23,12 @@ def test_readme_python_examples_run(
         exec(compile(block, str(README), "exec"), {"__name__": "readme"})
     out = capsys.readouterr().out
     assert "redundant" in out or "m = 6 < n = 8" in out
+
+
+@pytest.mark.skipif(not README.is_file(), reason="README.md is not beside the tests")
+def test_readme_pictures_exist() -> None:
+    pictures = re.findall(r"\]\((docs/images/[^)]+\.png)\)", README.read_text())
+    assert len(pictures) >= 8
+    for picture in pictures:
+        path = README.parent / picture
+        assert path.is_file() and path.stat().st_size > 1000, picture
