@@ -238,3 +238,67 @@ def test_fused_rk4_stepper_matches_the_generic_loop() -> None:
     # rounding differences of ~1e-13 per stage are expected; 1e-10 over five steps is ample.
     assert np.allclose(fused, generic, rtol=0, atol=1e-10)
     assert not np.array_equal(fused, x)
+
+
+def test_sampled_loop_matches_the_exact_zero_order_hold_solution(one_link_path) -> None:
+    """Without gravity one elastic joint is linear time-invariant, ẋ = A x + B u. Under a
+    sampled linear feedback u_k = −F x_k held for dt, the exact solution is the discrete
+    recursion x_{k+1} = Φ x_k + Γ u_k with Φ = e^{A dt}, Γ = ∫₀^dt e^{As} ds B (python-control's
+    habit: the simulator against the exact LTI response)."""
+    from scipy.linalg import expm
+
+    arm = ep.load_arm(one_link_path)
+    arm.model.gravity.linear = np.zeros(3)  # this test's own model: no gravity, so LTI
+    robot = ep.ElasticJointRobot(
+        arm, stiffness=300.0, motor_inertia=0.05, motor_damping=0.2, link_damping=0.05
+    )
+    lin = robot.linearization(np.zeros(4))
+    A, B = lin.A, lin.B
+    F = np.array([[20.0, 0.0, 30.0, 1.5]])  # a stabilizing full-state gain [N·m per unit]
+    dt = 5e-3
+    aug = np.zeros((5, 5))
+    aug[:4, :4], aug[:4, 4:] = A * dt, B * dt
+    E = expm(aug)
+    Phi, Gamma = E[:4, :4], E[:4, 4:]
+    x0 = np.array([0.3, 0.0, -0.2, 1.0])
+    exact = [x0]
+    for _ in range(200):
+        x = exact[-1]
+        exact.append(Phi @ x + Gamma @ (-F @ x))
+    controller = lambda t, m: -F @ np.r_[m.q, m.dq, m.theta, m.dtheta]  # noqa: E731
+    sensors = ("theta", "dtheta", "q", "dq")
+    exact_x = np.array(exact)
+    # RK4's global error on a mode of frequency ω over time T is about T·ω·(ωh)⁴/120 of the
+    # amplitude; the adaptive path is held to its own tolerances (rtol 1e-10).
+    h = 2.5e-4
+    omega = float(np.max(np.abs(np.linalg.eigvals(A))))
+    rk4_tol = 1.0 * omega * (omega * h) ** 4 / 120 * np.abs(exact_x).max()
+    assert rk4_tol < 1e-5
+    for method, tol in (("adaptive", 1e-9), ("rk4", rk4_tol)):
+        kw = {"max_step": h} if method == "rk4" else {}
+        res = ep.simulate(
+            robot, controller, x0, t_final=1.0, dt_control=dt, method=method, sensors=sensors, **kw
+        )
+        assert np.max(np.abs(res.x - exact_x)) < tol, method
+
+
+def test_rk4_converges_at_fourth_order() -> None:
+    """Halving the step divides the error by about 2⁴ = 16 (generic and fused steppers)."""
+    for name in ("two_link", "dexter"):
+        robot = conservative(name)
+        x0 = moving_start(robot, name)
+        t_final = 0.05
+        ref = ep.simulate(
+            robot, None, x0, t_final, dt_control=t_final, method="adaptive", rtol=1e-13, atol=1e-14
+        ).x[-1]
+        h = 1e-3 if name == "two_link" else 1e-4
+        errors = [
+            np.max(
+                np.abs(
+                    ep.simulate(robot, None, x0, t_final, dt_control=t_final, max_step=step).x[-1]
+                    - ref
+                )
+            )
+            for step in (h, h / 2)
+        ]
+        assert 10.0 < errors[0] / errors[1] < 22.0, (name, errors)
