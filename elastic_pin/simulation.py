@@ -24,7 +24,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
-from ._validation import FloatArray, per_joint
+from ._validation import FloatArray, per_joint, positive_scalar
 from .environment import Environment, as_environments
 from .errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from .models.base import ActuatedRobot, Measurement
@@ -146,8 +146,8 @@ def simulate(
     if not isinstance(robot, ActuatedRobot):
         raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
     x = robot.check_state(x0, "x0")
-    t_final = _positive("t_final", t_final)
-    dt = _positive("dt_control", dt_control)
+    t_final = positive_scalar("t_final", t_final)
+    dt = positive_scalar("dt_control", dt_control)
     if method not in ("rk4", "adaptive"):
         raise InvalidArgument(f"`method` must be 'rk4' or 'adaptive', got {method!r}")
     if on_range_violation not in ("error", "warn"):
@@ -171,9 +171,9 @@ def simulate(
 
     if method == "rk4":
         omega = robot.highest_frequency(x)
-        h_max = _positive("step_ratio", step_ratio) / omega if omega > 0 else dt
+        h_max = positive_scalar("step_ratio", step_ratio) / omega if omega > 0 else dt
         if max_step is not None:
-            h_max = min(h_max, _positive("max_step", max_step))
+            h_max = min(h_max, positive_scalar("max_step", max_step))
         substeps = max(1, math.ceil(dt / h_max - 1e-9))
         step = dt / substeps
     else:
@@ -289,16 +289,6 @@ def _adaptive(
 
 
 # -- helpers -------------------------------------------------------------------------------
-def _positive(name: str, value: float) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}") from exc
-    if not np.isfinite(val) or val <= 0.0:
-        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}")
-    return val
-
-
 def _sensor_model(robot: ActuatedRobot, sensors: Iterable[str] | SensorModel) -> SensorModel:
     if callable(sensors):
         return sensors

@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray, as_vector
+from ._validation import FloatArray, as_vector, positive_scalar
 from .arm import Arm
 from .environment import ElasticWall, Environment, as_environments
 from .errors import ElasticPinError, InvalidArgument, MissingDependency
@@ -504,7 +504,9 @@ class Viewer:
             None if stiffness_range is None else _range("stiffness_range", stiffness_range)
         )
         self._range_fixed = stiffness_range is not None
-        self._force_scale = None if force_scale is None else _positive("force_scale", force_scale)
+        self._force_scale = (
+            None if force_scale is None else positive_scalar("force_scale", force_scale)
+        )
         self._force_scale_fixed = force_scale is not None
         self._camera_fixed = camera is not None
         name = str(getattr(self.robot, "name", self.arm.name))
@@ -666,8 +668,8 @@ class Viewer:
                 playing; default: the start.
         """
         times, states, forces = self._samples(result, dt)
-        fps = _positive("fps", fps)
-        speed = _positive("speed", speed)
+        fps = positive_scalar("fps", fps)
+        speed = positive_scalar("speed", speed)
         span = float(times[-1] - times[0])
         n_frames = max(1, math.floor(span * fps / speed + 1e-9) + 1)
         frame_times = times[0] + np.arange(n_frames) * speed / fps
@@ -980,7 +982,7 @@ class Viewer:
             return times, states, (forces if "contact" in self._parts else None)
         if dt is None:
             raise InvalidArgument("`dt` is needed when `result` is an array of states")
-        step = _positive("dt", dt)
+        step = positive_scalar("dt", dt)
         arr = np.asarray(result, dtype=float)
         if arr.ndim != 2 or arr.shape[0] < 1:
             raise InvalidArgument(f"`result` must be an (N, nx) or (N, n) array, got {arr.shape}")
@@ -1092,16 +1094,6 @@ def _interpolate(at: FloatArray, times: FloatArray, values: FloatArray) -> Float
     if len(times) == 1:
         return np.repeat(values[:1], len(at), axis=0)
     return np.column_stack([np.interp(at, times, values[:, i]) for i in range(values.shape[1])])
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}") from exc
-    if not math.isfinite(v) or v <= 0.0:
-        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}")
-    return v
 
 
 def _range(name: str, value: tuple[float, float]) -> tuple[float, float]:
