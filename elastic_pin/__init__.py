@@ -29,6 +29,7 @@ from .errors import (
     ControllerError,
     ElasticPinError,
     InvalidArgument,
+    MeshFallbackWarning,
     MissingDependency,
     SimulationDiverged,
     SingularDecoupling,
@@ -57,6 +58,7 @@ from .transmissions import (
     TransmissionElement,
     WorkingRange,
 )
+from .urdf_source import MeshReference, URDFSource, read_urdf
 
 __version__ = "0.1.0"
 
@@ -77,6 +79,8 @@ __all__ = [
     "LinearSpring",
     "Linearization",
     "Measurement",
+    "MeshFallbackWarning",
+    "MeshReference",
     "MissingDependency",
     "QuadraticSpring",
     "RobotSpec",
@@ -87,6 +91,7 @@ __all__ = [
     "ToolKinematics",
     "TransmissionElement",
     "URDFError",
+    "URDFSource",
     "UnknownFrame",
     "UnknownRobot",
     "WorkingRange",
@@ -95,6 +100,7 @@ __all__ = [
     "example_robot_data_dir",
     "load_arm",
     "load_robot",
+    "read_urdf",
     "robot_names",
     "robot_spec",
     "simulate",

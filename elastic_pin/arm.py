@@ -13,6 +13,8 @@ their arm joints.
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import metadata, resources
 from pathlib import Path
@@ -24,6 +26,13 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, as_vector
 from .errors import InvalidArgument, UnknownFrame, UnknownRobot, URDFError
+from .urdf_source import (
+    DEFAULT_MAX_FILE_SIZE,
+    DEFAULT_MAX_JOINTS,
+    DEFAULT_MAX_LINKS,
+    URDFSource,
+    read_urdf,
+)
 
 __all__ = [
     "Arm",
@@ -109,8 +118,18 @@ def load_arm(
     tool_frame: str | None = None,
     *,
     joints: list[str] | tuple[str, ...] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    allow_external_meshes: bool = False,
+    max_links: int = DEFAULT_MAX_LINKS,
+    max_joints: int = DEFAULT_MAX_JOINTS,
+    max_file_size: int = DEFAULT_MAX_FILE_SIZE,
 ) -> Arm:
     """Load an arm by bundled name, example-robot-data name, or URDF path.
+
+    The URDF is read by :func:`~elastic_pin.urdf_source.read_urdf` before Pinocchio parses
+    it: files over the size limits are refused, and meshes are taken only from the URDF's
+    folder and ``package_dirs`` (others are drawn as simple shapes, with one
+    :class:`~elastic_pin.errors.MeshFallbackWarning`).
 
     Args:
         name_or_path: ``"two_link"``, ``"dexter"`` (see :func:`robot_names`), an
@@ -120,16 +139,24 @@ def load_arm(
             robot's tool frame, else the last frame of the model.
         joints: Names of the joints that form the arm; the others are locked at their neutral
             value. Default: the known arm joints, else every joint.
+        package_dirs: Folders holding the packages that ``package://PKG/...`` mesh URIs name
+            (each searched as ``DIR/PKG/...``, or ``DIR/...`` when ``DIR`` is named ``PKG``).
+            example-robot-data's folder is added for its own URDFs.
+        allow_external_meshes: Also read meshes outside the URDF's folder and
+            ``package_dirs`` (absolute paths, ``file://``, ``..``). Only for URDFs you trust:
+            the viewer embeds mesh files in the pages it writes.
+        max_links: Most links (and joints of any type) accepted.
+        max_joints: Most moving joints accepted (Pinocchio's memory grows with their cube).
+        max_file_size: Largest URDF file accepted in [bytes].
 
     Raises:
         UnknownRobot: No such name or file.
-        URDFError: The file cannot be parsed or has no usable arm.
+        URDFError: The file is over a limit, cannot be parsed, or has no usable arm.
         UnknownFrame: ``tool_frame`` is not a frame of the model.
     """
     name = str(name_or_path)
     default_joints: tuple[str, ...] | None = None
     default_tool: str | None = None
-    package_dirs: list[str] = []
     if name in robot_names():
         spec = bundled_robot_file(name)
         path = Path(spec["urdf"])
@@ -137,16 +164,10 @@ def load_arm(
         label = name
     elif name in _EXAMPLE_ROBOT_DATA_ARMS:
         rel, default_joints, default_tool = _EXAMPLE_ROBOT_DATA_ARMS[name]
-        data_dir = example_robot_data_dir()
-        path = data_dir / rel
-        # Meshes are referenced as package://example-robot-data/robots/...: the package
-        # directory is the `share` folder above the data directory.
-        package_dirs = [str(data_dir.parent.parent)]
+        path = example_robot_data_dir() / rel
         label = name
     elif Path(name).suffix == "" and (example_robot_data_dir() / f"{name}_description").is_dir():
-        data_dir = example_robot_data_dir()
-        path = data_dir / f"{name}_description" / "urdf" / f"{name}.urdf"
-        package_dirs = [str(data_dir.parent.parent)]
+        path = example_robot_data_dir() / f"{name}_description" / "urdf" / f"{name}.urdf"
         label = name
     else:
         path = Path(name).expanduser()
@@ -158,8 +179,18 @@ def load_arm(
         label = path.stem
     if not path.is_file():
         raise UnknownRobot(f"`name_or_path` {name!r}: URDF file {path} does not exist")
+    dirs = [Path(d) for d in ([] if package_dirs is None else _as_list(package_dirs))]
+    dirs += _example_robot_data_packages(path)
+    source = read_urdf(
+        path,
+        package_dirs=dirs,
+        allow_external_meshes=allow_external_meshes,
+        max_links=max_links,
+        max_joints=max_joints,
+        max_file_size=max_file_size,
+    )
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        model = pin.buildModelFromXML(source.xml)
     except (RuntimeError, ValueError, OSError) as exc:
         raise URDFError(f"cannot parse URDF file {path}: {exc}") from exc
     keep = tuple(joints) if joints is not None else default_joints
@@ -169,10 +200,26 @@ def load_arm(
         model,
         tool_frame=tool_frame if tool_frame is not None else default_tool,
         name=label,
-        urdf_path=path,
-        package_dirs=package_dirs,
+        urdf_source=source,
         kept_joints=keep,
     )
+
+
+def _as_list(dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str]) -> list[Any]:
+    return [dirs] if isinstance(dirs, (str, os.PathLike)) else list(dirs)
+
+
+def _example_robot_data_packages(path: Path) -> list[Path]:
+    """example-robot-data's package folder, for its own URDFs.
+
+    Its URDFs name meshes ``package://example-robot-data/robots/...``: the package folder is
+    the ``share`` folder above its data directory.
+    """
+    try:
+        data_dir = example_robot_data_dir().resolve()
+    except UnknownRobot:  # pragma: no cover - example-robot-data is a dependency
+        return []
+    return [data_dir.parent.parent] if path.resolve().is_relative_to(data_dir) else []
 
 
 def _reduce(model: pin.Model, keep: tuple[str, ...], path: Path) -> pin.Model:
@@ -197,9 +244,12 @@ class Arm:
             inertia belongs to the motor equation of the elastic-joint model).
         tool_frame: Name of the tool frame; default: the model's last frame.
         name: Label of the arm.
-        urdf_path: File the model came from, when it came from one (used by the viewer).
-        package_dirs: Where the viewer looks for meshes.
+        urdf_path: File the model came from, when it came from one (the viewer draws its
+            meshes); read by :func:`~elastic_pin.urdf_source.read_urdf` with
+            ``package_dirs``, so its meshes obey the same rules as in :func:`load_arm`.
+        package_dirs: Where ``package://`` meshes of ``urdf_path`` are looked for.
         kept_joints: The joints kept when the URDF was reduced to an arm.
+        urdf_source: The URDF as already read (instead of ``urdf_path``).
     """
 
     def __init__(
@@ -209,8 +259,9 @@ class Arm:
         *,
         name: str = "arm",
         urdf_path: Path | str | None = None,
-        package_dirs: list[str] | None = None,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
         kept_joints: tuple[str, ...] | None = None,
+        urdf_source: URDFSource | None = None,
     ) -> None:
         if not isinstance(model, pin.Model):
             raise InvalidArgument(f"`model` must be a pinocchio.Model, got {type(model).__name__}")
@@ -231,11 +282,15 @@ class Arm:
                 "`model.armature` must be zero: rotor inertia belongs to the motor equation "
                 f"(motor_inertia), got {np.asarray(model.armature)}"
             )
+        if urdf_source is None and urdf_path is not None:
+            urdf_source = read_urdf(urdf_path, package_dirs=package_dirs or ())
         self.model = model
         self.data = model.createData()
         self.name = name
-        self.urdf_path = Path(urdf_path) if urdf_path is not None else None
-        self.package_dirs = list(package_dirs or [])
+        #: The URDF the model came from, as read and checked (``None`` for a bare model).
+        self.urdf_source = urdf_source
+        self.urdf_path = None if urdf_source is None else urdf_source.path
+        self.package_dirs = [] if urdf_source is None else list(urdf_source.package_dirs)
         self.kept_joints = kept_joints
         frame = tool_frame if tool_frame is not None else model.frames[len(model.frames) - 1].name
         if not model.existFrame(frame):

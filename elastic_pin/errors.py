@@ -11,6 +11,7 @@ __all__ = [
     "ControllerError",
     "ElasticPinError",
     "InvalidArgument",
+    "MeshFallbackWarning",
     "MissingDependency",
     "SimulationDiverged",
     "SingularDecoupling",
@@ -69,3 +70,11 @@ class SimulationDiverged(ElasticPinError, RuntimeError):
 
 class MissingDependency(ElasticPinError, ImportError):
     """An optional dependency (matplotlib for plots, meshcat for the viewer) is not installed."""
+
+
+class MeshFallbackWarning(UserWarning):
+    """A URDF mesh was refused or not found and is drawn as a simple shape instead.
+
+    Issued once per URDF file when it is read (:func:`elastic_pin.urdf_source.read_urdf`); the
+    message lists each mesh and why.
+    """

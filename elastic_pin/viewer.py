@@ -8,7 +8,8 @@ link position the motors command, the root q̄ of the spring torque φ(q̄; α, 
 equilibrium without gravity), and each joint carries a disc whose colour and size give the joint
 stiffness S = ∂φ/∂q (legend in the view). An elastic wall (Zollo eq. 42), the contact force on
 the tool (a red arrow) and a target tool frame are drawn when given. The viewer either serves a
-local Meshcat page (``live=True``: 127.0.0.1, URL printed, no browser opened unless asked) or
+local Meshcat page (``live=True``: 127.0.0.1 only, URL printed, no browser opened unless asked,
+server gone with the process) or
 works offline; in both cases :meth:`Viewer.export_html` writes one self-contained HTML file that
 replays a simulation as an animation with no server and no network. :func:`screenshot` renders
 such a file with headless Chromium.
@@ -23,6 +24,7 @@ import math
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -36,7 +38,8 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_vector, positive_scalar
 from .arm import Arm
 from .environment import ElasticWall, Environment, as_environments
-from .errors import ElasticPinError, InvalidArgument, MissingDependency
+from .errors import ElasticPinError, InvalidArgument, MeshFallbackWarning, MissingDependency
+from .meshcat_server import LiveServer, start_server
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
 from .simulation import SimulationResult
@@ -210,13 +213,10 @@ class _Window:
         return _page(self.title, commands)
 
     def close(self) -> None:
-        if self.live is None:
-            return
-        proc = getattr(self.live, "server_proc", None)
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        self.live.zmq_socket.close(linger=0)
+        if isinstance(self.live, LiveServer):
+            self.live.close()  # the server this viewer started
+        elif self.live is not None:
+            self.live.zmq_socket.close(linger=0)  # a server of the user's: leave it running
         self.live = None
 
 
@@ -268,21 +268,28 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 
 # -- geometry ----------------------------------------------------------------------------------
 def _visual_geometry(arm: Arm) -> pin.GeometryModel:
-    """The visual geometry of ``arm.model``: from its URDF, reduced like the arm, or sticks."""
-    if arm.urdf_path is None:
+    """The visual geometry of ``arm.model``: from its URDF, reduced like the arm, or sticks.
+
+    The URDF is the text :func:`~elastic_pin.urdf_source.read_urdf` checked when the arm was
+    loaded: its meshes are absolute paths inside the allowed folders or primitives, so nothing
+    else is opened here. A mesh file that exists but cannot be read as a mesh makes the whole
+    arm fall back to sticks, with a warning, rather than failing after a simulation.
+    """
+    source = arm.urdf_source
+    if source is None:
         return _stick_geometry(arm)
-    # URDFs name meshes package://<package>/...: the folder holding <package> must be searched.
-    # example-robot-data's URDFs say package://example-robot-data/robots/..., so the parent of
-    # each given folder is searched too.
-    dirs = [str(d) for d in arm.package_dirs]
-    dirs += [str(Path(d).parent) for d in dirs]
-    full = pin.buildModelFromUrdf(str(arm.urdf_path))
-    if dirs:
-        geom = pin.buildGeomFromUrdf(
-            full, str(arm.urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs
+    try:
+        full = pin.buildModelFromXML(source.xml)
+        geom = pin.buildGeomFromUrdfString(full, source.xml, pin.GeometryType.VISUAL)
+    except (RuntimeError, ValueError, OSError) as exc:
+        warnings.warn(
+            MeshFallbackWarning(
+                f"arm {arm.name!r}: cannot load the visual meshes of {source.path} ({exc}); "
+                "drawing the arm as sticks"
+            ),
+            stacklevel=3,
         )
-    else:
-        geom = pin.buildGeomFromUrdf(full, str(arm.urdf_path), pin.GeometryType.VISUAL)
+        return _stick_geometry(arm)
     if arm.kept_joints is not None:
         names = list(full.names)
         lock = [i for i in range(1, full.njoints) if names[i] not in arm.kept_joints]
@@ -440,9 +447,12 @@ class Viewer:
             ``controller.target_pose(t)``, ``controller.target(t)`` or ``controller.x_d`` (pose
             or function of time).
         live: Start (or connect to, with ``zmq_url``) a local Meshcat server and stream the
-            scene to it; the page's URL is printed and available as :attr:`url`.
+            scene to it; the page's URL is printed on stderr and available as :attr:`url`.
+            The server started here listens on 127.0.0.1 only and ends with this process
+            (:mod:`elastic_pin.meshcat_server`).
         open: With ``live``, also open the page in the default browser.
-        zmq_url: Address of a running ``meshcat-server`` to use instead of starting one.
+        zmq_url: Address of a running ``meshcat-server`` to use instead of starting one (its
+            addresses and lifetime are then the user's affair).
         ghost: Draw the motor-side configuration as a translucent arm.
         deflection_scale: Exaggeration of the ghost's offset from the links (1 draws it true;
             the legend says when it is not).
@@ -512,15 +522,16 @@ class Viewer:
         name = str(getattr(self.robot, "name", self.arm.name))
         self.title = title if title is not None else f"elastic-pin: {name}"
 
-        live_window = None
-        if live:
-            live_window = ViewerWindow(
-                zmq_url=zmq_url, start_server=zmq_url is None, server_args=[]
-            )
-            if open:
-                live_window.open()
+        live_window: LiveServer | ViewerWindow | None = None
+        if live and zmq_url is None:
+            live_window = start_server()
+            print(f"elastic-pin: live viewer at {live_window.web_url}", file=sys.stderr)
+        elif live:
+            live_window = ViewerWindow(zmq_url=zmq_url, start_server=False, server_args=[])
         elif zmq_url is not None or open:
             raise InvalidArgument("`zmq_url` and `open` need `live=True`")
+        if live_window is not None and open:
+            live_window.open()
         self._window = _Window(live_window, self.title)
         self.vis = meshcat.Visualizer(window=self._window)
 
@@ -574,6 +585,13 @@ class Viewer:
     def url(self) -> str | None:
         """URL of the live Meshcat page, or ``None`` offline."""
         return self._window.web_url
+
+    @property
+    def live_server(self) -> LiveServer | None:
+        """The Meshcat server this viewer started (``None`` offline, after :meth:`close`, or
+        when connected to a server of the user's through ``zmq_url``)."""
+        live = self._window.live
+        return live if isinstance(live, LiveServer) else None
 
     @property
     def camera_position(self) -> FloatArray:

@@ -269,7 +269,8 @@ def test_rigid_arm_without_urdf_is_drawn_as_sticks(one_link_path: Path) -> None:
 
 def test_live_viewer_serves_the_scene_on_localhost(two_link: ep.ElasticJointRobot) -> None:
     viewer = V.Viewer(two_link, live=True)
-    server = viewer._window.live
+    server = viewer.live_server
+    assert server is not None
     try:
         assert viewer.url is not None and viewer.url.startswith("http://127.0.0.1:")
         q = np.array([0.1, 0.2])
@@ -284,7 +285,8 @@ def test_live_viewer_serves_the_scene_on_localhost(two_link: ep.ElasticJointRobo
         assert np.allclose(theirs[path], ours[path])
     finally:
         viewer.close()
-    assert server.server_proc.poll() is not None  # close() ends the server it started
+    assert not server.running  # close() ends the server it started
+    assert viewer.live_server is None
 
 
 # -- the exported file --------------------------------------------------------------------------
