@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -53,3 +56,37 @@ def random_state(robot: ep.ActuatedRobot, rng: np.random.Generator) -> np.ndarra
     x[2 * n : 3 * n] += rng.uniform(-0.01, 0.01, n)
     x[3 * n : 4 * n] = rng.uniform(-1.0, 1.0, n)
     return x
+
+
+def chromium_or_skip() -> str:
+    """The Chromium executable, or skip the test where there is none."""
+    from elastic_pin import viewer
+
+    exe = viewer.find_chromium()
+    if exe is None:
+        pytest.skip(
+            "no Chromium on this machine: .ci/run installs Debian's `chromium` package; "
+            "elsewhere install it or set $ELASTIC_PIN_CHROMIUM"
+        )
+    return exe
+
+
+def built_meshes(page: Path, time_budget_ms: int = 1500) -> int:
+    """How many three.js meshes an exported page builds under elastic-pin's root in Chromium."""
+    from elastic_pin import viewer
+
+    chromium = chromium_or_skip()
+    with tempfile.TemporaryDirectory() as profile:
+        cmd = viewer.chromium_command(
+            chromium, profile, width=400, height=300, time_budget_ms=time_budget_ms
+        )
+        out = subprocess.run(
+            [*cmd, "--dump-dom", page.resolve().as_uri()],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            check=True,
+        ).stdout
+    match = re.search(r'data-elastic-pin-meshes="(\d+)"', out)
+    assert match, "the page's script did not finish"
+    return int(match.group(1))

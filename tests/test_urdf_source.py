@@ -6,8 +6,6 @@ import base64
 import json
 import os
 import re
-import subprocess
-import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -15,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import built_meshes
 
 import elastic_pin as ep
 from elastic_pin.urdf_source import DEFAULT_MAX_JOINTS, DEFAULT_MAX_LINKS, read_urdf
@@ -269,25 +268,9 @@ def test_example_robot_data_by_path_exports_every_mesh(relative: str, tmp_path: 
     page = tmp_path / "replay.html"
     export(arm, page)
     geom = pin.buildGeomFromUrdfString(arm.model, arm.urdf_source.xml, pin.GeometryType.VISUAL)
-    chromium = ep.viewer.find_chromium()
-    if chromium is None:
-        pytest.skip("no Chromium on this machine: .ci/run installs Debian's `chromium`")
-    with tempfile.TemporaryDirectory() as profile:
-        cmd = ep.viewer.chromium_command(
-            chromium, profile, width=400, height=300, time_budget_ms=3000
-        )
-        out = subprocess.run(
-            [*cmd, "--dump-dom", page.resolve().as_uri()],
-            capture_output=True,
-            text=True,
-            timeout=180,
-            check=True,
-        ).stdout
-    match = re.search(r'data-elastic-pin-meshes="(\d+)"', out)
-    assert match, "the page's script did not finish"
+    built = built_meshes(page, time_budget_ms=3000)
     # Every visual geometry object becomes three.js meshes: one per STL file, one or more per
     # Collada file (panda's hold several).
-    built = int(match.group(1))
     if all(g.meshPath.lower().endswith(".stl") for g in geom.geometryObjects):
         assert built == len(geom.geometryObjects)
     else:

@@ -7,13 +7,13 @@ import json
 import re
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
+from conftest import built_meshes, chromium_or_skip
 
 import elastic_pin as ep
 from elastic_pin import viewer as V  # noqa: N812
@@ -317,16 +317,6 @@ def test_exported_replay_is_one_self_contained_file(
 # -- a real browser ---------------------------------------------------------------------------
 
 
-def _chromium() -> str:
-    exe = V.find_chromium()
-    if exe is None:
-        pytest.skip(
-            "no Chromium on this machine: .ci/run installs Debian's `chromium` package; "
-            "elsewhere install it or set $ELASTIC_PIN_CHROMIUM"
-        )
-    return exe
-
-
 def _pixels(path: Path) -> np.ndarray:
     from PIL import Image
 
@@ -338,7 +328,7 @@ def _pixels(path: Path) -> np.ndarray:
 def test_headless_chromium_draws_the_arm(
     two_link: ep.ElasticJointRobot, swing: ep.SimulationResult, tmp_path: Path
 ) -> None:
-    chromium = _chromium()
+    chromium = chromium_or_skip()
     width, height = 640, 480
     t_shown = 0.2
     viewer = V.Viewer(two_link)
@@ -378,24 +368,13 @@ def test_headless_chromium_draws_the_arm(
 def test_headless_chromium_builds_every_mesh(
     two_link: ep.ElasticJointRobot, swing: ep.SimulationResult, tmp_path: Path
 ) -> None:
-    chromium = _chromium()
     page = ep.export_html(swing, tmp_path / "replay.html")
-    with tempfile.TemporaryDirectory() as profile:
-        cmd = V.chromium_command(chromium, profile, width=400, height=300, time_budget_ms=1500)
-        out = subprocess.run(
-            [*cmd, "--dump-dom", page.resolve().as_uri()],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            check=True,
-        ).stdout
-    match = re.search(r'data-elastic-pin-meshes="(\d+)"', out)
-    assert match, "the page's script did not finish"
+    built = built_meshes(page)
     geom = pin.buildGeomFromUrdf(
         two_link.arm.model, str(two_link.arm.urdf_path), pin.GeometryType.VISUAL
     )
     moving = sum(g.parentJoint != 0 for g in geom.geometryObjects)
-    assert int(match.group(1)) == len(geom.geometryObjects) + moving  # links + ghost
+    assert built == len(geom.geometryObjects) + moving  # links + ghost
 
 
 def test_replay_shows_the_target_of_a_planar_compliance_law(tmp_path: Path) -> None:
