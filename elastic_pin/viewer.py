@@ -533,6 +533,15 @@ class Viewer:
         if live_window is not None and open:
             live_window.open()
         self._window = _Window(live_window, self.title)
+        try:
+            self._build_scene(background, grid, camera)
+        except BaseException:
+            self._window.close()  # a viewer that failed to build leaves no server behind
+            raise
+
+    def _build_scene(
+        self, background: str, grid: bool, camera: tuple[ArrayLike, ArrayLike] | None
+    ) -> None:
         self.vis = meshcat.Visualizer(window=self._window)
 
         model = self.arm.model

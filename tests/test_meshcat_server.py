@@ -164,3 +164,32 @@ def test_server_ends_with_its_parent(how: str) -> None:
             os.kill(server_pid, signal.SIGKILL)
         if parent.poll() is None:
             parent.kill()
+
+
+def _our_servers() -> list[int]:
+    """Live server processes that are children of this process."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes()
+            stat = (proc / "stat").read_text()
+        except OSError:
+            continue
+        state, ppid = stat.rsplit(")", 1)[1].split()[:2]
+        ours = b"elastic_pin.meshcat_server" in cmdline and int(ppid) == os.getpid()
+        if ours and state != "Z":
+            found.append(int(proc.name))
+    return found
+
+
+def test_a_viewer_that_fails_to_build_leaves_no_server() -> None:
+    robot = ep.load_robot("two_link")
+    viewer = ep.Viewer(robot, live=True)
+    assert viewer.live_server is not None
+    assert _our_servers() == [viewer.live_server.process.pid]  # the helper sees a server
+    viewer.close()
+    with pytest.raises(ep.InvalidArgument, match="camera"):
+        ep.Viewer(robot, live=True, camera=([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]))
+    assert _our_servers() == []
