@@ -15,6 +15,15 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
   filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI.
 """
 
+if __name__ != "elastic_pin.control":
+    # This folder is the source of `elastic_pin.control`; as a top-level package it would be a
+    # second copy of the controllers under python-control's import name.
+    raise ImportError(
+        f"{__file__} is the source folder of `elastic_pin.control`, not the package `control` "
+        "(that name belongs to python-control): install elastic-pin (`pip install -e .` in a "
+        "checkout) and use `from elastic_pin import control`"
+    )
+
 from .compliance import CartesianCompliance
 from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
 from .filters import FilteredSensors, StateVariableFilter

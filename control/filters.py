@@ -112,8 +112,8 @@ class StateVariableFilter:
         #: Continuous realization ξ̇ = Aξ + B y (companion form, DC gain [1, 0, …]).
         self.A, self.B = A, B
         self.Phi, self.G0, self.G1 = _discretize(A, B, self.dt, method)
-        self._xi = np.zeros((m, self.channels))
-        self._y_prev = np.zeros(self.channels)
+        self._xi: FloatArray = np.zeros((m, self.channels))
+        self._y_prev: FloatArray = np.zeros(self.channels)
         self._started = False
 
     @property

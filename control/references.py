@@ -317,7 +317,7 @@ class FilteredSteps(Reference):
         """Rows: the coefficients of Σ_{i<m} xⁱ/i! (value) and of ωᵏ p_k (derivative k)."""
         m = self.order
         rows = [np.array([1.0 / math.factorial(i) for i in range(m)])]
-        p = np.zeros(m)
+        p: FloatArray = np.zeros(m)
         p[-1] = 1.0 / math.factorial(m - 1)
         for k in range(1, order + 1):
             rows.append(self.bandwidth**k * p)

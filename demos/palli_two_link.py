@@ -38,7 +38,7 @@ Q0 = np.array([0.3, 0.5])
 POSITION_WEIGHTS = [1e8, 1e6, 1e3, 1.0]
 STIFFNESS_WEIGHTS = [1e5, 10.0]
 #: State-variable filters: order, bandwidth [rad/s], discretization.
-FILTER = {"order": 2, "bandwidth": 300.0, "method": "tustin"}
+FILTER: dict[str, Any] = {"order": 2, "bandwidth": 300.0, "method": "tustin"}
 #: The viewer's defaults suit this demo (stiffness discs on the joints).
 VIEWER_OPTIONS: dict[str, Any] = {}
 #: Time of the README snapshot [s] (joint 1 at its stiffest) and the figures shown.

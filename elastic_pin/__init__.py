@@ -11,17 +11,7 @@ simulator. Typical use::
     result = ep.simulate(robot, None, x0, t_final=1.0)
 """
 
-import os as _os
 from typing import TYPE_CHECKING as _TYPE_CHECKING
-
-# In a source checkout the subpackages `elastic_pin.control` and `elastic_pin.urdf` live in the
-# top-level `control/` and `urdf/` folders (the installed wheel maps them into the package).
-# Let imports from the checkout find them the same way.
-_checkout = _os.path.abspath(_os.path.join(_os.path.dirname(__file__), _os.pardir))
-if _os.path.isfile(_os.path.join(_checkout, "pyproject.toml")) and _os.path.isfile(
-    _os.path.join(_checkout, "control", "__init__.py")
-):
-    __path__.append(_checkout)
 
 from .arm import Arm, ToolKinematics, example_robot_data_dir, load_arm, robot_names
 from .environment import ElasticWall, Environment
