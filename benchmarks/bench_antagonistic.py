@@ -93,7 +93,7 @@ def _setup(name: str) -> dict[str, Any]:
     )
     assert robot.working_range_violation(x) is None
     u = robot.rest_torque(q0, stiffness) + rng.standard_normal(robot.nu)
-    w = robot._input_term(u)
+    w = robot.input_term(u)
     q = np.ascontiguousarray(x[:n]).copy()
     v = np.ascontiguousarray(x[n : 2 * n]).copy()
     # The torque the library hands to ABA at this state: −φ − D q̇.
@@ -102,14 +102,14 @@ def _setup(name: str) -> dict[str, Any]:
     ddq = np.array(pin.aba(model, data, q, v, tau))
     # Sanity: the three calls compute the same link acceleration.
     assert np.allclose(robot.dynamics(x, u)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
-    assert np.allclose(robot._rhs(x, w, None)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
+    assert np.allclose(robot.state_derivative(x, w, None)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
     return {
         "name": robot.name,
         "robot": robot,
         "kernels": {
             "aba": (pin.aba, (model, data, q, v, tau)),
             "dynamics": (robot.dynamics, (x, u)),
-            "rhs": (robot._rhs, (x, w, None)),
+            "rhs": (robot.state_derivative, (x, w, None)),
         },
     }
 

@@ -71,7 +71,7 @@ def _setup(name: str) -> dict[str, Any]:
     )
     assert x.shape == (nx,)
     u = robot.rest_torque(x[:n]) + rng.standard_normal(robot.nu)
-    w = robot._input_term(u)
+    w = robot.input_term(u)
     q = np.ascontiguousarray(x[:n]).copy()
     v = np.ascontiguousarray(x[n : 2 * n]).copy()
     # The torque the library hands to ABA at this state: the τ block of L x.
@@ -80,7 +80,7 @@ def _setup(name: str) -> dict[str, Any]:
     model, data = robot.arm.model, robot.arm.data
     ddq = np.array(pin.aba(model, data, q, v, tau))
     assert np.allclose(robot.dynamics(x, u)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
-    assert np.allclose(robot._rhs(x, w, None)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
+    assert np.allclose(robot.state_derivative(x, w, None)[n : 2 * n], ddq, rtol=1e-12, atol=1e-9)
     return {
         "name": name,
         "robot": robot,
@@ -88,7 +88,7 @@ def _setup(name: str) -> dict[str, Any]:
         "kernels": {
             "aba": (pin.aba, (model, data, q, v, tau)),
             "dynamics": (robot.dynamics, (x, u)),
-            "rhs": (robot._rhs, (x, w, None)),
+            "rhs": (robot.state_derivative, (x, w, None)),
         },
     }
 

@@ -243,7 +243,7 @@ class FilteredSensors:
         self.filter_positions = bool(filter_positions)
         n = robot.n
         self._pos_index = np.concatenate(
-            (np.arange(n) if self.link else np.zeros(0, dtype=int), robot._motor_position_index)
+            (np.arange(n) if self.link else np.zeros(0, dtype=int), robot.layout.motor_positions)
         )
         self._n_link = n if self.link else 0
         self.filter = StateVariableFilter(

@@ -36,9 +36,10 @@ from .models import (
     ElasticJointState,
     Linearization,
     Measurement,
+    StateLayout,
 )
 from .robots import RobotSpec, load_robot, robot_spec
-from .simulation import SimulationResult, simulate
+from .simulation import RK4, Adaptive, SimulationResult, simulate
 from .transmissions import (
     CustomSpring,
     ExponentialSpring,
@@ -53,7 +54,9 @@ from .urdf_source import MeshReference, URDFSource, read_urdf
 __version__ = "0.1.0"
 
 __all__ = [
+    "RK4",
     "ActuatedRobot",
+    "Adaptive",
     "AntagonisticRobot",
     "AntagonisticState",
     "Arm",
@@ -78,6 +81,7 @@ __all__ = [
     "SimulationResult",
     "SingularDecoupling",
     "SinhSpring",
+    "StateLayout",
     "ToolKinematics",
     "TransmissionElement",
     "URDFError",

@@ -343,7 +343,7 @@ def _add_segment(
 
 # -- robot-specific quantities -------------------------------------------------------------------
 def _is_variable_stiffness(robot: Any) -> bool:
-    return isinstance(robot, ActuatedRobot) and callable(getattr(robot, "stiffness", None))
+    return isinstance(robot, ActuatedRobot) and robot.variable_stiffness
 
 
 def motor_side_configuration(robot: ActuatedRobot, x: ArrayLike) -> FloatArray:

@@ -248,7 +248,7 @@ def test_power_balance(kind, rng) -> None:
         h = 1e-6  # [s]; truncation h²·d³E/dt³ ≈ 1e-12·|E| scale
         dE = (robot.energy(x + h * dx) - robot.energy(x - h * dx)) / (2 * h)
         dq = x[n : 2 * n]
-        dth = x[robot._motor_velocity_index]
+        dth = x[robot.layout.motor_velocities]
         expected = (
             u @ dth
             - dq @ (robot.link_damping * dq)
@@ -276,9 +276,9 @@ def test_rest_state_is_equilibrium_with_the_requested_stiffness(kind, rng) -> No
             dx = robot.dynamics(x, u)
             n = robot.n
             link = robot.arm.mass_matrix(q) @ dx[n : 2 * n]
-            motor = robot.motor_inertia * dx[robot._motor_velocity_index]
+            motor = robot.motor_inertia * dx[robot.layout.motor_velocities]
             assert np.max(np.abs(link)) < 1e-10 and np.max(np.abs(motor)) < 1e-10, method
-            assert np.all(dx[robot._motor_position_index] == 0.0) and np.all(dx[:n] == 0.0)
+            assert np.all(dx[robot.layout.motor_positions] == 0.0) and np.all(dx[:n] == 0.0)
             np.testing.assert_allclose(robot.stiffness(x), S, rtol=1e-9)
             assert robot.working_range_violation(x) is None
     if kind == "custom":  # closed form unavailable: "auto" is the Newton solve
@@ -383,13 +383,16 @@ def test_dynamics_fast_path_matches_the_simulator_call_and_checks_inputs(rng) ->
     u = rng.normal(size=robot.nu)
     wrench = rng.normal(size=6)
     tau_ext = robot.external_torque(x[:n], wrench)
-    # dynamics is fused for speed; the simulator's _rhs is the reference split.
+    # dynamics is fused for speed; the simulator's state_derivative is the reference split.
     np.testing.assert_allclose(
-        robot.dynamics(x, u), robot._rhs(x, robot._input_term(u), None), rtol=1e-13, atol=1e-12
+        robot.dynamics(x, u),
+        robot.state_derivative(x, robot.input_term(u), None),
+        rtol=1e-13,
+        atol=1e-12,
     )
     np.testing.assert_allclose(
         robot.dynamics(x, u, wrench),
-        robot._rhs(x, robot._input_term(u), tau_ext),
+        robot.state_derivative(x, robot.input_term(u), tau_ext),
         rtol=1e-13,
         atol=1e-12,
     )
@@ -506,7 +509,7 @@ def conservative_run(method: str, dt_control: float, **kwargs):
         robot, lambda t, m: u0, x0, t_final=5.0, dt_control=dt_control, method=method, **kwargs
     )
     H = res.energy - res.theta @ u0
-    H_rest = robot.energy(x_rest) - x_rest[robot._motor_position_index] @ u0
+    H_rest = robot.energy(x_rest) - x_rest[robot.layout.motor_positions] @ u0
     return robot, res, H, H[0] - H_rest, x_rest, u0
 
 
@@ -526,8 +529,8 @@ def test_energy_conserved_unforced_sinh_arm() -> None:
     kinetic = max(
         robot.arm.kinetic_energy(x[:2], x[2:4])
         + 0.5
-        * x[robot._motor_velocity_index]
-        @ (robot.motor_inertia * x[robot._motor_velocity_index])
+        * x[robot.layout.motor_velocities]
+        @ (robot.motor_inertia * x[robot.layout.motor_velocities])
         for x in res.x
     )
     assert np.max(np.abs(res.energy - res.energy[0])) / kinetic < 1e-9

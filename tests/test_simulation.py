@@ -221,23 +221,23 @@ def test_bad_simulation_arguments(kwargs, argument) -> None:
 
 
 def test_fused_rk4_stepper_matches_the_generic_loop() -> None:
-    """The elastic-joint model's fused RK4 (precomputed linear stage maps) is the same method."""
-    from elastic_pin.simulation import _rk4
-
+    """The fused RK4 of a plant linear but for M(q) (precomputed stage maps) is the same method."""
     robot = ep.load_robot("dexter")
+    assert robot.linear_part() is not None
     rng = np.random.default_rng(4)
     x = robot.rest_state(robot.arm.random_configuration(rng))
     x[8:16] = rng.uniform(-1, 1, 8)
-    w = robot._input_term(rng.normal(size=8))
-    h, substeps = 2e-4, 5
-    stepper = robot._rk4_stepper(h, substeps)
-    assert stepper is not None
-    fused = stepper(x, w)
-    generic = _rk4(robot._rhs, None, x, w, h, substeps)
+    w = robot.input_term(rng.normal(size=8))
+    rk4 = ep.RK4(max_step=2e-4)
+    fused, h = rk4.stepper(robot, x, 1e-3, None)
+    # An external torque function (here never in contact) takes the generic four-stage loop.
+    generic, h_generic = rk4.stepper(robot, x, 1e-3, lambda x: None)
+    assert h == h_generic == pytest.approx(2e-4)
     # Same arithmetic, re-associated: the fused maps sum terms of size h·|A| ≈ 2e-4 · 1e7, so
     # rounding differences of ~1e-13 per stage are expected; 1e-10 over five steps is ample.
-    assert np.allclose(fused, generic, rtol=0, atol=1e-10)
-    assert not np.array_equal(fused, x)
+    x_fused = fused(x, w, 0.0)
+    assert np.allclose(x_fused, generic(x, w, 0.0), rtol=0, atol=1e-10)
+    assert not np.array_equal(x_fused, x)
 
 
 def test_sampled_loop_matches_the_exact_zero_order_hold_solution(one_link_path) -> None:

@@ -10,7 +10,7 @@ from .antagonistic import (
     StiffnessDerivatives,
     StiffnessRange,
 )
-from .base import ActuatedRobot, Linearization, Measurement
+from .base import ActuatedRobot, Linearization, Measurement, StateLayout
 from .elastic_joint import ElasticJointRobot, ElasticJointState
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "Measurement",
     "MotorLoads",
     "MotorPositions",
+    "StateLayout",
     "StiffnessDerivatives",
     "StiffnessRange",
 ]

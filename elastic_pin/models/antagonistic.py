@@ -27,7 +27,7 @@ from .._validation import FloatArray, _short, as_vector, per_joint
 from ..arm import Arm
 from ..errors import InvalidArgument, WorkingRangeError
 from ..transmissions import TransmissionElement, combine_elements
-from .base import ActuatedRobot, Linearization
+from .base import ActuatedRobot, Linearization, StateLayout
 
 __all__ = [
     "AntagonisticRobot",
@@ -178,6 +178,8 @@ class AntagonisticRobot(ActuatedRobot):
         name: Label of the robot.
     """
 
+    variable_stiffness = True
+
     def __init__(
         self,
         arm: Arm,
@@ -195,20 +197,15 @@ class AntagonisticRobot(ActuatedRobot):
         n = arm.nv
         self.arm = arm
         self.name = name if name is not None else arm.name
-        self.nx = 6 * n
-        self.nu = 2 * n
+        self.layout = StateLayout.from_blocks(
+            arm.joint_names, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta")
+        )
         self.spring = _joint_element(spring, n)
         self.motor_radius = per_joint("motor_radius", motor_radius, n, positive=True)
         self.joint_radius = per_joint("joint_radius", joint_radius, n, positive=True)
         self.motor_inertia = _per_motor("motor_inertia", motor_inertia, n, positive=True)
         self.motor_damping = _per_motor("motor_damping", motor_damping, n, nonnegative=True)
         self.link_damping = per_joint("link_damping", link_damping, n, nonnegative=True)
-        self._motor_position_index = np.concatenate(
-            (np.arange(2 * n, 3 * n), np.arange(4 * n, 5 * n))
-        )
-        self._motor_velocity_index = np.concatenate(
-            (np.arange(3 * n, 4 * n), np.arange(5 * n, 6 * n))
-        )
         self._build_hot_path()
 
     # -- precomputed matrices of the right-hand side ------------------------------------------
@@ -249,7 +246,7 @@ class AntagonisticRobot(ActuatedRobot):
         lin, off = flat(kernel.linear), flat(kernel.offset)
         H_x = L + G @ (lin[:, None] * E)
         # Work vector y = [x; h(s_in·E x); 1; u] (6n + 2n + 1 + 2n): ẋ before ABA is
-        # H y[:8n+1] in the simulator's _rhs (the 1 carries the constant term G c_0) and
+        # H y[:8n+1] in state_derivative (the 1 carries the constant term G c_0) and
         # H_u y in dynamics, where u enters through the same product. The extra last row of
         # H_u sums y: it is non-finite exactly when an entry of x, u or h is (or the sum
         # overflows, a runaway state anyway), a finiteness check for free.
@@ -306,7 +303,6 @@ class AntagonisticRobot(ActuatedRobot):
             self.arm.data,
         )
         self._n = n
-        self._inv_jm = 1.0 / jm
         self._lower = np.broadcast_to(self.spring._range.lower, (2, n)).copy()
         self._upper = np.broadcast_to(self.spring._range.upper, (2, n)).copy()
 
@@ -423,11 +419,6 @@ class AntagonisticRobot(ActuatedRobot):
         return "; ".join(parts) + f" of {self.spring!r}"
 
     # -- dynamics (eqs. 1-3, 7-10) -------------------------------------------------------------
-    def _input_term(self, u: FloatArray) -> FloatArray:
-        w = np.zeros(self.nx)
-        w[self._motor_velocity_index] = u * self._inv_jm
-        return w
-
     def dynamics(
         self, x: ArrayLike, u: ArrayLike | None = None, wrench: ArrayLike | None = None
     ) -> FloatArray:
@@ -471,7 +462,10 @@ class AntagonisticRobot(ActuatedRobot):
         dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
         return dx
 
-    def _rhs(self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+    def state_derivative(
+        self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None = None
+    ) -> FloatArray:
+        """ẋ for a checked state (unchecked, see the base class): one fused product and ABA."""
         n, yx, edot, z, func, z2, yh2, hdot, y, aba, model, data = self._hot_rhs
         yx[...] = x
         if func is not None:
@@ -485,7 +479,7 @@ class AntagonisticRobot(ActuatedRobot):
         dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
         return dx
 
-    def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
+    def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """Analytic ∂ẋ/∂x and ∂ẋ/∂u (Pinocchio's ABA derivatives and F', chain rule)."""
         xv = self.check_state(x)
         self.check_input(u)  # the dynamics are affine in u: B does not depend on it
@@ -518,18 +512,9 @@ class AntagonisticRobot(ActuatedRobot):
         B[dbe, n:] = np.diag(1.0 / jm[n:])
         return Linearization(A=A, B=B)
 
-    def energy(self, x: ArrayLike) -> float:
-        """½q̇ᵀMq̇ + ½Σ J_m(α̇² + β̇²) + U_g(q) + Σ P(ε_α) + P(ε_β) in [J]."""
-        xv = self.check_state(x)
-        n = self.n
-        dth = xv[self._motor_velocity_index]
-        q, dq = xv[:n], xv[n : 2 * n]
-        return (
-            self.arm.kinetic_energy(q, dq)
-            + 0.5 * float(dth @ (self.motor_inertia * dth))
-            + self.arm.potential_energy(q)
-            + float(np.sum(self.spring._potential(self._eps(xv))))
-        )
+    def elastic_potential(self, x: ArrayLike) -> float:
+        """Σ P(ε_α) + P(ε_β) over the joints in [J] (P = ∫F, the elements' potential)."""
+        return float(np.sum(self.spring._potential(self._eps(self.check_state(x)))))
 
     # -- static presets ---------------------------------------------------------------------
     def motor_positions_for(

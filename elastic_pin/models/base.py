@@ -1,19 +1,25 @@
-"""What every actuated robot model offers the simulator and the controllers.
+"""The public contract of every actuated robot model, and what can be written once for all.
 
 An actuated robot is a rigid :class:`~elastic_pin.arm.Arm` plus motors and transmissions. Its
-state is one flat vector whose first ``2n`` entries are the link positions and velocities
-``[q, q̇]``; the rest are motor states laid out by the subclass. This module fixes the interface
-(:class:`ActuatedRobot`) and the sensor reading handed to controllers (:class:`Measurement`),
-and implements what is common: state checks, tool pose, the external tool wrench term J(q)ᵀh of
-Zollo eq. 40, and the highest natural frequency used to choose integration steps.
+state is one flat vector: the first ``2n`` entries are the link positions and velocities
+``[q, q̇]``, the rest are motor states; a :class:`StateLayout` says where everything sits and
+names it. :class:`ActuatedRobot` fixes what the simulator, the controllers, the analysis and the
+viewer may use: the state layout, ``dynamics(x, u, wrench)`` and its unchecked inner call
+``state_derivative(x, w, tau_ext)`` with ``w = input_term(u)`` (the dynamics are affine in u),
+``linearize``, ``energy``, ``joint_torque(x)``, ``stiffness(x)``, ``commanded_link_position(x)``,
+``elastic_potential(x)``, rest states and torques, and the sensor reading handed to controllers
+(:class:`Measurement`). The base implements the state checks, the tool pose, the input term
+u ↦ B⁻¹u on the motor accelerations, the external tool wrench term J(q)ᵀh of Zollo eq. 40, the
+energy ½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + U_g(q) + U_e(x), and the highest natural frequency used to choose
+integration steps.
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -23,7 +29,7 @@ from .._validation import FloatArray, as_vector
 from ..arm import Arm
 from ..errors import InvalidArgument
 
-__all__ = ["ActuatedRobot", "Linearization", "Measurement"]
+__all__ = ["ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
 
 
 def _is_plain(value: object, size: int) -> bool:
@@ -61,16 +67,96 @@ class Linearization:
     B: FloatArray
 
 
+@dataclass(frozen=True, eq=False)
+class StateLayout:
+    """Where each quantity sits in a robot's flat state vector, and its name.
+
+    Attributes:
+        n: Number of joints; the state starts with ``q = x[:n]`` and ``q̇ = x[n:2n]``.
+        nx: Size of the state.
+        nu: Number of motors (the size of the input u).
+        motor_positions: Indices of the motor positions in x, shape ``(nu,)``, in the order of
+            u (``x[layout.motor_positions]`` is what motor encoders read).
+        motor_velocities: Indices of the motor velocities in x, shape ``(nu,)``.
+        state_labels: One name per state entry, e.g. ``"q[joint1]"``, ``"theta[joint1]"``.
+        input_labels: One name per input entry, e.g. ``"u[joint1]"``.
+    """
+
+    n: int
+    nx: int
+    nu: int
+    motor_positions: np.ndarray
+    motor_velocities: np.ndarray
+    state_labels: tuple[str, ...]
+    input_labels: tuple[str, ...]
+
+    @property
+    def q(self) -> slice:
+        """Slice of the link positions, ``x[layout.q]``."""
+        return slice(0, self.n)
+
+    @property
+    def dq(self) -> slice:
+        """Slice of the link velocities, ``x[layout.dq]``."""
+        return slice(self.n, 2 * self.n)
+
+    @classmethod
+    def from_blocks(
+        cls, joint_names: list[str], blocks: tuple[str, ...], motors: tuple[str, ...]
+    ) -> StateLayout:
+        """A layout made of ``len(blocks)`` blocks of n entries each.
+
+        Args:
+            joint_names: The n joint names.
+            blocks: The name of each block in state order, starting with ``"q"``, ``"dq"``.
+            motors: The motor-position blocks in input order; each one's velocity block is
+                ``"d" + name`` (e.g. ``("theta",)`` or ``("alpha", "beta")``).
+        """
+        n = len(joint_names)
+        where = {name: i * n for i, name in enumerate(blocks)}
+        positions = np.concatenate([where[m] + np.arange(n) for m in motors])
+        velocities = np.concatenate([where["d" + m] + np.arange(n) for m in motors])
+        positions.setflags(write=False)
+        velocities.setflags(write=False)
+        return cls(
+            n=n,
+            nx=len(blocks) * n,
+            nu=len(motors) * n,
+            motor_positions=positions,
+            motor_velocities=velocities,
+            state_labels=tuple(f"{b}[{j}]" for b in blocks for j in joint_names),
+            input_labels=tuple(
+                f"u[{j}]" if len(motors) == 1 else f"u_{m}[{j}]"
+                for m in motors
+                for j in joint_names
+            ),
+        )
+
+
 class ActuatedRobot(ABC):
     """Base class of the robot models: an arm, motors, and a flat state vector.
 
-    Subclasses set ``arm``, ``nx`` (state size), ``nu`` (number of motors) and implement the
-    continuous dynamics. The first ``2n`` state entries are always ``[q, q̇]``.
+    Subclasses set ``arm``, ``layout`` (a :class:`StateLayout`), ``motor_inertia`` (shape
+    ``(nu,)``, in the order of u) and implement the abstract methods. Everything the rest of the
+    library uses of a robot is in this class: a new actuator design implements it and works
+    with the simulator, the controllers' measurements, the analysis and the viewer.
     """
 
     arm: Arm
-    nx: int
-    nu: int
+    layout: StateLayout
+    motor_inertia: FloatArray
+    #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
+    variable_stiffness: ClassVar[bool] = False
+
+    @property
+    def nx(self) -> int:
+        """Size of the state."""
+        return self.layout.nx
+
+    @property
+    def nu(self) -> int:
+        """Number of motors (size of the input u)."""
+        return self.layout.nu
 
     @property
     def n(self) -> int:
@@ -96,13 +182,9 @@ class ActuatedRobot(ABC):
         """Tool pose ``[p, rpy]`` of the link configuration of ``x``, shape ``(6,)``."""
         return self.arm.tool_pose(self.link_position(x))
 
-    # Indices of the motor positions and velocities in the state vector; set by subclasses.
-    _motor_position_index: np.ndarray
-    _motor_velocity_index: np.ndarray
-
     def motor_state(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Motor positions and velocities of a state (copies), each shape ``(nu,)``."""
-        return x[self._motor_position_index], x[self._motor_velocity_index]
+        return x[self.layout.motor_positions], x[self.layout.motor_velocities]
 
     def working_range_violation(self, x: FloatArray) -> str | None:
         """A description of how ``x`` leaves the transmissions' working range, or ``None``."""
@@ -122,27 +204,54 @@ class ActuatedRobot(ABC):
             dq=np.array(x[n : 2 * n]) if link else None,
         )
 
+    # -- what the transmissions do ------------------------------------------------------
+    @abstractmethod
+    def joint_torque(self, x: ArrayLike) -> FloatArray:
+        """Torque of the transmissions on the links in [N·m], shape ``(n,)``."""
+
+    @abstractmethod
+    def stiffness(self, x: ArrayLike) -> FloatArray:
+        """Joint stiffness ∂(joint torque)/∂q, sign-flipped to be positive, [N·m/rad], ``(n,)``."""
+
+    @abstractmethod
+    def commanded_link_position(self, x: ArrayLike) -> FloatArray:
+        """Link position the motors command, where the joint torque vanishes, [rad], ``(n,)``.
+
+        The equilibrium the motors set without gravity or load (what the viewer's ghost shows).
+        """
+
+    @abstractmethod
+    def elastic_potential(self, x: ArrayLike) -> float:
+        """Potential energy stored in the transmissions in [J]."""
+
     # -- dynamics -----------------------------------------------------------------------
-    @abstractmethod
-    def _input_term(self, u: FloatArray) -> FloatArray:
-        """The input's contribution to ẋ (the dynamics are affine in u), shape ``(nx,)``."""
+    def input_term(self, u: FloatArray) -> FloatArray:
+        """The input's contribution w to ẋ, shape ``(nx,)``: u/B on the motor accelerations.
+
+        The dynamics are affine in u, ẋ = f(x) + w; the simulator computes w once per sample
+        and hands it to :meth:`state_derivative`.
+        """
+        w = np.zeros(self.nx)
+        w[self.layout.motor_velocities] = u / self.motor_inertia
+        return w
 
     @abstractmethod
-    def _rhs(self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
-        """ẋ for a checked state; ``w = _input_term(u)``; ``tau_ext`` external joint torques.
+    def state_derivative(
+        self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None = None
+    ) -> FloatArray:
+        """ẋ for a checked state; ``w = input_term(u)``; ``tau_ext`` external joint torques.
 
-        This is the simulator's inner call: no argument checks, no copies of ``x``.
+        This is the simulator's inner call: no argument checks, no copies of ``x``; the result
+        is a fresh array. Use :meth:`dynamics` for checked input.
         """
 
-    def _rk4_stepper(
-        self, h: float, substeps: int
-    ) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
-        """Optional fused ``substeps`` RK4 steps of size h (no external torque), or ``None``.
+    def linear_part(self) -> FloatArray | None:
+        """The matrix L when ẋ is linear in x except for the link accelerations, else ``None``.
 
-        A model may return ``step(x, w) -> x_next`` equal to ``substeps`` classical RK4 steps
-        of :meth:`_rhs` up to rounding; the simulator then uses it instead of its own loop.
+        For such a model ``ẋ = L x + w`` except that ``ẋ[n:2n]`` is ABA(q, q̇, τ) with
+        ``τ = (L x + w)[n:2n] + tau_ext``; an integrator may use it to fuse its stages. The
+        returned array is read-only.
         """
-        del h, substeps
         return None
 
     def dynamics(
@@ -169,9 +278,9 @@ class ActuatedRobot(ABC):
             uv = np.zeros(self.nu)
         else:
             uv = u if _is_plain(u, self.nu) else self.check_input(u)  # type: ignore[assignment]
-        w = self._input_term(uv)
+        w = self.input_term(uv)
         tau_ext = None if wrench is None else self.external_torque(xv[: self.n], wrench)
-        dx = self._rhs(xv, w, tau_ext)
+        dx = self.state_derivative(xv, w, tau_ext)
         if not math.isfinite(dx.sum()):
             self.check_state(x)  # name the argument that carried the non-finite value
             self.check_input(u)
@@ -183,12 +292,25 @@ class ActuatedRobot(ABC):
         return self.arm.geometric_jacobian(q).T @ as_vector("wrench", wrench, 6)
 
     @abstractmethod
-    def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
+    def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench)."""
 
-    @abstractmethod
+    def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
+        """The same as :meth:`linearize` (its earlier name)."""
+        return self.linearize(x, u)
+
     def energy(self, x: ArrayLike) -> float:
-        """Kinetic + gravity + elastic potential energy in [J]."""
+        """½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + U_g(q) + :meth:`elastic_potential` in [J] (θ: every motor)."""
+        xv = self.check_state(x)
+        n = self.n
+        q, dq = xv[:n], xv[n : 2 * n]
+        dth = xv[self.layout.motor_velocities]
+        return (
+            self.arm.kinetic_energy(q, dq)
+            + 0.5 * float(dth @ (self.motor_inertia * dth))
+            + self.arm.potential_energy(q)
+            + self.elastic_potential(xv)
+        )
 
     def highest_frequency(self, x: ArrayLike) -> float:
         """Largest eigenvalue modulus of the linearized dynamics at ``x`` in [rad/s].
@@ -196,7 +318,7 @@ class ActuatedRobot(ABC):
         For the undamped elastic system this is the stiffest natural frequency; the fixed-step
         integrator chooses its step from it.
         """
-        A = self.linearization(x).A
+        A = self.linearize(x).A
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def _aba_derivatives(

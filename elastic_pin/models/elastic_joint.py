@@ -12,7 +12,6 @@ energy). The state is ``x = [q, q̇, θ, θ̇]``. The module also gives the ener
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -22,7 +21,7 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_matrix, as_vector, per_joint
 from ..arm import Arm
 from ..errors import ElasticPinError, InvalidArgument
-from .base import ActuatedRobot, Linearization
+from .base import ActuatedRobot, Linearization, StateLayout
 
 __all__ = ["ElasticJointRobot", "ElasticJointState"]
 
@@ -69,8 +68,9 @@ class ElasticJointRobot(ActuatedRobot):
         n = arm.nv
         self.arm = arm
         self.name = name if name is not None else arm.name
-        self.nx = 4 * n
-        self.nu = n
+        self.layout = StateLayout.from_blocks(
+            arm.joint_names, ("q", "dq", "theta", "dtheta"), ("theta",)
+        )
         self.joint_stiffness = per_joint("stiffness", stiffness, n, positive=True)
         self.motor_inertia = per_joint("motor_inertia", motor_inertia, n, positive=True)
         self.motor_damping = per_joint("motor_damping", motor_damping, n, nonnegative=True)
@@ -100,16 +100,15 @@ class ElasticJointRobot(ActuatedRobot):
         L[dth, q] = Binv @ C.T @ K
         L[dth, th] = -Binv @ C.T @ K @ C
         L[dth, dth] = -Binv @ np.diag(self.motor_damping)
+        L.setflags(write=False)
         self._L = L
         self._inv_b = 1.0 / self.motor_inertia
-        # Cached for _rhs, the simulator's inner call (saves the `n` property and attribute
-        # chains on every call).
+        # Cached for state_derivative, the simulator's inner call (saves the `n` property and
+        # attribute chains on every call).
         self._model = arm.model
         self._data = arm.data
         self._q_block = q
         self._v_block = dq
-        self._motor_position_index = np.arange(2 * n, 3 * n)
-        self._motor_velocity_index = np.arange(3 * n, 4 * n)
 
     # -- state ----------------------------------------------------------------------------
     def state(
@@ -146,12 +145,16 @@ class ElasticJointRobot(ActuatedRobot):
         return self._C.T @ as_vector("joint_torque", joint_torque, self.n)
 
     # -- dynamics (Zollo eqs. 1, 2, 40) -------------------------------------------------------
-    def _input_term(self, u: FloatArray) -> FloatArray:
+    def input_term(self, u: FloatArray) -> FloatArray:
+        """The input's contribution to ẋ: B⁻¹u on the motor accelerations, shape ``(4n,)``."""
         w = np.zeros(self.nx)
         w[3 * self.n :] = u * self._inv_b
         return w
 
-    def _rhs(self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None) -> FloatArray:
+    def state_derivative(
+        self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None = None
+    ) -> FloatArray:
+        """ẋ = L x + w with the link accelerations from ABA (unchecked; see the base class)."""
         v = self._v_block
         dx = self._L @ x
         dx += w
@@ -160,67 +163,39 @@ class ElasticJointRobot(ActuatedRobot):
         dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v])
         return dx
 
-    def _rk4_stepper(
-        self, h: float, substeps: int
-    ) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
-        """``substeps`` classical RK4 steps of size h without external torque, as one call.
+    def linear_part(self) -> FloatArray:
+        """L of ẋ = L x + w (link accelerations from ABA): the model is linear but for M(q).
 
-        Everything in ẋ except ABA's q̈ is linear in (x, w), so within one RK4 step each
-        stage's ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps
-        of z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i). Precomputing them turns each stage
-        into one small matrix-vector product and one ABA call.
+        The rows of q̇ hold the joint torque −K(q − Cθ) − D_q q̇ that ABA receives.
         """
-        n, nx = self.n, self.nx
-        L = self._L
-        v = self._v_block
-        dz = 2 * nx + 4 * n
-        w_map = np.zeros((nx, dz))
-        w_map[:, nx : 2 * nx] = np.eye(nx)
-        L_k = L.copy()
-        L_k[v] = 0.0  # the q̈ rows of k come from ABA, not from L
-        w_k = w_map.copy()
-        w_k[v] = 0.0
-        X = np.zeros((nx, dz))
-        X[:, :nx] = np.eye(nx)
-        stage_maps: list[FloatArray] = []
-        ks: list[FloatArray] = []
-        for i, c in enumerate((0.0, 0.5 * h, 0.5 * h, h)):
-            Xi = X if i == 0 else X + c * ks[-1]
-            tau = L[v] @ Xi + w_map[v]
-            stage_maps.append(np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], tau))))
-            k = L_k @ Xi + w_k
-            k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
-            ks.append(k)
-        end = np.ascontiguousarray(X + (h / 6.0) * (ks[0] + 2.0 * (ks[1] + ks[2]) + ks[3]))
-        model, data = self._model, self._data
-        z = np.zeros(dz)
-        z_x, z_w = z[:nx], z[nx : 2 * nx]
-        g = np.empty(3 * n)
-        g_q, g_v, g_tau = g[:n], g[n : 2 * n], g[2 * n :]
-        plan = [(G, z[2 * nx + i * n : 2 * nx + (i + 1) * n]) for i, G in enumerate(stage_maps)]
-        x_end = np.empty(nx)
-        matmul, copyto = np.matmul, np.copyto
-        steps = range(substeps)
+        return self._L
 
-        def step(x: FloatArray, w: FloatArray) -> FloatArray:
-            copyto(z_x, x)
-            copyto(z_w, w)
-            for _ in steps:
-                for G, a in plan:
-                    matmul(G, z, out=g)
-                    copyto(a, _aba(model, data, g_q, g_v, g_tau))
-                matmul(end, z, out=x_end)
-                copyto(z_x, x_end)
-            return x_end.copy()
-
-        return step
-
+    # -- the transmissions -------------------------------------------------------------------
     def joint_torque(self, x: ArrayLike) -> FloatArray:
-        """Elastic torque on the links, K(Cθ − q) in [N·m], shape ``(n,)``."""
-        q, _, theta, _ = self.split(x)
-        return self.joint_stiffness * (self._C @ theta - q)
+        """Elastic torque in the link equation, K(q − Cθ) in [N·m], shape ``(n,)``.
 
-    def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
+        The sign is the papers' (Zollo eq. 1, Palli eq. 1): M q̈ + S q̇ + g + K(q − Cθ) = Jᵀh,
+        so the spring pushes the links with −K(q − Cθ); at rest it equals −g(q).
+        """
+        q, _, theta, _ = self.split(x)
+        return self.joint_stiffness * (q - self._C @ theta)
+
+    def stiffness(self, x: ArrayLike) -> FloatArray:
+        """Joint stiffness ∂(joint torque)/∂q = K in [N·m/rad], shape ``(n,)`` (constant)."""
+        self.check_state(x)
+        return self.joint_stiffness.copy()
+
+    def commanded_link_position(self, x: ArrayLike) -> FloatArray:
+        """The joint-side motor positions θ_j = Cθ in [rad], where the spring is unloaded."""
+        return self._C @ self.split(x).theta
+
+    def elastic_potential(self, x: ArrayLike) -> float:
+        """½(q − Cθ)ᵀK(q − Cθ) in [J]."""
+        q, _, theta, _ = self.split(x)
+        deflection = q - self._C @ theta
+        return 0.5 * float(deflection @ (self.joint_stiffness * deflection))
+
+    def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """Analytic ∂ẋ/∂x and ∂ẋ/∂u from Pinocchio's ABA derivatives."""
         xv = self.check_state(x)
         uv = self.check_input(u)
@@ -237,18 +212,6 @@ class ElasticJointRobot(ActuatedRobot):
         B[3 * n :] = np.diag(self._inv_b)
         del uv  # the dynamics are affine in u
         return Linearization(A=A, B=B)
-
-    def energy(self, x: ArrayLike) -> float:
-        """½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + U_g(q) + ½(q − Cθ)ᵀK(q − Cθ) in [J]."""
-        q, dq, theta, dtheta = self.split(x)
-        arm = self.arm
-        defl = q - self._C @ theta
-        return (
-            arm.kinetic_energy(q, dq)
-            + 0.5 * float(dtheta @ (self.motor_inertia * dtheta))
-            + arm.potential_energy(q)
-            + 0.5 * float(defl @ (self.joint_stiffness * defl))
-        )
 
     # -- static equilibria ------------------------------------------------------------------
     def rest_motor_position(self, q: ArrayLike) -> FloatArray:

@@ -1,0 +1,24 @@
+"""Simulation of actuated robots under digital control (DESIGN.md layer 6).
+
+:func:`simulate` samples a controller with zero-order hold and advances the plant between
+samples with an integrator chosen by an option object (:class:`RK4`, :class:`Adaptive`); it
+returns a :class:`SimulationResult`. Controllers and sensor pipelines follow the
+:class:`Controller` and :class:`SensorModel` protocols (a call and a ``reset()``).
+"""
+
+from .integrators import RK4, Adaptive, Integrator
+from .protocols import Controller, SensorModel
+from .result import SimulationResult
+from .sensors import IdealSensors
+from .simulator import simulate
+
+__all__ = [
+    "RK4",
+    "Adaptive",
+    "Controller",
+    "IdealSensors",
+    "Integrator",
+    "SensorModel",
+    "SimulationResult",
+    "simulate",
+]

@@ -1,0 +1,262 @@
+"""How the simulator advances the plant between two control samples.
+
+Between samples the torque is held (zero-order hold) and the continuous plant ẋ = f(x) + w is
+integrated by one of two methods, chosen by an option object:
+
+- :class:`RK4`: classical fourth-order Runge-Kutta with a fixed step h ≤ ``step_ratio``/ω_max,
+  ω_max the largest eigenvalue modulus of the plant linearized at the start, so that RK4's
+  per-step energy error (ω h)⁶/72 of the stiffest mode stays small. For a plant that is linear
+  but for its link accelerations (``robot.linear_part()``, elastic joints) and when no
+  environment pushes on it, the four stages of each step are fused: everything but ABA's q̈ is
+  a fixed linear map of [x, w, a_1..a_4], precomputed once per run.
+- :class:`Adaptive`: scipy's DOP853 with relative and absolute tolerances, for reference
+  accuracy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from .._validation import FloatArray, positive_scalar
+from ..errors import InvalidArgument, SimulationDiverged
+from ..models.base import ActuatedRobot
+
+__all__ = ["RK4", "Adaptive", "Integrator", "Stepper", "integrator_from"]
+
+#: External joint torques of a state, or ``None`` when nothing touches the robot.
+ExternalTorque = Callable[[FloatArray], "FloatArray | None"]
+#: Advances a state over one control period under the input term w: ``x_next = step(x, w, t)``.
+Stepper = Callable[[FloatArray, FloatArray, float], FloatArray]
+
+
+@dataclass(frozen=True)
+class RK4:
+    """Fixed-step classical Runge-Kutta.
+
+    Attributes:
+        step_ratio: Step bound h ≤ step_ratio/ω_max (ω_max: the largest eigenvalue modulus of
+            the plant linearized at the initial state). The default 0.5 gives at least 12.6
+            steps per period of the stiffest mode; RK4 is stable up to 2.83, and 1.1 halves the
+            cost on Dexter for a ~1e-5 rad deviation after 1 s (see ``benchmarks/``).
+        max_step: Optional further upper bound on the step in [s].
+    """
+
+    step_ratio: float = 0.5
+    max_step: float | None = None
+
+    name = "rk4"
+
+    def __post_init__(self) -> None:
+        positive_scalar("step_ratio", self.step_ratio)
+        if self.max_step is not None:
+            positive_scalar("max_step", self.max_step)
+
+    def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
+        """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
+        omega = robot.highest_frequency(x0)
+        h_max = self.step_ratio / omega if omega > 0 else dt
+        if self.max_step is not None:
+            h_max = min(h_max, self.max_step)
+        return max(1, math.ceil(dt / h_max - 1e-9))
+
+    def stepper(
+        self,
+        robot: ActuatedRobot,
+        x0: FloatArray,
+        dt: float,
+        external: ExternalTorque | None,
+    ) -> tuple[Stepper, float]:
+        """The stepper over one period ``dt`` and its step size h [s]."""
+        substeps = self.substeps(robot, x0, dt)
+        h = dt / substeps
+        L = robot.linear_part()
+        if L is not None and external is None:
+            fused = _fused_rk4(robot, L, h, substeps)
+            return (lambda x, w, t: fused(x, w)), h
+        rhs = robot.state_derivative
+        return (lambda x, w, t: _rk4(rhs, external, x, w, h, substeps)), h
+
+
+@dataclass(frozen=True)
+class Adaptive:
+    """scipy's adaptive DOP853 (order 8), restarted at every control sample.
+
+    Attributes:
+        rtol: Relative tolerance.
+        atol: Absolute tolerance.
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+
+    name = "adaptive"
+
+    def __post_init__(self) -> None:
+        positive_scalar("rtol", self.rtol)
+        positive_scalar("atol", self.atol)
+
+    def stepper(
+        self,
+        robot: ActuatedRobot,
+        x0: FloatArray,
+        dt: float,
+        external: ExternalTorque | None,
+    ) -> tuple[Stepper, float]:
+        """The stepper over one period ``dt``; the step size is ``nan`` (it adapts)."""
+        del x0
+        rhs = robot.state_derivative
+        rtol, atol = self.rtol, self.atol
+
+        def step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+            def f(_t: float, y: FloatArray) -> FloatArray:
+                return rhs(y, w, None if external is None else external(y))
+
+            sol = solve_ivp(f, (t, t + dt), x, method="DOP853", rtol=rtol, atol=atol)
+            if not sol.success:
+                raise SimulationDiverged(
+                    f"adaptive integration failed after t = {t:.6g} s: {sol.message}",
+                    time=t,
+                    state=x,
+                )
+            return np.array(sol.y[:, -1])
+
+        return step, float("nan")
+
+
+Integrator = RK4 | Adaptive
+
+
+def integrator_from(
+    method: str | Integrator,
+    *,
+    step_ratio: float | None = None,
+    max_step: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> Integrator:
+    """The option object for ``simulate(method=...)`` and its integrator keywords.
+
+    A name (``"rk4"``, ``"adaptive"``) takes the keywords that belong to it; an option object
+    carries its own, and then none may be given separately.
+    """
+    given = {
+        k: v
+        for k, v in (
+            ("step_ratio", step_ratio),
+            ("max_step", max_step),
+            ("rtol", rtol),
+            ("atol", atol),
+        )
+        if v is not None
+    }
+    if isinstance(method, RK4 | Adaptive):
+        if given:
+            raise InvalidArgument(
+                f"`method` {method!r} carries its own options; give {sorted(given)} inside it"
+            )
+        return method
+    if method == "rk4":
+        foreign = sorted(set(given) & {"rtol", "atol"})
+        if foreign:
+            raise InvalidArgument(f"{foreign} apply to method='adaptive', not 'rk4'")
+        return RK4(**given)
+    if method == "adaptive":
+        foreign = sorted(set(given) & {"step_ratio", "max_step"})
+        if foreign:
+            raise InvalidArgument(f"{foreign} apply to method='rk4', not 'adaptive'")
+        return Adaptive(**given)
+    raise InvalidArgument(
+        f"`method` must be 'rk4', 'adaptive', RK4(...) or Adaptive(...), got {method!r}"
+    )
+
+
+def _rk4(
+    rhs: Callable[[FloatArray, FloatArray, FloatArray | None], FloatArray],
+    external: ExternalTorque | None,
+    x: FloatArray,
+    w: FloatArray,
+    h: float,
+    substeps: int,
+) -> FloatArray:
+    half = 0.5 * h
+    sixth = h / 6.0
+    if external is None:
+        for _ in range(substeps):
+            k1 = rhs(x, w, None)
+            k2 = rhs(x + half * k1, w, None)
+            k3 = rhs(x + half * k2, w, None)
+            k4 = rhs(x + h * k3, w, None)
+            x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        return x
+    for _ in range(substeps):
+        k1 = rhs(x, w, external(x))
+        x2 = x + half * k1
+        k2 = rhs(x2, w, external(x2))
+        x3 = x + half * k2
+        k3 = rhs(x3, w, external(x3))
+        x4 = x + h * k3
+        k4 = rhs(x4, w, external(x4))
+        x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+    return x
+
+
+def _fused_rk4(
+    robot: ActuatedRobot, L: FloatArray, h: float, substeps: int
+) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """``substeps`` classical RK4 steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
+
+    Everything in ẋ except ABA's q̈ is linear in (x, w), so within one RK4 step each stage's
+    ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps of
+    z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i). Precomputing them turns each stage into
+    one small matrix-vector product and one ABA call.
+    """
+    n, nx = robot.n, robot.nx
+    v = slice(n, 2 * n)
+    dz = 2 * nx + 4 * n
+    w_map = np.zeros((nx, dz))
+    w_map[:, nx : 2 * nx] = np.eye(nx)
+    L_k = L.copy()
+    L_k[v] = 0.0  # the q̈ rows of k come from ABA, not from L
+    w_k = w_map.copy()
+    w_k[v] = 0.0
+    X = np.zeros((nx, dz))
+    X[:, :nx] = np.eye(nx)
+    stage_maps: list[FloatArray] = []
+    ks: list[FloatArray] = []
+    for i, c in enumerate((0.0, 0.5 * h, 0.5 * h, h)):
+        Xi = X if i == 0 else X + c * ks[-1]
+        tau = L[v] @ Xi + w_map[v]
+        stage_maps.append(np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], tau))))
+        k = L_k @ Xi + w_k
+        k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
+        ks.append(k)
+    end = np.ascontiguousarray(X + (h / 6.0) * (ks[0] + 2.0 * (ks[1] + ks[2]) + ks[3]))
+    model, data = robot.arm.model, robot.arm.data
+    aba = pin.aba
+    z = np.zeros(dz)
+    z_x, z_w = z[:nx], z[nx : 2 * nx]
+    g = np.empty(3 * n)
+    g_q, g_v, g_tau = g[:n], g[n : 2 * n], g[2 * n :]
+    plan = [(G, z[2 * nx + i * n : 2 * nx + (i + 1) * n]) for i, G in enumerate(stage_maps)]
+    x_end = np.empty(nx)
+    matmul, copyto = np.matmul, np.copyto
+    steps = range(substeps)
+
+    def step(x: FloatArray, w: FloatArray) -> FloatArray:
+        copyto(z_x, x)
+        copyto(z_w, w)
+        for _ in steps:
+            for G, a in plan:
+                matmul(G, z, out=g)
+                copyto(a, aba(model, data, g_q, g_v, g_tau))
+            matmul(end, z, out=x_end)
+            copyto(z_x, x_end)
+        return x_end.copy()
+
+    return step

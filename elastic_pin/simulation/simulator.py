@@ -1,0 +1,208 @@
+"""Digital-control simulation of an actuated robot: ``simulate``.
+
+The controller is sampled every ``dt_control`` and its torque held constant in between
+(zero-order hold), as on a real digital controller; between samples the continuous plant
+ẋ = f(x, u, h) is advanced by an integrator (:mod:`~elastic_pin.simulation.integrators`). The
+controller sees only a :class:`~elastic_pin.models.base.Measurement` (by default the motor
+positions and velocities). An environment adds the tool force h (Zollo eq. 40) and is recorded
+like a load cell. Controllers and sensor pipelines are reset at the start of every run.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from collections.abc import Callable, Iterable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, per_joint, positive_scalar
+from ..environment import Environment, as_environments
+from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
+from ..models.base import ActuatedRobot, Measurement
+from .contact import contact_force, external_torque_function
+from .integrators import Integrator, integrator_from
+from .protocols import Controller, SensorModel, reset_if_stateful
+from .result import SimulationResult
+from .sensors import sensor_model
+
+__all__ = ["simulate"]
+
+ControlLaw = Controller | Callable[[float, Measurement], ArrayLike]
+
+
+def simulate(
+    robot: ActuatedRobot,
+    controller: ControlLaw | None,
+    x0: ArrayLike,
+    t_final: float,
+    dt_control: float = 1e-3,
+    environment: Environment | Iterable[Environment] | None = None,
+    *,
+    method: str | Integrator = "rk4",
+    sensors: Iterable[str] | SensorModel = ("theta", "dtheta"),
+    torque_limit: ArrayLike | None = None,
+    divergence_limit: float = 1e6,
+    on_range_violation: str = "error",
+    progress: bool | Callable[[float, float], None] = False,
+    reset: bool = True,
+    step_ratio: float | None = None,
+    max_step: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> SimulationResult:
+    """Simulate ``robot`` under a sampled controller.
+
+    Args:
+        robot: The plant.
+        controller: ``controller(t, measurement) -> u`` with u of shape ``(nu,)`` in [N·m]
+            (a :class:`~elastic_pin.simulation.protocols.Controller`, or a plain function), or
+            ``None`` for zero torque.
+        x0: Initial state, shape ``(nx,)``.
+        t_final: Duration in [s].
+        dt_control: Sampling period of the controller in [s].
+        environment: An :class:`~elastic_pin.environment.Environment` (or several) pushing on
+            the tool.
+        method: ``"rk4"`` (fixed step), ``"adaptive"`` (DOP853), or an option object
+            :class:`~elastic_pin.simulation.integrators.RK4` /
+            :class:`~elastic_pin.simulation.integrators.Adaptive`.
+        sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
+            ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
+        torque_limit: Motor torque saturation in [N·m], scalar or ``(nu,)``.
+        divergence_limit: A state entry beyond this magnitude counts as divergence.
+        on_range_violation: ``"error"`` or ``"warn"`` when a transmission leaves its working
+            range.
+        progress: Print progress to stderr (``True``) or call ``progress(t, t_final)``.
+        reset: Call ``reset()`` of the controller and the sensor model before the first
+            sample (``False`` continues their state from an earlier run).
+        step_ratio: Shorthand for ``method=RK4(step_ratio=...)``.
+        max_step: Shorthand for ``method=RK4(max_step=...)`` [s].
+        rtol: Shorthand for ``method=Adaptive(rtol=...)``.
+        atol: Shorthand for ``method=Adaptive(atol=...)``.
+
+    Raises:
+        SimulationDiverged: The state became non-finite or ran away (time and state given).
+        ControllerError: The controller returned a wrong shape or non-finite torques.
+        WorkingRangeError: A transmission left its working range (``on_range_violation``).
+    """
+    if not isinstance(robot, ActuatedRobot):
+        raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
+    x = robot.check_state(x0, "x0")
+    t_final = positive_scalar("t_final", t_final)
+    dt = positive_scalar("dt_control", dt_control)
+    integrator = integrator_from(
+        method, step_ratio=step_ratio, max_step=max_step, rtol=rtol, atol=atol
+    )
+    if on_range_violation not in ("error", "warn"):
+        raise InvalidArgument(
+            f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
+        )
+    n_samples = round(t_final / dt)
+    if n_samples < 1 or abs(n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise InvalidArgument(
+            f"`t_final` {t_final} must be a positive multiple of `dt_control` {dt}"
+        )
+    sense = sensor_model(robot, sensors)
+    limit = (
+        None
+        if torque_limit is None
+        else per_joint("torque_limit", torque_limit, robot.nu, positive=True)
+    )
+    envs = as_environments(environment)
+    external = external_torque_function(robot, envs)
+    report = _progress(progress)
+    advance, step = integrator.stepper(robot, x, dt, external)
+    if reset:
+        reset_if_stateful(controller)
+        reset_if_stateful(sense)
+
+    times: FloatArray = dt * np.arange(n_samples + 1, dtype=float)
+    xs = np.empty((n_samples + 1, robot.nx))
+    us = np.empty((n_samples + 1, robot.nu))
+    forces = np.zeros((n_samples + 1, 3))
+    u_zero = np.zeros(robot.nu)
+    w_zero = robot.input_term(u_zero)
+    warned = False
+
+    for k in range(n_samples + 1):
+        t = k * dt  # == times[k]
+        violation = robot.working_range_violation(x)
+        if violation is not None:
+            message = f"at t = {t:.6g} s: {violation}"
+            if on_range_violation == "error":
+                raise WorkingRangeError(message)
+            if not warned:
+                warnings.warn(message, RuntimeWarning, stacklevel=2)
+                warned = True
+        # With no controller nothing reads the measurement: skip building it.
+        u = u_zero if controller is None else _command(controller, t, sense(t, x), robot.nu)
+        if limit is not None:
+            u = np.clip(u, -limit, limit)
+        xs[k] = x
+        us[k] = u
+        if envs:
+            forces[k] = contact_force(robot, envs, x)
+        if k == n_samples:
+            break
+        w = w_zero if u is u_zero else robot.input_term(u)
+        x = advance(x, w, t)
+        # One reduction: NaN fails the comparison, inf exceeds any limit.
+        if not float(np.abs(x).max()) <= divergence_limit:
+            raise SimulationDiverged(
+                f"simulation diverged at t = {t + dt:.6g} s: state "
+                f"{np.array2string(x, precision=4)} (limit {divergence_limit:g}); check gains, "
+                "torque limits or the step",
+                time=t + dt,
+                state=x,
+            )
+        if report is not None:
+            report(t + dt, t_final)
+
+    return SimulationResult(
+        robot=robot,
+        time=times,
+        x=xs,
+        u=us,
+        contact_force=forces,
+        method=integrator.name,
+        step=step,
+        success=True,
+        message=f"reached t_final = {t_final:g} s ({n_samples} samples)",
+    )
+
+
+def _command(controller: ControlLaw, t: float, m: Measurement, nu: int) -> FloatArray:
+    raw = controller(t, m)
+    try:
+        u = np.array(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ControllerError(
+            f"controller returned a non-numeric command at t = {t:.6g} s"
+        ) from exc
+    if u.shape != (nu,):
+        raise ControllerError(
+            f"controller returned shape {u.shape} at t = {t:.6g} s, expected ({nu},)"
+        )
+    if not np.all(np.isfinite(u)):
+        raise ControllerError(f"controller returned non-finite torques {u} at t = {t:.6g} s")
+    return u
+
+
+def _progress(
+    progress: bool | Callable[[float, float], None],
+) -> Callable[[float, float], None] | None:
+    if callable(progress):
+        return progress
+    if not progress:
+        return None
+    state = {"next": 0.1}
+
+    def report(t: float, t_final: float) -> None:
+        if t >= state["next"] * t_final - 1e-12:
+            print(f"\r  simulated {t:7.3f} / {t_final:.3f} s", end="", file=sys.stderr)
+            state["next"] += 0.1
+            if t >= t_final - 1e-12:
+                print(file=sys.stderr)
+
+    return report
