@@ -20,13 +20,14 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, _short, as_vector, per_joint
 from ..arm import Arm
-from ..errors import InvalidArgument, WorkingRangeError
+from ..errors import InvalidArgument
 from ..transmissions import TransmissionElement, combine_elements
+from .antagonistic_fused import fused_terms
+from .antagonistic_presets import AntagonisticPresets, MotorPositions, StiffnessRange
 from .base import ActuatedRobot, Linearization, StateLayout
 
 __all__ = [
@@ -52,13 +53,6 @@ class AntagonisticState(NamedTuple):
     dalpha: FloatArray
     beta: FloatArray
     dbeta: FloatArray
-
-
-class MotorPositions(NamedTuple):
-    """Positions of the two motor groups in [rad], each shape ``(n,)``."""
-
-    alpha: FloatArray
-    beta: FloatArray
 
 
 class MotorLoads(NamedTuple):
@@ -102,13 +96,6 @@ class JointTorqueDerivatives(NamedTuple):
     d_q: FloatArray
     d_alpha: FloatArray
     d_beta: FloatArray
-
-
-class StiffnessRange(NamedTuple):
-    """Open interval of joint stiffnesses reachable at rest, in [N·m/rad], each ``(n,)``."""
-
-    lower: FloatArray
-    upper: FloatArray
 
 
 def _per_motor(
@@ -155,7 +142,7 @@ def _joint_element(spring: object, n: int) -> TransmissionElement:
     )
 
 
-class AntagonisticRobot(ActuatedRobot):
+class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
     """An arm whose joints are each driven by two antagonistic motors through elastic elements.
 
     The state is ``x = [q, q̇, α, α̇, β, β̇]`` (shape ``(6n,)``), the input ``u = [τ_α, τ_β]``
@@ -206,102 +193,10 @@ class AntagonisticRobot(ActuatedRobot):
         self.motor_inertia = _per_motor("motor_inertia", motor_inertia, n, positive=True)
         self.motor_damping = _per_motor("motor_damping", motor_damping, n, nonnegative=True)
         self.link_damping = per_joint("link_damping", link_damping, n, nonnegative=True)
-        self._build_hot_path()
-
-    # -- precomputed matrices of the right-hand side ------------------------------------------
-    def _build_hot_path(self) -> None:
-        # ẋ = L x + G F(E x) + w, where E x stacks [ε_α; ε_β] (eqs. 37-38), G spreads the element
-        # forces into the link torque handed to ABA (−φ of eq. 39) and the motor accelerations
-        # (eqs. 2-3), and L holds the velocity and damping terms. The law's kernel
-        # F = s_out·h(s_in·ε) + c_lin·ε + c_0 lets the linear part join L and the scales join
-        # E and G, so one call costs two small products, one ufunc and one ABA.
-        n = self.n
-        rm, rj = self.motor_radius, self.joint_radius
-        jm, bm = self.motor_inertia, self.motor_damping
-        idx = np.arange(n)
-        q, dq, al, dal, be, dbe = (slice(i * n, (i + 1) * n) for i in range(6))
-        E = np.zeros((2 * n, 6 * n))
-        E[idx, idx] = rj
-        E[idx, 2 * n + idx] = rm
-        E[n + idx, idx] = -rj
-        E[n + idx, 4 * n + idx] = rm
-        G = np.zeros((6 * n, 2 * n))
-        G[n + idx, idx] = -rj
-        G[n + idx, n + idx] = rj
-        G[3 * n + idx, idx] = -rm / jm[:n]
-        G[5 * n + idx, n + idx] = -rm / jm[n:]
-        L = np.zeros((6 * n, 6 * n))
-        L[q, dq] = np.eye(n)
-        L[dq, dq] = -np.diag(self.link_damping)
-        L[al, dal] = np.eye(n)
-        L[dal, dal] = -np.diag(bm[:n] / jm[:n])
-        L[be, dbe] = np.eye(n)
-        L[dbe, dbe] = -np.diag(bm[n:] / jm[n:])
-        kernel = self.spring._kernel()
-
-        def flat(v: ArrayLike) -> FloatArray:
-            return np.broadcast_to(np.asarray(v, dtype=float), (2, n)).reshape(2 * n).copy()
-
-        s_in, s_out = flat(kernel.scale_in), flat(kernel.scale_out)
-        lin, off = flat(kernel.linear), flat(kernel.offset)
-        H_x = L + G @ (lin[:, None] * E)
-        # Work vector y = [x; h(s_in·E x); 1; u] (6n + 2n + 1 + 2n): ẋ before ABA is
-        # H y[:8n+1] in state_derivative (the 1 carries the constant term G c_0) and
-        # H_u y in dynamics, where u enters through the same product. The extra last row of
-        # H_u sums y: it is non-finite exactly when an entry of x, u or h is (or the sum
-        # overflows, a runaway state anyway), a finiteness check for free.
-        B = np.zeros((6 * n, 2 * n))
-        B[3 * n + idx, idx] = 1.0 / jm[:n]
-        B[5 * n + idx, n + idx] = 1.0 / jm[n:]
-        H = np.hstack((H_x, G * s_out[None, :], (G @ off)[:, None]))
-        H_u = np.vstack((np.hstack((H, B)), np.ones((1, 10 * n + 1))))
-        self._H = np.ascontiguousarray(H)
-        self._H_u = np.ascontiguousarray(H_u)
-        self._E = E
-        self._E_in = np.ascontiguousarray(s_in[:, None] * E)
-        self._G = G
-        self._y_full = np.zeros(10 * n + 1)
-        self._y_full[8 * n] = 1.0
-        self._y = self._y_full[: 8 * n + 1]
-        self._y_x = self._y_full[: 6 * n]
-        self._y_h2 = self._y_full[6 * n : 8 * n].reshape(2, n)
-        self._y_u = self._y_full[8 * n + 1 :]
-        self._z = np.zeros(2 * n)
-        self._z2 = self._z.reshape(2, n)
-        # Everything the two hot calls read, unpacked in one step (cheaper than attribute
-        # look-ups at this call rate).
-        func = kernel.func
-        edot = self._E_in.dot
-        self._hot_rhs = (
-            n,
-            self._y_x,
-            edot,
-            self._z,
-            func,
-            self._z2,
-            self._y_h2,
-            self._H.dot,
-            self._y,
-            pin.aba,
-            self.arm.model,
-            self.arm.data,
-        )
-        self._hot_dyn = (
-            n,
-            6 * n,
-            self._y_x,
-            self._y_u,
-            edot,
-            self._z,
-            func,
-            self._z2,
-            self._y_h2,
-            self._H_u.dot,
-            self._y_full,
-            pin.aba,
-            self.arm.model,
-            self.arm.data,
-        )
+        fused = fused_terms(self)
+        self._E = fused.E
+        self._hot_rhs = fused.rhs
+        self._hot_dyn = fused.dynamics
         self._n = n
         self._lower = np.broadcast_to(self.spring._range.lower, (2, n)).copy()
         self._upper = np.broadcast_to(self.spring._range.upper, (2, n)).copy()
@@ -515,87 +410,6 @@ class AntagonisticRobot(ActuatedRobot):
     def elastic_potential(self, x: ArrayLike) -> float:
         """Σ P(ε_α) + P(ε_β) over the joints in [J] (P = ∫F, the elements' potential)."""
         return float(np.sum(self.spring._potential(self._eps(self.check_state(x)))))
-
-    # -- static presets ---------------------------------------------------------------------
-    def motor_positions_for(
-        self, q: ArrayLike, stiffness: ArrayLike, *, method: str = "auto"
-    ) -> MotorPositions:
-        """Motor positions holding the links still at q with the given joint stiffness.
-
-        At rest the transmission carries gravity, φ = −g(q), and S = r_j²(F'(ε_α) + F'(ε_β));
-        per joint this is two equations in (ε_α, ε_β), solved in closed form for the
-        quadratic (eqs. 43-44), exponential (eqs. 50-51), sinh and linear laws and by a
-        safeguarded Newton iteration otherwise (see
-        :meth:`~elastic_pin.transmissions.TransmissionElement.antagonistic_deflections`);
-        then α = (ε_α − r_j q)/r_m and β = (ε_β + r_j q)/r_m (eqs. 37-38).
-
-        Args:
-            q: Link positions in [rad], shape ``(n,)``.
-            stiffness: Joint stiffness S in [N·m/rad], positive, scalar or ``(n,)``.
-            method: ``"auto"`` or ``"newton"`` (force the iterative solve, for any law).
-
-        Raises:
-            WorkingRangeError: The request needs deflections outside the elements' working
-                range (e.g. a stiffness above the exponential law's maximum 2kb·r_j² minus
-                the gravity share), or no pair of deflections gives it at all; the message
-                names the joint and, where known, the reachable interval.
-            InvalidArgument: Bad shapes or non-positive stiffness.
-        """
-        n = self.n
-        qv = as_vector("q", q, n)
-        S = per_joint("stiffness", stiffness, n, positive=True)
-        rj, rm = self.joint_radius, self.motor_radius
-        T = -self.arm.gravity(qv) / rj
-        C = S / rj**2
-        sol = self.spring.antagonistic_deflections(T, C, method=method)
-        if np.any(sol.failed):
-            bounds = self.spring.stiffness_sum_bounds(T)
-            names = self.arm.joint_names
-            lines = []
-            for j in np.nonzero(sol.failed)[0]:
-                line = (
-                    f"joint {names[j]!r} (index {j}) at q = {qv[j]:.6g} rad cannot have "
-                    f"stiffness {S[j]:.6g} N·m/rad"
-                )
-                if bounds is not None:
-                    lo = float(np.broadcast_to(bounds.lower, (n,))[j]) * rj[j] ** 2
-                    hi = float(np.broadcast_to(bounds.upper, (n,))[j]) * rj[j] ** 2
-                    reach = "empty" if not lo < hi else f"({lo:.6g}, {hi:.6g}) N·m/rad"
-                    line += f" at rest (reachable there: {reach})"
-                lines.append(f"{line}: {sol.reason[j]}")
-            raise WorkingRangeError(f"{self.spring!r}: " + "; ".join(lines))
-        return MotorPositions((sol.eps_alpha - rj * qv) / rm, (sol.eps_beta + rj * qv) / rm)
-
-    def rest_stiffness_range(self, q: ArrayLike) -> StiffnessRange:
-        """The open interval of joint stiffnesses that can hold the links at rest at q.
-
-        Raises:
-            InvalidArgument: The transmission law has no closed form for it (use
-                :meth:`motor_positions_for` and catch its error instead).
-        """
-        qv = as_vector("q", q, self.n)
-        rj = self.joint_radius
-        bounds = self.spring.stiffness_sum_bounds(-self.arm.gravity(qv) / rj)
-        if bounds is None:
-            raise InvalidArgument(f"{self.spring!r} has no closed-form reachable stiffness range")
-        n = self.n
-        return StiffnessRange(
-            np.broadcast_to(bounds.lower, (n,)) * rj**2,
-            np.broadcast_to(bounds.upper, (n,)) * rj**2,
-        )
-
-    def rest_state(self, q: ArrayLike, stiffness: ArrayLike) -> FloatArray:
-        """The static equilibrium with links at q, joint stiffness S, zero velocities.
-
-        It is an equilibrium under the holding torques :meth:`rest_torque` (the motors must
-        pull against their transmissions' loads), shape ``(6n,)``.
-        """
-        return self.state(q, stiffness=stiffness)
-
-    def rest_torque(self, q: ArrayLike, stiffness: ArrayLike) -> FloatArray:
-        """Motor torques holding :meth:`rest_state`: u = [r_m F(ε_α), r_m F(ε_β)] in [N·m]."""
-        loads = self.motor_loads(self.rest_state(q, stiffness))
-        return np.concatenate((loads.alpha, loads.beta))
 
     def __repr__(self) -> str:
         return f"AntagonisticRobot({self.name!r}, n={self.n}, spring={self.spring!r})"
