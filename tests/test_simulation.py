@@ -302,3 +302,95 @@ def test_rk4_converges_at_fourth_order() -> None:
             for step in (h, h / 2)
         ]
         assert 10.0 < errors[0] / errors[1] < 22.0, (name, errors)
+
+
+# -- lifecycle, integrator options, the result's names ------------------------------------------
+
+
+class _CountingLaw:
+    """A law with memory: it counts its samples, and ``reset()`` forgets them."""
+
+    def __init__(self) -> None:
+        self.samples = 0
+        self.resets = 0
+
+    def __call__(self, t: float, m: ep.Measurement) -> np.ndarray:
+        self.samples += 1
+        return np.zeros(m.theta.shape)
+
+    def reset(self) -> None:
+        self.samples = 0
+        self.resets += 1
+
+
+class _CountingSensors:
+    def __init__(self, robot: ep.ActuatedRobot) -> None:
+        self.robot = robot
+        self.resets = 0
+
+    def __call__(self, t: float, x: np.ndarray) -> ep.Measurement:
+        return self.robot.measure(x)
+
+    def reset(self) -> None:
+        self.resets += 1
+
+
+def test_simulate_resets_the_controller_and_sensors_unless_continuing() -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state(np.zeros(2))
+    law, sensors = _CountingLaw(), _CountingSensors(robot)
+    assert isinstance(law, ep.simulation.Controller)
+    assert isinstance(sensors, ep.simulation.SensorModel)
+    ep.simulate(robot, law, x0, 0.01, 1e-3, sensors=sensors)
+    assert (law.resets, sensors.resets, law.samples) == (1, 1, 11)
+    ep.simulate(robot, law, x0, 0.01, 1e-3, sensors=sensors)
+    assert (law.resets, sensors.resets, law.samples) == (2, 2, 11)  # a fresh run
+    ep.simulate(robot, law, x0, 0.01, 1e-3, sensors=sensors, reset=False)
+    assert (law.resets, sensors.resets, law.samples) == (2, 2, 22)  # a continued run
+    # A plain function has nothing to reset and works as before.
+    res = ep.simulate(robot, lambda t, m: np.zeros(2), x0, 0.01, 1e-3)
+    assert res.success
+
+
+def test_integrator_option_objects_and_their_shorthands() -> None:
+    robot = ep.load_robot("two_link")
+    q0 = ep.robot_spec("two_link").start_configuration
+    x0 = robot.state(q0, theta=q0)
+    short = ep.simulate(robot, None, x0, 0.05, 1e-3, step_ratio=1.1)
+    full = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.RK4(step_ratio=1.1))
+    assert np.array_equal(short.x, full.x) and short.step == full.step
+    assert full.method == "rk4"
+    adaptive = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.Adaptive(rtol=1e-8))
+    same = ep.simulate(robot, None, x0, 0.05, 1e-3, method="adaptive", rtol=1e-8)
+    assert np.array_equal(adaptive.x, same.x) and adaptive.method == "adaptive"
+    assert np.isnan(adaptive.step)
+    # Each option object carries its own keywords; mixing them up is an error.
+    for kwargs, message in (
+        ({"method": ep.RK4(), "step_ratio": 1.0}, "give \\['step_ratio'\\] inside it"),
+        ({"method": "rk4", "rtol": 1e-8}, "apply to method='adaptive'"),
+        ({"method": "adaptive", "max_step": 1e-4}, "apply to method='rk4'"),
+        ({"method": "euler"}, "`method` must be"),
+    ):
+        with pytest.raises(ep.InvalidArgument, match=message):
+            ep.simulate(robot, None, x0, 0.01, 1e-3, **kwargs)
+    for bad in (lambda: ep.RK4(step_ratio=-1.0), lambda: ep.Adaptive(atol=0.0)):
+        with pytest.raises(ep.InvalidArgument, match="must be a positive number"):
+            bad()
+
+
+def test_result_names_its_entries_and_says_how_it_ended() -> None:
+    robot = ep.load_robot("two_link_vsa")
+    spec = ep.robot_spec("two_link_vsa")
+    x0 = robot.rest_state(spec.start_configuration, spec.start_stiffness)
+    res = ep.simulate(robot, None, x0, 0.01, 1e-3)
+    assert res.success and "reached t_final" in res.message
+    assert res.state_labels[:2] == ("q[joint1]", "q[joint2]")
+    assert res.state_labels[4] == "alpha[joint1]" and res.state_labels[8] == "beta[joint1]"
+    assert res.input_labels == (
+        "u_alpha[joint1]",
+        "u_alpha[joint2]",
+        "u_beta[joint1]",
+        "u_beta[joint2]",
+    )
+    assert np.array_equal(res.theta, res.x[:, [4, 5, 8, 9]])
+    assert np.array_equal(res.dtheta, res.x[:, [6, 7, 10, 11]])
