@@ -68,12 +68,27 @@ def per_joint(
     return arr
 
 
+def _real(name: str, value: object, kind: str) -> float:
+    # bool is an int, and strings convert: neither is a number a caller means.
+    if isinstance(value, bool | str | bytes):
+        raise InvalidArgument(f"`{name}` must be a {kind} number, got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be a {kind} number, got {value!r}") from exc
+
+
 def positive_scalar(name: str, value: object) -> float:
     """Return ``value`` as a finite positive float."""
-    try:
-        val = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a positive number, got {value!r}") from exc
+    val = _real(name, value, "positive")
     if not np.isfinite(val) or val <= 0.0:
         raise InvalidArgument(f"`{name}` must be a positive number, got {val!r}")
+    return val
+
+
+def nonnegative_scalar(name: str, value: object) -> float:
+    """Return ``value`` as a finite non-negative float."""
+    val = _real(name, value, "non-negative")
+    if not np.isfinite(val) or val < 0.0:
+        raise InvalidArgument(f"`{name}` must be a non-negative number, got {val!r}")
     return val

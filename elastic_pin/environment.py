@@ -8,28 +8,29 @@ pulling. The simulator turns the force into joint torques J(q)ᵀh and records i
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray, as_vector
+from ._validation import FloatArray, as_vector, nonnegative_scalar, positive_scalar
 from .errors import InvalidArgument
 
 __all__ = ["ElasticWall", "Environment", "as_environments"]
 
 
-class Environment:
+class Environment(ABC):
     """Base class: something that exerts a force on the tool origin."""
 
+    @abstractmethod
     def force(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
         """Force on the tool in [N], world frame, shape ``(3,)``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def in_contact(self, position: FloatArray) -> bool:
-        """Whether the tool at ``position`` touches the environment."""
-        raise NotImplementedError
+        """Whether the tool at ``position`` touches the environment (no force otherwise)."""
 
 
 @dataclass(frozen=True)
@@ -60,12 +61,8 @@ class ElasticWall(Environment):
         norm = float(np.linalg.norm(n))
         if norm < 1e-12:
             raise InvalidArgument(f"`normal` must be a non-zero vector, got {n}")
-        k = float(stiffness)
-        if not np.isfinite(k) or k <= 0.0:
-            raise InvalidArgument(f"`stiffness` must be positive, got {stiffness!r}")
-        d = float(damping)
-        if not np.isfinite(d) or d < 0.0:
-            raise InvalidArgument(f"`damping` must be non-negative, got {damping!r}")
+        k = positive_scalar("stiffness", stiffness)
+        d = nonnegative_scalar("damping", damping)
         object.__setattr__(self, "point", p)
         object.__setattr__(self, "normal", n / norm)
         object.__setattr__(self, "stiffness", k)
@@ -76,9 +73,11 @@ class ElasticWall(Environment):
         return float((self.point - position) @ self.normal)
 
     def in_contact(self, position: FloatArray) -> bool:
+        """Whether the tool is behind the plane (δ > 0)."""
         return self.penetration(position) > 0.0
 
     def force(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
+        """``max(0, K_e δ − D_e ṗ·n) n`` in [N] while δ > 0 (the wall never pulls), else 0."""
         delta = self.penetration(position)
         if delta <= 0.0:
             return np.zeros(3)

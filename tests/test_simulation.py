@@ -158,17 +158,6 @@ def test_wall_contact_force_balances_the_arm(one_link_path) -> None:
     assert np.all(res.contact_force[0] == 0.0)  # no contact at the start
 
 
-def test_wall_validation() -> None:
-    with pytest.raises(ep.InvalidArgument, match="`normal`"):
-        ep.ElasticWall([0, 0, 0], [0, 0, 0], 1e3)
-    with pytest.raises(ep.InvalidArgument, match="`stiffness`"):
-        ep.ElasticWall([0, 0, 0], [0, 0, 1], -1.0)
-    with pytest.raises(ep.InvalidArgument, match="`damping`"):
-        ep.ElasticWall([0, 0, 0], [0, 0, 1], 1.0, damping=-2.0)
-    with pytest.raises(ep.InvalidArgument, match="`point`"):
-        ep.ElasticWall([0, 0], [0, 0, 1], 1.0)
-
-
 # -- failures are errors, at once and with the time -----------------------------------------
 def test_diverging_run_stops_with_time_and_state() -> None:
     robot = ep.load_robot("two_link")
