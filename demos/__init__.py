@@ -9,22 +9,31 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
 - ``VIEWER_OPTIONS`` (keyword arguments of :class:`elastic_pin.viewer.Viewer`),
   ``SNAPSHOT_TIME`` [s] and ``README_FIGURE`` (a figure's file stem), used by
   ``docs/make_images.py`` for the README pictures;
-- a ``__main__`` entry, so ``python demos/NAME.py [--out DIR] [--duration S] [--viewer]``
-  works too.
+- a ``__main__`` entry, ``raise SystemExit(script_main(NAME))``, so
+  ``python demos/NAME.py [--out DIR] [--duration S] [--viewer]`` works too.
+
+The options and the way a demo is run from a command line (:func:`add_run_options`,
+:func:`execute`) live here too: ``elastic-pin demo NAME`` (:mod:`elastic_pin.cli`) and each
+demo script use the same code, and the demos never import the command line.
 
 Adding a demo is one entry in :data:`DEMOS`.
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
+import math
+import sys
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from elastic_pin.errors import InvalidArgument
+from elastic_pin.errors import ElasticPinError, InvalidArgument
 
-__all__ = ["DEMOS", "Demo", "get", "names"]
+__all__ = ["DEMOS", "Demo", "add_run_options", "execute", "get", "names", "script_main"]
 
 
 @dataclass(frozen=True)
@@ -101,3 +110,69 @@ def get(name: str) -> Demo:
         return DEMOS[name]
     except KeyError:
         raise InvalidArgument(f"`name` {name!r} is not a demo; choose from {names()}") from None
+
+
+# -- running a demo from a command line ----------------------------------------------------------
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return value
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--out``, ``--duration`` and ``--viewer`` to ``parser``."""
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: ./out/NAME)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=_duration,
+        default=None,
+        metavar="S",
+        help="simulated time in seconds (default: the demo's own)",
+    )
+    parser.add_argument(
+        "--viewer",
+        action="store_true",
+        help="also serve the replay in a live Meshcat viewer (127.0.0.1) until Ctrl-C",
+    )
+
+
+def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -> int:
+    """Run demo ``name``, print the written paths on stdout; with ``viewer`` serve until Ctrl-C.
+
+    Returns:
+        The exit status: 0, or 1 after printing an elastic-pin error on stderr.
+    """
+    try:
+        demo = get(name)
+        out_dir = out if out is not None else Path("out") / name
+        paths = demo.run(out_dir, duration=duration, viewer=viewer)
+    except ElasticPinError as exc:
+        print(f"elastic-pin: error: {exc}", file=sys.stderr)
+        return 1
+    for path in paths:
+        print(path)
+    sys.stdout.flush()
+    if viewer:
+        print("The live viewer is serving (URL above); press Ctrl-C to stop.", file=sys.stderr)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            print(file=sys.stderr)
+    return 0
+
+
+def script_main(name: str, argv: Sequence[str] | None = None) -> int:
+    """``python demos/NAME.py [--out DIR] [--duration S] [--viewer]``."""
+    parser = argparse.ArgumentParser(
+        prog=f"{name}.py", description=f"Run the demo {name}: {get(name).description}."
+    )
+    add_run_options(parser)
+    args = parser.parse_args(argv)
+    return execute(name, args.out, args.duration, args.viewer)

@@ -200,6 +200,6 @@ def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> l
 
 
 if __name__ == "__main__":
-    from elastic_pin.cli import main
+    from elastic_pin.demos import script_main
 
-    raise SystemExit(main(["demo", "palli_two_link", *sys.argv[1:]]))
+    raise SystemExit(script_main("palli_two_link"))

@@ -13,7 +13,6 @@ Run: ``elastic-pin demo passive_two_link`` or ``python demos/passive_two_link.py
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +58,6 @@ def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> l
 
 
 if __name__ == "__main__":
-    from elastic_pin.cli import main
+    from elastic_pin.demos import script_main
 
-    raise SystemExit(main(["demo", "passive_two_link", *sys.argv[1:]]))
+    raise SystemExit(script_main("passive_two_link"))

@@ -16,7 +16,6 @@ Run: ``elastic-pin demo vsa_stiffness`` or ``python demos/vsa_stiffness.py``.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -114,6 +113,6 @@ def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> l
 
 
 if __name__ == "__main__":
-    from elastic_pin.cli import main
+    from elastic_pin.demos import script_main
 
-    raise SystemExit(main(["demo", "vsa_stiffness", *sys.argv[1:]]))
+    raise SystemExit(script_main("vsa_stiffness"))

@@ -343,6 +343,6 @@ def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> l
 
 
 if __name__ == "__main__":
-    from elastic_pin.cli import main
+    from elastic_pin.demos import script_main
 
-    raise SystemExit(main(["demo", "zollo_dexter", *sys.argv[1:]]))
+    raise SystemExit(script_main("zollo_dexter"))

@@ -11,26 +11,11 @@ display, writes its PNG figures and its self-contained HTML replay to ``DIR`` (d
 from __future__ import annotations
 
 import argparse
-import math
-import sys
-import time
 from collections.abc import Sequence
-from pathlib import Path
 
-from . import __version__
-from .errors import ElasticPinError
+from . import __version__, demos
 
 __all__ = ["main"]
-
-
-def _duration(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
-    return value
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -50,57 +35,20 @@ def _parser() -> argparse.ArgumentParser:
         ),
     )
     demo.add_argument("name", help="demo name (see `elastic-pin list`)")
-    demo.add_argument("--out", type=Path, default=None, help="output folder (default: ./out/NAME)")
-    demo.add_argument(
-        "--duration",
-        type=_duration,
-        default=None,
-        metavar="S",
-        help="simulated time in seconds (default: the demo's own)",
-    )
-    demo.add_argument(
-        "--viewer",
-        action="store_true",
-        help="also serve the replay in a live Meshcat viewer (127.0.0.1) until Ctrl-C",
-    )
+    demos.add_run_options(demo)
     return parser
 
 
 def _list() -> int:
-    from .demos import DEMOS
-
-    width = max(len(name) for name in DEMOS)
-    for name, demo in DEMOS.items():
+    width = max(len(name) for name in demos.DEMOS)
+    for name, demo in demos.DEMOS.items():
         print(f"{name:<{width}}  {demo.description}")
-    return 0
-
-
-def _demo(name: str, out: Path | None, duration: float | None, viewer: bool) -> int:
-    from .demos import get
-
-    demo = get(name)
-    out_dir = out if out is not None else Path("out") / name
-    paths = demo.run(out_dir, duration=duration, viewer=viewer)
-    for path in paths:
-        print(path)
-    sys.stdout.flush()
-    if viewer:
-        print("The live viewer is serving (URL above); press Ctrl-C to stop.", file=sys.stderr)
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
-            print(file=sys.stderr)
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = _parser().parse_args(argv)
-    try:
-        if args.command == "list":
-            return _list()
-        return _demo(args.name, args.out, args.duration, args.viewer)
-    except ElasticPinError as exc:
-        print(f"elastic-pin: error: {exc}", file=sys.stderr)
-        return 1
+    if args.command == "list":
+        return _list()
+    return demos.execute(args.name, args.out, args.duration, args.viewer)
