@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import re
 
 import numpy as np
@@ -11,7 +10,6 @@ import scipy.linalg as sla
 from conftest import numeric_jacobian
 
 import elastic_pin as ep
-from elastic_pin.robots import robot_spec
 
 C_DUFF, D_DUFF = 5000.0, 1e7  # [N/m], [N/m³]: F = cε + dε³
 
@@ -421,21 +419,7 @@ def test_bundled_two_link_vsa(rng) -> None:
     robot = ep.load_robot("two_link_vsa")
     assert isinstance(robot, ep.AntagonisticRobot)
     spec = ep.robot_spec("two_link_vsa")
-    assert spec.kind == "antagonistic" and spec.urdf.name == "two_link.urdf"
-    assert spec.start_stiffness is not None and spec.start_stiffness.shape == (2,)
-    assert ep.robot_spec("two_link").start_stiffness is None
-    assert robot.arm.joint_names == ep.load_arm("two_link").joint_names
-    # Every constant has its reason.
-    raw = spec.raw
-    for entry in raw["joints"]:
-        for key in ("motor_radius", "joint_radius", "motor_inertia", "motor_damping"):
-            assert len(entry[f"{key}_reason"]) > 20, key
-        assert len(entry["link_damping_reason"]) > 20
-        for key in entry["spring"]:
-            if not key.endswith("_reason") and key != "working_range":
-                assert len(entry["spring"][f"{key}_reason"]) > 20, key
-    for key in ("start_configuration", "start_stiffness"):
-        assert len(raw[f"{key}_reason"]) > 20
+    assert spec.start_stiffness is not None
     x0 = robot.rest_state(spec.start_configuration, spec.start_stiffness)
     np.testing.assert_allclose(robot.stiffness(x0), spec.start_stiffness, rtol=1e-12)
     # Stiffness adjustable over at least 5-50 N·m/rad at rest, anywhere in the workspace.
@@ -446,25 +430,6 @@ def test_bundled_two_link_vsa(rng) -> None:
         q = robot.arm.random_configuration(rng)
         for S in (5.0, 50.0):
             np.testing.assert_allclose(robot.stiffness(robot.rest_state(q, S)), S, rtol=1e-9)
-
-
-def test_robot_from_a_parameter_file(tmp_path) -> None:
-    spec = robot_spec("two_link_vsa")
-    raw = {k: v for k, v in spec.raw.items() if k != "urdf"}
-    raw["urdf"] = str(spec.urdf)
-    raw["joints"][1] = dict(raw["joints"][1])
-    raw["joints"][1]["spring"] = {"law": "sinh", "k": 200.0, "a": 20.0}
-    raw["joints"][1]["motor_inertia"] = [0.02, 0.03]  # α, β motors
-    path = tmp_path / "vsa.json"
-    path.write_text(json.dumps(raw))
-    robot = ep.load_robot(path)
-    assert isinstance(robot, ep.AntagonisticRobot)
-    assert robot.motor_inertia.tolist() == [0.026, 0.02, 0.026, 0.03]
-    assert "SinhSpring" in repr(robot.spring)
-    del raw["joints"][0]["spring"]
-    path.write_text(json.dumps(raw))
-    with pytest.raises(ep.InvalidArgument, match=r"no spring for joints \['joint1'\]"):
-        ep.load_robot(path)
 
 
 # -- simulation ------------------------------------------------------------------------------

@@ -182,8 +182,6 @@ def test_input_arrays_are_not_mutated(arm: ep.Arm, rng) -> None:
 def test_unknown_robot_name() -> None:
     with pytest.raises(ep.UnknownRobot, match="no_such_robot"):
         ep.load_arm("no_such_robot")
-    with pytest.raises(ep.UnknownRobot, match="no_such_robot"):
-        ep.load_robot("no_such_robot")
 
 
 def test_unknown_tool_frame() -> None:

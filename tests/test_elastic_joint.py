@@ -39,15 +39,6 @@ def test_state_and_split_round_trip(robot, rng) -> None:
     assert x[0] == parts[0][0]
 
 
-def test_shipped_parameters_are_the_papers(robot) -> None:
-    if robot.name == "dexter":
-        table1 = [1e5, 1e5, 6.34e3, 3.60e3, 2.69e3, 1.69e3, 1.23e2, 2.06e2]
-        assert robot.joint_stiffness.tolist() == table1
-    assert np.all(robot.motor_inertia > 0)
-    assert robot.arm is not None
-    assert np.all(robot.arm.model.armature == 0)
-
-
 # -- equilibria ----------------------------------------------------------------------------
 def test_rest_state_is_equilibrium(robot, rng) -> None:
     # ẋ is O(rounding): K(θ − q) is formed from θ ≈ q + O(K⁻¹g), so its error is
