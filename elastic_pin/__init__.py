@@ -21,6 +21,7 @@ from .errors import (
     InvalidArgument,
     MeshFallbackWarning,
     MissingDependency,
+    ParameterFileError,
     SimulationDiverged,
     SingularDecoupling,
     UnknownFrame,
@@ -38,6 +39,7 @@ from .models import (
     Measurement,
     StateLayout,
 )
+from .robot_schema import validate_robot_file
 from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import RK4, Adaptive, SimulationResult, simulate
 from .transmissions import (
@@ -75,6 +77,7 @@ __all__ = [
     "MeshFallbackWarning",
     "MeshReference",
     "MissingDependency",
+    "ParameterFileError",
     "QuadraticSpring",
     "RobotSpec",
     "SimulationDiverged",
@@ -98,6 +101,7 @@ __all__ = [
     "robot_names",
     "robot_spec",
     "simulate",
+    "validate_robot_file",
 ]
 
 # The presentation layer is optional and heavy (meshcat, matplotlib): it is imported on first

@@ -13,6 +13,7 @@ __all__ = [
     "InvalidArgument",
     "MeshFallbackWarning",
     "MissingDependency",
+    "ParameterFileError",
     "SimulationDiverged",
     "SingularDecoupling",
     "URDFError",
@@ -40,6 +41,28 @@ class UnknownFrame(InvalidArgument):
 
 class URDFError(InvalidArgument):
     """A URDF file cannot be parsed or describes an arm the library cannot model."""
+
+
+class ParameterFileError(InvalidArgument):
+    """A robot parameter file (JSON) does not follow its schema (:mod:`elastic_pin.robot_schema`).
+
+    The message names the file, the key with its path (``joints[1].stiffness``) and the bad
+    value.
+
+    Attributes:
+        source: The parameter file, as named in the message.
+        key: Path of the offending key, e.g. ``"joints[1].stiffness"``; ``None`` when the
+            problem is the file as a whole (not JSON, not an object).
+        value: The offending value as parsed from the file; ``None`` when the key is missing.
+    """
+
+    def __init__(
+        self, message: str, source: str = "", key: str | None = None, value: object = None
+    ) -> None:
+        super().__init__(message)
+        self.source = source
+        self.key = key
+        self.value = value
 
 
 class WorkingRangeError(ElasticPinError, ValueError):

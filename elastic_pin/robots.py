@@ -2,25 +2,29 @@
 
 Each bundled robot is ``urdf/<name>.urdf`` with ``urdf/<name>.json`` beside it. The JSON file
 holds the elastic parameters (joint stiffness, reflected rotor inertia, damping, optional
-coupling) with a one-line reason for each value, the tool frame and a start configuration.
-:func:`load_robot` builds the model the file describes; a path to such a JSON file works too.
+coupling; or an antagonistic joint's transmission elements and pulleys) with a one-line reason
+for each value, the tool frame and a start configuration, in the versioned format of
+:mod:`elastic_pin.robot_schema`. :func:`robot_spec` reads and checks a file;
+:func:`load_robot` builds the model it describes. A path to a user's JSON file works too.
 """
 
 from __future__ import annotations
 
-import json
+import re
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._validation import FloatArray
-from .arm import Arm, bundled_robot_file, load_arm, robot_names
-from .errors import InvalidArgument, UnknownRobot
+from .arm import Arm, load_arm, robot_names
+from .errors import InvalidArgument, ParameterFileError, UnknownFrame, UnknownRobot
 from .models.antagonistic import AntagonisticRobot
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
+from .robot_schema import check_joint_names, read_robot_file
 from .transmissions import element_from_spec
 
 __all__ = ["RobotSpec", "load_robot", "robot_spec"]
@@ -35,11 +39,12 @@ class RobotSpec:
         description: One line on what it is.
         urdf: Absolute path of its URDF file.
         tool_frame: Tool frame name.
-        kind: ``"elastic_joint"`` (or ``"antagonistic"``).
+        kind: ``"elastic_joint"`` or ``"antagonistic"``.
         start_configuration: Link positions the demos start from in [rad], shape ``(n,)``.
-        raw: The whole parsed file, reasons included.
+        raw: The whole parsed file, reasons included (``"urdf"`` made absolute).
         start_stiffness: Joint stiffness the demos of an antagonistic robot start with in
             [N·m/rad], shape ``(n,)``; ``None`` for elastic-joint robots.
+        source: The parameter file itself.
     """
 
     name: str
@@ -50,107 +55,142 @@ class RobotSpec:
     start_configuration: FloatArray
     raw: dict[str, Any] = field(repr=False)
     start_stiffness: FloatArray | None = None
+    source: Path | None = None
+
+
+def _parameter_file(name_or_path: str | Path) -> Path:
+    name = str(name_or_path)
+    if name in robot_names():
+        return Path(str(resources.files("elastic_pin.urdf"))) / f"{name}.json"
+    path = Path(name).expanduser()
+    if path.suffix != ".json" or not path.is_file():
+        raise UnknownRobot(
+            f"`name` {name!r} is not a bundled robot {robot_names()} nor a parameter file"
+        )
+    return path
 
 
 def robot_spec(name_or_path: str | Path) -> RobotSpec:
-    """Parse a bundled robot's sidecar by name, or any sidecar JSON file by path."""
-    name = str(name_or_path)
-    if name in robot_names():
-        raw = bundled_robot_file(name)
-    else:
-        path = Path(name).expanduser()
-        if path.suffix != ".json" or not path.is_file():
-            raise UnknownRobot(
-                f"`name` {name!r} is not a bundled robot {robot_names()} nor a parameter file"
-            )
-        try:
-            raw = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise InvalidArgument(f"parameter file {path} is not valid JSON: {exc}") from exc
-        raw["urdf"] = str((path.parent / raw["urdf"]).resolve())
-    try:
-        return RobotSpec(
-            name=str(raw["name"]),
-            description=str(raw.get("description", "")),
-            urdf=Path(raw["urdf"]),
-            tool_frame=str(raw["tool_frame"]),
-            kind=str(raw["kind"]),
-            start_configuration=np.array(raw["start_configuration"], dtype=float),
-            raw=raw,
-            start_stiffness=(
-                None
-                if raw.get("start_stiffness") is None
-                else np.array(raw["start_stiffness"], dtype=float)
-            ),
+    """Read and check a bundled robot's parameter file by name, or any parameter file by path.
+
+    Args:
+        name_or_path: Bundled name such as ``"two_link"``, or the path of a ``.json`` file in
+            the format of :mod:`elastic_pin.robot_schema` (``docs/parameter_files.md``).
+
+    Raises:
+        UnknownRobot: Neither a bundled name nor an existing ``.json`` file.
+        ParameterFileError: The file does not follow its schema, or its URDF does not exist;
+            the message names the file, the key and the value.
+    """
+    source = _parameter_file(name_or_path)
+    raw = dict(read_robot_file(source))
+    # Relative URDF paths are relative to the parameter file, as for the bundled robots.
+    urdf = (source.parent / raw["urdf"]).resolve()
+    if not urdf.is_file():
+        raise ParameterFileError(
+            f"parameter file {source}: `urdf` names no file (looked for {urdf}), "
+            f"got {raw['urdf']!r}",
+            source=str(source),
+            key="urdf",
+            value=raw["urdf"],
         )
-    except KeyError as exc:
-        raise InvalidArgument(f"parameter file of {name!r} lacks the entry {exc}") from exc
-
-
-def _joint_values(spec: RobotSpec, key: str, joint_names: list[str]) -> FloatArray:
-    joints = {j["name"]: j for j in spec.raw["joints"]}
-    missing = [j for j in joint_names if j not in joints]
-    if missing:
-        raise InvalidArgument(f"parameter file of {spec.name!r} has no entry for joints {missing}")
-    return np.array([float(joints[j][key]) for j in joint_names])
+    raw["urdf"] = str(urdf)
+    stiffness = raw.get("start_stiffness")
+    return RobotSpec(
+        name=raw["name"],
+        description=raw.get("description", ""),
+        urdf=urdf,
+        tool_frame=raw["tool_frame"],
+        kind=raw["kind"],
+        start_configuration=np.array(raw["start_configuration"], dtype=float),
+        raw=raw,
+        start_stiffness=None if stiffness is None else np.array(stiffness, dtype=float),
+        source=source,
+    )
 
 
 def load_robot(name_or_path: str | Path) -> ActuatedRobot:
     """A bundled robot (see :func:`robot_names`) with its shipped parameters.
 
+    The parameter file is checked against its schema before anything is built, and its joint
+    entries against the URDF's moving joints.
+
     Args:
         name_or_path: Bundled name such as ``"two_link"`` or ``"dexter"``, or the path of a
-            parameter JSON file in the same format.
+            parameter JSON file in the same format (``docs/parameter_files.md``).
+
+    Raises:
+        UnknownRobot: Neither a bundled name nor an existing ``.json`` file.
+        ParameterFileError: The file does not follow its schema, its tool frame is not in the
+            URDF, its joints are not the URDF's, or the model rejects its parameters.
     """
     spec = robot_spec(name_or_path)
-    arm = load_arm(spec.urdf, tool_frame=spec.tool_frame)
+    source = str(spec.source)
+    try:
+        arm = load_arm(spec.urdf, tool_frame=spec.tool_frame)
+    except UnknownFrame as exc:
+        raise ParameterFileError(
+            f"parameter file {source}: `tool_frame` is not a frame of {spec.urdf}, "
+            f"got {spec.tool_frame!r}",
+            source=source,
+            key="tool_frame",
+            value=spec.tool_frame,
+        ) from exc
     arm.name = spec.name
-    names = arm.joint_names
-    if spec.kind == "elastic_joint":
-        coupling = spec.raw.get("coupling")
-        return ElasticJointRobot(
-            arm,
-            stiffness=_joint_values(spec, "stiffness", names),
-            motor_inertia=_joint_values(spec, "motor_inertia", names),
-            motor_damping=_joint_values(spec, "motor_damping", names),
-            link_damping=_joint_values(spec, "link_damping", names),
-            coupling=None if coupling is None else np.array(coupling, dtype=float),
-            name=spec.name,
-        )
-    if spec.kind == "antagonistic":
-        return _antagonistic(spec, arm, names)
-    raise InvalidArgument(f"robot {spec.name!r} has unknown kind {spec.kind!r}")
+    check_joint_names(spec.raw, source, arm.joint_names)
+    try:
+        if spec.kind == "antagonistic":
+            return _antagonistic(spec, arm)
+        return _elastic_joint(spec, arm)
+    except InvalidArgument as exc:
+        # What the schema cannot see (an invertible coupling) the model's constructor checks;
+        # its message names the argument, which is the file's key of that name.
+        named = re.match(r"`(\w+)`", str(exc))
+        key = named[1] if named and named[1] in spec.raw else None
+        raise ParameterFileError(
+            f"parameter file {source}: the model rejects the parameters: {exc}",
+            source=source,
+            key=key,
+            value=None if key is None else spec.raw[key],
+        ) from exc
 
 
-def _antagonistic(spec: RobotSpec, arm: Arm, names: list[str]) -> AntagonisticRobot:
+def _per_joint(spec: RobotSpec, key: str) -> FloatArray:
+    return np.array([float(j[key]) for j in spec.raw["joints"]])
+
+
+def _elastic_joint(spec: RobotSpec, arm: Arm) -> ElasticJointRobot:
+    coupling = spec.raw.get("coupling")
+    return ElasticJointRobot(
+        arm,
+        stiffness=_per_joint(spec, "stiffness"),
+        motor_inertia=_per_joint(spec, "motor_inertia"),
+        motor_damping=_per_joint(spec, "motor_damping"),
+        link_damping=_per_joint(spec, "link_damping"),
+        coupling=None if coupling is None else np.array(coupling, dtype=float),
+        name=spec.name,
+    )
+
+
+def _antagonistic(spec: RobotSpec, arm: Arm) -> AntagonisticRobot:
     """An antagonistic robot from per-joint entries: ``spring`` (an object with ``law`` and its
     constants), ``motor_radius``, ``joint_radius``, ``link_damping`` and ``motor_inertia``,
     ``motor_damping`` (one number for both motors of the joint, or ``[α, β]``)."""
-    joints = {j["name"]: j for j in spec.raw["joints"]}
-    missing = [j for j in names if j not in joints or "spring" not in joints[j]]
-    if missing:
-        raise InvalidArgument(
-            f"parameter file of {spec.name!r} has no spring for joints {missing}"
-        )
-    springs = [element_from_spec(joints[j]["spring"], f"{j}.spring") for j in names]
+    joints = spec.raw["joints"]
+    springs = [element_from_spec(j["spring"], f"joints[{i}].spring") for i, j in enumerate(joints)]
 
     def per_motor(key: str) -> FloatArray:
-        pairs = np.array(
-            [np.broadcast_to(np.asarray(joints[j][key], dtype=float), (2,)) for j in names]
-        )
+        # State order: every α motor, then every β motor.
+        pairs = np.array([np.broadcast_to(np.asarray(j[key], dtype=float), (2,)) for j in joints])
         return np.concatenate((pairs[:, 0], pairs[:, 1]))
 
-    try:
-        motor_inertia, motor_damping = per_motor("motor_inertia"), per_motor("motor_damping")
-    except KeyError as exc:
-        raise InvalidArgument(f"parameter file of {spec.name!r} lacks the entry {exc}") from exc
     return AntagonisticRobot(
         arm,
         spring=springs,
-        motor_radius=_joint_values(spec, "motor_radius", names),
-        joint_radius=_joint_values(spec, "joint_radius", names),
-        motor_inertia=motor_inertia,
-        motor_damping=motor_damping,
-        link_damping=_joint_values(spec, "link_damping", names),
+        motor_radius=_per_joint(spec, "motor_radius"),
+        joint_radius=_per_joint(spec, "joint_radius"),
+        motor_inertia=per_motor("motor_inertia"),
+        motor_damping=per_motor("motor_damping"),
+        link_damping=_per_joint(spec, "link_damping"),
         name=spec.name,
     )
