@@ -24,8 +24,12 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray
 from .errors import InvalidArgument, MissingDependency
-from .models.elastic_joint import ElasticJointRobot
 from .simulation import SimulationResult
+from .viz.robot_quantities import (
+    has_variable_stiffness,
+    joint_stiffness,
+    motor_side_configuration,
+)
 
 try:
     from matplotlib.axes import Axes
@@ -63,8 +67,7 @@ def _check_result(result: object) -> SimulationResult:
 
 
 def _is_antagonistic(result: SimulationResult) -> bool:
-    robot = result.robot
-    return not isinstance(robot, ElasticJointRobot) and callable(getattr(robot, "stiffness", None))
+    return has_variable_stiffness(result.robot)
 
 
 def _sampled(name: str, reference: Reference, time: FloatArray, size: int) -> FloatArray:
@@ -101,24 +104,13 @@ def motor_side_positions(result: SimulationResult) -> FloatArray:
     command (the root of φ(q̄; α, β) = 0), as drawn by the viewer's ghost.
     """
     result = _check_result(result)
-    robot = result.robot
-    if isinstance(robot, ElasticJointRobot):
-        return np.array([robot.motor_to_joint(th) for th in result.theta])
-    from .viewer import motor_side_configuration
-
-    return np.array([motor_side_configuration(robot, x) for x in result.x])
+    return np.array([motor_side_configuration(result.robot, x) for x in result.x])
 
 
 def stiffness_history(result: SimulationResult) -> FloatArray:
     """Joint stiffness at each sample in [N·m/rad], shape ``(N, n)`` (constant K if elastic)."""
     result = _check_result(result)
-    robot = result.robot
-    if isinstance(robot, ElasticJointRobot):
-        return np.broadcast_to(robot.joint_stiffness, result.q.shape).copy()
-    stiffness = getattr(robot, "stiffness", None)
-    if not callable(stiffness):
-        raise InvalidArgument(f"`result` robot {type(robot).__name__} has no joint stiffness")
-    return np.array([np.asarray(stiffness(x), dtype=float) for x in result.x])
+    return np.array([joint_stiffness(result.robot, x) for x in result.x])
 
 
 def _figure(rows: int, title: str | None) -> tuple[Figure, list[Axes]]:

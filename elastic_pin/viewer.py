@@ -41,8 +41,12 @@ from .environment import ElasticWall, Environment, as_environments
 from .errors import ElasticPinError, InvalidArgument, MeshFallbackWarning, MissingDependency
 from .meshcat_server import LiveServer, start_server
 from .models.base import ActuatedRobot
-from .models.elastic_joint import ElasticJointRobot
 from .simulation import SimulationResult
+from .viz.robot_quantities import (
+    has_variable_stiffness,
+    joint_stiffness,
+    motor_side_configuration,
+)
 
 try:
     import meshcat
@@ -341,72 +345,6 @@ def _add_segment(
     geom.addGeometryObject(obj)
 
 
-# -- robot-specific quantities -------------------------------------------------------------------
-def _is_variable_stiffness(robot: Any) -> bool:
-    return isinstance(robot, ActuatedRobot) and robot.variable_stiffness
-
-
-def motor_side_configuration(robot: ActuatedRobot, x: ArrayLike) -> FloatArray:
-    """The link configuration the motors impose, shape ``(n,)``.
-
-    Elastic joints: the joint-side motor positions θ_j = Cθ. Antagonistic joints: the model's
-    own answer when it offers one (a method ``commanded_link_position(x)``), else the link
-    position q̄ at which the transmission torque vanishes, φ(q̄; α, β) = 0 (the equilibrium the
-    motors set without gravity), found per joint by a safeguarded Newton iteration on
-    ``robot.joint_torque`` (each joint's φ depends on its own q, α, β only, Palli eqs. 37-39).
-
-    Raises:
-        InvalidArgument: The robot offers neither.
-    """
-    xv = robot.check_state(x)
-    n = robot.n
-    if isinstance(robot, ElasticJointRobot):
-        return robot.motor_to_joint(xv[2 * n : 3 * n])
-    method = getattr(robot, "commanded_link_position", None)
-    if callable(method):
-        return np.asarray(method(xv), dtype=float).reshape(n)
-    torque = getattr(robot, "joint_torque", None)
-    if not callable(torque):
-        raise InvalidArgument(
-            f"`robot` {type(robot).__name__} gives neither motor positions in joint "
-            "coordinates nor a joint_torque(x) to find the position they command"
-        )
-
-    def phi(q: FloatArray) -> FloatArray:
-        z = xv.copy()
-        z[:n] = q
-        return np.asarray(torque(z), dtype=float).reshape(n)
-
-    q = np.array(xv[:n])
-    r = phi(q)
-    h = 1e-6
-    for _ in range(60):
-        if float(np.max(np.abs(r))) < 1e-10:
-            break
-        # Central-difference slope: works whichever sign convention joint_torque follows.
-        slope = (phi(q + h) - phi(q - h)) / (2.0 * h)
-        step = np.where(np.abs(slope) > 1e-12, -r / np.where(slope == 0.0, 1.0, slope), 0.0)
-        for _ in range(30):  # backtrack joint by joint until |φ| decreases
-            trial = q + step
-            r_trial = phi(trial)
-            worse = np.abs(r_trial) > np.abs(r)
-            if not np.any(worse):
-                break
-            step = np.where(worse, 0.5 * step, step)
-        q, r = trial, r_trial
-    return q
-
-
-def joint_stiffness(robot: ActuatedRobot, x: ArrayLike) -> FloatArray:
-    """Joint stiffness at state ``x`` in [N·m/rad], shape ``(n,)`` (K for elastic joints)."""
-    if isinstance(robot, ElasticJointRobot):
-        return np.array(robot.joint_stiffness)
-    stiffness = getattr(robot, "stiffness", None)
-    if callable(stiffness):
-        return np.asarray(stiffness(x), dtype=float).reshape(robot.n)
-    raise InvalidArgument(f"`robot` {type(robot).__name__} has no joint stiffness")
-
-
 def _target_function(
     target: TargetLike | None, controller: Any | None
 ) -> Callable[[float], FloatArray] | None:
@@ -508,7 +446,7 @@ class Viewer:
         self._walls = [e for e in as_environments(environment) if isinstance(e, ElasticWall)]
         self._has_environment = environment is not None
         self._target = _target_function(target, controller)
-        self._variable_stiffness = _is_variable_stiffness(self.robot)
+        self._variable_stiffness = has_variable_stiffness(self.robot)
         self._ghost = bool(ghost) and self.robot is not None
         self._stiffness_range = (
             None if stiffness_range is None else _range("stiffness_range", stiffness_range)

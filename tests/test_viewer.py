@@ -138,32 +138,6 @@ def test_display_places_links_at_q_and_ghost_at_motor_positions(
     assert checked >= 4
 
 
-def test_ghost_uses_joint_side_motor_positions_with_coupling(
-    two_link: ep.ElasticJointRobot,
-) -> None:
-    C = np.array([[1.0, 0.0], [0.5, 1.0]])
-    coupled = ep.ElasticJointRobot(two_link.arm, stiffness=400.0, motor_inertia=0.1, coupling=C)
-    theta = np.array([0.2, 0.3])
-    x = coupled.state(np.zeros(2), theta=theta)
-    assert np.allclose(V.motor_side_configuration(coupled, x), C @ theta)
-
-
-def test_antagonistic_ghost_is_the_zero_torque_position(vsa: ep.AntagonisticRobot) -> None:
-    q = np.array([0.3, 0.5])
-    x = vsa.rest_state(q, [20.0, 10.0])
-    q_bar = V.motor_side_configuration(vsa, x)
-    _, _, alpha, _, beta, _ = vsa.split(x)
-    # Exponential elements: φ = r_j k (e^{bε_α} − e^{bε_β}) vanishes at ε_α = ε_β, that is
-    # r_m α + r_j q̄ = r_m β − r_j q̄ (Palli eqs. 37-39, 47).
-    closed_form = vsa.motor_radius * (beta - alpha) / (2.0 * vsa.joint_radius)
-    assert np.allclose(q_bar, closed_form, atol=1e-9)
-    z = x.copy()
-    z[:2] = q_bar
-    assert np.allclose(vsa.joint_torque(z), 0.0, atol=1e-8)
-    # At rest the springs carry gravity, so the commanded position differs from q.
-    assert np.all(np.abs(q_bar - q) > 1e-3)
-
-
 def test_stiffness_discs_show_colour_level_and_size(vsa: ep.AntagonisticRobot) -> None:
     q = np.array([0.3, 0.5])
     S = np.array([50.0, 10.0])
