@@ -39,7 +39,6 @@ from ._validation import FloatArray, as_vector, positive_scalar
 from .arm import Arm
 from .environment import ElasticWall, Environment, as_environments
 from .errors import ElasticPinError, InvalidArgument, MeshFallbackWarning, MissingDependency
-from .meshcat_server import LiveServer, start_server
 from .models.base import ActuatedRobot
 from .simulation import SimulationResult
 from .viz.robot_quantities import (
@@ -47,6 +46,7 @@ from .viz.robot_quantities import (
     joint_stiffness,
     motor_side_configuration,
 )
+from .viz.server import LiveServer, start_server
 
 try:
     import meshcat
@@ -387,7 +387,7 @@ class Viewer:
         live: Start (or connect to, with ``zmq_url``) a local Meshcat server and stream the
             scene to it; the page's URL is printed on stderr and available as :attr:`url`.
             The server started here listens on 127.0.0.1 only and ends with this process
-            (:mod:`elastic_pin.meshcat_server`).
+            (:mod:`elastic_pin.viz.server`).
         open: With ``live``, also open the page in the default browser.
         zmq_url: Address of a running ``meshcat-server`` to use instead of starting one (its
             addresses and lifetime are then the user's affair).

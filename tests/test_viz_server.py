@@ -181,7 +181,8 @@ def _our_servers() -> list[int]:
         except OSError:
             continue
         state, ppid = stat.rsplit(")", 1)[1].split()[:2]
-        ours = b"elastic_pin.meshcat_server" in cmdline and int(ppid) == os.getpid()
+        # The parent starts the server as `python -u -m elastic_pin.viz.server`.
+        ours = b"\0-m\0elastic_pin.viz.server" in cmdline and int(ppid) == os.getpid()
         if ours and state != "Z":
             found.append(int(proc.name))
     return found

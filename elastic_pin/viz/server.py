@@ -12,7 +12,7 @@ of a signal. :func:`start_server` instead runs this module as a child process th
   closes the parent's end of the pipe). ``close()`` stops it at once.
 
 :class:`LiveServer` is the parent's handle: the URLs, the process, and the
-``ViewerWindow``-like ``send``/``get_scene`` that :class:`~elastic_pin.viewer.Viewer` uses.
+``ViewerWindow``-like ``send``/``get_scene`` that :class:`~elastic_pin.viz.viewer.Viewer` uses.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import sys
 import webbrowser
 from typing import Any
 
-from .errors import ElasticPinError
+from ..errors import ElasticPinError
 
 __all__ = ["HOST", "LiveServer", "main", "start_server"]
 
