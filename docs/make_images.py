@@ -20,7 +20,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from elastic_pin import demos, viewer
+from elastic_pin import demos
+from elastic_pin.viz import screenshot
 
 IMAGES = Path(__file__).resolve().parent / "images"
 #: Size of the viewer screenshots [px].
@@ -47,7 +48,7 @@ def make_images(name: str, out_dir: Path) -> list[Path]:
         for stem in getattr(module, "README_EXTRA_FIGURES", ()):
             source = next(p for p in figures if p.stem == stem)
             extra.append(Path(shutil.copyfile(source, out_dir / f"{name}_{stem}.png")))
-        shot = viewer.screenshot(
+        shot = screenshot(
             pages[0],
             out_dir / f"{name}_viewer.png",
             width=WIDTH,

@@ -18,14 +18,9 @@ such a file with headless Chromium.
 from __future__ import annotations
 
 import base64
-import io
-import json
 import math
 import os
-import shutil
-import subprocess
 import sys
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -38,9 +33,13 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_vector, positive_scalar
 from .arm import Arm
 from .environment import ElasticWall, Environment, as_environments
-from .errors import ElasticPinError, InvalidArgument, MeshFallbackWarning, MissingDependency
+from .errors import InvalidArgument, MeshFallbackWarning, MissingDependency
 from .models.base import ActuatedRobot
 from .simulation import SimulationResult
+from .viz.camera import CAMERA_FOV, frame_points, project
+from .viz.chromium import chromium_command, find_chromium, screenshot
+from .viz.legend import STIFFNESS_COLOURS, ghost_label, legend_png
+from .viz.page import page_html
 from .viz.robot_quantities import (
     has_variable_stiffness,
     joint_stiffness,
@@ -82,28 +81,14 @@ _ROOT = "elastic_pin"
 _CAMERA = "/Cameras/default"
 _CAMERA_OBJECT = "/Cameras/default/rotated/<object>"
 _LEGEND = _CAMERA_OBJECT + "/elastic_pin_legend"
-# meshcat's default perspective camera: vertical field of view 75°.
-CAMERA_FOV = math.radians(75.0)
 _GHOST_RGBA = (0.98, 0.55, 0.10, 0.30)
 _GHOST_INFLATE = 1.06  # the ghost is a slightly larger sleeve, so it never z-fights the links
 _FORCE_RGB = (0.85, 0.10, 0.10)
 _WALL_RGBA = (0.45, 0.55, 0.62, 0.45)
 _HIDDEN_SCALE = 1e-6  # meshcat cannot animate visibility reliably; hidden parts shrink instead
-# Viridis, soft (dark blue) to stiff (yellow), sampled at 8 points.
-_STIFFNESS_COLOURS = (
-    (0.267, 0.005, 0.329),
-    (0.275, 0.194, 0.496),
-    (0.213, 0.359, 0.552),
-    (0.153, 0.498, 0.558),
-    (0.122, 0.632, 0.530),
-    (0.288, 0.758, 0.428),
-    (0.626, 0.854, 0.223),
-    (0.993, 0.906, 0.144),
-)
 _DISC_RADIUS = (0.03, 0.075)  # disc radius at the low and high end of the stiffness range [m]
 _DISC_THICKNESS = 0.012
 _DISC_OFFSET = 0.085  # along the joint axis, so the disc sits in front of the joint housing [m]
-_DEFAULT_VIEW = np.array([0.3, -1.0, 0.35])
 
 Pose = tuple[FloatArray, FloatArray | None]  # rigid transform (4, 4) and scale (3,) or None
 TargetLike = ArrayLike | Callable[[float], ArrayLike]
@@ -214,7 +199,7 @@ class _Window:
                 animations.append(node.animation)
         # Animations last: every animated node exists by then.
         commands = [base64.b64encode(b).decode("ascii") for b in blobs + animations]
-        return _page(self.title, commands)
+        return page_html(self.title, commands, _ROOT)
 
     def close(self) -> None:
         if isinstance(self.live, LiveServer):
@@ -222,52 +207,6 @@ class _Window:
         elif self.live is not None:
             self.live.zmq_socket.close(linger=0)  # a server of the user's: leave it running
         self.live = None
-
-
-def _viewer_script() -> str:
-    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
-    return path.read_text(encoding="utf-8")
-
-
-def _page(title: str, commands: list[str]) -> str:
-    # The meshcat bundle is inlined; the scene is a list of base64 msgpack commands decoded in
-    # the page, so the file needs neither a server nor the network.
-    script = _viewer_script().replace("</script", "<\\/script")
-    safe_title = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-    return f"""<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{safe_title}</title>
-<style>
-body {{ margin: 0; }}
-#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-<script>
-{script}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-(function () {{
-  var commands = {json.dumps(commands)};
-  for (var i = 0; i < commands.length; i++) {{
-    var raw = atob(commands[i]);
-    var bytes = new Uint8Array(raw.length);
-    for (var j = 0; j < raw.length; j++) {{ bytes[j] = raw.charCodeAt(j); }}
-    viewer.handle_command_bytearray(bytes);
-  }}
-  var root = viewer.scene.getObjectByName("{_ROOT}");
-  var meshes = 0;
-  if (root) {{ root.traverse(function (o) {{ if (o.isMesh) {{ meshes += 1; }} }}); }}
-  document.body.setAttribute("data-elastic-pin-meshes", String(meshes));
-}})();
-</script>
-</body>
-</html>
-"""
 
 
 # -- geometry ----------------------------------------------------------------------------------
@@ -741,7 +680,7 @@ class Viewer:
     def _build_stiffness_discs(self) -> None:
         paths = []
         for j in self._revolute:
-            for b, rgb in enumerate(_STIFFNESS_COLOURS):
+            for b, rgb in enumerate(STIFFNESS_COLOURS):
                 path = f"{_ROOT}/stiffness/joint{j}/level{b}"
                 disc = mg.Cylinder(_DISC_THICKNESS, 1.0)
                 self.vis[path].set_object(disc, _material(rgb))
@@ -798,9 +737,9 @@ class Viewer:
         if key == self._legend_key:
             return
         self._legend_key = key
-        png, aspect = _legend_png(
+        png, aspect = legend_png(
             ghost=self._ghost,
-            ghost_label=self._ghost_label(),
+            ghost_label=ghost_label(self._variable_stiffness, self.deflection_scale),
             stiffness_range=self._stiffness_range if self._variable_stiffness else None,
             force_scale=self._force_scale if "contact" in self._parts else None,
             target=self._target is not None,
@@ -819,15 +758,6 @@ class Viewer:
             mtf.translation_matrix([left + width / 2.0, top - height / 2.0, -0.5])
         )
         self._parts["legend"] = [_LEGEND]
-
-    def _ghost_label(self) -> str:
-        if self._variable_stiffness:
-            label = "ghost: link position the motors command (phi = 0)"
-        else:
-            label = "ghost: motor positions theta (joint side)"
-        if self.deflection_scale != 1.0:
-            label += f", deflection x{self.deflection_scale:g}"
-        return label
 
     # -- per-frame quantities -------------------------------------------------------------------
     def _state(self, x: ArrayLike, name: str) -> FloatArray:
@@ -874,7 +804,7 @@ class Viewer:
         return poses
 
     def _stiffness_poses(self, poses: dict[str, Pose], x: FloatArray) -> None:
-        levels = len(_STIFFNESS_COLOURS)
+        levels = len(STIFFNESS_COLOURS)
         if x.shape[0] == self.arm.nv:  # link positions only: no stiffness to show
             hidden = np.full(3, _HIDDEN_SCALE)
             for j in self._revolute:
@@ -982,70 +912,13 @@ class Viewer:
         return max(total, 0.2)
 
     def _frame_camera(self, points: FloatArray) -> None:
-        if len(points) == 1:
-            centre = points[0]
-            radius = self._reach()
-        else:
-            lo, hi = points.min(axis=0), points.max(axis=0)
-            centre = 0.5 * (lo + hi)
-            radius = max(float(np.max(np.linalg.norm(points - centre, axis=1))), 0.2)
-        view = _DEFAULT_VIEW / np.linalg.norm(_DEFAULT_VIEW)
-        distance = _fitting_distance(points, centre, view, radius)
-        self.set_camera(centre + distance * view, centre)
+        framing = frame_points(points, self._reach())
+        self.set_camera(framing.position, framing.target)
         if self._walls:
-            self._place_walls(centre, radius)
+            self._place_walls(framing.target, framing.radius)
 
 
 # -- helpers ----------------------------------------------------------------------------------
-def project(
-    points: ArrayLike, position: ArrayLike, target: ArrayLike, width: int, height: int
-) -> FloatArray:
-    """Pixel coordinates of world points in a view of meshcat's default camera.
-
-    The camera (vertical field of view :data:`CAMERA_FOV`, z up) sits at ``position`` and looks
-    at ``target``; pixels count from the top-left corner of a ``width`` × ``height`` window.
-
-    Returns:
-        Columns ``[u, v, depth]``: pixel coordinates and the distance along the view in [m],
-        shape ``(m, 3)``.
-    """
-    pts = np.atleast_2d(np.asarray(points, dtype=float))
-    p = np.asarray(position, dtype=float)
-    forward = np.asarray(target, dtype=float) - p
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    d = pts - p
-    depth = d @ forward
-    t = math.tan(CAMERA_FOV / 2.0)
-    x_ndc = (d @ right) / (depth * t * width / height)
-    y_ndc = (d @ up) / (depth * t)
-    return np.column_stack(((x_ndc + 1.0) * width / 2.0, (1.0 - y_ndc) * height / 2.0, depth))
-
-
-def _fitting_distance(
-    points: FloatArray, centre: FloatArray, view: FloatArray, radius: float
-) -> float:
-    """Smallest camera distance that keeps ``points`` inside 80 % of a 4:3 view."""
-
-    def fits(distance: float) -> bool:
-        uvd = project(points, centre + distance * view, centre, 400, 300)
-        inside = (uvd[:, 2] > 0.05) & (np.abs(uvd[:, 0] - 200) <= 160)
-        return bool(np.all(inside & (np.abs(uvd[:, 1] - 150) <= 120)))
-
-    lo, hi = 0.5 * radius, 20.0 * radius + 1.0
-    if not fits(hi):
-        return hi
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if fits(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
 def _geometry_poses(
     poses: dict[str, Pose], root: str, geom: pin.GeometryModel, gdata: pin.GeometryData
 ) -> None:
@@ -1077,78 +950,6 @@ def _widen(span: tuple[float, float]) -> tuple[float, float]:
         pad = 0.1 * max(abs(hi), 1.0)
         return lo - pad, hi + pad
     return lo, hi
-
-
-def _legend_png(
-    *,
-    ghost: bool,
-    ghost_label: str,
-    stiffness_range: tuple[float, float] | None,
-    force_scale: float | None,
-    target: bool,
-) -> tuple[bytes, float]:
-    """The legend as a PNG (drawn with Pillow, which meshcat requires) and its aspect ratio.
-
-    The text is ASCII: Pillow's built-in font has no Greek letters, and a system font would
-    make the pictures depend on the machine.
-    """
-    from PIL import Image, ImageDraw, ImageFont
-
-    scale = 2
-    width = 330 * scale
-    rows: list[tuple[str, Any]] = [("swatch", ((90, 100, 120), "links at q (solid)"))]
-    if ghost:
-        rows.append(("swatch", ((250, 170, 100), ghost_label)))
-    if stiffness_range is not None:
-        rows.append(("bar", stiffness_range))
-    if force_scale is not None:
-        label = f"contact force on the tool, 0.1 m = {0.1 / force_scale:.3g} N"
-        rows.append(("swatch", ((217, 26, 26), label)))
-    if target:
-        label = "target frame (large) and tool frame, x y z = r g b"
-        rows.append(("swatch", ((30, 30, 30), label)))
-    line = 22 * scale
-    height = (10 + 22 * len(rows) + (26 if stiffness_range is not None else 0)) * scale
-    img = Image.new("RGBA", (width, height), (255, 255, 255, 215))
-    draw = ImageDraw.Draw(img)
-    try:
-        font = ImageFont.load_default(size=12 * scale)
-    except TypeError:  # pragma: no cover - Pillow < 10.1
-        font = ImageFont.load_default()
-    y = 6 * scale
-    for kind, value in rows:
-        if kind == "swatch":
-            rgb, text = value
-            draw.rectangle(
-                [8 * scale, y + 3 * scale, 26 * scale, y + 15 * scale], fill=(*rgb, 255)
-            )
-            draw.text((34 * scale, y + 1 * scale), text, fill=(20, 20, 20, 255), font=font)
-            y += line
-        else:
-            lo, hi = value
-            draw.text(
-                (8 * scale, y),
-                "joint stiffness S [N m/rad] (disc colour and size)",
-                fill=(20, 20, 20, 255),
-                font=font,
-            )
-            y += 18 * scale
-            n = len(_STIFFNESS_COLOURS)
-            x0, x1 = 8 * scale, width - 10 * scale
-            for b, rgb in enumerate(_STIFFNESS_COLOURS):
-                a = x0 + (x1 - x0) * b // n
-                c = x0 + (x1 - x0) * (b + 1) // n
-                fill = (*(int(255 * v) for v in rgb), 255)
-                draw.rectangle([a, y, c, y + 10 * scale], fill=fill)
-            y += 12 * scale
-            draw.text((x0, y), f"{lo:.3g}", fill=(20, 20, 20, 255), font=font)
-            label = f"{hi:.3g}"
-            w = draw.textlength(label, font=font)
-            draw.text((x1 - w, y), label, fill=(20, 20, 20, 255), font=font)
-            y += 18 * scale
-    buf = io.BytesIO()
-    img.save(buf, format="PNG")
-    return buf.getvalue(), width / height
 
 
 # -- module-level helpers -----------------------------------------------------------------------
@@ -1199,117 +1000,3 @@ def export_html(
     return viewer.export_html(
         result, path, fps=fps, speed=speed, loop=loop, autoplay=autoplay, pose_time=pose_time
     )
-
-
-def find_chromium() -> str | None:
-    """Path of a Chromium (or Chrome) executable: ``$ELASTIC_PIN_CHROMIUM``, then the PATH."""
-    env = os.environ.get("ELASTIC_PIN_CHROMIUM")
-    if env:
-        return env if os.access(env, os.X_OK) else None
-    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
-
-
-def chromium_command(
-    chromium: str, user_data_dir: str, *, width: int, height: int, time_budget_ms: int
-) -> list[str]:
-    """The headless Chromium command line used by :func:`screenshot` (without the action)."""
-    return [
-        chromium,
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--enable-unsafe-swiftshader",
-        "--use-angle=swiftshader",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--disable-dev-shm-usage",
-        "--no-first-run",
-        "--hide-scrollbars",
-        "--mute-audio",
-        # The page must not need the network; make sure it gets none.
-        "--host-resolver-rules=MAP * ~NOTFOUND",
-        f"--user-data-dir={user_data_dir}",
-        f"--window-size={width},{height}",
-        f"--virtual-time-budget={time_budget_ms}",
-    ]
-
-
-def screenshot(
-    html_path: str | os.PathLike[str],
-    png_path: str | os.PathLike[str],
-    *,
-    width: int = 1280,
-    height: int = 720,
-    time_budget_ms: int = 3000,
-    chromium: str | None = None,
-    timeout: float = 120.0,
-    at_time: float | None = None,
-) -> Path:
-    """Render an HTML page (e.g. a replay from :func:`export_html`) to PNG with headless Chromium.
-
-    Args:
-        html_path: The page.
-        png_path: The PNG to write.
-        width: Window width in pixels.
-        height: Window height in pixels.
-        time_budget_ms: Virtual time the page runs before the shot in [ms].
-        chromium: Browser executable; default :func:`find_chromium`.
-        timeout: Wall-clock limit of the browser run in [s].
-        at_time: Pause the page's replay at this replay time in [s] (the simulation time for
-            a replay at normal speed starting at 0) before the shot; default: as the page is.
-
-    Raises:
-        ElasticPinError: No browser, or it failed to write the screenshot.
-    """
-    exe = chromium or find_chromium()
-    if exe is None:
-        raise ElasticPinError(
-            "no Chromium found: install it (Debian: apt-get install chromium) or set "
-            "$ELASTIC_PIN_CHROMIUM"
-        )
-    page = Path(html_path).resolve()
-    if not page.is_file():
-        raise InvalidArgument(f"`html_path` {str(html_path)!r} is not a file")
-    out = Path(png_path).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists():
-        out.unlink()
-    with tempfile.TemporaryDirectory(prefix="elastic-pin-chromium-") as profile:
-        if at_time is not None:
-            page = _paused_copy(page, float(at_time), Path(profile))
-        cmd = chromium_command(
-            exe, profile, width=width, height=height, time_budget_ms=time_budget_ms
-        )
-        cmd += [f"--screenshot={out}", page.as_uri()]
-        try:
-            proc = subprocess.run(
-                cmd, capture_output=True, text=True, timeout=timeout, check=False
-            )
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise ElasticPinError(f"Chromium {exe} failed to render {page}: {exc}") from exc
-    if not out.is_file() or out.stat().st_size == 0:
-        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
-        raise ElasticPinError(
-            f"Chromium {exe} wrote no screenshot of {page} (exit {proc.returncode}): {tail}"
-        )
-    return out
-
-
-def _paused_copy(page: Path, at_time: float, folder: Path) -> Path:
-    """A copy of ``page`` whose meshcat replay stops at ``at_time`` [s] once loaded."""
-    html = page.read_text(encoding="utf-8")
-    pause = (
-        "<script>(function () { var a = viewer.animator;"
-        " if (a && a.actions.length) { a.pause();"
-        f" a.seek({at_time!r}); }} }})();</script>\n</body>"
-    )
-    if "</body>" not in html:
-        raise InvalidArgument(f"`html_path` {str(page)!r} is not a meshcat page (no </body>)")
-    copy = folder / "paused.html"
-    copy.write_text(html.replace("</body>", pause, 1), encoding="utf-8")
-    return copy

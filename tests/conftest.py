@@ -60,9 +60,9 @@ def random_state(robot: ep.ActuatedRobot, rng: np.random.Generator) -> np.ndarra
 
 def chromium_or_skip() -> str:
     """The Chromium executable, or skip the test where there is none."""
-    from elastic_pin import viewer
+    from elastic_pin.viz.chromium import find_chromium
 
-    exe = viewer.find_chromium()
+    exe = find_chromium()
     if exe is None:
         pytest.skip(
             "no Chromium on this machine: .ci/run installs Debian's `chromium` package; "
@@ -73,11 +73,11 @@ def chromium_or_skip() -> str:
 
 def built_meshes(page: Path, time_budget_ms: int = 1500) -> int:
     """How many three.js meshes an exported page builds under elastic-pin's root in Chromium."""
-    from elastic_pin import viewer
+    from elastic_pin.viz.chromium import chromium_command
 
     chromium = chromium_or_skip()
     with tempfile.TemporaryDirectory() as profile:
-        cmd = viewer.chromium_command(
+        cmd = chromium_command(
             chromium, profile, width=400, height=300, time_budget_ms=time_budget_ms
         )
         out = subprocess.run(

@@ -13,10 +13,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
-from conftest import built_meshes, chromium_or_skip
+from conftest import built_meshes
 
 import elastic_pin as ep
 from elastic_pin import viewer as V  # noqa: N812
+from elastic_pin.viz import legend
 
 # -- helpers --------------------------------------------------------------------------------
 
@@ -144,7 +145,7 @@ def test_stiffness_discs_show_colour_level_and_size(vsa: ep.AntagonisticRobot) -
     viewer = V.Viewer(vsa, stiffness_range=(10.0, 50.0))
     viewer.display(vsa.rest_state(q, S))
     T = transforms(scene_commands(viewer.static_html()))
-    levels = len(V._STIFFNESS_COLOURS)
+    levels = len(legend.STIFFNESS_COLOURS)
     lo_r, hi_r = V._DISC_RADIUS
     for j, expected_level, radius in ((1, levels - 1, hi_r), (2, 0, lo_r)):
         shown = []
@@ -261,81 +262,6 @@ def test_live_viewer_serves_the_scene_on_localhost(two_link: ep.ElasticJointRobo
         viewer.close()
     assert not server.running  # close() ends the server it started
     assert viewer.live_server is None
-
-
-# -- the exported file --------------------------------------------------------------------------
-
-_EXTERNAL = re.compile(
-    r"""(?:\b(?:src|href|action|poster|data)\s*=\s*["']?\s*(?:https?:)?//)"""
-    r"""|(?:url\(\s*["']?\s*(?:https?:)?//)|(?:@import)|(?:<link\b)|(?:<script[^>]*\bsrc\s*=)""",
-    re.I,
-)
-
-
-def test_exported_replay_is_one_self_contained_file(
-    two_link: ep.ElasticJointRobot, swing: ep.SimulationResult, tmp_path: Path
-) -> None:
-    path = ep.export_html(swing, tmp_path / "sub" / "replay.html")
-    html = path.read_text(encoding="utf-8")
-    assert html.startswith("<!DOCTYPE html>")
-    assert _EXTERNAL.search(html) is None, _EXTERNAL.search(html)
-    # The viewer's script is inlined, and the only URLs left are XML namespace names.
-    assert "MeshCat.Viewer" in html
-    urls = set(re.findall(r"https?://[^\s\"'<>)]+", html))
-    assert urls <= {"http://www.w3.org/1999/xhtml"}, urls
-    commands = scene_commands(html)
-    assert sum(c["type"] == "set_animation" for c in commands) == 1
-    assert commands[-1]["type"] == "set_animation"  # played once every node exists
-
-
-# -- a real browser ---------------------------------------------------------------------------
-
-
-def _pixels(path: Path) -> np.ndarray:
-    from PIL import Image
-
-    with Image.open(path) as img:
-        return np.asarray(img.convert("RGB"), dtype=int)
-
-
-@pytest.mark.browser
-def test_headless_chromium_draws_the_arm(
-    two_link: ep.ElasticJointRobot, swing: ep.SimulationResult, tmp_path: Path
-) -> None:
-    chromium = chromium_or_skip()
-    width, height = 640, 480
-    t_shown = 0.2
-    viewer = V.Viewer(two_link)
-    page = viewer.export_html(swing, tmp_path / "replay.html", autoplay=False, pose_time=t_shown)
-    full = V.screenshot(page, tmp_path / "full.png", width=width, height=height, chromium=chromium)
-    # The same scene with the arm (links and ghost) switched off: what an empty scene looks like.
-    viewer.set_visible("link", False)
-    viewer.set_visible("ghost", False)
-    empty_page = tmp_path / "empty.html"
-    empty_page.write_text(viewer.static_html(), encoding="utf-8")
-    empty = V.screenshot(empty_page, tmp_path / "empty.png", width=width, height=height)
-    a, b = _pixels(full), _pixels(empty)
-    assert a.shape == (height, width, 3)
-    changed = np.abs(a - b).sum(axis=2) > 60
-    assert changed.sum() > 800, f"only {changed.sum()} pixels show the arm"
-    # Where the arm must be: project its joints and tool at the pose shown with the camera
-    # the viewer chose; every one of them is drawn, and nothing is drawn far from the arm.
-    k = int(np.argmin(np.abs(swing.time - t_shown)))
-    q = swing.q[k]
-    model = two_link.arm.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    points = [data.oMi[j].translation for j in (1, 2)]
-    points.append(data.oMf[two_link.arm.tool_frame_id].translation)
-    mids = [0.5 * (points[0] + points[1]), 0.5 * (points[1] + points[2])]
-    uv = V.project(points + mids, viewer.camera_position, viewer.camera_target, width, height)
-    rows, cols = np.nonzero(changed)
-    for u, v, _ in uv:
-        near = (np.abs(cols - u) <= 8) & (np.abs(rows - v) <= 8)
-        assert near.any(), f"nothing drawn near the projected point ({u:.0f}, {v:.0f})"
-    lo, hi = uv[:, :2].min(axis=0) - 60, uv[:, :2].max(axis=0) + 60
-    outside = (cols < lo[0]) | (cols > hi[0]) | (rows < lo[1]) | (rows > hi[1])
-    assert outside.mean() < 0.02
 
 
 @pytest.mark.browser

@@ -1,13 +1,12 @@
 """Presentation: the Meshcat viewer of elastic-pin robots, its HTML export and screenshots.
 
-:class:`Viewer` (:mod:`.viewer`) draws a robot from the scene of :mod:`.scene` (links, the
-motor-side ghost, stiffness discs, walls, contact arrow, target frame) over the arm geometry of
-:mod:`.geometry`, frames it with the camera maths of :mod:`.camera`, labels it with the legend
-of :mod:`.legend`, and writes the self-contained page of :mod:`.page`; :mod:`.screenshot` renders
-such a page with headless Chromium; :mod:`.server` is the loopback Meshcat server of a live
-viewer; :mod:`.robot_quantities` computes the two model quantities drawn. The names are
-imported on first use, so ``import elastic_pin.viz`` loads no meshcat (nor do
-:mod:`.robot_quantities` and :mod:`.screenshot`, which need none).
+The viewer (for now still :mod:`elastic_pin.viewer`) frames its robot with the camera maths of
+:mod:`.camera`, labels it with the legend of :mod:`.legend` and writes the self-contained page
+of :mod:`.page`; :mod:`.chromium` renders such a page with headless Chromium (the screenshot
+tool); :mod:`.server` is the loopback Meshcat server of a live viewer; :mod:`.robot_quantities`
+computes the two model quantities drawn. The names are imported on first use, so ``import
+elastic_pin.viz`` loads no meshcat (nor do :mod:`.camera`, :mod:`.chromium`, :mod:`.legend`
+and :mod:`.robot_quantities`, which need none).
 """
 
 from __future__ import annotations
@@ -15,29 +14,49 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-__all__ = ["has_variable_stiffness", "joint_stiffness", "motor_side_configuration"]
+__all__ = [
+    "CAMERA_FOV",
+    "PARTS",
+    "Viewer",
+    "chromium_command",
+    "export_html",
+    "find_chromium",
+    "joint_stiffness",
+    "motor_side_configuration",
+    "project",
+    "screenshot",
+]
 
+# Where each name lives (imported on first use: the viewer needs meshcat).
 _WHERE = {
-    "has_variable_stiffness": "robot_quantities",
-    "joint_stiffness": "robot_quantities",
-    "motor_side_configuration": "robot_quantities",
+    "CAMERA_FOV": ".camera",
+    "PARTS": "..viewer",
+    "Viewer": "..viewer",
+    "chromium_command": ".chromium",
+    "export_html": "..viewer",
+    "find_chromium": ".chromium",
+    "joint_stiffness": ".robot_quantities",
+    "motor_side_configuration": ".robot_quantities",
+    "project": ".camera",
+    "screenshot": ".chromium",
 }
 
 if TYPE_CHECKING:
-    from .robot_quantities import (
-        has_variable_stiffness as has_variable_stiffness,
-    )
-    from .robot_quantities import (
-        joint_stiffness as joint_stiffness,
-    )
-    from .robot_quantities import (
-        motor_side_configuration as motor_side_configuration,
-    )
+    from ..viewer import PARTS as PARTS
+    from ..viewer import Viewer as Viewer
+    from ..viewer import export_html as export_html
+    from .camera import CAMERA_FOV as CAMERA_FOV
+    from .camera import project as project
+    from .chromium import chromium_command as chromium_command
+    from .chromium import find_chromium as find_chromium
+    from .chromium import screenshot as screenshot
+    from .robot_quantities import joint_stiffness as joint_stiffness
+    from .robot_quantities import motor_side_configuration as motor_side_configuration
 
 
 def __getattr__(name: str) -> object:
     if name in _WHERE:
-        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+        return getattr(importlib.import_module(_WHERE[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
