@@ -6,7 +6,7 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
   simulate headless, write the PNG figures and an HTML replay to ``out_dir``, return their
   paths; with ``viewer`` also serve the replay in a live Meshcat viewer;
 - ``simulate(duration=None)`` and ``write_outputs(result, out_dir)``, the two halves of ``run``;
-- ``VIEWER_OPTIONS`` (keyword arguments of :class:`elastic_pin.viewer.Viewer`),
+- ``VIEWER_OPTIONS`` (keyword arguments of :class:`elastic_pin.viz.Viewer`),
   ``SNAPSHOT_TIME`` [s] and ``README_FIGURE`` (a figure's file stem), used by
   ``docs/make_images.py`` for the README pictures;
 - a ``__main__`` entry, ``raise SystemExit(script_main(NAME))``, so

@@ -105,15 +105,17 @@ __all__ = [
 ]
 
 # The presentation layer is optional and heavy (meshcat, matplotlib): it is imported on first
-# use, `ep.Viewer`, `ep.export_html`, `ep.viewer`, `ep.plots`, never by `import elastic_pin`.
-_LAZY = {"Viewer": "viewer", "export_html": "viewer"}
-_LAZY_MODULES = ("viewer", "plots")
+# use, `ep.Viewer`, `ep.export_html`, `ep.viz`, `ep.plots` (and the former `ep.viewer`), never by
+# `import elastic_pin`.
+_LAZY = {"Viewer": "viz", "export_html": "viz"}
+_LAZY_MODULES = ("viz", "plots", "viewer")
 
 if _TYPE_CHECKING:
     from . import plots as plots
     from . import viewer as viewer
-    from .viewer import Viewer as Viewer
-    from .viewer import export_html as export_html
+    from . import viz as viz
+    from .viz import Viewer as Viewer
+    from .viz import export_html as export_html
 
 
 def __getattr__(name: str) -> object:

@@ -37,6 +37,30 @@ def one_link_path() -> Path:
     return DATA / "one_link.urdf"
 
 
+@pytest.fixture(scope="module")
+def two_link_robot() -> ep.ElasticJointRobot:
+    """The bundled two-link elastic-joint arm."""
+    robot = ep.load_robot("two_link")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    return robot
+
+
+@pytest.fixture(scope="module")
+def two_link_swing(two_link_robot: ep.ElasticJointRobot) -> ep.SimulationResult:
+    """0.5 s of the two-link arm swinging freely from its start configuration, unloaded."""
+    q0 = ep.robot_spec("two_link").start_configuration
+    x0 = two_link_robot.state(q0, theta=q0)
+    return ep.simulate(two_link_robot, None, x0, t_final=0.5, dt_control=1e-2)
+
+
+@pytest.fixture(scope="module")
+def two_link_vsa() -> ep.AntagonisticRobot:
+    """The bundled two-link arm with antagonistic joints."""
+    robot = ep.load_robot("two_link_vsa")
+    assert isinstance(robot, ep.AntagonisticRobot)
+    return robot
+
+
 def numeric_jacobian(f, x: np.ndarray, h: float) -> np.ndarray:
     """Central-difference Jacobian of ``f`` at ``x`` with step ``h`` (columns: ∂f/∂x_i)."""
     cols = []

@@ -14,19 +14,6 @@ import elastic_pin as ep
 from elastic_pin.viz import camera, chromium
 
 
-@pytest.fixture(scope="module")
-def two_link() -> ep.ElasticJointRobot:
-    robot = ep.load_robot("two_link")
-    assert isinstance(robot, ep.ElasticJointRobot)
-    return robot
-
-
-@pytest.fixture(scope="module")
-def swing(two_link: ep.ElasticJointRobot) -> ep.SimulationResult:
-    q0 = ep.robot_spec("two_link").start_configuration
-    return ep.simulate(two_link, None, two_link.state(q0, theta=q0), t_final=0.5, dt_control=1e-2)
-
-
 def _pixels(path: Path) -> np.ndarray:
     from PIL import Image
 
@@ -101,13 +88,15 @@ def test_paused_copy_stops_the_replay_before_the_page_ends(tmp_path: Path) -> No
 
 @pytest.mark.browser
 def test_headless_chromium_draws_the_arm(
-    two_link: ep.ElasticJointRobot, swing: ep.SimulationResult, tmp_path: Path
+    two_link_robot: ep.ElasticJointRobot, two_link_swing: ep.SimulationResult, tmp_path: Path
 ) -> None:
     exe = chromium_or_skip()
     width, height = 640, 480
     t_shown = 0.2
-    viewer = ep.Viewer(two_link)
-    page = viewer.export_html(swing, tmp_path / "replay.html", autoplay=False, pose_time=t_shown)
+    viewer = ep.Viewer(two_link_robot)
+    page = viewer.export_html(
+        two_link_swing, tmp_path / "replay.html", autoplay=False, pose_time=t_shown
+    )
     full = chromium.screenshot(
         page, tmp_path / "full.png", width=width, height=height, chromium=exe
     )
@@ -123,13 +112,13 @@ def test_headless_chromium_draws_the_arm(
     assert changed.sum() > 800, f"only {changed.sum()} pixels show the arm"
     # Where the arm must be: project its joints and tool at the pose shown with the camera
     # the viewer chose; every one of them is drawn, and nothing is drawn far from the arm.
-    k = int(np.argmin(np.abs(swing.time - t_shown)))
-    q = swing.q[k]
-    model = two_link.arm.model
+    k = int(np.argmin(np.abs(two_link_swing.time - t_shown)))
+    q = two_link_swing.q[k]
+    model = two_link_robot.arm.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
     points = [data.oMi[j].translation for j in (1, 2)]
-    points.append(data.oMf[two_link.arm.tool_frame_id].translation)
+    points.append(data.oMf[two_link_robot.arm.tool_frame_id].translation)
     mids = [0.5 * (points[0] + points[1]), 0.5 * (points[1] + points[2])]
     uv = camera.project(points + mids, viewer.camera_position, viewer.camera_target, width, height)
     rows, cols = np.nonzero(changed)

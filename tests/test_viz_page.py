@@ -3,30 +3,14 @@
 from __future__ import annotations
 
 import base64
-import json
 import re
 from pathlib import Path
 
-import pytest
 import umsgpack
+from viz_pages import scene_commands
 
 import elastic_pin as ep
 from elastic_pin.viz import page
-
-
-def scene_commands(html: str) -> list[dict]:
-    """The meshcat commands an exported page replays, decoded."""
-    match = re.search(r"var commands = (\[.*?\]);", html, re.S)
-    assert match, "the page carries no command list"
-    return [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(match.group(1))]
-
-
-@pytest.fixture(scope="module")
-def swing() -> ep.SimulationResult:
-    robot = ep.load_robot("two_link")
-    q0 = ep.robot_spec("two_link").start_configuration
-    return ep.simulate(robot, None, robot.state(q0, theta=q0), t_final=0.5, dt_control=1e-2)
-
 
 _EXTERNAL = re.compile(
     r"""(?:\b(?:src|href|action|poster|data)\s*=\s*["']?\s*(?:https?:)?//)"""
@@ -36,9 +20,9 @@ _EXTERNAL = re.compile(
 
 
 def test_exported_replay_is_one_self_contained_file(
-    swing: ep.SimulationResult, tmp_path: Path
+    two_link_swing: ep.SimulationResult, tmp_path: Path
 ) -> None:
-    path = ep.export_html(swing, tmp_path / "sub" / "replay.html")
+    path = ep.export_html(two_link_swing, tmp_path / "sub" / "replay.html")
     html = path.read_text(encoding="utf-8")
     assert html.startswith("<!DOCTYPE html>")
     assert _EXTERNAL.search(html) is None, _EXTERNAL.search(html)

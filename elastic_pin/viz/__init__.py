@@ -1,12 +1,16 @@
 """Presentation: the Meshcat viewer of elastic-pin robots, its HTML export and screenshots.
 
-The viewer (for now still :mod:`elastic_pin.viewer`) frames its robot with the camera maths of
-:mod:`.camera`, labels it with the legend of :mod:`.legend` and writes the self-contained page
-of :mod:`.page`; :mod:`.chromium` renders such a page with headless Chromium (the screenshot
-tool); :mod:`.server` is the loopback Meshcat server of a live viewer; :mod:`.robot_quantities`
-computes the two model quantities drawn. The names are imported on first use, so ``import
-elastic_pin.viz`` loads no meshcat (nor do :mod:`.camera`, :mod:`.chromium`, :mod:`.legend`
-and :mod:`.robot_quantities`, which need none).
+:class:`Viewer` (:mod:`.viewer`) is the public API: ``display(x)``, ``play(result)``,
+``export_html``, the camera and the visibility of each part. It holds a
+:class:`~.scene.RobotScene` (:mod:`.scene`: the nodes, their construction, the scene recorder)
+drawn over the arm geometry of :mod:`.geometry`, posed frame by frame by :mod:`.poses`, framed
+with the camera maths of :mod:`.camera`, labelled by the legend of :mod:`.legend`, and written as
+the self-contained page of :mod:`.page`. :mod:`.chromium` is the screenshot tool (headless
+Chromium); :mod:`.server` the loopback Meshcat server of a live viewer, run as ``python -m
+elastic_pin.viz.server``; :mod:`.robot_quantities` reads the two model quantities drawn from the
+model contract. The names below are imported on first use, so ``import elastic_pin.viz`` loads
+no meshcat (nor do :mod:`.camera`, :mod:`.chromium`, :mod:`.legend`, :mod:`.poses` and
+:mod:`.robot_quantities`, which need none).
 """
 
 from __future__ import annotations
@@ -30,10 +34,10 @@ __all__ = [
 # Where each name lives (imported on first use: the viewer needs meshcat).
 _WHERE = {
     "CAMERA_FOV": ".camera",
-    "PARTS": "..viewer",
-    "Viewer": "..viewer",
+    "PARTS": ".scene",
+    "Viewer": ".viewer",
     "chromium_command": ".chromium",
-    "export_html": "..viewer",
+    "export_html": ".viewer",
     "find_chromium": ".chromium",
     "joint_stiffness": ".robot_quantities",
     "motor_side_configuration": ".robot_quantities",
@@ -42,9 +46,6 @@ _WHERE = {
 }
 
 if TYPE_CHECKING:
-    from ..viewer import PARTS as PARTS
-    from ..viewer import Viewer as Viewer
-    from ..viewer import export_html as export_html
     from .camera import CAMERA_FOV as CAMERA_FOV
     from .camera import project as project
     from .chromium import chromium_command as chromium_command
@@ -52,6 +53,9 @@ if TYPE_CHECKING:
     from .chromium import screenshot as screenshot
     from .robot_quantities import joint_stiffness as joint_stiffness
     from .robot_quantities import motor_side_configuration as motor_side_configuration
+    from .scene import PARTS as PARTS
+    from .viewer import Viewer as Viewer
+    from .viewer import export_html as export_html
 
 
 def __getattr__(name: str) -> object:
