@@ -37,6 +37,30 @@ def one_link_path() -> Path:
     return DATA / "one_link.urdf"
 
 
+@pytest.fixture(scope="module")
+def two_link_robot() -> ep.ElasticJointRobot:
+    """The bundled two-link elastic-joint arm."""
+    robot = ep.load_robot("two_link")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    return robot
+
+
+@pytest.fixture(scope="module")
+def two_link_swing(two_link_robot: ep.ElasticJointRobot) -> ep.SimulationResult:
+    """0.5 s of the two-link arm swinging freely from its start configuration, unloaded."""
+    q0 = ep.robot_spec("two_link").start_configuration
+    x0 = two_link_robot.state(q0, theta=q0)
+    return ep.simulate(two_link_robot, None, x0, t_final=0.5, dt_control=1e-2)
+
+
+@pytest.fixture(scope="module")
+def two_link_vsa() -> ep.AntagonisticRobot:
+    """The bundled two-link arm with antagonistic joints."""
+    robot = ep.load_robot("two_link_vsa")
+    assert isinstance(robot, ep.AntagonisticRobot)
+    return robot
+
+
 def numeric_jacobian(f, x: np.ndarray, h: float) -> np.ndarray:
     """Central-difference Jacobian of ``f`` at ``x`` with step ``h`` (columns: ∂f/∂x_i)."""
     cols = []
@@ -60,9 +84,9 @@ def random_state(robot: ep.ActuatedRobot, rng: np.random.Generator) -> np.ndarra
 
 def chromium_or_skip() -> str:
     """The Chromium executable, or skip the test where there is none."""
-    from elastic_pin import viewer
+    from elastic_pin.viz.chromium import find_chromium
 
-    exe = viewer.find_chromium()
+    exe = find_chromium()
     if exe is None:
         pytest.skip(
             "no Chromium on this machine: .ci/run installs Debian's `chromium` package; "
@@ -73,11 +97,11 @@ def chromium_or_skip() -> str:
 
 def built_meshes(page: Path, time_budget_ms: int = 1500) -> int:
     """How many three.js meshes an exported page builds under elastic-pin's root in Chromium."""
-    from elastic_pin import viewer
+    from elastic_pin.viz.chromium import chromium_command
 
     chromium = chromium_or_skip()
     with tempfile.TemporaryDirectory() as profile:
-        cmd = viewer.chromium_command(
+        cmd = chromium_command(
             chromium, profile, width=400, height=300, time_budget_ms=time_budget_ms
         )
         out = subprocess.run(
