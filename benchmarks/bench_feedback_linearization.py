@@ -61,14 +61,14 @@ def _setup(robot: ep.AntagonisticRobot, q0: np.ndarray, stiffness: float) -> dic
     lie = outputs.lie_derivatives(x)
 
     def rigid() -> None:
-        ho._prepare(x[:n], x[n : 2 * n], lie.ddq)
-        ho._second(lie.dddq, None)
+        ho.prepare(x[:n], x[n : 2 * n], lie.ddq)
+        ho.second_derivative(lie.dddq)
 
     model, data = robot.arm.model, robot.arm.model.createData()
     q, v, tau = x[:n].copy(), x[n : 2 * n].copy(), np.ones(n)
     return {
         "step": (law, (T_EVAL, m)),
-        "lie": (outputs._evaluate, (x,)),
+        "lie": (outputs.evaluate, (x,)),
         "rigid": (rigid, ()),
         "aba": (pin.aba, (model, data, q, v, tau)),
     }

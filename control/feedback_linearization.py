@@ -25,9 +25,9 @@ from scipy.linalg import solve_continuous_are
 
 from elastic_pin._validation import FloatArray, _short
 from elastic_pin.errors import InvalidArgument
-from elastic_pin.higher_order import AntagonisticOutputDynamics, LieDerivatives
 from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
+from elastic_pin.models.output_dynamics import AntagonisticOutputDynamics, LieDerivatives
 
 from .references import Reference, as_reference
 
@@ -317,7 +317,7 @@ class FeedbackLinearization:
         if xv is None or not math.isfinite(xv.sum()):
             xv = self.robot.check_state(x)
         out = self.outputs
-        ev = out._evaluate(xv)
+        ev = out.evaluate(xv)
         rq = self.position_reference._derivatives(t, 4)
         rs = self.stiffness_reference._derivatives(t, 2)
         Z = self._Z
@@ -337,7 +337,7 @@ class FeedbackLinearization:
         # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
         pmr = p - r
         if not (det * det > self._tol2 * (pmr * pmr)).all():
-            out._raise_if_singular(xv, ev)
+            out.raise_if_singular(ev)
         u = np.empty(2 * self._n)
         u[: self._n] = (r1 * bb - ab * r2) / det
         u[self._n :] = (-aa * r2 - ba * r1) / det

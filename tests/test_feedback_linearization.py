@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm, solve_continuous_are
-from test_higher_order import dexter_vsa, quadratic_robot
+from test_output_dynamics import dexter_vsa, quadratic_robot
 
 import elastic_pin as ep
 from elastic_pin import control

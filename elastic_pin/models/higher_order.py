@@ -1,0 +1,428 @@
+"""Exact jerk and snap of rigid-body dynamics: τ, τ̇ and τ̈ along a trajectory (Palli eqs. 14-20).
+
+Static feedback linearization of an elastic or antagonistic arm differentiates the link output
+four times (Palli et al. 2007, eqs. 14-20), so it needs the second time derivative of the rigid
+body dynamics along a trajectory. With τ(t) the torque the transmissions apply to the links,
+the link equation is RNEA(q, q̇, q̈) = τ, hence ``M q⁽³⁾ + c₃(q, q̇, q̈) = τ̇`` and
+``M q⁽⁴⁾ + c₄(q, q̇, q̈, q⁽³⁾) = τ̈``. :class:`HigherOrderDynamics` evaluates τ, τ̇ and τ̈ of any
+arm of revolute, prismatic or helical joints exactly (no finite differences) by a Newton-Euler
+pass that carries velocity, acceleration, jerk and snap of every body in world coordinates
+(the method of Buondonno & De Luca, RA-L 2016, written for a vectorized evaluation over the
+bodies, see the class docstring). The robot-specific outputs built on it (the antagonistic
+Lie derivatives and decoupling matrix) are in :mod:`~elastic_pin.models.output_dynamics`.
+
+Cost of one pass: one ``pin.computeRNEADerivatives`` in C++ (it gives M, τ,
+c₃ = ∂τ/∂q q̇ + ∂τ/∂v q̈, the world axes s and the composite inertias, from which the body
+inertias follow by one product), a read of the n composite inertias, and a fixed number of NumPy
+calls (about 50, independent of n): each stage is one product of a row of stacked body vectors
+with block-diagonal (6n × 6n) cross-product or inertia matrices, and the chain sums are
+products with the support matrix P. That is O(n²) arithmetic per stage, negligible next to the
+per-call overhead for the arms of this library (n ≤ 10: about 65 µs for two joints and 80 µs
+for eight on the benchmark machine, ``benchmarks/bench_feedback_linearization.py``); beyond a
+few tens of joints a body-by-body pass would be cheaper. Results are exact up to rounding.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.lib.stride_tricks import as_strided
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, as_vector
+from ..arm import Arm
+from ..errors import InvalidArgument, URDFError
+
+__all__ = [
+    "ForwardDynamicsDerivatives",
+    "HigherOrderDynamics",
+    "InverseDynamicsDerivatives",
+    "PreparedPass",
+]
+
+# Joints whose motion subspace S is a constant 6-vector in the joint's own frame: the world
+# axis s = ⁰X_i S then moves with the body, ṡ = V_i × s, which the recursion relies on.
+_SUPPORTED_JOINTS = frozenset(
+    {
+        "JointModelRX",
+        "JointModelRY",
+        "JointModelRZ",
+        "JointModelRevoluteUnaligned",
+        "JointModelPX",
+        "JointModelPY",
+        "JointModelPZ",
+        "JointModelPrismaticUnaligned",
+        "JointModelHX",
+        "JointModelHY",
+        "JointModelHZ",
+        "JointModelHelicalUnaligned",
+    }
+)
+
+
+def _skew(w: FloatArray) -> FloatArray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _row_cross_tensors() -> tuple[FloatArray, FloatArray]:
+    """E_m, E_f of shape (6, 36) with ``x @ E_m`` = crm(x)ᵀ and ``x @ E_f`` = crf(x)ᵀ flattened.
+
+    Motion vectors are ``[v; ω]`` (Pinocchio's order): crm(x) m = x × m =
+    [ω × v_m + v × ω_m; ω × ω_m] and crf(x) f = x ×* f = [ω × f; ω × n + v × f] = −crm(x)ᵀ f.
+    With vectors stored as rows, ``y @ crm(x)ᵀ`` is (x × y)ᵀ and ``f @ crf(x)ᵀ`` is (x ×* f)ᵀ.
+    """
+    em = np.zeros((6, 36))
+    ef = np.zeros((6, 36))
+    for k in range(6):
+        x = np.zeros(6)
+        x[k] = 1.0
+        v, w = _skew(x[:3]), _skew(x[3:])
+        crm = np.block([[w, v], [np.zeros((3, 3)), w]])
+        em[k] = crm.T.ravel()
+        ef[k] = (-crm).ravel()
+    return em, ef
+
+
+_ROW_CROSS = _row_cross_tensors()
+
+
+class InverseDynamicsDerivatives(NamedTuple):
+    """The inverse dynamics τ(t) = RNEA(q(t), q̇(t), q̈(t)) and its two time derivatives.
+
+    Attributes:
+        tau: τ = M q̈ + C q̇ + g in [N·m] (or [N] for prismatic joints), shape ``(n,)``.
+        dtau: τ̇ = M q⁽³⁾ + c₃(q, q̇, q̈) in [N·m/s], shape ``(n,)``.
+        ddtau: τ̈ = M q⁽⁴⁾ + c₄(q, q̇, q̈, q⁽³⁾) in [N·m/s²], shape ``(n,)``.
+    """
+
+    tau: FloatArray
+    dtau: FloatArray
+    ddtau: FloatArray
+
+
+class ForwardDynamicsDerivatives(NamedTuple):
+    """Link acceleration, jerk and snap implied by a torque and its two time derivatives.
+
+    Attributes:
+        ddq: q̈ = M⁻¹(τ − C q̇ − g) in [rad/s²], shape ``(n,)``.
+        dddq: q⁽³⁾ = M⁻¹(τ̇ − c₃) in [rad/s³], shape ``(n,)``.
+        ddddq: q⁽⁴⁾ = M⁻¹(τ̈ − c₄) in [rad/s⁴], shape ``(n,)``.
+    """
+
+    ddq: FloatArray
+    dddq: FloatArray
+    ddddq: FloatArray
+
+
+class PreparedPass(NamedTuple):
+    """The first stage of the jerk/snap pass at (q, q̇, q̈): see :meth:`HigherOrderDynamics.prepare`.
+
+    Attributes:
+        tau: τ = RNEA(q, q̇, q̈) in [N·m] (or [N] for prismatic joints), shape ``(n,)``.
+        mass_matrix: M(q) in [kg·m²], shape ``(n, n)``.
+        c3: c₃(q, q̇, q̈) = ∂τ/∂q q̇ + ∂τ/∂q̇ q̈ in [N·m/s], so that τ̇ = M q⁽³⁾ + c₃, ``(n,)``.
+    """
+
+    tau: FloatArray
+    mass_matrix: FloatArray
+    c3: FloatArray
+
+
+class HigherOrderDynamics:
+    """τ, τ̇ and τ̈ of the rigid arm along a trajectory, exactly, by a jerk/snap Newton-Euler pass.
+
+    Method. In world coordinates (spatial vectors ``[v; ω]`` at the world origin) the velocity
+    of body k is the sum of its supporting joint axes, V_k = Σ_{j ⪯ k} s_j q̇_j, and each axis
+    moves with its body, ṡ_j = V_j × s_j. Differentiating three more times gives, with the
+    support matrix P (P_jk = 1 when joint j supports body k), for all bodies at once:
+
+    - A = Pᵀ(ṡ q̇ + s q̈) and s̈ = V × ṡ + A × s;
+    - J = Pᵀ(s̈ q̇ + 2ṡ q̈ + s q⁽³⁾) and s⁽³⁾ = V × s̈ + 2A × ṡ + J × s;
+    - Σ = Pᵀ(s⁽³⁾ q̇ + 3s̈ q̈ + 3ṡ q⁽³⁾ + s q⁽⁴⁾),
+
+    the spatial acceleration, jerk and snap of every body (Buondonno & De Luca 2016 carry the
+    same quantities body by body). A world inertia moves as İ = V×* I − I V×, so d/dt(I y) =
+    V×*(I y) + I(ẏ − V × y). The net force f = d/dt(I V) − I a_g (a_g: gravity) is
+    f = V×*φ₀ + φ_A with φ₀ = I V, φ_A = I A', A' = A − a_g; applying the rule twice gives
+    ḟ = A×*φ₀ + V×*φ̇₀ + φ̇_A and f̈ = J×*φ₀ + 2A×*φ̇₀ + V×*φ̈₀ + φ̈_A, where φ̇₀ = V×*φ₀ + I A,
+    φ̇_A = V×*φ_A + I𝒟A', φ̈₀ = A×*φ₀ + V×*φ̇₀ + V×*(I A) + I𝒟A, φ̈_A = A×*φ_A + V×*φ̇_A +
+    V×*(I𝒟A') + I𝒟²A', with 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g and 𝒟²A' = Σ + A × a_g −
+    2V × J + V × (V × A'). The joint forces are the subtree sums F = P f and the torques
+    τ_j = s_jᵀF_j, τ̇_j = ṡ_jᵀF_j + s_jᵀḞ_j, τ̈_j = s̈_jᵀF_j + 2ṡ_jᵀḞ_j + s_jᵀF̈_j.
+
+    An instance keeps work buffers and its own ``pin.Data``: it is not thread-safe, and the
+    arrays it returns are fresh.
+
+    Args:
+        arm: The rigid arm; every joint must have one coordinate and a constant motion
+            subspace (revolute, prismatic or helical, aligned or not).
+
+    Raises:
+        URDFError: The arm has another kind of joint.
+    """
+
+    def __init__(self, arm: Arm) -> None:
+        if not isinstance(arm, Arm):
+            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        model = arm.model
+        bad = [
+            f"{model.names[i]} ({model.joints[i].shortname()})"
+            for i in range(1, model.njoints)
+            if model.joints[i].shortname() not in _SUPPORTED_JOINTS or model.joints[i].nv != 1
+        ]
+        if bad:
+            raise URDFError(
+                f"arm {arm.name!r}: joints {bad} are not revolute, prismatic or helical; the "
+                "jerk/snap recursion needs one coordinate and a constant axis per joint"
+            )
+        n = arm.nv
+        if [model.joints[i].idx_v for i in range(1, model.njoints)] != list(range(n)):
+            raise URDFError(f"arm {arm.name!r}: joint velocity indices are not 0..n-1 in order")
+        self.arm = arm
+        self.n = n
+        self._model = model
+        self._data = model.createData()  # own workspace: never disturbs arm.data
+        # Support matrix P[j, k] = 1 when joint j is joint k or one of its ancestors; body
+        # inertias from composite ones: I_k = Y_k − Σ_{c child of k} Y_c.
+        P = np.zeros((n, n))
+        children = np.eye(n)
+        for k in range(n):
+            for j in model.supports[k + 1]:
+                if j > 0:
+                    P[j - 1, k] = 1.0
+            parent = model.parents[k + 1]
+            if parent > 0:
+                children[parent - 1, k] = -1.0
+        self._P = P
+        self._Pt = np.ascontiguousarray(P.T)
+        self._children = children
+        self._composite = self._data.oYcrb
+        self._g = np.array(model.gravity.vector, dtype=float)
+        self._alloc()
+
+    def _alloc(self) -> None:
+        n = self.n
+        N = 6 * n
+        em, ef = _ROW_CROSS
+        # Vectors of all bodies are stored "vector-major", an (n, 6) block per vector, so that a
+        # row of several vectors is one contiguous (6n,) or (k·6n,) array. Per-body linear maps
+        # become block-diagonal (6n, 6n) matrices and a stack of them one 2-D product:
+        # K[0] = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ] and K[1] = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ] (blocks
+        # ordered so that the products below read contiguous stacks); y @ crm(x)ᵀ = (x × y)ᵀ
+        # and f @ crf(x)ᵀ = (x ×* f)ᵀ.
+        self._E2 = np.hstack((em, ef))  # x @ E2 → [crm(x)ᵀ | crf(x)ᵀ] flattened
+        self._E2_twice = 2.0 * self._E2
+        K = np.zeros((2, 3, N, N))
+        self._K = K
+        # diag[level]: one (2, n, 6, 6) view of the diagonal blocks of K[0, slot_m] and
+        # K[1, slot_f], written from [crm(X)ᵀ | crf(X)ᵀ] by one assignment.
+        st = K.strides
+        step = st[2] * 6 + st[3] * 6
+        self._diag = {}
+        for level, (slot_m, slot_f) in {"V": (2, 0), "A": (1, 1), "J": (0, 2)}.items():
+            gap = st[0] + (slot_f - slot_m) * st[1]
+            self._diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
+        self._Km_all = K[0].reshape(3 * N, N)  # [crm(J)ᵀ; 2crm(A)ᵀ; crm(V)ᵀ]
+        self._Km_AV = K[0, 1:].reshape(2 * N, N)
+        self._Km_V = K[0, 2]
+        self._Kf_V = K[1, 0]
+        self._Kf_VA = K[1, :2].reshape(2 * N, N)
+        self._Kf_AJ = K[1, 1:].reshape(2 * N, N)
+        self._Kf_A2 = K[1, 1]
+        self._tmp = np.zeros((n, 72))
+        self._tmp_blocks = self._tmp.reshape(n, 2, 6, 6).transpose(1, 0, 2, 3)
+        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums, s⁽³⁾), H = [s/2, ṡ] (s̈ = (s/2)·2crm(A)ᵀ +
+        # ṡ·crm(V)ᵀ) and Bw = [s̈, 2ṡ, s] (τ̈ = Σ Bw·[F, Ḟ, F̈]). A chain sum Pᵀ(Σ_k c_k y_k)
+        # is one product of [Pᵀc_0 | Pᵀc_1 | …] (n, kn) with the stacked rows (kn, 6).
+        self._B = np.zeros((4, n, 6))
+        self._H = np.zeros((2, n, 6))
+        self._Bw = np.zeros((3, n, 6))
+        self._coef = np.zeros((4, n))
+        self._Pt3 = np.ascontiguousarray(self._Pt[:, None, :])
+        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g next to A: one
+        # product gives [V × A, V × a_g]).
+        self._Ym = np.zeros((7, n, 6))
+        self._Ym[4] = self._g
+        self._VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
+        self._H2 = np.zeros((2, n, 6))  # [φ_A/2, φ₀]
+        self._Rf = np.zeros((2, 2, n, 6))  # [[φ̇_A, φ̇₀], [φ̇₀, 0]]
+        self._forces = np.zeros((3, n, 6))
+        self._BI = np.zeros((N, N))  # block-diagonal world inertias
+        self._BI_diag = as_strided(
+            self._BI,
+            (n, 6, 6),
+            (self._BI.strides[0] * 6 + self._BI.strides[1] * 6, *self._BI.strides),
+        )
+        # A × a_g = −a_g × A: the row A @ (−crm(a_g))ᵀ.
+        self._axg = -(self._g @ em).reshape(6, 6)
+
+    # -- public ------------------------------------------------------------------------------
+    def inverse(
+        self,
+        q: ArrayLike,
+        dq: ArrayLike,
+        ddq: ArrayLike,
+        dddq: ArrayLike,
+        ddddq: ArrayLike | None = None,
+    ) -> InverseDynamicsDerivatives:
+        """τ, τ̇, τ̈ of the inverse dynamics along a trajectory through (q, q̇, q̈, q⁽³⁾, q⁽⁴⁾).
+
+        With ``ddddq = None`` (zero) the result's ``ddtau`` is c₄(q, q̇, q̈, q⁽³⁾), the part of τ̈
+        that does not depend on q⁽⁴⁾; with ``dddq`` zero too, ``dtau`` is c₃(q, q̇, q̈).
+
+        Args:
+            q: Link positions in [rad] ([m] for prismatic joints), shape ``(n,)``.
+            dq: Velocities q̇, shape ``(n,)``.
+            ddq: Accelerations q̈, shape ``(n,)``.
+            dddq: Jerks q⁽³⁾, shape ``(n,)``.
+            ddddq: Snaps q⁽⁴⁾, shape ``(n,)``; ``None`` for zero.
+        """
+        n = self.n
+        qv, v, a, j = (
+            as_vector(name, value, n)
+            for name, value in (("q", q), ("dq", dq), ("ddq", ddq), ("dddq", dddq))
+        )
+        sn = None if ddddq is None else as_vector("ddddq", ddddq, n)
+        tau, M, c3 = self.prepare(qv, v, a)
+        ddtau = self.second_derivative(j, sn)
+        return InverseDynamicsDerivatives(tau, M @ j + c3, ddtau)
+
+    def forward(
+        self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, dtau: ArrayLike, ddtau: ArrayLike
+    ) -> ForwardDynamicsDerivatives:
+        """q̈, q⁽³⁾ and q⁽⁴⁾ of the arm driven by τ(t) with the given τ, τ̇, τ̈ at this instant.
+
+        Args:
+            q: Link positions, shape ``(n,)``.
+            dq: Velocities q̇, shape ``(n,)``.
+            tau: Joint torques τ in [N·m], shape ``(n,)``.
+            dtau: τ̇ in [N·m/s], shape ``(n,)``.
+            ddtau: τ̈ in [N·m/s²], shape ``(n,)``.
+        """
+        n = self.n
+        named = (("q", q), ("dq", dq), ("tau", tau), ("dtau", dtau), ("ddtau", ddtau))
+        qv, v, t0, t1, t2 = (as_vector(name, value, n) for name, value in named)
+        a = self.acceleration(qv, v, t0)
+        _, M, c3 = self.prepare(qv, v, a)
+        j = np.asarray(np.linalg.solve(M, t1 - c3), dtype=np.float64)
+        c4 = self.second_derivative(j)
+        snap = np.asarray(np.linalg.solve(M, t2 - c4), dtype=np.float64)
+        return ForwardDynamicsDerivatives(a, j, snap)
+
+    # -- the two stages of the pass, for callers on a hot path ----------------------------------
+    # A controller needs q⁽³⁾ = M⁻¹(τ̇ − c₃) before it can ask for c₄, so it runs the pass in two
+    # stages. These methods do not check their arguments: they take float64 arrays of shape
+    # (n,), as `inverse` and `forward` check them.
+
+    def acceleration(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
+        """q̈ = ABA(q, q̇, τ) in [rad/s²], ``(n,)``, on this instance's own ``pin.Data``.
+
+        ``q``, ``dq`` and the torques ``tau`` [N·m] are float64 ``(n,)`` arrays (not checked).
+        """
+        return np.array(pin.aba(self._model, self._data, q, dq, tau))
+
+    def prepare(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> PreparedPass:
+        """First stage at (q, q̇, q̈): kinematics, τ, M, c₃ and the body inertias (copies).
+
+        It fixes the trajectory point for :meth:`second_derivative`; ``dq`` and ``ddq`` are
+        kept by reference until then, so they must not change in between. ``q``, ``dq`` and
+        ``ddq`` are float64 ``(n,)`` arrays (not checked).
+        """
+        data = self._data
+        v, a = dq, ddq
+        pin.computeRNEADerivatives(self._model, data, q, v, a)
+        B = self._B
+        B[0] = data.J.T  # world axes s_j
+        np.multiply(B[0], 0.5, out=self._H[0])
+        self._Bw[2] = B[0]
+        # Chain-sum coefficients of [s, ṡ, s̈, s⁽³⁾] that depend on q̇, q̈ only.
+        self._C_A = (self._Pt3 * np.array([a, v])).reshape(self.n, 2 * self.n)
+        self._Pv = self._Pt * v
+        composite = self._composite
+        Y = np.array([composite[i].matrix() for i in range(1, self.n + 1)])
+        self._BI_diag[...] = (self._children @ Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
+        self._v_row = v
+        self._a_row = a
+        c3 = data.dtau_dq @ v + data.dtau_dv @ a
+        return PreparedPass(np.array(data.tau), np.array(data.M), c3)
+
+    def second_derivative(self, dddq: FloatArray, ddddq: FloatArray | None = None) -> FloatArray:
+        """τ̈ in [N·m/s²], ``(n,)``, at the point of the last :meth:`prepare` with q⁽³⁾, q⁽⁴⁾.
+
+        With ``ddddq = None`` (zero) it is c₄(q, q̇, q̈, q⁽³⁾), so that τ̈ = M q⁽⁴⁾ + c₄. The
+        jerks ``dddq`` and snaps ``ddddq`` are float64 ``(n,)`` arrays (not checked).
+        """
+        j, sn = dddq, ddddq
+        n = self.n
+        N = 6 * n
+        B, H, Bw, Ym, c = self._B, self._H, self._Bw, self._Ym, self._coef
+        Bflat = B.reshape(4 * n, 6)
+        s, sd, sdd, s3 = B[0], B[1], B[2], B[3]
+        E2, diag, tmp, blocks = self._E2, self._diag, self._tmp, self._tmp_blocks
+        # Velocity V = Pᵀ(s q̇), ṡ = V × s, acceleration A = Pᵀ(ṡ q̇ + s q̈).
+        V, A = Ym[2], Ym[3]
+        np.matmul(self._Pv, s, out=V)
+        np.matmul(V, E2, out=tmp)
+        diag["V"][...] = blocks
+        np.matmul(s.reshape(1, N), self._Km_V, out=sd.reshape(1, N))
+        H[1] = sd
+        np.multiply(sd, 2.0, out=Bw[1])
+        np.matmul(self._C_A, Bflat[: 2 * n], out=A)
+        np.matmul(A, self._E2_twice, out=tmp)
+        diag["A"][...] = blocks
+        # s̈ = V × ṡ + A × s; [V × A, V × a_g]; A × a_g.
+        np.matmul(H.reshape(1, 2 * N), self._Km_AV, out=sdd.reshape(1, N))
+        Bw[0] = sdd
+        VxA, VxG = (Ym[3:5].reshape(2, N) @ self._Km_V).reshape(2, n, 6)
+        AxG = A @ self._axg
+        # Jerk J = Pᵀ(s q⁽³⁾ + 2ṡ q̈ + s̈ q̇); s⁽³⁾ = J × s + 2A × ṡ + V × s̈; V × J, V × (V × A').
+        rows = self._VxJ_rows
+        J = rows[0]
+        c[0] = j
+        c[1] = 2.0 * self._a_row
+        c[2] = self._v_row
+        c[3] = 0.0
+        np.matmul((self._Pt3 * c[:3]).reshape(n, 3 * n), Bflat[: 3 * n], out=J)
+        np.matmul(J, E2, out=tmp)
+        diag["J"][...] = blocks
+        np.matmul(B[:3].reshape(1, 3 * N), self._Km_all, out=s3.reshape(1, N))
+        np.subtract(VxA, VxG, out=rows[1])
+        VxJ, VxVxAp = (rows.reshape(2, N) @ self._Km_V).reshape(2, n, 6)
+        # Snap Σ = Pᵀ(s q⁽⁴⁾ + 3ṡ q⁽³⁾ + 3s̈ q̈ + s⁽³⁾ q̇), then 𝒟²A' = Σ + A × a_g − 2V × J +
+        # V × (V × A'), 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g, A' = A − a_g.
+        c[0] = 0.0 if sn is None else sn
+        c[1] = 3.0 * j
+        c[2] = 3.0 * self._a_row
+        c[3] = self._v_row
+        DDAp = Ym[6]
+        np.matmul((self._Pt3 * c).reshape(n, 4 * n), Bflat, out=DDAp)
+        DDAp += AxG - 2.0 * VxJ + VxVxAp
+        np.subtract(J, VxA, out=Ym[5])
+        np.add(Ym[5], VxG, out=Ym[0])
+        np.subtract(A, self._g, out=Ym[1])
+        IY = (Ym.reshape(7, N) @ self._BI).reshape(7, n, 6)  # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
+        IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY
+        # Forces (class docstring).
+        VIDAp, VphiA, Vphi0, VIA = (IY[:4].reshape(4, N) @ self._Kf_V).reshape(4, n, 6)
+        H2 = self._H2
+        np.multiply(phiA, 0.5, out=H2[0])
+        H2[1] = phi0
+        AphiA_Jphi0 = (H2.reshape(1, 2 * N) @ self._Kf_AJ).reshape(n, 6)
+        Aphi0_2 = (phi0.reshape(1, N) @ self._Kf_A2).reshape(n, 6)  # 2A ×* φ₀
+        forces, Rf = self._forces, self._Rf
+        np.add(Vphi0, phiA, out=forces[0])
+        dphi0 = Rf[1, 0]
+        np.add(Vphi0, IA, out=dphi0)
+        Rf[0, 1] = dphi0
+        np.add(VphiA, IDAp, out=Rf[0, 0])
+        VdphiA_2Adphi0, Vdphi0 = (Rf.reshape(2, 2 * N) @ self._Kf_VA).reshape(2, n, 6)
+        Aphi0_Vdphi0 = 0.5 * Aphi0_2 + Vdphi0
+        np.add(Aphi0_Vdphi0, Rf[0, 0], out=forces[1])
+        ddphi0 = Aphi0_Vdphi0 + VIA + IDA
+        Vddphi0 = (ddphi0.reshape(1, N) @ self._Kf_V).reshape(n, 6)
+        np.add(AphiA_Jphi0 + VdphiA_2Adphi0, Vddphi0 + VIDAp + IDDAp, out=forces[2])
+        # Joint forces F = P f; τ̈_j = s̈ᵀF + 2ṡᵀḞ + sᵀF̈.
+        F = self._P @ forces
+        return np.asarray((Bw * F).sum(axis=(0, 2)))
