@@ -317,7 +317,7 @@ class FeedbackLinearization:
         if xv is None or not math.isfinite(xv.sum()):
             xv = self.robot.check_state(x)
         out = self.outputs
-        ev = out.evaluate(xv)
+        ev = out.evaluate(xv, check=False)  # xv was checked above
         rq = self.position_reference._derivatives(t, 4)
         rs = self.stiffness_reference._derivatives(t, 2)
         Z = self._Z

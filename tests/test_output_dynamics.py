@@ -341,6 +341,8 @@ def test_evaluate_is_what_lie_derivatives_and_q_present(vsa: ep.AntagonisticRobo
     assert np.array_equal(ev.eps, np.array([eps.alpha, eps.beta]))
     dets = od.raise_if_singular(ev)  # regular: returns the determinants
     assert np.array_equal(dets.det, od.determinants(x).det)
+    unchecked = od.evaluate(x, check=False)  # for a caller that has just checked x itself
+    assert all(np.array_equal(a, b) for a, b in zip(unchecked, ev, strict=True))
     # Anything but a finite float (6n,) array is checked (and copied) first.
     assert np.array_equal(od.evaluate(list(x)).stiffness, ev.stiffness)
     bad = x.copy()

@@ -67,6 +67,8 @@ def test_aliases_equal_derivatives(any_element, rng) -> None:
         assert np.array_equal(any_element.force_derivative(eps, order), stacked[order]), order
         # A lower `upto` gives the same leading entries.
         assert np.array_equal(any_element.derivatives(eps, order), stacked[: order + 1]), order
+    # Unchecked (for callers that checked the state the deflections come from): the same.
+    assert np.array_equal(any_element.derivatives(eps, check=False), stacked)
 
 
 def test_potential_integrates_the_force(element, rng) -> None:

@@ -102,3 +102,18 @@ def test_exponential_derivatives_share_one_exponential_and_keep_expm1_for_the_fo
     for order in (1, 2, 3):
         np.testing.assert_allclose(out[order], k * b**order * np.exp(b * eps), rtol=1e-15)
     assert np.all(out[0, -1] < 0.0) and np.all(out[0, -1] > -1e-7)
+
+
+def test_exponential_evaluations_of_any_shape_and_order_agree(rng) -> None:
+    """The one-exponential path lays its constants out per shape of ε: calls of mixed shapes
+    and orders on one element give what separate scalar elements give."""
+    vec = ep.ExponentialSpring(k=[1000.0, 3000.0], b=[5.0, 20.0])
+    one, two = ep.ExponentialSpring(1000.0, 5.0), ep.ExponentialSpring(3000.0, 20.0)
+    for shape in [(2,), (4, 2), (3, 1, 2), (2,), (4, 2), ()]:
+        eps = rng.uniform(-0.1, 0.0, shape)
+        for upto in (3, 0, 2, 1):
+            out = vec.derivatives(eps, upto)
+            assert out.shape == (upto + 1, *np.broadcast_shapes(shape, (2,)))
+            e = np.broadcast_to(eps, out.shape[1:])
+            assert np.array_equal(out[..., 0], one.derivatives(e[..., 0], upto))
+            assert np.array_equal(out[..., 1], two.derivatives(e[..., 1], upto))

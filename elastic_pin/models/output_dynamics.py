@@ -242,33 +242,35 @@ class AntagonisticOutputDynamics:
     def _solve_M(self, q: FloatArray, b: FloatArray) -> FloatArray:
         return np.array(pin.aba(self._model0, self._data0, q, self._zero, b))
 
-    def evaluate(self, x: ArrayLike) -> OutputEvaluation:
+    def evaluate(self, x: ArrayLike, *, check: bool = True) -> OutputEvaluation:
         """Everything state x gives, in one pass: the hot path of a controller's step.
 
         Args:
             x: State ``[q, q̇, α, α̇, β, β̇]``, shape ``(6n,)``. A finite float64 array of that
                 shape is used as is (the result's ``x``, ``q`` and ``dq`` refer to it);
                 anything else goes through ``robot.check_state``.
+            check: ``False`` skips that test, for a caller that has just checked ``x`` itself
+                (a finite float64 ``(6n,)`` array); with anything else the result is undefined.
 
         Raises:
             InvalidArgument: ``x`` has the wrong shape or non-finite entries.
         """
         n = self.n
         xv: FloatArray
-        if (
+        if not check or (
             type(x) is np.ndarray
             and x.dtype == _F64
             and x.shape == (6 * n,)
             and np.isfinite(x).all()
         ):
-            xv = x
+            xv = x  # type: ignore[assignment]
         else:
             xv = self.robot.check_state(x)
         q, dq = xv[:n], xv[n : 2 * n]
         rj, rm, sign = self._rj, self._rm, self._sign
         eps = (self._E @ xv).reshape(2, n)
         deps = (self._Ed @ xv).reshape(2, n)
-        F0, F1, F2, F3 = self._spring.derivatives(eps)
+        F0, F1, F2, F3 = self._spring.derivatives(eps, check=False)  # ε of a checked state
         D = self._damping
         tau = rj * (F0[1] - F0[0]) - D * dq
         ho = self.dynamics

@@ -263,7 +263,7 @@ class TransmissionElement(ABC):
         return np.asarray(inside, dtype=float)
 
     # -- evaluation ---------------------------------------------------------------------------
-    def derivatives(self, eps: ArrayLike, upto: int = 3) -> FloatArray:
+    def derivatives(self, eps: ArrayLike, upto: int = 3, *, check: bool = True) -> FloatArray:
         """F(ε) and its derivatives up to order ``upto``, stacked along a new first axis.
 
         Entry ``k`` of the result is dᵏF/dεᵏ in [N/mᵏ] (entry 0 is the force F in [N]), all
@@ -273,6 +273,10 @@ class TransmissionElement(ABC):
         Args:
             eps: Deflections in [m], any shape that broadcasts against the constants.
             upto: Highest derivative order, 0, 1, 2 or 3.
+            check: ``False`` skips the conversion and finiteness check of ``eps``: for a
+                caller on a hot path that hands over a float64 array computed from a state it
+                has checked (a robot's deflections). With anything else the result is
+                undefined.
 
         Returns:
             Array of shape ``(upto + 1, *shape)``, where ``shape`` is the broadcast shape of
@@ -280,9 +284,10 @@ class TransmissionElement(ABC):
             or the constants are scalars).
 
         Raises:
-            InvalidArgument: ``eps`` is not finite or ``upto`` is not 0..3.
+            InvalidArgument: ``eps`` is not finite (when checked) or ``upto`` is not 0..3.
         """
-        return self._compute_derivatives(as_deflection(eps), _check_upto(upto))
+        e = as_deflection(eps) if check else eps
+        return self._compute_derivatives(e, _check_upto(upto))  # type: ignore[arg-type]
 
     def force(self, eps: ArrayLike) -> FloatArray:
         """Element force F(ε) in [N] (entry 0 of :meth:`derivatives`)."""
@@ -430,8 +435,8 @@ class TransmissionElement(ABC):
 
     # -- names kept for one release ---------------------------------------------------------------
     def _eval(self, eps: FloatArray, order: int) -> FloatArray:
-        """Deprecated: ``derivatives(eps, order)[order]``."""
-        return self.derivatives(eps, order)[order]
+        """Deprecated: ``derivatives(eps, order, check=False)[order]`` (checked float arrays)."""
+        return self.derivatives(eps, order, check=False)[order]
 
     def _potential(self, eps: FloatArray) -> FloatArray:
         """Deprecated: :meth:`potential`."""

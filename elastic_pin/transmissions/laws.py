@@ -235,9 +235,11 @@ class ExponentialSpring(TransmissionElement):
         self._k = as_constant("k", k, positive=True)
         self._b = as_constant("b", b, positive=True)
         super().__init__(working_range)
-        # k bᵏ for k = 1, 2, 3 on a leading axis: F^(k) = k bᵏ e^{bε} (eq. 47) for all three
-        # orders from one exponential and one product.
-        self._rate_powers = np.stack([self._k * self._b**order for order in (1, 2, 3)])
+        # k bᵏ for k = 0..3 on a leading axis: F^(k) = k bᵏ e^{bε} for k ≥ 1 (eq. 47), so all
+        # orders come from one exponential and one product (entry 0 is then replaced by F).
+        self._rate_powers = np.stack([self._k * self._b**order for order in range(4)])
+        # The powers laid out for ε of each (upto, number of axes): the element is immutable.
+        self._power_layouts: dict[tuple[int, int], FloatArray] = {}
 
     def _default_working_range(self) -> tuple[ArrayLike, ArrayLike]:
         return (-_INF, 0.0)
@@ -256,17 +258,17 @@ class ExponentialSpring(TransmissionElement):
         return {"k": self.k, "b": self.b}
 
     def _compute_derivatives(self, eps: FloatArray, upto: int) -> FloatArray:
-        # F itself is k·expm1(bε), exact near ε = 0; the derivatives share one exponential.
         x = self._b * eps
-        force = self._k * np.expm1(x)
-        out = np.empty((upto + 1, *force.shape))
-        out[0] = force
-        if upto:
-            powers = self._rate_powers[:upto]
-            lead = force.ndim - powers.ndim + 1  # axes of eps beyond the constants' own
-            if lead:
-                powers = powers.reshape(upto, *(1,) * lead, *powers.shape[1:])
-            np.multiply(powers, np.exp(x), out=out[1:])
+        powers = self._power_layouts.get((upto, x.ndim))
+        if powers is None:
+            powers = self._rate_powers[: upto + 1]
+            lead = x.ndim - powers.ndim + 1  # axes of ε beyond the constants' own
+            if lead > 0:
+                powers = powers.reshape(upto + 1, *(1,) * lead, *powers.shape[1:])
+            self._power_layouts[upto, x.ndim] = powers
+        out = powers * np.exp(x)
+        # F itself as k·expm1(bε), exact near ε = 0 where k e^{bε} − k cancels.
+        np.multiply(self._k, np.expm1(x), out=out[0, ...])
         return out
 
     def _compute_potential(self, eps: FloatArray) -> FloatArray:
