@@ -217,13 +217,19 @@ def test_quadratic_stiffness_is_eq_44_and_q_is_eq_45() -> None:
         assert np.allclose(lie.decoupling, paper, rtol=1e-12, atol=1e-12 * np.abs(paper).max())
 
 
-def test_quadratic_singularity_at_zero_stiffness_eq_46() -> None:
-    """α_i + β_i = −k₁/(k₂ r_m) gives S_i = 0 and a singular Q (eq. 46), with a clear error."""
+def eq_46_state() -> tuple[AntagonisticOutputDynamics, np.ndarray]:
+    """The quadratic two-link VSA with joint 0 at α + β = −k₁/(k₂ r_m) (eq. 46): S_0 = 0."""
     k2, k1, rm = 1.0e5, 2.0e4, 0.02
     robot = quadratic_robot(k2, k1)
     od = AntagonisticOutputDynamics(robot)
     x = robot.state([0.3, -0.2], [0.1, 0.4], stiffness=[30.0, 35.0])
     x[8] = -k1 / (k2 * rm) - x[4]  # joint 0: α + β at eq. 46
+    return od, x
+
+
+def test_quadratic_singularity_at_zero_stiffness_eq_46() -> None:
+    """α_i + β_i = −k₁/(k₂ r_m) gives S_i = 0 and a singular Q (eq. 46), with a clear error."""
+    od, x = eq_46_state()
     lie = od.lie_derivatives(x)
     assert abs(lie.stiffness[0]) < 1e-12 and lie.stiffness[1] > 1.0
     dets = od.determinants(x)
@@ -322,11 +328,15 @@ def test_state_from_outputs_inverts_the_linearizing_coordinates(vsa: ep.Antagoni
 
 
 # -- the public evaluation a controller calls ------------------------------------------------
+def evaluator_at_random_state(
+    vsa: ep.AntagonisticRobot, seed: int
+) -> tuple[AntagonisticOutputDynamics, np.ndarray]:
+    return AntagonisticOutputDynamics(vsa), random_vsa_state(vsa, np.random.default_rng(seed))
+
+
 def test_evaluate_is_what_lie_derivatives_and_q_present(vsa: ep.AntagonisticRobot) -> None:
-    rng = np.random.default_rng(16)
-    od = AntagonisticOutputDynamics(vsa)
+    od, x = evaluator_at_random_state(vsa, 16)
     n = vsa.n
-    x = random_vsa_state(vsa, rng)
     ev = od.evaluate(x)
     assert isinstance(ev, OutputEvaluation) and ev.x is x  # a valid state is used as is
     lie = od.lie_derivatives(x)
@@ -354,11 +364,7 @@ def test_evaluate_is_what_lie_derivatives_and_q_present(vsa: ep.AntagonisticRobo
 
 
 def test_raise_if_singular_names_the_joint_and_the_private_names_still_work() -> None:
-    k2, k1, rm = 1.0e5, 2.0e4, 0.02
-    robot = quadratic_robot(k2, k1)
-    od = AntagonisticOutputDynamics(robot)
-    x = robot.state([0.3, -0.2], [0.1, 0.4], stiffness=[30.0, 35.0])
-    x[8] = -k1 / (k2 * rm) - x[4]  # joint 0: α + β at eq. 46
+    od, x = eq_46_state()
     ev = od.evaluate(x)
     with pytest.raises(ep.SingularDecoupling, match=r"joint 'joint1' \(index 0\).*eq\. 46"):
         od.raise_if_singular(ev)
@@ -370,10 +376,8 @@ def test_raise_if_singular_names_the_joint_and_the_private_names_still_work() ->
 
 def test_deflection_map_is_the_robots_own(vsa: ep.AntagonisticRobot) -> None:
     """ε and ε̇ the output dynamics use are the model's deflections (eqs. 37-38) and their rate."""
-    rng = np.random.default_rng(17)
-    od = AntagonisticOutputDynamics(vsa)
+    od, x = evaluator_at_random_state(vsa, 17)
     n = vsa.n
-    x = random_vsa_state(vsa, rng)
     eps = vsa.deflections(x)
     ev = od.evaluate(x)
     assert np.allclose(ev.eps[0], eps.alpha, rtol=1e-15, atol=0.0)

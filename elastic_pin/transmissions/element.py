@@ -170,9 +170,11 @@ class TransmissionElement(ABC):
     :attr:`working_range` with :meth:`in_range` / :meth:`range_violation` /
     :meth:`check_range` and :attr:`bound_meaning`, :meth:`force_kernel`,
     :meth:`antagonistic_deflections` and :meth:`stiffness_sum_bounds`. A subclass implements
-    :meth:`_compute_derivatives`, :meth:`_compute_potential` and :meth:`parameters` for checked
-    float arrays, and overrides the other hooks where the law has something faster or in closed
-    form (fast paths are overrides, never type checks by the callers).
+    ``_compute_derivatives(eps, upto)`` and ``_compute_potential(eps)`` (for checked float
+    arrays) and :meth:`parameters`, and overrides the other hooks (``_default_working_range``,
+    ``_closed_form_pair``, :meth:`force_kernel`, :meth:`stiffness_sum_bounds`,
+    :attr:`deflection_scale`) where the law has something faster or in closed form: fast paths
+    are overrides, never type checks by the callers.
 
     Args:
         working_range: Open interval ``(lower, upper)`` of valid deflections in [m]; ``None``
