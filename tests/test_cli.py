@@ -50,12 +50,15 @@ def test_every_demo_module_has_the_demo_interface() -> None:
 def test_python_m_runs_the_passive_demo_headless(tmp_path: Path) -> None:
     out_dir = tmp_path / "passive"
     command = [sys.executable, "-m", "elastic_pin", "demo", "passive_two_link"]
+    # Started outside the checkout, whose elastic_pin/ folder would shadow the installed
+    # package (it lacks elastic_pin.demos and elastic_pin.urdf, which the wheel maps in).
     proc = subprocess.run(
         [*command, "--duration", "0.1", "--out", str(out_dir)],
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
+        cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr
     paths = check_outputs(proc.stdout.splitlines(), out_dir)

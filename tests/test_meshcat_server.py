@@ -138,12 +138,15 @@ _PARENT = textwrap.dedent(
 
 
 @pytest.mark.parametrize("how", ["exit", "exception", "SIGTERM", "SIGHUP", "SIGKILL"])
-def test_server_ends_with_its_parent(how: str) -> None:
+def test_server_ends_with_its_parent(how: str, tmp_path: Path) -> None:
+    # Started outside the checkout, whose elastic_pin/ folder would shadow the installed
+    # package (it lacks elastic_pin.urdf, which the wheel maps in).
     parent = subprocess.Popen(
         [sys.executable, "-c", _PARENT, how],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
+        cwd=tmp_path,
     )
     assert parent.stdout is not None
     pid_text, url = parent.stdout.readline().split()
