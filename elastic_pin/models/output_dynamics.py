@@ -184,8 +184,9 @@ class AntagonisticOutputDynamics:
     F''' and the motor equations J_m α̈ = τ_α − B_m α̇ − r_m F(ε_α) (eqs. 2-3): τ̇ = −φ̇ − D q̈
     with φ̇ = r_j(F'_α ε̇_α − F'_β ε̇_β), and τ̈ = −φ̈ − D q⁽³⁾ with φ̈ = r_j(F''_α ε̇_α² + F'_α ε̈_α −
     F''_β ε̇_β² − F'_β ε̈_β), where ε̈_α = r_m α̈ + r_j q̈ carries τ_α. Then q⁽³⁾ = M⁻¹(τ̇ − c₃) and
-    q⁽⁴⁾ = M⁻¹(τ̈ − c₄) (:class:`HigherOrderDynamics`), S = r_j²(F'_α + F'_β), Ṡ = r_j²(F''_α ε̇_α
-    + F''_β ε̇_β) and S̈ = r_j²(F'''_α ε̇_α² + F''_α ε̈_α + F'''_β ε̇_β² + F''_β ε̈_β).
+    q⁽⁴⁾ = M⁻¹(τ̈ − c₄) (:class:`~elastic_pin.models.higher_order.HigherOrderDynamics`),
+    S = r_j²(F'_α + F'_β), Ṡ = r_j²(F''_α ε̇_α + F''_β ε̇_β) and S̈ = r_j²(F'''_α ε̇_α² + F''_α ε̈_α
+    + F'''_β ε̇_β² + F''_β ε̈_β).
 
     The decoupling matrix is Q = [[−M⁻¹ diag(r_j r_m F'_α/J_α), M⁻¹ diag(r_j r_m F'_β/J_β)],
     [diag(r_j² r_m F''_α/J_α), diag(r_j² r_m F''_β/J_β)]], i.e. Palli's eq. 21 with

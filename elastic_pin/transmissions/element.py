@@ -47,7 +47,7 @@ class WorkingRange(NamedTuple):
     upper: FloatArray
 
 
-#: The elementwise core h of a :class:`ForceKernel`: ``func(z, out)`` writes h(z) into ``out``.
+#: The elementwise core h of a force kernel; ``func(z, out)`` writes h(z) into ``out``.
 KernelFunction = Callable[[FloatArray, FloatArray], object]
 
 
@@ -222,11 +222,12 @@ class TransmissionElement(ABC):
         return None
 
     def force_kernel(self) -> ForceKernel:
-        """The law as F(ε) = scale_out·h(scale_in·ε) + linear·ε + offset (:class:`ForceKernel`).
+        """The law as F(ε) = scale_out·h(scale_in·ε) + linear·ε + offset.
 
-        The default is h = F itself (scales 1, no linear part): correct for every law; the
-        built-in laws override it with their elementwise core (``np.expm1``, ``np.sinh``, …)
-        so that a robot's right-hand side costs one ufunc call.
+        Returns a :class:`~elastic_pin.transmissions.element.ForceKernel`. The default is h = F
+        itself (scales 1, no linear part): correct for every law; the built-in laws override it
+        with their elementwise core (``np.expm1``, ``np.sinh``, …) so that a robot's
+        right-hand side costs one ufunc call.
         """
 
         def h(z: FloatArray, out: FloatArray) -> None:

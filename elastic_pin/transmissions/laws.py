@@ -3,10 +3,11 @@
 Linear F = kε (constant stiffness: eq. 45 shows an antagonistic pair of them cannot tune it),
 quadratic F = k₂ε² + k₁ε + k₀ (eq. 40, with the joint stiffness of eq. 44 and the preset of
 eqs. 43-44), exponential F = k(e^{bε} − 1) (eq. 47, preset eqs. 50-51) and sinh F = k·sinh(aε).
-Each law gives its derivatives and potential in closed form, its :class:`ForceKernel` for the
-robots' fused right-hand side, its default working range (the cable-driven quadratic and
-exponential elements keep ε < 0, §V, "to avoid cable slack") and, where it exists, the
-closed-form antagonistic preset and the reachable stiffness sums. Constants may be arrays with
+Each law gives its derivatives and potential in closed form, its force kernel
+(:class:`~elastic_pin.transmissions.element.ForceKernel`) for the robots' fused right-hand side,
+its default working range (the cable-driven quadratic and exponential elements keep ε < 0, §V,
+"to avoid cable slack") and, where it exists, the closed-form antagonistic preset and the
+reachable stiffness sums. Constants may be arrays with
 one value per joint (broadcast over the last axis of ε).
 """
 
@@ -408,7 +409,7 @@ class SinhSpring(TransmissionElement):
         return flag_outside_range(solution, *self._bounds)
 
 
-#: The built-in laws: elements of one of them stack into one vectorized element (see
+#: Every built-in law, in order. Elements of one of them stack into one vectorized element (see
 #: :func:`~elastic_pin.transmissions.jointwise.combine_elements`) and parameter files name
 #: them by their ``law`` (see :func:`~elastic_pin.transmissions.spec.element_from_spec`).
 BUILTIN_LAWS: tuple[type[TransmissionElement], ...] = (
