@@ -177,20 +177,3 @@ def test_bad_evaluation_arguments() -> None:
         el.antagonistic_deflections([0.0, 1.0], [1.0])
     with pytest.raises(ep.InvalidArgument, match="`method`"):
         el.antagonistic_deflections([0.0], [1.0], method="bisection")
-
-
-# -- names kept for one release ----------------------------------------------------------------
-def test_private_names_kept_for_one_release_wrap_the_public_ones(any_element, rng) -> None:
-    """``_eval``, ``_potential``, ``_kernel``, ``_range``, ``_bound_meaning`` (still read by the
-    antagonistic model) give what ``derivatives``, ``potential``, ``force_kernel``,
-    ``working_range`` and ``bound_meaning`` give."""
-    eps = sample_rows_in_range(any_element, rng, 2)
-    stacked = any_element.derivatives(eps)
-    for order in range(4):
-        assert np.array_equal(any_element._eval(eps, order), stacked[order])
-    assert np.array_equal(any_element._potential(eps), any_element.potential(eps))
-    old_kernel, new_kernel = any_element._kernel(), any_element.force_kernel()
-    assert np.array_equal(kernel_force(old_kernel, eps), kernel_force(new_kernel, eps))
-    for old, new in zip(any_element._range, any_element.working_range, strict=True):
-        assert np.array_equal(old, new)
-    assert any_element._bound_meaning == any_element.bound_meaning

@@ -121,7 +121,7 @@ def _per_motor(
 def _joint_element(spring: object, n: int) -> TransmissionElement:
     if isinstance(spring, TransmissionElement):
         shapes = [p.shape for p in spring.parameters().values()]
-        shapes += [spring._range.lower.shape, spring._range.upper.shape]
+        shapes += [spring.working_range.lower.shape, spring.working_range.upper.shape]
         bad = [s for s in shapes if s not in ((), (n,))]
         if bad:
             raise InvalidArgument(
@@ -198,8 +198,8 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         self._hot_rhs = fused.rhs
         self._hot_dyn = fused.dynamics
         self._n = n
-        self._lower = np.broadcast_to(self.spring._range.lower, (2, n)).copy()
-        self._upper = np.broadcast_to(self.spring._range.upper, (2, n)).copy()
+        self._lower = np.broadcast_to(self.spring.working_range.lower, (2, n)).copy()
+        self._upper = np.broadcast_to(self.spring.working_range.upper, (2, n)).copy()
 
     # -- state ----------------------------------------------------------------------------------
     def state(
@@ -252,23 +252,23 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
 
     def joint_torque(self, x: ArrayLike) -> FloatArray:
         """Transmission torque on the links φ = r_j(F(ε_α) − F(ε_β)) in [N·m] (eq. 39)."""
-        F = self.spring._eval(self._eps(self.check_state(x)), 0)
+        F = self.spring.derivatives(self._eps(self.check_state(x)), 0, check=False)[0]
         return np.asarray(self.joint_radius * (F[0] - F[1]))
 
     def motor_loads(self, x: ArrayLike) -> MotorLoads:
         """Transmission torques on the motors r_m F(ε_α), r_m F(ε_β) in [N·m] (eqs. 41-42)."""
-        F = self.spring._eval(self._eps(self.check_state(x)), 0)
+        F = self.spring.derivatives(self._eps(self.check_state(x)), 0, check=False)[0]
         return MotorLoads(self.motor_radius * F[0], self.motor_radius * F[1])
 
     def stiffness(self, x: ArrayLike) -> FloatArray:
         """Joint stiffness S = ∂φ/∂q = r_j²(F'(ε_α) + F'(ε_β)) in [N·m/rad] (eqs. 5, 44, 51)."""
-        F1 = self.spring._eval(self._eps(self.check_state(x)), 1)
+        F1 = self.spring.derivatives(self._eps(self.check_state(x)), 1, check=False)[1]
         return np.asarray(self.joint_radius**2 * (F1[0] + F1[1]))
 
     def stiffness_derivatives(self, x: ArrayLike) -> StiffnessDerivatives:
         """∂S/∂α = r_j² r_m F''(ε_α), ∂S/∂β = r_j² r_m F''(ε_β), ∂S/∂q = r_j³(F''(ε_α) −
         F''(ε_β)), in [N·m/rad²] (the entries of eqs. 19-21)."""
-        F2 = self.spring._eval(self._eps(self.check_state(x)), 2)
+        F2 = self.spring.derivatives(self._eps(self.check_state(x)), 2, check=False)[2]
         rj2 = self.joint_radius**2
         return StiffnessDerivatives(
             d_alpha=rj2 * self.motor_radius * F2[0],
@@ -278,7 +278,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
 
     def joint_torque_derivatives(self, x: ArrayLike) -> JointTorqueDerivatives:
         """∂φ/∂q = S, ∂φ/∂α = r_j r_m F'(ε_α), ∂φ/∂β = −r_j r_m F'(ε_β) in [N·m/rad]."""
-        F1 = self.spring._eval(self._eps(self.check_state(x)), 1)
+        F1 = self.spring.derivatives(self._eps(self.check_state(x)), 1, check=False)[1]
         rj, rm = self.joint_radius, self.motor_radius
         return JointTorqueDerivatives(
             d_q=rj**2 * (F1[0] + F1[1]), d_alpha=rj * rm * F1[0], d_beta=-rj * rm * F1[1]
@@ -301,7 +301,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         if inside.all():
             return None
         names = self.arm.joint_names
-        meaning = self.spring._bound_meaning
+        meaning = self.spring.bound_meaning
         parts = []
         for side, j in zip(*np.nonzero(~inside), strict=True):
             lo, hi, e = self._lower[side, j], self._upper[side, j], eps[side, j]
@@ -381,8 +381,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         n = self.n
         q, dq, al, dal, be, dbe = (slice(i * n, (i + 1) * n) for i in range(6))
         eps = self._eps(xv)
-        F = self.spring._eval(eps, 0)
-        F1 = self.spring._eval(eps, 1)
+        F, F1 = self.spring.derivatives(eps, 1, check=False)
         rj, rm, jm = self.joint_radius, self.motor_radius, self.motor_inertia
         tau = -rj * (F[0] - F[1]) - self.link_damping * xv[dq]
         ddq_dq, ddq_dv, Minv = self._aba_derivatives(xv[q], xv[dq], tau)
@@ -409,7 +408,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
 
     def elastic_potential(self, x: ArrayLike) -> float:
         """Σ P(ε_α) + P(ε_β) over the joints in [J] (P = ∫F, the elements' potential)."""
-        return float(np.sum(self.spring._potential(self._eps(self.check_state(x)))))
+        return float(np.sum(self.spring.potential(self._eps(self.check_state(x)))))
 
     def __repr__(self) -> str:
         return f"AntagonisticRobot({self.name!r}, n={self.n}, spring={self.spring!r})"

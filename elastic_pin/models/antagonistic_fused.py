@@ -65,7 +65,7 @@ def fused_terms(robot: AntagonisticRobot) -> FusedTerms:
     L[dal, dal] = -np.diag(bm[:n] / jm[:n])
     L[be, dbe] = np.eye(n)
     L[dbe, dbe] = -np.diag(bm[n:] / jm[n:])
-    kernel = robot.spring._kernel()
+    kernel = robot.spring.force_kernel()
 
     def flat(v: ArrayLike) -> FloatArray:
         return np.broadcast_to(np.asarray(v, dtype=float), (2, n)).reshape(2 * n).copy()

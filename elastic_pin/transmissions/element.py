@@ -436,29 +436,6 @@ class TransmissionElement(ABC):
             list(sol.reason),
         )
 
-    # -- names kept for one release ---------------------------------------------------------------
-    def _eval(self, eps: FloatArray, order: int) -> FloatArray:
-        """Deprecated: ``derivatives(eps, order, check=False)[order]`` (checked float arrays)."""
-        return self.derivatives(eps, order, check=False)[order]
-
-    def _potential(self, eps: FloatArray) -> FloatArray:
-        """Deprecated: :meth:`potential`."""
-        return self.potential(eps)
-
-    def _kernel(self) -> ForceKernel:
-        """Deprecated: :meth:`force_kernel`."""
-        return self.force_kernel()
-
-    @property
-    def _range(self) -> WorkingRange:
-        """Deprecated: :attr:`working_range`."""
-        return self.working_range
-
-    @property
-    def _bound_meaning(self) -> tuple[str, str]:
-        """Deprecated: :attr:`bound_meaning`."""
-        return self.bound_meaning
-
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={format_value(v)}" for k, v in self.parameters().items())
         return f"{type(self).__name__}({args})"
