@@ -229,9 +229,7 @@ class AntagonisticOutputDynamics:
         self._damping = np.array(robot.link_damping, dtype=float)
         self._E, self._Ed = _deflection_maps(robot)
         self._sign = np.array([[1.0], [-1.0]])
-        self._motor_velocity = np.concatenate(
-            (np.arange(3 * n, 4 * n), np.arange(5 * n, 6 * n))
-        ).reshape(2, n)
+        self._motor_velocity = np.asarray(robot.layout.motor_velocities).reshape(2, n)
         # M⁻¹b by the articulated-body algorithm on a gravity-free copy with zero velocity.
         model0 = pin.Model(robot.arm.model)
         model0.gravity = pin.Motion.Zero()
