@@ -26,14 +26,24 @@ import importlib
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 
-__all__ = ["DEMOS", "Demo", "add_run_options", "execute", "get", "names", "script_main"]
+__all__ = [
+    "DEMOS",
+    "Demo",
+    "add_run_options",
+    "execute",
+    "get",
+    "names",
+    "script_main",
+    "single_run",
+]
 
 
 @dataclass(frozen=True)
@@ -110,6 +120,27 @@ def get(name: str) -> Demo:
         return DEMOS[name]
     except KeyError:
         raise InvalidArgument(f"`name` {name!r} is not a demo; choose from {names()}") from None
+
+
+def single_run(
+    simulate: Callable[[float | None], Any],
+    write_outputs: Callable[[Any, Path], list[Path]],
+    viewer_options: dict[str, Any],
+) -> Callable[..., list[Path]]:
+    """The ``run`` of a demo whose ``simulate`` returns one :class:`~elastic_pin.SimulationResult`:
+    simulate, write the outputs, and with ``viewer=True`` serve the replay live."""
+
+    def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> list[Path]:
+        result = simulate(duration)
+        paths = write_outputs(result, out_dir)
+        if viewer:
+            from elastic_pin.viz import Viewer
+
+            Viewer(result.robot, live=True, **viewer_options).play(result)
+        return paths
+
+    run.__doc__ = "Simulate, write figures and replay to ``out_dir``; ``viewer`` serves it live."
+    return run
 
 
 # -- running a demo from a command line ----------------------------------------------------------

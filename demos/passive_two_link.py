@@ -16,6 +16,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from elastic_pin.demos import single_run
+
 import elastic_pin as ep
 from elastic_pin import plots
 
@@ -48,13 +50,8 @@ def write_outputs(result: ep.SimulationResult, out_dir: Path) -> list[Path]:
     return paths
 
 
-def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> list[Path]:
-    """Simulate, write figures and replay to ``out_dir``; with ``viewer`` also serve it live."""
-    result = simulate(duration)
-    paths = write_outputs(result, out_dir)
-    if viewer:
-        ep.Viewer(result.robot, live=True, **VIEWER_OPTIONS).play(result)
-    return paths
+#: Simulate, write the figures and the replay; with ``viewer`` serve the replay live.
+run = single_run(simulate, write_outputs, VIEWER_OPTIONS)
 
 
 if __name__ == "__main__":

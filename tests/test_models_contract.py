@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from conftest import numeric_jacobian
 
 import elastic_pin as ep
 from elastic_pin.models.base import StateLayout
@@ -78,12 +79,7 @@ def rng() -> np.random.Generator:
 
 
 def central(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    cols = []
-    for i in range(x.size):
-        e = np.zeros_like(x)
-        e[i] = h
-        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * h))
-    return np.stack(cols, axis=-1)
+    return numeric_jacobian(f, x, h)
 
 
 # -- the state layout ---------------------------------------------------------------------------

@@ -218,9 +218,9 @@ def test_fused_rk4_stepper_matches_the_generic_loop() -> None:
     x[8:16] = rng.uniform(-1, 1, 8)
     w = robot.input_term(rng.normal(size=8))
     rk4 = ep.RK4(max_step=2e-4)
-    fused, h = rk4.stepper(robot, x, 1e-3, None)
+    fused, h = rk4.stepper(ep.simulation.Plant(robot, x, 1e-3))
     # An external torque function (here never in contact) takes the generic four-stage loop.
-    generic, h_generic = rk4.stepper(robot, x, 1e-3, lambda x: None)
+    generic, h_generic = rk4.stepper(ep.simulation.Plant(robot, x, 1e-3, lambda x: None))
     assert h == h_generic == pytest.approx(2e-4)
     # Same arithmetic, re-associated: the fused maps sum terms of size h·|A| ≈ 2e-4 · 1e7, so
     # rounding differences of ~1e-13 per stage are expected; 1e-10 over five steps is ample.

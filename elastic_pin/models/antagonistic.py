@@ -28,7 +28,7 @@ from ..errors import InvalidArgument
 from ..transmissions import TransmissionElement, combine_elements
 from .antagonistic_fused import fused_terms
 from .antagonistic_presets import AntagonisticPresets, MotorPositions, StiffnessRange
-from .base import ActuatedRobot, Linearization, StateLayout
+from .base import ActuatedRobot, Linearization
 
 __all__ = [
     "AntagonisticRobot",
@@ -179,14 +179,8 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         *,
         name: str | None = None,
     ) -> None:
-        if not isinstance(arm, Arm):
-            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        self._attach(arm, name, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta"))
         n = arm.nv
-        self.arm = arm
-        self.name = name if name is not None else arm.name
-        self.layout = StateLayout.from_blocks(
-            arm.joint_names, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta")
-        )
         self.spring = _joint_element(spring, n)
         self.motor_radius = per_joint("motor_radius", motor_radius, n, positive=True)
         self.joint_radius = per_joint("joint_radius", joint_radius, n, positive=True)

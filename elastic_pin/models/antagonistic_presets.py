@@ -11,7 +11,7 @@ stiffness interval and the rest state and torques.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -42,10 +42,10 @@ class StiffnessRange(NamedTuple):
     upper: FloatArray
 
 
-class AntagonisticPresets(ABC):
+class AntagonisticPresets:
     """The rest presets of an antagonistic robot, a base of
     :class:`~elastic_pin.models.antagonistic.AntagonisticRobot`, which supplies the attributes
-    declared here and the two abstract methods."""
+    and methods declared here."""
 
     arm: Arm
     n: int
@@ -53,23 +53,10 @@ class AntagonisticPresets(ABC):
     joint_radius: FloatArray
     motor_radius: FloatArray
 
-    @abstractmethod
-    def state(
-        self,
-        q: ArrayLike,
-        dq: ArrayLike | None = None,
-        alpha: ArrayLike | None = None,
-        dalpha: ArrayLike | None = None,
-        beta: ArrayLike | None = None,
-        dbeta: ArrayLike | None = None,
-        *,
-        stiffness: ArrayLike | None = None,
-    ) -> FloatArray:
-        """The state ``[q, q̇, α, α̇, β, β̇]`` (see the robot)."""
-
-    @abstractmethod
-    def motor_loads(self, x: ArrayLike) -> MotorLoads:
-        """The transmissions' torques on the motors (see the robot)."""
+    #: The robot's ``state(q, dq, alpha, dalpha, beta, dbeta, *, stiffness)``.
+    state: Callable[..., FloatArray]
+    #: The robot's ``motor_loads(x)``, the transmissions' torques on the motors.
+    motor_loads: Callable[[ArrayLike], MotorLoads]
 
     def motor_positions_for(
         self, q: ArrayLike, stiffness: ArrayLike, *, method: str = "auto"

@@ -143,10 +143,21 @@ class ActuatedRobot(ABC):
     """
 
     arm: Arm
+    name: str
     layout: StateLayout
     motor_inertia: FloatArray
     #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
     variable_stiffness: ClassVar[bool] = False
+
+    def _attach(
+        self, arm: Arm, name: str | None, blocks: tuple[str, ...], motors: tuple[str, ...]
+    ) -> None:
+        """Set ``arm``, ``name`` and a ``layout`` of n-entry blocks (for subclass constructors)."""
+        if not isinstance(arm, Arm):
+            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        self.arm = arm
+        self.name = name if name is not None else arm.name
+        self.layout = StateLayout.from_blocks(arm.joint_names, blocks, motors)
 
     @property
     def nx(self) -> int:

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_matrix, as_vector, per_joint
 from ..arm import Arm
 from ..errors import ElasticPinError, InvalidArgument
-from .base import ActuatedRobot, Linearization, StateLayout
+from .base import ActuatedRobot, Linearization
 
 __all__ = ["ElasticJointRobot", "ElasticJointState"]
 
@@ -63,14 +63,8 @@ class ElasticJointRobot(ActuatedRobot):
         *,
         name: str | None = None,
     ) -> None:
-        if not isinstance(arm, Arm):
-            raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
+        self._attach(arm, name, ("q", "dq", "theta", "dtheta"), ("theta",))
         n = arm.nv
-        self.arm = arm
-        self.name = name if name is not None else arm.name
-        self.layout = StateLayout.from_blocks(
-            arm.joint_names, ("q", "dq", "theta", "dtheta"), ("theta",)
-        )
         self.joint_stiffness = per_joint("stiffness", stiffness, n, positive=True)
         self.motor_inertia = per_joint("motor_inertia", motor_inertia, n, positive=True)
         self.motor_damping = per_joint("motor_damping", motor_damping, n, nonnegative=True)

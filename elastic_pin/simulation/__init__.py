@@ -6,7 +6,7 @@ returns a :class:`SimulationResult`. Controllers and sensor pipelines follow the
 :class:`Controller` and :class:`SensorModel` protocols (a call and a ``reset()``).
 """
 
-from .integrators import RK4, Adaptive, Integrator
+from .integrators import RK4, Adaptive, Integrator, Plant
 from .protocols import Controller, SensorModel
 from .result import SimulationResult
 from .sensors import IdealSensors
@@ -18,6 +18,7 @@ __all__ = [
     "Controller",
     "IdealSensors",
     "Integrator",
+    "Plant",
     "SensorModel",
     "SimulationResult",
     "simulate",

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -27,12 +28,29 @@ from .._validation import FloatArray, positive_scalar
 from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 
-__all__ = ["RK4", "Adaptive", "Integrator", "Stepper", "integrator_from"]
+__all__ = ["RK4", "Adaptive", "Integrator", "Plant", "Stepper", "integrator_from"]
 
 #: External joint torques of a state, or ``None`` when nothing touches the robot.
 ExternalTorque = Callable[[FloatArray], "FloatArray | None"]
 #: Advances a state over one control period under the input term w: ``x_next = step(x, w, t)``.
 Stepper = Callable[[FloatArray, FloatArray, float], FloatArray]
+
+
+class Plant(NamedTuple):
+    """What an integrator is built for: the robot, where it starts, the period, the contact.
+
+    Attributes:
+        robot: The plant.
+        x0: Initial state, shape ``(nx,)`` (RK4 picks its step from the plant linearized here).
+        dt: Control period in [s]: one stepper call advances this long.
+        external: External joint torques of a state (``None`` out of contact), or ``None``
+            when nothing touches the robot.
+    """
+
+    robot: ActuatedRobot
+    x0: FloatArray
+    dt: float
+    external: ExternalTorque | None = None
 
 
 @dataclass(frozen=True)
@@ -65,14 +83,9 @@ class RK4:
             h_max = min(h_max, self.max_step)
         return max(1, math.ceil(dt / h_max - 1e-9))
 
-    def stepper(
-        self,
-        robot: ActuatedRobot,
-        x0: FloatArray,
-        dt: float,
-        external: ExternalTorque | None,
-    ) -> tuple[Stepper, float]:
-        """The stepper over one period ``dt`` and its step size h [s]."""
+    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+        """The stepper over one period ``plant.dt`` and its step size h [s]."""
+        robot, x0, dt, external = plant
         substeps = self.substeps(robot, x0, dt)
         h = dt / substeps
         L = robot.linear_part()
@@ -101,15 +114,9 @@ class Adaptive:
         positive_scalar("rtol", self.rtol)
         positive_scalar("atol", self.atol)
 
-    def stepper(
-        self,
-        robot: ActuatedRobot,
-        x0: FloatArray,
-        dt: float,
-        external: ExternalTorque | None,
-    ) -> tuple[Stepper, float]:
-        """The stepper over one period ``dt``; the step size is ``nan`` (it adapts)."""
-        del x0
+    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+        """The stepper over one period ``plant.dt``; the step size is ``nan`` (it adapts)."""
+        robot, _, dt, external = plant
         rhs = robot.state_derivative
         rtol, atol = self.rtol, self.atol
 

@@ -22,7 +22,7 @@ from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
-from .integrators import Integrator, integrator_from
+from .integrators import Integrator, Plant, integrator_from
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
 from .sensors import sensor_model
@@ -112,7 +112,7 @@ def simulate(
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
     report = _progress(progress)
-    advance, step = integrator.stepper(robot, x, dt, external)
+    advance, step = integrator.stepper(Plant(robot, x, dt, external))
     if reset:
         reset_if_stateful(controller)
         reset_if_stateful(sense)

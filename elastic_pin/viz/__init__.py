@@ -18,19 +18,6 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-__all__ = [
-    "CAMERA_FOV",
-    "PARTS",
-    "Viewer",
-    "chromium_command",
-    "export_html",
-    "find_chromium",
-    "joint_stiffness",
-    "motor_side_configuration",
-    "project",
-    "screenshot",
-]
-
 # Where each name lives (imported on first use: the viewer needs meshcat).
 _WHERE = {
     "CAMERA_FOV": ".camera",
@@ -44,6 +31,7 @@ _WHERE = {
     "project": ".camera",
     "screenshot": ".chromium",
 }
+__all__ = sorted(_WHERE)
 
 if TYPE_CHECKING:
     from .camera import CAMERA_FOV as CAMERA_FOV
