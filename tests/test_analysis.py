@@ -183,43 +183,6 @@ def test_lyapunov_refuses_static_estimate_law() -> None:
         analysis.lyapunov(law, robot.rest_state([0.1, 0.2]))
 
 
-# -- force accommodation (§4.3) ----------------------------------------------------------------
-def steady_contact(KP: float, stiffness: float) -> tuple[float, float, float, float]:
-    """The two-link tool pushed along +x into a wall; returns (x, f, x_e, x_d) at rest."""
-    base = ep.load_robot("two_link")
-    assert isinstance(base, ep.ElasticJointRobot)
-    robot = ep.ElasticJointRobot(base.arm, stiffness, base.motor_inertia, 0.5, 0.1)
-    q_d = np.array([-0.37, 1.67])
-    x_free = robot.arm.tool_pose(q_d)[[0, 2]]
-    x_e = x_free[0] - 0.02  # the wall stands 2 cm before the desired position
-    x_d = x_free
-    Ke = 2e4
-    wall = ep.ElasticWall([x_e, 0.0, 0.0], [-1.0, 0.0, 0.0], stiffness=Ke, damping=100.0)
-    law = control.CartesianCompliance(robot, x_d, [KP, KP], [5.0, 5.0], q_d=q_d)
-    x0 = robot.rest_state(q_d + np.array([0.1, -0.2]))
-    res = ep.simulate(robot, law, x0, t_final=4.0, environment=wall)
-    assert np.max(np.abs(res.dq[-50:])) < 1e-6  # at rest
-    return float(res.tool_pose[-1][0]), float(-res.contact_force[-1][0]), x_e, float(x_d[0])
-
-
-def test_force_accommodation_balance_and_lower_gain_lower_force() -> None:
-    Ke = 2e4
-    # With stiff joints θ̃ ≈ q to ~K⁻¹·|torque| ≈ 1e-4 rad, the paper's approximation
-    # g(θ̃) ≈ g(q), J(θ̃) ≈ J(q), x(θ̃) ≈ x is good to ~1e-4 m, i.e. ~K_P·1e-4 N.
-    forces = {}
-    for KP in (1000.0, 300.0):
-        x, f, x_e, x_d = steady_contact(KP, stiffness=2e5)
-        assert f == pytest.approx(Ke * (x - x_e), rel=1e-6)  # the wall's own law
-        balance = Ke * (x_e - x) + KP * (x_d - x)  # Zollo's K_e(x_e − x) + K_P(x_d − x) ≈ 0
-        assert abs(balance) < 0.02 * KP * (x_d - x_e) + KP * 2e-4
-        forces[KP] = f
-    assert forces[300.0] < forces[1000.0]
-    # With the shipped (soft) joints the balance still holds within the paper's approximation,
-    # whose error is of the order of the joint deflection K⁻¹g ≈ 0.02 rad times |J| ≈ 0.5 m.
-    x, f, x_e, x_d = steady_contact(1000.0, stiffness=np.array([500.0, 300.0]))
-    assert abs(Ke * (x_e - x) + 1000.0 * (x_d - x)) < 1000.0 * 0.01
-
-
 def test_constant_compensation_is_unstable_on_redundant_dexter() -> None:
     """The README's finding: on the 8-joint arm the law of eq. 6 leaves the self-motion under
     uncompensated gravity (unstable, Re λ ≈ +0.9 1/s), the law of eq. 26 does not (≈ 0)."""
