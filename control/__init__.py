@@ -7,7 +7,7 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
   eq. 26 (on-line compensation at the gravity-biased motor position, eq. 7);
 - :class:`JointPD`: the joint-space counterparts (Tomei 1991; De Luca, Siciliano, Zollo 2005);
 - :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
-- :class:`QuinticLine`: straight-line pose path with a quintic time law;
+- :class:`QuinticLine`: straight-line pose path with a quintic time law (a :class:`Reference`);
 - :class:`FeedbackLinearization`: Palli et al. 2007, eqs. 23 and 30-36, decoupled position and
   stiffness tracking of antagonistic arms, with :class:`FeedbackGains` (poles or CARE);
 - references with exact derivatives (:class:`FilteredSteps`, :class:`PolynomialSegments`,

@@ -318,8 +318,8 @@ class FeedbackLinearization:
             xv = self.robot.check_state(x)
         out = self.outputs
         ev = out.evaluate(xv, check=False)  # xv was checked above
-        rq = self.position_reference._derivatives(t, 4)
-        rs = self.stiffness_reference._derivatives(t, 2)
+        rq = self.position_reference.evaluate(t, 4)
+        rs = self.stiffness_reference.evaluate(t, 2)
         Z = self._Z
         Z[0], Z[1], Z[2], Z[3] = ev.q, ev.dq, ev.ddq, ev.dddq
         Zs = self._Zs

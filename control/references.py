@@ -19,7 +19,7 @@ from bisect import bisect_right
 import numpy as np
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, _short
+from elastic_pin._validation import FloatArray, short_repr
 from elastic_pin.errors import InvalidArgument
 
 __all__ = [
@@ -37,13 +37,13 @@ def _array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be numeric, got {_short(value)}") from exc
+        raise InvalidArgument(f"`{name}` must be numeric, got {short_repr(value)}") from exc
     if ndim == 1:
         arr = np.atleast_1d(arr)
     if arr.ndim != ndim:
         raise InvalidArgument(f"`{name}` must have {ndim} dimension(s), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     return arr
 
 
@@ -55,6 +55,13 @@ def _check_order(order: object) -> int:
 
 class Reference(ABC):
     """A vector signal r(t) of fixed size with closed-form time derivatives.
+
+    The one reference protocol of the controllers: feedback linearization takes its position
+    and stiffness references as ``Reference`` objects, and a pose path such as
+    :class:`~elastic_pin.control.trajectory.QuinticLine` is one too. A subclass sets ``size``
+    and ``continuity`` and implements :meth:`evaluate`; :meth:`derivatives` (checked) and
+    calling the reference (its value) come from here, and references of one size add up
+    with ``+``.
 
     Attributes:
         size: Number of components n.
@@ -69,16 +76,24 @@ class Reference(ABC):
         """[r, ṙ, …, r⁽ᵒʳᵈᵉʳ⁾] at time t [s], shape ``(order + 1, size)``.
 
         At a point where derivative ``continuity + 1`` jumps, the right-hand value is given.
+
+        Raises:
+            InvalidArgument: ``order`` is not a non-negative integer.
         """
-        return self._derivatives(float(t), _check_order(order))
+        return self.evaluate(float(t), _check_order(order))
 
     def __call__(self, t: float) -> FloatArray:
         """The value r(t), shape ``(size,)``."""
-        return self._derivatives(float(t), 0)[0]
+        return self.evaluate(float(t), 0)[0]
 
     @abstractmethod
-    def _derivatives(self, t: float, order: int) -> FloatArray:
-        """Unchecked :meth:`derivatives`."""
+    def evaluate(self, t: float, order: int) -> FloatArray:
+        """:meth:`derivatives` without argument checks: what each reference implements.
+
+        Controllers call it once per sample (Palli eqs. 30-31 need orders 4 and 2), so it
+        trusts its arguments: ``t`` a float in [s], ``order`` an ``int`` ≥ 0. It returns a new
+        array of shape ``(order + 1, size)`` that the caller may modify.
+        """
 
     def __add__(self, other: object) -> ReferenceSum:
         if not isinstance(other, Reference):
@@ -105,13 +120,13 @@ class Constant(Reference):
         self.value = _array("value", value, 1)
         self.size = self.value.size
 
-    def _derivatives(self, t: float, order: int) -> FloatArray:
+    def evaluate(self, t: float, order: int) -> FloatArray:
         out = np.zeros((order + 1, self.size))
         out[0] = self.value
         return out
 
     def __repr__(self) -> str:
-        return f"Constant({_short(self.value)})"
+        return f"Constant({short_repr(self.value)})"
 
 
 class Sinusoid(Reference):
@@ -140,11 +155,11 @@ class Sinusoid(Reference):
             arr = np.array(value, dtype=float)
             if arr.shape not in ((), (n,)) or not np.all(np.isfinite(arr)):
                 raise InvalidArgument(
-                    f"`{name}` must be a finite number or shape ({n},), got {_short(value)}"
+                    f"`{name}` must be a finite number or shape ({n},), got {short_repr(value)}"
                 )
             parts[name] = np.broadcast_to(arr, (n,)).copy()
         if np.any(parts["frequency"] < 0.0):
-            raise InvalidArgument(f"`frequency` must be non-negative, got {_short(frequency)}")
+            raise InvalidArgument(f"`frequency` must be non-negative, got {short_repr(frequency)}")
         self.amplitude = amp
         self.frequency = parts["frequency"]
         self.phase = parts["phase"]
@@ -153,7 +168,7 @@ class Sinusoid(Reference):
         self._omega = 2.0 * np.pi * self.frequency
         self._tables: dict[int, tuple[FloatArray, FloatArray]] = {}
 
-    def _derivatives(self, t: float, order: int) -> FloatArray:
+    def evaluate(self, t: float, order: int) -> FloatArray:
         # dᵏ/dtᵏ A sin(ωt + φ) = A ωᵏ sin(ωt + φ + kπ/2), with A ωᵏ and φ + kπ/2 cached.
         table = self._tables.get(order)
         if table is None:
@@ -166,7 +181,10 @@ class Sinusoid(Reference):
         return out
 
     def __repr__(self) -> str:
-        return f"Sinusoid(amplitude={_short(self.amplitude)}, frequency={_short(self.frequency)})"
+        return (
+            f"Sinusoid(amplitude={short_repr(self.amplitude)}, "
+            f"frequency={short_repr(self.frequency)})"
+        )
 
 
 def _rest_to_rest(c: int) -> np.polynomial.Polynomial:
@@ -197,7 +215,7 @@ class PolynomialSegments(Reference):
         t = _array("times", times, 1)
         if t.size < 2 or not np.all(np.diff(t) > 0.0):
             raise InvalidArgument(
-                f"`times` must be at least two strictly increasing instants, got {_short(t)}"
+                f"`times` must be at least two strictly increasing instants, got {short_repr(t)}"
             )
         vals = np.array(values, dtype=float)
         if vals.ndim == 1:
@@ -228,7 +246,7 @@ class PolynomialSegments(Reference):
             self._coef[k, : poly.coef.size] = poly.coef
         self._powers = np.arange(degree + 1)
 
-    def _derivatives(self, t: float, order: int) -> FloatArray:
+    def evaluate(self, t: float, order: int) -> FloatArray:
         out = np.zeros((order + 1, self.size))
         i = bisect_right(self._times, t) - 1
         if i < 0:
@@ -247,7 +265,7 @@ class PolynomialSegments(Reference):
 
     def __repr__(self) -> str:
         return (
-            f"PolynomialSegments(times={_short(self.times)}, n={self.size}, "
+            f"PolynomialSegments(times={short_repr(self.times)}, n={self.size}, "
             f"continuity={int(self.continuity)})"
         )
 
@@ -281,16 +299,18 @@ class FilteredSteps(Reference):
         n = start.size
         t = np.atleast_1d(np.array(times, dtype=float))
         if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0.0):
-            raise InvalidArgument(f"`times` must be non-decreasing instants, got {_short(times)}")
+            raise InvalidArgument(
+                f"`times` must be non-decreasing instants, got {short_repr(times)}"
+            )
         try:
             vals = np.array(values, dtype=float).reshape(t.size, n)
         except (TypeError, ValueError) as exc:
             raise InvalidArgument(
-                f"`values` must have shape ({t.size}, {n}), got {_short(values)}"
+                f"`values` must have shape ({t.size}, {n}), got {short_repr(values)}"
             ) from exc
         if not np.all(np.isfinite(vals)):
             raise InvalidArgument(
-                f"`values` must be finite with shape ({t.size}, {n}), got {_short(values)}"
+                f"`values` must be finite with shape ({t.size}, {n}), got {short_repr(values)}"
             )
         try:
             omega = float(bandwidth)
@@ -325,7 +345,7 @@ class FilteredSteps(Reference):
             p = np.append(p[1:] * np.arange(1, m), 0.0) - p
         return np.array(rows)
 
-    def _derivatives(self, t: float, order: int) -> FloatArray:
+    def evaluate(self, t: float, order: int) -> FloatArray:
         out = np.zeros((order + 1, self.size))
         out[0] = self.initial
         active = bisect_right(self._times, t)
@@ -378,10 +398,10 @@ class ReferenceSum(Reference):
         self.size = flat[0].size
         self.continuity = min(term.continuity for term in flat)
 
-    def _derivatives(self, t: float, order: int) -> FloatArray:
-        out = self.terms[0]._derivatives(t, order)
+    def evaluate(self, t: float, order: int) -> FloatArray:
+        out = self.terms[0].evaluate(t, order)
         for term in self.terms[1:]:
-            out += term._derivatives(t, order)
+            out += term.evaluate(t, order)
         return out
 
     def __repr__(self) -> str:

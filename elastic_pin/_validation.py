@@ -14,13 +14,22 @@ from .errors import InvalidArgument
 FloatArray = NDArray[np.float64]
 
 
-def _short(value: object) -> str:
+def short_repr(value: object) -> str:
+    """A printable form of ``value`` for error messages, at most 200 characters.
+
+    Numbers print with 4 decimals, arrays of more than 12 entries are summarized with
+    ``...``, strings are quoted.
+    """
     text = (
         np.array2string(np.asarray(value), precision=4, threshold=12)
         if not isinstance(value, str)
         else repr(value)
     )
     return text if len(text) < 200 else text[:197] + "..."
+
+
+# The former name, still imported by modules that have not moved to `short_repr` yet.
+_short = short_repr
 
 
 def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:

@@ -134,3 +134,23 @@ def test_bad_arguments(make, match: str) -> None:
 def test_bad_order() -> None:
     with pytest.raises(ep.InvalidArgument, match="`order`"):
         control.Constant([1.0]).derivatives(0.0, -1)
+
+
+class Cubic(control.Reference):
+    """r(t) = t³ on one channel: a user-defined reference implements only ``evaluate``."""
+
+    size = 1
+    continuity = float("inf")
+
+    def evaluate(self, t: float, order: int) -> np.ndarray:
+        rows = [t**3, 3 * t**2, 6 * t, 6.0] + [0.0] * max(0, order - 3)
+        return np.array(rows[: order + 1])[:, None]
+
+
+def test_a_user_reference_implements_evaluate_and_gets_the_rest() -> None:
+    cubic = Cubic()
+    assert np.array_equal(cubic.derivatives(2.0, 5)[:, 0], [8.0, 12.0, 12.0, 6.0, 0.0, 0.0])
+    assert np.array_equal(cubic(2.0), [8.0])
+    assert np.array_equal((cubic + control.Constant([1.0])).evaluate(2.0, 1), [[9.0], [12.0]])
+    with pytest.raises(ep.InvalidArgument, match="`order`"):
+        cubic.derivatives(0.0, 1.5)  # type: ignore[arg-type]
