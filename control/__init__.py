@@ -6,6 +6,8 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
 - :class:`CartesianCompliance`: Zollo et al. 2005, eq. 6 (constant gravity compensation) and
   eq. 26 (on-line compensation at the gravity-biased motor position, eq. 7);
 - :class:`JointPD`: the joint-space counterparts (Tomei 1991; De Luca, Siciliano, Zollo 2005);
+- :class:`GravityCompensation`: the gravity term both share (eqs. 6, 7, 26, or the static
+  link estimate);
 - :func:`solve_ik`, :func:`track_path`: pseudo-inverse inverse kinematics (Zollo §5);
 - :class:`QuinticLine`: straight-line pose path with a quintic time law (a :class:`Reference`);
 - :class:`FeedbackLinearization`: Palli et al. 2007, eqs. 23 and 30-36, decoupled position and
@@ -27,6 +29,7 @@ if __name__ != "elastic_pin.control":
 from .compliance import CartesianCompliance
 from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
 from .filters import FilteredSensors, StateVariableFilter
+from .gravity import GravityCompensation
 from .ik import IKResult, default_task, solve_ik, task_error, track_path
 from .joint_pd import JointPD
 from .references import (
@@ -46,6 +49,7 @@ __all__ = [
     "FeedbackLinearization",
     "FilteredSensors",
     "FilteredSteps",
+    "GravityCompensation",
     "IKResult",
     "JointPD",
     "PolynomialSegments",

@@ -2,7 +2,9 @@
 
 ``u = Jᵀ(θ̃) K_P (x_d − x(θ̃)) − K_D θ̇ + g_c`` with the gravity-biased motor position
 θ̃ = θ − K⁻¹g(q_d) (eq. 7), the direct kinematics x(·) and the analytic (roll-pitch-yaw)
-Jacobian J(·) of the task components evaluated at θ̃, and the gravity compensation g_c:
+Jacobian J(·) of the task components evaluated at θ̃ (the arm's, with the rate map
+:func:`elastic_pin.arm.rpy_rate_map`), and the gravity compensation g_c of a
+:class:`~elastic_pin.control.gravity.GravityCompensation`:
 
 - ``gravity="constant"``: g(q_d), eq. 6 (constant compensation at the desired configuration);
 - ``gravity="online"``: g(θ̃), eq. 26 (on-line compensation at the gravity-biased position);
@@ -24,17 +26,13 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin.arm import rpy_rate_map
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
-from ._common import (
-    StaticLinkEstimate,
-    check_gravity_mode,
-    check_robot,
-    gain_matrix,
-    wrap_angle,
-)
+from ._common import check_robot, gain_matrix, wrap_angle
+from .gravity import GravityCompensation, check_gravity_mode
 from .ik import check_task, solve_ik
 
 __all__ = ["CartesianCompliance"]
@@ -62,6 +60,16 @@ class CartesianCompliance:
             components otherwise (x and z for the planar ``two_link``).
         q_guess: Start of the inverse kinematics for q_d (default: the arm's neutral).
         t_end: For a path x_d(t), the time whose pose defines q_d (default: 0 for constant).
+
+    Attributes:
+        robot: The robot.
+        task: The controlled pose components (indices into ``[x, y, z, roll, pitch, yaw]``).
+        gravity: The gravity compensation mode, ``"constant"``, ``"online"`` or ``"static"``.
+        K_P: Task stiffness, shape ``(m, m)``.
+        K_D: Motor damping gain, shape ``(n, n)``.
+        q_d: The desired configuration, shape ``(n,)``.
+        t_end: Time from which x_d(t) is the constant pose x(q_d) [s] (0 for a constant x_d).
+        compensation: The :class:`~elastic_pin.control.gravity.GravityCompensation` in use.
     """
 
     def __init__(
@@ -82,7 +90,7 @@ class CartesianCompliance:
         n = robot.n
         self.task = check_task(task, arm)
         m = len(self.task)
-        self.gravity = check_gravity_mode(gravity)
+        check_gravity_mode(gravity)  # before the inverse kinematics, which may be slow
         self.K_P = gain_matrix("K_P", K_P, m)
         self.K_D = gain_matrix("K_D", K_D, n)
         if callable(x_d):
@@ -99,21 +107,18 @@ class CartesianCompliance:
             start = np.zeros(n) if q_guess is None else as_vector("q_guess", q_guess, n)
             q_d = solve_ik(arm, x_final, start, task=self.task).q
         self.q_d = as_vector("q_d", q_d, n)
-        #: Time at which x_d(t) reaches the pose that defines q_d (0 for a constant x_d).
         self.t_end = 0.0 if t_end is None else float(t_end)
+        self.compensation = GravityCompensation(robot, self.q_d, gravity)
+        self.gravity = self.compensation.mode
+        self._torque_g = self.compensation.torque
+        self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
         self._model = arm.model
         self._data = arm.model.createData()  # the controller's own workspace
         self._frame = arm.tool_frame_id
-        self._kinv = 1.0 / robot.joint_stiffness
-        self.g_d = np.array(pin.computeGeneralizedGravity(self._model, self._data, self.q_d))
-        self._bias = self._kinv * self.g_d  # K⁻¹g(q_d) of eq. 7
-        #: θ_d = q_d + K⁻¹g(q_d) in joint coordinates (eq. 11).
-        self.theta_d = self.q_d + self._bias
         self._C = robot.coupling
         self._rows = list(self.task)
         self._angle_rows = [k for k, i in enumerate(self.task) if i >= 3]
         self._needs_rpy = bool(self._angle_rows)
-        self._static = StaticLinkEstimate(robot) if self.gravity == "static" else None
         # The law in 6-D form: K_P embedded on the task rows (zero elsewhere), x_d likewise.
         S = np.zeros((m, 6))
         S[np.arange(m), self._rows] = 1.0
@@ -144,25 +149,34 @@ class CartesianCompliance:
         """The final (or constant) desired task components, shape ``(m,)``."""
         return self._x_d_const
 
+    @property
+    def g_d(self) -> FloatArray:
+        """g(q_d) in [N·m], shape ``(n,)``: the constant compensation of eq. 6."""
+        return self.compensation.target_gravity
+
+    @property
+    def theta_d(self) -> FloatArray:
+        """θ_d = q_d + K⁻¹g(q_d) in [rad], joint coordinates (eq. 11), shape ``(n,)``."""
+        return self.compensation.theta_d
+
     # -- the law ---------------------------------------------------------------------------------
     def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
         """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7, shape ``(n,)``."""
         return theta_joint - self._bias
 
     def task_pose(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Task components of x(q) and their analytic Jacobian, ``(m,)`` and ``(m, n)``."""
-        model, data = self._model, self._data
-        pin.computeJointJacobians(model, data, q)
-        oMf = pin.updateFramePlacement(model, data, self._frame)
-        J = pin.getFrameJacobian(model, data, self._frame, pin.LOCAL_WORLD_ALIGNED)
-        J = J.reshape(6, model.nv)
+        """Task components of x(q) and their analytic Jacobian, ``(m,)`` and ``(m, n)``.
+
+        Raises:
+            InvalidArgument: The task has angles and q puts the tool at pitch = ±π/2.
+        """
+        arm = self.robot.arm
         if self._needs_rpy:
-            rpy = pin.rpy.matrixToRpy(oMf.rotation)
-            x = np.concatenate((oMf.translation, rpy))
-            # ω = E(rpy)·d(rpy)/dt in world axes, hence the analytic Jacobian rows E⁻¹J_ω.
-            Ja = np.vstack((J[:3], pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD) @ J[3:]))
-            return x[self._rows], Ja[self._rows]
-        return oMf.translation[self._rows], J[self._rows]
+            kin = arm.tool_kinematics(q)
+            return kin.pose[self._rows], kin.analytic_jacobian[self._rows]
+        # Position components only: no roll-pitch-yaw angles, hence no singularity.
+        J = arm.geometric_jacobian(q)
+        return arm.tool_placement(q).translation[self._rows], J[self._rows]
 
     def task_error(self, t: float, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """e = x_d(t) − x(q) with wrapped angles, and the task Jacobian at q."""
@@ -173,17 +187,8 @@ class CartesianCompliance:
         return e, J
 
     def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
-        """g_c of the chosen mode, shape ``(n,)``."""
-        if self.gravity == "constant":
-            return self.g_d
-        if self.gravity == "online":
-            return pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
-        assert self._static is not None
-        q_bar = self._static(theta_joint, self._gravity)
-        return pin.computeGeneralizedGravity(self._model, self._data, q_bar)
-
-    def _gravity(self, q: FloatArray) -> FloatArray:
-        return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+        """g_c of the chosen mode, shape ``(n,)`` (see :class:`GravityCompensation`)."""
+        return self._torque_g(theta_joint, theta_tilde)
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26)."""
@@ -207,12 +212,12 @@ class CartesianCompliance:
                 e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
             f = self._kp6 * e if self._kp6 is not None else self._KP6 @ e
             # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
-            f[3:] = pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD).T @ f[3:]
+            f[3:] = rpy_rate_map(rpy).T @ f[3:]
         else:
             f = self._KP6[:3, :3] @ (target[:3] - oMf.translation)
             J = J[:3]
         damping = self._kd * dtheta_j if self._kd is not None else self.K_D @ dtheta_j
-        tau = f @ J - damping + self.gravity_compensation(theta_j, theta_tilde)
+        tau = f @ J - damping + self._torque_g(theta_j, theta_tilde)
         return tau if C is None else C.T @ tau
 
     def _target6(self, t: float) -> FloatArray:
@@ -224,8 +229,7 @@ class CartesianCompliance:
 
     def reset(self) -> None:
         """Forget the warm start of the static link estimate (before a new run)."""
-        if self._static is not None:
-            self._static.reset()
+        self.compensation.reset()
 
     def __repr__(self) -> str:
         return (

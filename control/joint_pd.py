@@ -4,14 +4,15 @@
 θ_d = q_d + K⁻¹g(q_d). With ``gravity="constant"`` (g_c = g(q_d)) this is Tomei's 1991 law;
 with ``gravity="online"`` (g_c = g(θ̃)) it is the on-line compensation of De Luca, Siciliano and
 Zollo 2005 (the paper's ref. [21]); ``gravity="static"`` uses g(q̄(θ)) at the static link
-estimate (Ott, Albu-Schäffer et al.). The closed-loop equilibrium (q_d, θ_d) is unique when
-λ_min([[K, −K], [−K, K + K_P]]) > α (Zollo eq. 16 with J = I).
+estimate (Ott, Albu-Schäffer et al.). The gravity terms are those of
+:class:`~elastic_pin.control.gravity.GravityCompensation`, shared with the Cartesian law. The
+closed-loop equilibrium (q_d, θ_d) is unique when λ_min([[K, −K], [−K, K + K_P]]) > α (Zollo
+eq. 16 with J = I).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from elastic_pin._validation import FloatArray, as_vector
@@ -19,7 +20,8 @@ from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
-from ._common import StaticLinkEstimate, check_gravity_mode, check_robot, gain_matrix
+from ._common import check_robot, gain_matrix
+from .gravity import GravityCompensation
 
 __all__ = ["JointPD"]
 
@@ -33,9 +35,20 @@ class JointPD:
         K_P: Proportional gain, ``(n,)`` or ``(n, n)`` SPD, in [N·m/rad].
         K_D: Derivative gain, ``(n,)`` or ``(n, n)`` SPD, in [N·m·s/rad].
         gravity: ``"constant"``, ``"online"`` or ``"static"``.
+
+    Attributes:
+        robot: The robot.
+        q_d: The desired configuration, shape ``(n,)``.
+        K_P: Proportional gain, shape ``(n, n)``.
+        K_D: Derivative gain, shape ``(n, n)``.
+        gravity: The gravity compensation mode.
+        compensation: The :class:`~elastic_pin.control.gravity.GravityCompensation` in use.
+        task: ``None``: the law acts on all joints, not on pose components.
+        t_end: 0.0: the target is constant from the start [s].
     """
 
     task = None
+    t_end = 0.0
 
     def __init__(
         self,
@@ -50,14 +63,22 @@ class JointPD:
         self.q_d = as_vector("q_d", q_d, n)
         self.K_P = gain_matrix("K_P", K_P, n)
         self.K_D = gain_matrix("K_D", K_D, n)
-        self.gravity = check_gravity_mode(gravity)
-        self._model = robot.arm.model
-        self._data = robot.arm.model.createData()
-        self.g_d = np.array(pin.computeGeneralizedGravity(self._model, self._data, self.q_d))
-        self._bias = self.g_d / robot.joint_stiffness
-        self.theta_d = self.q_d + self._bias
+        self.compensation = GravityCompensation(robot, self.q_d, gravity)
+        self.gravity = self.compensation.mode
+        self._torque_g = self.compensation.torque
+        self._bias = self.compensation.bias
         self._C = robot.coupling
-        self._static = StaticLinkEstimate(robot) if self.gravity == "static" else None
+        self._eye = np.eye(n)
+
+    @property
+    def g_d(self) -> FloatArray:
+        """g(q_d) in [N·m], shape ``(n,)``: the constant compensation."""
+        return self.compensation.target_gravity
+
+    @property
+    def theta_d(self) -> FloatArray:
+        """θ_d = q_d + K⁻¹g(q_d) in [rad], joint coordinates (Zollo eq. 30), shape ``(n,)``."""
+        return self.compensation.theta_d
 
     def target_pose(self, t: float) -> FloatArray:
         """Tool pose at q_d, shape ``(6,)`` (for viewers)."""
@@ -68,8 +89,18 @@ class JointPD:
         """θ̃ = θ_j − K⁻¹g(q_d), shape ``(n,)``."""
         return theta_joint - self._bias
 
-    def _gravity(self, q: FloatArray) -> FloatArray:
-        return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+    def task_error(self, t: float, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """e = q_d − q in [rad] and its task Jacobian, the identity: ``(n,)`` and ``(n, n)``.
+
+        The joint-space counterpart of :meth:`CartesianCompliance.task_error`: the law is
+        ``u = K_P e(θ̃) − K_D θ̇ + g_c`` with the task map x(q) = q.
+        """
+        del t
+        return self.q_d - q, self._eye.copy()
+
+    def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c of the chosen mode, shape ``(n,)`` (see :class:`GravityCompensation`)."""
+        return self._torque_g(theta_joint, theta_tilde)
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u in [N·m], shape ``(n,)``."""
@@ -78,17 +109,13 @@ class JointPD:
         theta_j = m.theta if self._C is None else self._C @ m.theta
         dtheta_j = m.dtheta if self._C is None else self._C @ m.dtheta
         theta_tilde = theta_j - self._bias
-        if self.gravity == "constant":
-            g = self.g_d
-        elif self.gravity == "online":
-            g = pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
-        else:
-            assert self._static is not None
-            g = self._gravity(self._static(theta_j, self._gravity))
+        g = self._torque_g(theta_j, theta_tilde)
         tau = self.K_P @ (self.q_d - theta_tilde) - self.K_D @ dtheta_j + g
         return tau if self._C is None else self._C.T @ tau
 
     def reset(self) -> None:
-        """Forget the warm start of the static link estimate."""
-        if self._static is not None:
-            self._static.reset()
+        """Forget the warm start of the static link estimate (before a new run)."""
+        self.compensation.reset()
+
+    def __repr__(self) -> str:
+        return f"JointPD(gravity={self.gravity!r}, K_P={np.diag(self.K_P)})"

@@ -13,6 +13,7 @@ their arm joints.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ __all__ = [
     "example_robot_data_dir",
     "load_arm",
     "robot_names",
+    "rpy_rate_map",
 ]
 
 # Arms of example-robot-data known by name: URDF path inside the data directory, the joints
@@ -57,6 +59,32 @@ _EXAMPLE_ROBOT_DATA_ARMS: dict[str, tuple[str, tuple[str, ...] | None, str]] = {
 }
 
 _RPY_SINGULAR_COS = 1e-9
+
+
+def rpy_rate_map(rpy: FloatArray) -> FloatArray:
+    """E⁻¹(rpy): the roll-pitch-yaw rates of an angular velocity, d(rpy)/dt = E⁻¹ω.
+
+    With Pinocchio's angles, R = R_z(yaw) R_y(pitch) R_x(roll), and ω in world axes,
+    ω = E(rpy) d(rpy)/dt. So the analytic Jacobian of the pose [p, rpy] (Zollo eq. 5) is
+    J_A = [J_v; E⁻¹J_ω] from the geometric [J_v; J_ω], and a task force f on the angles acts
+    on the joints as J_ωᵀE⁻ᵀf. :meth:`Arm.tool_kinematics` and the Cartesian compliance law
+    both take the map from here. Called once per control sample, so ``rpy`` is not checked.
+
+    Args:
+        rpy: Roll, pitch, yaw in [rad], shape ``(3,)``.
+
+    Returns:
+        E⁻¹, shape ``(3, 3)`` (a new array).
+
+    Raises:
+        InvalidArgument: At pitch = ±π/2, where E is singular.
+    """
+    if abs(math.cos(rpy[1])) < _RPY_SINGULAR_COS:
+        raise InvalidArgument(
+            f"`rpy` {rpy}: at pitch = ±π/2 roll-pitch-yaw angles are singular, their rates "
+            "are undefined"
+        )
+    return pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD)
 
 
 @dataclass(frozen=True)
@@ -439,8 +467,7 @@ class Arm:
                 "are singular (pitch = ±π/2)"
             )
         # ω = E(rpy) d(rpy)/dt with ω in world axes, so d(rpy)/dt = E⁻¹ ω.
-        Einv = pin.rpy.computeRpyJacobianInverse(rpy, pin.WORLD)
-        Ja = np.vstack((Jg[:3], Einv @ Jg[3:]))
+        Ja = np.vstack((Jg[:3], rpy_rate_map(rpy) @ Jg[3:]))
         pose = np.concatenate((np.array(oMf.translation), rpy))
         return ToolKinematics(pose=pose, analytic_jacobian=Ja, geometric_jacobian=Jg, rotation=R)
 

@@ -11,6 +11,7 @@ import yourdfpy
 from conftest import numeric_jacobian
 
 import elastic_pin as ep
+from elastic_pin.arm import rpy_rate_map
 
 ARMS = ("two_link", "dexter", "panda", "ur5")
 # Central differences with step h have truncation error ~h² |f'''| and rounding ~eps/h;
@@ -139,6 +140,26 @@ def test_tool_kinematics_matches_separate_calls(arm: ep.Arm, rng) -> None:
     assert np.allclose(kin.pose, arm.tool_pose(q), rtol=0, atol=1e-13)
     assert np.allclose(kin.geometric_jacobian, arm.geometric_jacobian(q), rtol=0, atol=1e-13)
     assert np.allclose(kin.rotation, arm.tool_placement(q).rotation, rtol=0, atol=1e-13)
+
+
+def test_rpy_rate_map_against_finite_differences(rng) -> None:
+    """d(rpy)/dt = E⁻¹(rpy)ω for R(t) = exp(tω×)R₀ (ω in world axes), by central differences."""
+    for _ in range(5):
+        rpy0 = rng.uniform([-np.pi, -1.4, -np.pi], [np.pi, 1.4, np.pi])
+        R0 = pin.rpy.rpyToMatrix(rpy0)
+        omega = rng.standard_normal(3)
+        a = pin.rpy.matrixToRpy(pin.exp3(H * omega) @ R0)
+        b = pin.rpy.matrixToRpy(pin.exp3(-H * omega) @ R0)
+        assert np.allclose(rpy_rate_map(rpy0) @ omega, (a - b) / (2 * H), atol=FD_TOL)
+    with pytest.raises(ep.InvalidArgument, match="pitch"):
+        rpy_rate_map(np.array([0.3, np.pi / 2, -0.2]))
+
+
+def test_analytic_jacobian_uses_the_rate_map(arm: ep.Arm, rng) -> None:
+    kin = arm.tool_kinematics(next(configurations(arm, rng, 1)))
+    Ja, Jg = kin.analytic_jacobian, kin.geometric_jacobian
+    assert np.array_equal(Ja[:3], Jg[:3])
+    assert np.array_equal(Ja[3:], rpy_rate_map(kin.pose[3:]) @ Jg[3:])
 
 
 def test_coriolis_christoffel_form(arm: ep.Arm, rng) -> None:

@@ -63,6 +63,31 @@ def test_coupled_robot_laws_map_through_the_coupling(rng) -> None:
     assert np.allclose(law(0.0, robot.measure(y)), C.T @ uncoupled(0.0, joint_meas), atol=1e-10)
 
 
+def test_task_pose_is_the_arms_analytic_kinematics(rng) -> None:
+    """One roll-pitch-yaw analytic Jacobian: the law's task rows are the arm's."""
+    dexter = ep.load_robot("dexter")
+    q_d = ep.robot_spec("dexter").start_configuration
+    law = control.CartesianCompliance(
+        dexter, dexter.arm.tool_pose(q_d)[[0, 2, 4]], 100.0, 1.0, q_d=q_d, task=(0, 2, 4)
+    )
+    q = q_d + rng.uniform(-0.2, 0.2, 8)
+    kin = dexter.arm.tool_kinematics(q)
+    x, J = law.task_pose(q)
+    assert np.array_equal(x, kin.pose[[0, 2, 4]])
+    assert np.array_equal(J, kin.analytic_jacobian[[0, 2, 4]])
+    # Position components only: no angles, so pitch = ±π/2 is no singularity.
+    planar = ep.load_robot("two_link")
+    q_up = np.array([np.pi / 2, 0.0])  # the tool points straight up: pitch = ±π/2
+    law = control.CartesianCompliance(
+        planar, planar.arm.tool_pose(q_up)[[0, 2]], 100.0, 1.0, q_d=q_up
+    )
+    x, J = law.task_pose(q_up)
+    assert np.allclose(x, planar.arm.tool_pose(q_up)[[0, 2]], rtol=0, atol=1e-15)
+    assert np.allclose(J, planar.arm.geometric_jacobian(q_up)[[0, 2]], rtol=0, atol=1e-15)
+    with pytest.raises(ep.InvalidArgument, match="pitch"):
+        planar.arm.analytic_jacobian(q_up)
+
+
 def test_compliance_rejects_bad_arguments() -> None:
     robot = ep.load_robot("two_link")
     with pytest.raises(ep.InvalidArgument, match="`gravity`"):

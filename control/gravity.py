@@ -1,0 +1,140 @@
+"""Gravity compensation of the regulation laws (Zollo et al. 2005, eqs. 6, 7, 26).
+
+Both :class:`~elastic_pin.control.CartesianCompliance` and
+:class:`~elastic_pin.control.JointPD` act at the gravity-biased motor position of eq. 7,
+θ̃ = θ_j − K⁻¹g(q_d) (θ_j = Cθ the motor positions in joint coordinates), whose rest value is
+θ_d = q_d + K⁻¹g(q_d) (eqs. 11, 30), and add a gravity torque g_c chosen by one
+:class:`GravityCompensation`:
+
+- ``"constant"``: g(q_d), eq. 6 (Tomei's constant compensation at the desired configuration);
+- ``"online"``: g(θ̃), eq. 26 (De Luca, Siciliano and Zollo's on-line compensation);
+- ``"static"``: g(q̄(θ)) at the static link-position estimate, the solution of
+  q̄ + K⁻¹g(q̄) = θ_j (beyond the paper, after Ott, Albu-Schäffer et al. 2004), solved by the
+  warm-started fixed point of :class:`StaticLinkEstimate`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin.errors import ElasticPinError, InvalidArgument
+from elastic_pin.models.elastic_joint import ElasticJointRobot
+
+__all__ = ["GRAVITY_MODES", "GravityCompensation", "StaticLinkEstimate", "check_gravity_mode"]
+
+#: The gravity compensation modes of :class:`GravityCompensation`.
+GRAVITY_MODES = ("constant", "online", "static")
+
+
+def check_gravity_mode(gravity: str) -> str:
+    """``gravity`` if it is one of :data:`GRAVITY_MODES`, else :class:`InvalidArgument`."""
+    if gravity not in GRAVITY_MODES:
+        raise InvalidArgument(f"`gravity` must be one of {GRAVITY_MODES}, got {gravity!r}")
+    return gravity
+
+
+class StaticLinkEstimate:
+    """q̄(θ): the link position at rest for motor positions θ_j, by warm-started fixed point.
+
+    The iteration q̄ ← θ_j − K⁻¹g(q̄) contracts when min K > α (Zollo eq. 3); started from the
+    previous sample's solution it converges in a few steps (Ott, Albu-Schäffer et al. 2004).
+
+    Args:
+        robot: The elastic-joint robot (its arm and joint stiffness K).
+        tol: Stop when an iteration moves q̄ by less than this (max-norm) in [rad].
+        max_iter: Iteration limit.
+    """
+
+    def __init__(self, robot: ElasticJointRobot, tol: float = 1e-10, max_iter: int = 50) -> None:
+        self._kinv = 1.0 / robot.joint_stiffness
+        self._tol = tol
+        self._max_iter = max_iter
+        self._last: FloatArray | None = None
+
+    def __call__(
+        self, theta_joint: FloatArray, gravity: Callable[[FloatArray], FloatArray]
+    ) -> FloatArray:
+        """Solve with ``gravity(q) -> g(q)`` supplied by the caller (its own pin.Data).
+
+        Raises:
+            ElasticPinError: No convergence (joint stiffness below the gravity bound α).
+        """
+        q = theta_joint.copy() if self._last is None else self._last
+        for _ in range(self._max_iter):
+            q_next = theta_joint - self._kinv * gravity(q)
+            if float(np.max(np.abs(q_next - q))) < self._tol:
+                self._last = q_next
+                return q_next
+            q = q_next
+        raise ElasticPinError(
+            f"static link estimate q̄(θ) did not converge for θ = {theta_joint}: the joint "
+            "stiffness may be below the gravity bound α (Zollo eq. 3)"
+        )
+
+    def reset(self) -> None:
+        """Forget the warm start (the next solve starts from θ_j)."""
+        self._last = None
+
+
+class GravityCompensation:
+    """The gravity torque g_c of a regulation law and its gravity-biased motor position.
+
+    One object per law (it holds its own ``pin.Data`` and, in ``"static"`` mode, the warm
+    start of the link estimate): ``torque(θ_j, θ̃)`` is g(q_d), g(θ̃) or g(q̄(θ_j)).
+
+    Args:
+        robot: The elastic-joint robot.
+        q_d: Desired link configuration in [rad], shape ``(n,)``.
+        mode: ``"constant"`` (eq. 6), ``"online"`` (eq. 26) or ``"static"`` (g(q̄(θ))).
+
+    Attributes:
+        mode: The mode.
+        q_d: The desired configuration, shape ``(n,)`` (a copy).
+        target_gravity: g(q_d) in [N·m], shape ``(n,)``.
+        bias: K⁻¹g(q_d) in [rad], shape ``(n,)``: θ̃ = θ_j − bias (eq. 7).
+        theta_d: θ_d = q_d + K⁻¹g(q_d) in [rad], the rest motor position in joint
+            coordinates (eqs. 11, 30), shape ``(n,)``.
+    """
+
+    def __init__(self, robot: ElasticJointRobot, q_d: ArrayLike, mode: str = "online") -> None:
+        self.mode = check_gravity_mode(mode)
+        self.q_d = as_vector("q_d", q_d, robot.n)
+        self._model = robot.arm.model
+        self._data = robot.arm.model.createData()  # this object's own workspace
+        self.target_gravity: FloatArray = self._gravity(self.q_d)
+        self.bias: FloatArray = self.target_gravity / robot.joint_stiffness
+        self.theta_d: FloatArray = self.q_d + self.bias
+        self._static = StaticLinkEstimate(robot) if self.mode == "static" else None
+
+    def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
+        """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7 in [rad], shape ``(n,)``."""
+        return theta_joint - self.bias
+
+    def torque(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c in [N·m], shape ``(n,)``, from θ_j and θ̃ = θ_j − K⁻¹g(q_d).
+
+        In ``"constant"`` mode this is :attr:`target_gravity` itself (not a copy).
+        """
+        if self.mode == "constant":
+            return self.target_gravity
+        if self.mode == "online":
+            return pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
+        assert self._static is not None
+        q_bar = self._static(theta_joint, self._gravity)
+        return pin.computeGeneralizedGravity(self._model, self._data, q_bar)
+
+    def reset(self) -> None:
+        """Forget the warm start of the static link estimate (before a new run)."""
+        if self._static is not None:
+            self._static.reset()
+
+    def _gravity(self, q: FloatArray) -> FloatArray:
+        return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+
+    def __repr__(self) -> str:
+        return f"GravityCompensation(mode={self.mode!r}, q_d={self.q_d})"
