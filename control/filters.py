@@ -10,12 +10,14 @@ it: ``zoh`` is the exact discretization for inputs held between samples (ξ_k = 
 the trapezoidal (bilinear) rule; all three have the form ξ_k = Φ_d ξ_{k−1} + G₀y_{k−1} +
 G₁y_k. :class:`StateVariableFilter` filters any number of channels; :class:`FilteredSensors`
 is a sensor model for ``ep.simulate(..., sensors=...)`` that reads the link and motor
-positions (optionally quantized and noisy) and returns them with filtered velocities.
+positions (optionally quantized and noisy) and returns them with filtered velocities. Both
+hold state between samples, which ``reset()`` clears before a new run.
 """
 
 from __future__ import annotations
 
 import math
+from typing import overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -121,15 +123,32 @@ class StateVariableFilter:
         """Whether the filter has been initialized by :meth:`reset` or a first update."""
         return self._started
 
-    def reset(self, y0: ArrayLike, dy0: ArrayLike | None = None) -> FloatArray:
+    @overload
+    def reset(self) -> None: ...
+
+    @overload
+    def reset(self, y0: ArrayLike, dy0: ArrayLike | None = None) -> FloatArray: ...
+
+    def reset(
+        self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None
+    ) -> FloatArray | None:
         """Start on the steady state of y0 (rest) or of the ramp y0 + dy0·(t − t₀).
 
         On a ramp the filter's steady state is ŷ' = dy0, higher derivatives zero and
         ŷ = y0 − (a₁/a₀)·dy0 (the filter's lag); ``foh`` and ``tustin`` keep it exactly.
+        Without ``y0`` the filter forgets its state and the next :meth:`update` starts at rest
+        on its sample.
 
         Returns:
-            The estimates ``[ŷ, ŷ', …]``, shape ``(order, channels)``.
+            The estimates ``[ŷ, ŷ', …]``, shape ``(order, channels)``; ``None`` without ``y0``.
         """
+        if y0 is None:
+            if dy0 is not None:
+                raise InvalidArgument("`dy0` needs `y0`: the ramp starts at a position")
+            self._xi[...] = 0.0
+            self._y_prev[...] = 0.0
+            self._started = False
+            return None
         y = as_vector("y0", y0, self.channels)
         self._xi[...] = 0.0
         self._xi[0] = y
@@ -200,9 +219,10 @@ class FilteredSensors:
     Gaussian noise, and returns them with the velocities estimated by one
     :class:`StateVariableFilter` per position (the true velocities are never read). The filter
     advances once per call and the calls must come every ``dt`` (the controller's sampling
-    period, as ``ep.simulate`` makes them): a call at the same time returns the same reading, a
-    call at an earlier time starts a new run (the filters restart at rest at the measured
-    positions), any other time step raises.
+    period, as ``ep.simulate`` makes them): a call at the same time returns the same reading,
+    any other time step raises. A new run (time starting again) needs :meth:`reset` first
+    (``ep.simulate`` calls it at the start of every run); the filters then start at rest at the
+    first measured positions.
 
     Args:
         robot: The simulated robot.
@@ -266,7 +286,7 @@ class FilteredSensors:
         """Forget the filter state and restart the noise sequence (before a new run)."""
         self._t = None
         self._last = None
-        self.filter._started = False
+        self.filter.reset()
         self._rng = np.random.default_rng(self._seed)
 
     def measure_positions(self, x: FloatArray) -> FloatArray:
@@ -279,15 +299,23 @@ class FilteredSensors:
         return y
 
     def __call__(self, t: float, x: FloatArray) -> Measurement:
-        """The measurement at sample time t [s] of state x (positions and filtered velocities)."""
+        """The measurement at sample time t [s] of state x (positions and filtered velocities).
+
+        Raises:
+            InvalidArgument: ``t`` is not the previous sample time plus ``dt`` (or the same
+                time again); in particular time going backwards without a :meth:`reset`.
+        """
         t = float(t)
         if self._t is not None and self._last is not None:
             step = t - self._t
             if step == 0.0:
                 return self._last
             if step < 0.0:
-                self.reset()
-            elif abs(step - self.dt) > 1e-9 * max(1.0, self.dt):
+                raise InvalidArgument(
+                    f"`t` = {t:.9g} s is before the previous sample at {self._t:.9g} s: the "
+                    "filters hold the state of that run; call reset() before a new one"
+                )
+            if abs(step - self.dt) > 1e-9 * max(1.0, self.dt):
                 raise InvalidArgument(
                     f"`t` = {t:.9g} s: the filters advance by dt = {self.dt:g} s per call, but "
                     f"the previous call was at {self._t:.9g} s; use the simulation's "

@@ -122,9 +122,7 @@ def test_filter_argument_checks() -> None:
 
 @pytest.fixture(scope="module")
 def vsa() -> ep.AntagonisticRobot:
-    robot = ep.load_robot("two_link_vsa")
-    assert isinstance(robot, ep.AntagonisticRobot)
-    return robot
+    return ep.load_robot("two_link_vsa")
 
 
 def test_sensors_never_read_velocities_and_follow_the_sample_clock(vsa) -> None:
@@ -142,8 +140,12 @@ def test_sensors_never_read_velocities_and_follow_the_sample_clock(vsa) -> None:
     assert m1.dq[0] > 0.0 and m1.dq[1] == 0.0
     with pytest.raises(ep.InvalidArgument, match="dt_control"):
         sensors(3.5 * DT, x1)
-    m_new = sensors(0.0, x)  # time went back: a new run starts at rest
-    assert np.array_equal(m_new.dq, [0.0, 0.0])
+    with pytest.raises(ep.InvalidArgument, match=r"before the previous sample.*reset\(\)"):
+        sensors(0.0, x)  # time went back without a reset: refused, the state is kept
+    assert sensors(DT, x1) is m1
+    sensors.reset()
+    m_new = sensors(0.0, x)  # after reset() a new run starts at rest
+    assert np.array_equal(m_new.dq, [0.0, 0.0]) and np.array_equal(m_new.q, x[:2])
 
 
 def test_sensor_quantization_and_noise(vsa) -> None:
@@ -173,10 +175,42 @@ def test_sensors_drive_a_simulation(vsa) -> None:
 
     def pd(t: float, m: ep.Measurement) -> np.ndarray:
         seen.append(t)
-        assert m.dtheta is not None
         return u_hold + 30.0 * (theta_d - m.theta) - 1.5 * m.dtheta
 
     sensors = control.FilteredSensors(vsa, DT, 200.0)
     res = ep.simulate(vsa, pd, x0, 0.2, DT, sensors=sensors)
     assert np.allclose(np.diff(seen), DT)
     assert np.abs(res.q - [0.3, 0.5]).max() < 0.05
+
+
+def test_filter_reset_without_a_sample_forgets_the_state() -> None:
+    f = control.StateVariableFilter(2, DT, 100.0)
+    f.update([1.0, 2.0])
+    moving = f.update([1.1, 2.3])
+    assert f.started and moving[1, 0] > 0.0
+    assert f.reset() is None and not f.started
+    est = f.update([5.0, -1.0])  # starts at rest on its first sample again
+    assert np.array_equal(est, [[5.0, -1.0], [0.0, 0.0]])
+    with pytest.raises(ep.InvalidArgument, match="`dy0`"):
+        f.reset(dy0=[1.0, 1.0])
+
+
+def test_sensors_after_reset_repeat_the_run_exactly(vsa) -> None:
+    """One FilteredSensors for several simulations: reset() between them restarts the filters
+    and the noise sequence, so each run repeats the first; ep.simulate calls it unless told
+    to continue (reset=False), and continuing from time 0 again is refused."""
+    x0 = vsa.rest_state([0.3, 0.5], [20.0, 10.0])
+    u_hold = vsa.rest_torque([0.3, 0.5], [20.0, 10.0])
+
+    def pd(t: float, m: ep.Measurement) -> np.ndarray:
+        return u_hold + 30.0 * (x0[[4, 5, 8, 9]] - m.theta) - 1.5 * m.dtheta
+
+    sensors = control.FilteredSensors(vsa, DT, 200.0, noise=1e-5, seed=1)
+    first = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors)
+    with pytest.raises(ep.InvalidArgument, match="reset"):
+        ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors, reset=False)
+    sensors.reset()
+    second = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors, reset=False)
+    third = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors)  # simulate resets
+    for run in (second, third):
+        assert np.array_equal(first.x, run.x) and np.array_equal(first.u, run.u)
