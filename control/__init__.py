@@ -26,6 +26,8 @@ if __name__ != "elastic_pin.control":
         "checkout) and use `from elastic_pin import control`"
     )
 
+from typing import TYPE_CHECKING
+
 from .compliance import CartesianCompliance
 from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
 from .filters import FilteredSensors, StateVariableFilter
@@ -41,6 +43,14 @@ from .references import (
     Sinusoid,
 )
 from .trajectory import QuinticLine, quintic_time_law
+
+if TYPE_CHECKING:
+    from elastic_pin.analysis import RegulationLaw
+
+    def _regulation_law(law: CartesianCompliance | JointPD) -> RegulationLaw:
+        # The type checker verifies here that both laws satisfy the analysis protocol.
+        return law
+
 
 __all__ = [
     "CartesianCompliance",

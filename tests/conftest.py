@@ -1,4 +1,5 @@
-"""Shared fixtures: the bundled arms, a one-link pendulum with closed forms, random states."""
+"""Shared fixtures: the bundled arms, a one-link pendulum with closed forms, random states,
+the two-link compliance law of the analysis tests."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 import elastic_pin as ep
+from elastic_pin import control
 
 DATA = Path(__file__).parent / "data"
 BUNDLED_ELASTIC = ("two_link", "dexter")
@@ -114,3 +116,12 @@ def built_meshes(page: Path, time_budget_ms: int = 1500) -> int:
     match = re.search(r'data-elastic-pin-meshes="(\d+)"', out)
     assert match, "the page's script did not finish"
     return int(match.group(1))
+
+
+def two_link_compliance(gravity: str, KP: float = 3000.0) -> control.CartesianCompliance:
+    """Zollo's Cartesian law on the two-link arm, x and z of the tool at q_d = (−0.37, 1.67)."""
+    robot = ep.load_robot("two_link")
+    q_d = np.array([-0.37, 1.67])
+    return control.CartesianCompliance(
+        robot, robot.arm.tool_pose(q_d)[[0, 2]], KP, 5.0, q_d=q_d, gravity=gravity
+    )

@@ -1,0 +1,38 @@
+"""Closed-loop analysis of the compliance laws (Zollo et al. 2005, eqs. 3-4, 8-22, 27-36).
+
+- :func:`gravity_lipschitz`: the constant α of property P3, ‖∂g/∂q‖ ≤ α (eq. 3), both as a
+  sampled estimate and as a certified upper bound computed from the kinematic chain and the
+  masses (:mod:`.gravity_bound`);
+- :func:`uniqueness_margin`: λ_min(K̄) − α with K̄ of eq. 15 at (q_d, θ_d); positive means the
+  closed-loop equilibrium is unique (eqs. 16-17, 31-33; :mod:`.uniqueness`);
+- :func:`find_equilibria`: multi-start solution of the equilibrium equations (8)-(9) / (27)-(28)
+  in a box of joint space, with residuals and local stability of each solution, and
+  :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
+- :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
+  loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov`).
+
+The laws are taken through the :class:`RegulationLaw` protocol (:mod:`.laws`): the analysis
+never imports ``elastic_pin.control``, whose ``CartesianCompliance`` and ``JointPD`` satisfy it.
+"""
+
+from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria
+from .gravity_bound import GravityBound, certified_gravity_bound, gravity_lipschitz
+from .laws import GRAVITY_MODES, RegulationLaw, as_regulation_law
+from .lyapunov import lyapunov, shaping_potential
+from .uniqueness import UniquenessMargin, uniqueness_margin
+
+__all__ = [
+    "GRAVITY_MODES",
+    "Equilibrium",
+    "GravityBound",
+    "RegulationLaw",
+    "UniquenessMargin",
+    "as_regulation_law",
+    "certified_gravity_bound",
+    "closed_loop_eigenvalues",
+    "find_equilibria",
+    "gravity_lipschitz",
+    "lyapunov",
+    "shaping_potential",
+    "uniqueness_margin",
+]
