@@ -80,6 +80,9 @@ class MotorPD:
         u_rest = self.robot.rest_torque(self.q_d, S)
         return u_rest + self.kp * (theta_d - m.theta) - self.kd * dtheta
 
+    def reset(self) -> None:
+        """Nothing to forget: the law keeps no state between samples."""
+
 
 def simulate(duration: float | None = None) -> ep.SimulationResult:
     """Hold the start pose under the stiffness programme, starting at rest on the preset."""

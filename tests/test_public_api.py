@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 
 import numpy as np
+import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
@@ -81,3 +82,42 @@ def test_the_design_example_runs() -> None:
     assert np.allclose(vsa.stiffness(x_vsa), [20.0, 10.0], rtol=1e-9)
     assert issubclass(ep.InvalidArgument, ep.ElasticPinError)
     assert issubclass(ep.InvalidArgument, ValueError)
+
+
+def lifecycle_objects() -> dict[str, object]:
+    robot = ep.load_robot("two_link")
+    vsa = ep.load_robot("two_link_vsa")
+    q_d = np.array([0.3, 0.6])
+    return {
+        "CartesianCompliance": control.CartesianCompliance(
+            robot, robot.arm.tool_pose(q_d)[[0, 2]], 100.0, 1.0, q_d=q_d
+        ),
+        "JointPD": control.JointPD(robot, q_d, 50.0, 1.0, gravity="static"),
+        "FeedbackLinearization": control.FeedbackLinearization(vsa, [0.1, 0.2], [20.0, 10.0]),
+        "FilteredSensors": control.FilteredSensors(vsa, 1e-3, 200.0),
+    }
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "CartesianCompliance",
+        "JointPD",
+        pytest.param(
+            "FeedbackLinearization",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="stateless, but without reset() yet: control/feedback_linearization.py "
+                "was out of bounds for this change",
+            ),
+        ),
+        "FilteredSensors",
+    ],
+)
+def test_controllers_and_sensor_models_have_a_reset(name: str) -> None:
+    """The simulator's lifecycle protocols: a call and a no-argument reset()."""
+    obj = lifecycle_objects()[name]
+    protocol = ep.simulation.SensorModel if name == "FilteredSensors" else ep.simulation.Controller
+    assert isinstance(obj, protocol)
+    assert not inspect.signature(obj.reset).parameters  # type: ignore[attr-defined]
+    obj.reset()  # type: ignore[attr-defined]
