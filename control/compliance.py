@@ -115,6 +115,7 @@ class CartesianCompliance:
         self._model = arm.model
         self._data = arm.model.createData()  # the controller's own workspace
         self._frame = arm.tool_frame_id
+        self._nv = arm.nv
         self._C = robot.coupling
         self._rows = list(self.task)
         self._angle_rows = [k for k, i in enumerate(self.task) if i >= 3]
@@ -201,9 +202,9 @@ class CartesianCompliance:
         model, data, frame = self._model, self._data, self._frame
         # One kinematics pass at θ̃: joint placements, tool placement and Jacobian.
         J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
-        J = J.reshape(6, model.nv)
+        J = J.reshape(6, self._nv)
         oMf = data.oMf[frame]
-        target = self._target6(t)
+        target = self._x_d6 if self._x_d_fun is None else self._target6(t)
         if self._needs_rpy:
             rpy = pin.rpy.matrixToRpy(oMf.rotation)
             e = target - np.concatenate((oMf.translation, rpy))
