@@ -32,7 +32,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix, wrap_angle
-from .gravity import GravityCompensation, check_gravity_mode
+from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
 
 __all__ = ["CartesianCompliance"]
@@ -44,7 +44,7 @@ def _is_diagonal(A: FloatArray) -> bool:
     return bool(np.array_equal(A, np.diag(np.diag(A))))
 
 
-class CartesianCompliance:
+class CartesianCompliance(GravityCompensatedLaw):
     """Zollo's Cartesian PD with gravity compensation, using motor measurements only.
 
     Args:
@@ -108,8 +108,7 @@ class CartesianCompliance:
             q_d = solve_ik(arm, x_final, start, task=self.task).q
         self.q_d = as_vector("q_d", q_d, n)
         self.t_end = 0.0 if t_end is None else float(t_end)
-        self.compensation = GravityCompensation(robot, self.q_d, gravity)
-        self.gravity = self.compensation.mode
+        GravityCompensatedLaw.__init__(self, robot, self.q_d, gravity)
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
         self._model = arm.model
@@ -150,21 +149,7 @@ class CartesianCompliance:
         """The final (or constant) desired task components, shape ``(m,)``."""
         return self._x_d_const
 
-    @property
-    def g_d(self) -> FloatArray:
-        """g(q_d) in [N·m], shape ``(n,)``: the constant compensation of eq. 6."""
-        return self.compensation.target_gravity
-
-    @property
-    def theta_d(self) -> FloatArray:
-        """θ_d = q_d + K⁻¹g(q_d) in [rad], joint coordinates (eq. 11), shape ``(n,)``."""
-        return self.compensation.theta_d
-
     # -- the law ---------------------------------------------------------------------------------
-    def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
-        """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7, shape ``(n,)``."""
-        return theta_joint - self._bias
-
     def task_pose(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Task components of x(q) and their analytic Jacobian, ``(m,)`` and ``(m, n)``.
 
@@ -186,10 +171,6 @@ class CartesianCompliance:
         if self._angle_rows:
             e[self._angle_rows] = wrap_angle(e[self._angle_rows])
         return e, J
-
-    def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
-        """g_c of the chosen mode, shape ``(n,)`` (see :class:`GravityCompensation`)."""
-        return self._torque_g(theta_joint, theta_tilde)
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26)."""
@@ -227,10 +208,6 @@ class CartesianCompliance:
         x6 = np.zeros(6)
         x6[self._rows] = self._x_d_fun(t)
         return x6
-
-    def reset(self) -> None:
-        """Forget the warm start of the static link estimate (before a new run)."""
-        self.compensation.reset()
 
     def __repr__(self) -> str:
         return (

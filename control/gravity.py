@@ -10,7 +10,9 @@ Both :class:`~elastic_pin.control.CartesianCompliance` and
 - ``"online"``: g(θ̃), eq. 26 (De Luca, Siciliano and Zollo's on-line compensation);
 - ``"static"``: g(q̄(θ)) at the static link-position estimate, the solution of
   q̄ + K⁻¹g(q̄) = θ_j (beyond the paper, after Ott, Albu-Schäffer et al. 2004), solved by the
-  warm-started fixed point of :class:`StaticLinkEstimate`.
+  warm-started fixed point of :class:`StaticLinkEstimate`. :class:`GravityCompensatedLaw` is the
+base of both laws: it holds their compensation and the quantities of eqs. 7 and 11 derived from
+it.
 """
 
 from __future__ import annotations
@@ -25,7 +27,13 @@ from elastic_pin._validation import FloatArray, as_vector
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
-__all__ = ["GRAVITY_MODES", "GravityCompensation", "StaticLinkEstimate", "check_gravity_mode"]
+__all__ = [
+    "GRAVITY_MODES",
+    "GravityCompensatedLaw",
+    "GravityCompensation",
+    "StaticLinkEstimate",
+    "check_gravity_mode",
+]
 
 #: The gravity compensation modes of :class:`GravityCompensation`.
 GRAVITY_MODES = ("constant", "online", "static")
@@ -138,3 +146,49 @@ class GravityCompensation:
 
     def __repr__(self) -> str:
         return f"GravityCompensation(mode={self.mode!r}, q_d={self.q_d})"
+
+
+class GravityCompensatedLaw:
+    """Base of the regulation laws that act at θ̃ with a :class:`GravityCompensation`.
+
+    A subclass calls ``GravityCompensatedLaw.__init__(self, robot, q_d, gravity)`` once it knows
+    q_d, and gets the gravity mode, g(q_d), θ_d, θ̃ of eq. 7, g_c and ``reset()``.
+
+    Args:
+        robot: The elastic-joint robot.
+        q_d: Desired link configuration in [rad], shape ``(n,)``.
+        gravity: ``"constant"``, ``"online"`` or ``"static"``.
+
+    Attributes:
+        compensation: The :class:`GravityCompensation` in use.
+    """
+
+    def __init__(self, robot: ElasticJointRobot, q_d: ArrayLike, gravity: str) -> None:
+        self.compensation = GravityCompensation(robot, q_d, gravity)
+
+    @property
+    def gravity(self) -> str:
+        """The gravity compensation mode, ``"constant"``, ``"online"`` or ``"static"``."""
+        return self.compensation.mode
+
+    @property
+    def g_d(self) -> FloatArray:
+        """g(q_d) in [N·m], shape ``(n,)``: the constant compensation of Zollo eq. 6."""
+        return self.compensation.target_gravity
+
+    @property
+    def theta_d(self) -> FloatArray:
+        """θ_d = q_d + K⁻¹g(q_d) in [rad], joint coordinates (eqs. 11, 30), shape ``(n,)``."""
+        return self.compensation.theta_d
+
+    def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
+        """θ̃ = θ_j − K⁻¹g(q_d) of eq. 7 in [rad], shape ``(n,)``."""
+        return theta_joint - self.compensation.bias
+
+    def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c of the chosen mode in [N·m], shape ``(n,)`` (:meth:`GravityCompensation.torque`)."""
+        return self.compensation.torque(theta_joint, theta_tilde)
+
+    def reset(self) -> None:
+        """Forget the warm start of the static link estimate (before a new run)."""
+        self.compensation.reset()

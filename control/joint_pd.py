@@ -21,12 +21,12 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix
-from .gravity import GravityCompensation
+from .gravity import GravityCompensatedLaw
 
 __all__ = ["JointPD"]
 
 
-class JointPD:
+class JointPD(GravityCompensatedLaw):
     """Motor-side PD with constant, on-line or static-estimate gravity compensation.
 
     Args:
@@ -63,31 +63,16 @@ class JointPD:
         self.q_d = as_vector("q_d", q_d, n)
         self.K_P = gain_matrix("K_P", K_P, n)
         self.K_D = gain_matrix("K_D", K_D, n)
-        self.compensation = GravityCompensation(robot, self.q_d, gravity)
-        self.gravity = self.compensation.mode
+        GravityCompensatedLaw.__init__(self, robot, self.q_d, gravity)
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias
         self._C = robot.coupling
         self._eye = np.eye(n)
 
-    @property
-    def g_d(self) -> FloatArray:
-        """g(q_d) in [N·m], shape ``(n,)``: the constant compensation."""
-        return self.compensation.target_gravity
-
-    @property
-    def theta_d(self) -> FloatArray:
-        """θ_d = q_d + K⁻¹g(q_d) in [rad], joint coordinates (Zollo eq. 30), shape ``(n,)``."""
-        return self.compensation.theta_d
-
     def target_pose(self, t: float) -> FloatArray:
         """Tool pose at q_d, shape ``(6,)`` (for viewers)."""
         del t
         return self.robot.arm.tool_pose(self.q_d)
-
-    def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
-        """θ̃ = θ_j − K⁻¹g(q_d), shape ``(n,)``."""
-        return theta_joint - self._bias
 
     def task_error(self, t: float, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """e = q_d − q in [rad] and its task Jacobian, the identity: ``(n,)`` and ``(n, n)``.
@@ -97,10 +82,6 @@ class JointPD:
         """
         del t
         return self.q_d - q, self._eye.copy()
-
-    def gravity_compensation(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
-        """g_c of the chosen mode, shape ``(n,)`` (see :class:`GravityCompensation`)."""
-        return self._torque_g(theta_joint, theta_tilde)
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u in [N·m], shape ``(n,)``."""
@@ -112,10 +93,6 @@ class JointPD:
         g = self._torque_g(theta_j, theta_tilde)
         tau = self.K_P @ (self.q_d - theta_tilde) - self.K_D @ dtheta_j + g
         return tau if self._C is None else self._C.T @ tau
-
-    def reset(self) -> None:
-        """Forget the warm start of the static link estimate (before a new run)."""
-        self.compensation.reset()
 
     def __repr__(self) -> str:
         return f"JointPD(gravity={self.gravity!r}, K_P={np.diag(self.K_P)})"
