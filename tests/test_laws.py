@@ -33,7 +33,7 @@ def test_no_analysis_module_imports_an_upper_layer() -> None:
     """Not even lazily inside a function: every import statement of the package is checked."""
     upper = ("elastic_pin.control", "elastic_pin.demos", "elastic_pin.viz", "elastic_pin.plots")
     files = sorted(ANALYSIS.glob("*.py"))
-    assert {f.name for f in files} >= {"laws.py", "uniqueness.py", "lyapunov.py"}
+    assert {f.name for f in files} >= {"laws.py", "uniqueness.py", "lyapunov_function.py"}
     for path in files:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):

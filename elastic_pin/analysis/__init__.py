@@ -9,7 +9,7 @@
   in a box of joint space, with residuals and local stability of each solution, and
   :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
 - :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
-  loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov`).
+  loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov_function`).
 
 The laws are taken through the :class:`RegulationLaw` protocol (:mod:`.laws`): the analysis
 never imports ``elastic_pin.control``, whose ``CartesianCompliance`` and ``JointPD`` satisfy it.
@@ -18,7 +18,7 @@ never imports ``elastic_pin.control``, whose ``CartesianCompliance`` and ``Joint
 from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria
 from .gravity_bound import GravityBound, certified_gravity_bound, gravity_lipschitz
 from .laws import GRAVITY_MODES, RegulationLaw, as_regulation_law
-from .lyapunov import lyapunov, shaping_potential
+from .lyapunov_function import lyapunov, shaping_potential
 from .uniqueness import UniquenessMargin, uniqueness_margin
 
 __all__ = [

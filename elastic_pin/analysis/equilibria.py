@@ -125,14 +125,16 @@ def closed_loop_eigenvalues(
 ) -> np.ndarray:
     """Eigenvalues of the closed loop ``ẋ = f(x, law(t, measure(x)))`` linearized at ``x``.
 
-    The plant's Jacobians are analytic (:meth:`ElasticJointRobot.linearize`); the law's
+    The plant's Jacobians are analytic
+    (:meth:`~elastic_pin.models.elastic_joint.ElasticJointRobot.linearize`); the law's
     Jacobian with respect to the motor positions and velocities it reads is taken by central
     differences. A real part above zero means the state ``x`` (an equilibrium) is unstable.
 
     Args:
         robot: The robot.
         law: A control law ``law(t, measurement) -> u`` reading motor positions and
-            velocities (any such callable, not only a :class:`RegulationLaw`).
+            velocities (any such callable, not only a
+            :class:`~elastic_pin.analysis.RegulationLaw`).
         x: The state, shape ``(4n,)``.
         t: The time at which the law is evaluated [s].
 

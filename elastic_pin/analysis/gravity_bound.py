@@ -38,16 +38,16 @@ def gravity_lipschitz(
 ) -> GravityBound:
     """α with ‖∂g/∂q‖₂ ≤ α for all q: sampled estimate and certified bound.
 
-    Derivation of the certified bound. With gravity vector γ (|γ| = g₀), U_g = −Σ_k m_k γᵀp_k,
+    Derivation of the certified bound. With gravity vector γ (‖γ‖ = g₀), U_g = −Σ_k m_k γᵀp_k,
     p_k the centre of mass of body k. For revolute joints i ⪯ j (i an ancestor of j, or i = j)
     ∂p_k/∂q_j = z_j × (p_k − o_j) for k in the subtree of j, and since a rotation about z_i
     turns z_j and p_k − o_j rigidly, ∂²p_k/∂q_i∂q_j = z_i × (z_j × (p_k − o_j)), of norm at
-    most d_jk = |p_k − o_j|. By the triangle inequality d_jk is at most the sum of the joint
+    most d_jk = ‖p_k − o_j‖. By the triangle inequality d_jk is at most the sum of the joint
     offsets from j down to k plus k's centre-of-mass lever (plus the travel of prismatic joints
     in between), whatever q is. A prismatic j below a revolute i gives z_i × z_j (norm ≤ 1); a
     prismatic i does not change ∂p_k/∂q_j. Pairs with no common subtree give zero. Hence
-    |H_ij| ≤ B_ij = g₀ Σ_{k ⪰ j} m_k b_ijk with b = d_jk or 1, and ‖H‖₂ ≤ ‖|H|‖₂ ≤ ‖B‖₂ (the
-    spectral norm is monotone on non-negative matrices).
+    abs(H_ij) ≤ B_ij = g₀ Σ_{k ⪰ j} m_k b_ijk with b = d_jk or 1, and ‖H‖₂ ≤ ‖abs(H)‖₂ ≤ ‖B‖₂
+    (the spectral norm is monotone on non-negative matrices; abs entrywise).
 
     Args:
         arm: The arm.

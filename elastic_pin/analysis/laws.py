@@ -49,7 +49,7 @@ class RegulationLaw(Protocol):
 
     @property
     def gravity(self) -> str:
-        """The gravity compensation mode, one of :data:`GRAVITY_MODES`."""
+        """The gravity compensation in use (``"constant"``, ``"online"`` or ``"static"``)."""
         ...
 
     @property
@@ -108,7 +108,8 @@ _MEMBERS = (
 
 
 def as_regulation_law(controller: object, name: str = "controller") -> RegulationLaw:
-    """``controller`` if it satisfies :class:`RegulationLaw`, else :class:`InvalidArgument`.
+    """``controller`` if it satisfies :class:`RegulationLaw`, else
+    :class:`~elastic_pin.errors.InvalidArgument`.
 
     Raises:
         InvalidArgument: A member of the protocol is missing (named in the message), or the

@@ -1,4 +1,4 @@
-"""The Lyapunov function and its rate (elastic_pin/analysis/lyapunov.py, Zollo eqs. 18-22,
+"""The Lyapunov function and its rate (elastic_pin/analysis/lyapunov_function.py, Zollo eqs. 18-22,
 34-36)."""
 
 from __future__ import annotations
