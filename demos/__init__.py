@@ -62,7 +62,7 @@ class Demo:
         return paths
 
 
-#: The registry: demo name → :class:`Demo`.
+#: The registry of the demos, demo name → :class:`Demo`.
 DEMOS: dict[str, Demo] = {
     demo.name: demo
     for demo in (

@@ -37,7 +37,7 @@ Q0 = np.array([0.3, 0.5])
 #: CARE weights of the chains [e, ė, ë, e⁽³⁾] and [e_S, ė_S] (input weight 1).
 POSITION_WEIGHTS = [1e8, 1e6, 1e3, 1.0]
 STIFFNESS_WEIGHTS = [1e5, 10.0]
-#: State-variable filters: order, bandwidth [rad/s], discretization.
+#: Options of the state-variable filters (order, bandwidth [rad/s], discretization).
 FILTER: dict[str, Any] = {"order": 2, "bandwidth": 300.0, "method": "tustin"}
 #: The viewer's defaults suit this demo (stiffness discs on the joints).
 VIEWER_OPTIONS: dict[str, Any] = {}

@@ -23,7 +23,7 @@ from elastic_pin import plots
 DURATION = 5.0
 #: Sampling period of the (empty) controller and of the recorded result [s].
 DT = 2e-3
-#: Options of the viewer: the spring deflection is small, so draw it 20 times larger.
+#: Options of the viewer (the spring deflection is small, so it is drawn 20 times larger).
 VIEWER_OPTIONS: dict[str, Any] = {"deflection_scale": 20.0}
 #: Time of the README snapshot [s] and the figure shown beside it.
 SNAPSHOT_TIME = 0.45

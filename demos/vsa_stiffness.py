@@ -28,11 +28,12 @@ from elastic_pin import plots
 DURATION = 8.0
 #: Control period [s] (1 kHz).
 DT = 1e-3
-#: Stiffness programme: joint 1 oscillates around its mean, joint 2 is constant [N·m/rad].
+#: Mean joint stiffness of the programme [N·m/rad] (joint 1 oscillates around it, joint 2
+#: stays constant).
 STIFFNESS_MEAN = np.array([30.0, 20.0])
 STIFFNESS_AMPLITUDE = np.array([20.0, 0.0])
 STIFFNESS_PERIOD = 4.0  # [s]
-#: Motor PD gains [N·m/rad], [N·m·s/rad]: about 40 rad/s on a motor of 0.026 kg·m².
+#: Motor PD gains [N·m/rad] and [N·m·s/rad], about 40 rad/s on a motor of 0.026 kg·m².
 MOTOR_KP = 40.0
 MOTOR_KD = 2.0
 #: The viewer's defaults suit this demo.

@@ -27,7 +27,7 @@ import numpy as np
 import elastic_pin as ep
 from elastic_pin import analysis, control
 
-#: Simulated time of each run when none is given [s]: the 10 s move and 4 s to settle.
+#: Simulated time of each run when none is given [s], the 10 s move and 4 s to settle.
 DURATION = 14.0
 #: The path's duration T [s] and the controller's sampling period [s].
 MOVE_TIME = 10.0
@@ -37,7 +37,8 @@ KP_ONLINE = [330.0] * 3 + [12.0] * 3
 KP_CONSTANT = [120.0] * 3 + [12.0] * 3
 KP_LOW = [200.0] * 3 + [6.0] * 3
 KD = [10.0, 10.0, 9.0, 3.0, 2.5, 2.0, 0.1, 0.1]
-#: The wall of the impact test: 60 % along the move, facing back along it; a padded load cell.
+#: Where the wall of the impact test stands, as a fraction of the move (facing back along it;
+#: a padded load cell).
 WALL_FRACTION = 0.6
 WALL_STIFFNESS = 5e3  # [N/m]
 WALL_DAMPING = 20.0  # [N·s/m]

@@ -98,7 +98,10 @@ def _bundled_dir() -> Path:
 
 
 def robot_names() -> list[str]:
-    """Names of the bundled robots, usable with :func:`load_robot` and :func:`load_arm`."""
+    """Names of the bundled robots, sorted.
+
+    Each is a name that :func:`~elastic_pin.robots.load_robot` and :func:`load_arm` accept.
+    """
     return sorted(p.stem for p in _bundled_dir().glob("*.json"))
 
 

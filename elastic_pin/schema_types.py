@@ -42,7 +42,7 @@ __all__ = [
 
 Sign = Literal["positive", "non-negative", "finite"]
 REASON = "_reason"
-"""Suffix of the key that gives a parameter's reason: ``stiffness`` → ``stiffness_reason``."""
+"""Suffix of the key that gives a parameter's reason (``stiffness`` → ``stiffness_reason``)."""
 
 
 # -- reporting -------------------------------------------------------------------------------

@@ -56,7 +56,7 @@ __all__ = [
     "read_urdf",
 ]
 
-#: Largest URDF file read by default [bytes] (example-robot-data's largest: 0.2 MB).
+#: Largest URDF file read by default [bytes] (example-robot-data's largest is 0.2 MB).
 DEFAULT_MAX_FILE_SIZE = 16 * 2**20
 #: Most links (and most joints of any type) accepted by default.
 DEFAULT_MAX_LINKS = 1000
@@ -113,7 +113,7 @@ class URDFSource:
 
     @property
     def roots(self) -> tuple[Path, ...]:
-        """The folders meshes may come from: the URDF's folder and the package directories."""
+        """The folders meshes may come from (the URDF's folder and the package directories)."""
         return (self.path.resolve().parent, *self.package_dirs)
 
 

@@ -99,8 +99,8 @@ class DecouplingDeterminants(NamedTuple):
 
     Attributes:
         det: det_i, shape ``(n,)``.
-        scale: |a_α b_β| + |a_β b_α|, the size det_i is compared with, shape ``(n,)``.
-        singular: ``True`` where |det_i| ≤ tol·scale_i (or scale_i = 0).
+        scale: ``|a_α b_β| + |a_β b_α|``, the size det_i is compared with, shape ``(n,)``.
+        singular: ``True`` where ``|det_i| ≤ tol·scale_i`` (or scale_i = 0).
     """
 
     det: FloatArray

@@ -31,7 +31,8 @@ __all__ = ["RK4", "Adaptive", "Integrator", "Stepper", "integrator_from"]
 
 #: External joint torques of a state, or ``None`` when nothing touches the robot.
 ExternalTorque = Callable[[FloatArray], "FloatArray | None"]
-#: Advances a state over one control period under the input term w: ``x_next = step(x, w, t)``.
+#: A function that advances a state over one control period under the input term w,
+#: ``x_next = step(x, w, t)``.
 Stepper = Callable[[FloatArray, FloatArray, float], FloatArray]
 
 

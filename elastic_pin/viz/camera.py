@@ -20,7 +20,7 @@ from .._validation import FloatArray
 
 __all__ = ["CAMERA_FOV", "DEFAULT_VIEW", "Framing", "fitting_distance", "frame_points", "project"]
 
-#: meshcat's default perspective camera: vertical field of view 75° [rad].
+#: Vertical field of view of meshcat's default perspective camera, 75° [rad].
 CAMERA_FOV = math.radians(75.0)
 #: Direction from the framed centre to the camera (not normalized), world frame.
 DEFAULT_VIEW = np.array([0.3, -1.0, 0.35])

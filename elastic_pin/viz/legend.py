@@ -14,7 +14,8 @@ from typing import Any
 
 __all__ = ["STIFFNESS_COLOURS", "ghost_label", "legend_png"]
 
-#: Viridis, soft (dark blue) to stiff (yellow), sampled at 8 points: the stiffness levels.
+#: The colours of the stiffness levels, soft (dark blue) to stiff (yellow), as RGB in [0, 1]
+#: (Viridis sampled at 8 points).
 STIFFNESS_COLOURS = (
     (0.267, 0.005, 0.329),
     (0.275, 0.194, 0.496),

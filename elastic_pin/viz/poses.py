@@ -31,7 +31,8 @@ __all__ = [
     "rotation_from_y",
 ]
 
-#: A node's pose: rigid transform, shape ``(4, 4)``, and scale, shape ``(3,)`` or ``None``.
+#: A node's pose, a rigid transform (shape ``(4, 4)``) and a scale (shape ``(3,)``, or
+#: ``None``).
 Pose = tuple[FloatArray, FloatArray | None]
 #: Disc radius at the low and high end of the stiffness range [m].
 DISC_RADIUS = (0.03, 0.075)

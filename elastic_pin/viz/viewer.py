@@ -47,7 +47,7 @@ TargetLike = ArrayLike | Callable[[float], ArrayLike]
 
 
 class Viewer:
-    """Meshcat view of an elastic-joint or antagonistic robot (or a rigid :class:`Arm`).
+    """Meshcat view of an elastic-joint or antagonistic robot, or of a rigid arm alone.
 
     Args:
         robot: The robot to draw; an :class:`~elastic_pin.arm.Arm` draws the rigid arm alone.
