@@ -65,6 +65,15 @@ def stiffness_reference(varying: bool = True) -> control.Reference:
 
 
 def make_law(robot: ep.AntagonisticRobot, varying: bool = True) -> control.FeedbackLinearization:
+    """The feedback-linearizing law of the demo, with gains from the CARE weights above.
+
+    Args:
+        robot: The antagonistic two-link arm.
+        varying: Track the varying stiffness reference (else a constant one).
+
+    Returns:
+        The law tracking :func:`position_reference` and :func:`stiffness_reference`.
+    """
     gains = control.FeedbackGains.from_care(robot.n, POSITION_WEIGHTS, STIFFNESS_WEIGHTS)
     return control.FeedbackLinearization(
         robot, position_reference(), stiffness_reference(varying), gains

@@ -53,7 +53,15 @@ TASK = (0, 1, 2, 3, 4, 5)
 
 @dataclass
 class Run:
-    """One closed-loop run: its law, path and result (``None`` if it diverged)."""
+    """One closed-loop run: its law, path and result (``None`` if it diverged).
+
+    Attributes:
+        label: Name of the run in the figures and the summary.
+        law: The Cartesian compliance law that ran.
+        path: The straight-line path it tracked.
+        result: The simulation, or ``None`` if it diverged.
+        diverged_at: Time the simulation diverged in [s], ``None`` if it did not.
+    """
 
     label: str
     law: control.CartesianCompliance

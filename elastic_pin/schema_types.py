@@ -124,7 +124,11 @@ class Value(ABC):
 
 @dataclass(frozen=True)
 class Version(Value):
-    """The schema's own number."""
+    """The schema's own number.
+
+    Attributes:
+        version: The number a file must give.
+    """
 
     version: int
 
@@ -149,7 +153,11 @@ class Text(Value):
 
 @dataclass(frozen=True)
 class Choice(Value):
-    """One string of a fixed set."""
+    """One string of a fixed set.
+
+    Attributes:
+        options: The accepted strings.
+    """
 
     options: tuple[str, ...]
 
@@ -164,7 +172,11 @@ class Choice(Value):
 
 @dataclass(frozen=True)
 class Number(Value):
-    """One finite number with a sign condition."""
+    """One finite number with a sign condition.
+
+    Attributes:
+        sign: The condition, ``"positive"``, ``"non-negative"`` or ``"finite"``.
+    """
 
     sign: Sign
 
@@ -178,7 +190,11 @@ class Number(Value):
 
 @dataclass(frozen=True)
 class PerJoint(Value):
-    """A list of finite numbers, one per joint entry, in the order of ``joints``."""
+    """A list of finite numbers, one per joint entry, in the order of ``joints``.
+
+    Attributes:
+        sign: The condition on each number, ``"positive"``, ``"non-negative"`` or ``"finite"``.
+    """
 
     sign: Sign
 
@@ -195,7 +211,11 @@ class PerJoint(Value):
 
 @dataclass(frozen=True)
 class PerMotor(Value):
-    """One number for both motors of an antagonistic joint, or the pair ``[α, β]``."""
+    """One number for both motors of an antagonistic joint, or the pair ``[α, β]``.
+
+    Attributes:
+        sign: The condition on each number, ``"positive"``, ``"non-negative"`` or ``"finite"``.
+    """
 
     sign: Sign
 

@@ -45,7 +45,16 @@ _F64 = np.dtype(np.float64)
 
 
 class AntagonisticState(NamedTuple):
-    """The six blocks of an antagonistic state (Palli eq. 6), each shape ``(n,)``."""
+    """The six blocks of an antagonistic state (Palli eq. 6), each shape ``(n,)``.
+
+    Attributes:
+        q: Link positions in [rad].
+        dq: Link velocities in [rad/s].
+        alpha: Positions of the α motors in [rad].
+        dalpha: Velocities of the α motors in [rad/s].
+        beta: Positions of the β motors in [rad].
+        dbeta: Velocities of the β motors in [rad/s].
+    """
 
     q: FloatArray
     dq: FloatArray
@@ -56,14 +65,24 @@ class AntagonisticState(NamedTuple):
 
 
 class MotorLoads(NamedTuple):
-    """Torques of the transmissions on the two motor groups in [N·m] (Palli's ϕ and ψ)."""
+    """Torques of the transmissions on the two motor groups in [N·m] (Palli's ϕ and ψ).
+
+    Attributes:
+        alpha: r_m F(ε_α) on the α motors (eq. 41), shape ``(n,)``.
+        beta: r_m F(ε_β) on the β motors (eq. 42), shape ``(n,)``.
+    """
 
     alpha: FloatArray
     beta: FloatArray
 
 
 class Deflections(NamedTuple):
-    """Deflections ε_α, ε_β of the transmission elements in [m] (Palli eqs. 37-38)."""
+    """Deflections ε_α, ε_β of the transmission elements in [m] (Palli eqs. 37-38).
+
+    Attributes:
+        alpha: ε_α = r_m α + r_j q of the α elements, shape ``(n,)``.
+        beta: ε_β = r_m β − r_j q of the β elements, shape ``(n,)``.
+    """
 
     alpha: FloatArray
     beta: FloatArray

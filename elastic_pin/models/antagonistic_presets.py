@@ -29,14 +29,24 @@ __all__ = ["AntagonisticPresets", "MotorPositions", "StiffnessRange"]
 
 
 class MotorPositions(NamedTuple):
-    """Positions of the two motor groups in [rad], each shape ``(n,)``."""
+    """Positions of the two motor groups in [rad], each shape ``(n,)``.
+
+    Attributes:
+        alpha: Positions of the α motors.
+        beta: Positions of the β motors.
+    """
 
     alpha: FloatArray
     beta: FloatArray
 
 
 class StiffnessRange(NamedTuple):
-    """Open interval of joint stiffnesses reachable at rest, in [N·m/rad], each ``(n,)``."""
+    """Open interval of joint stiffnesses reachable at rest, in [N·m/rad], each ``(n,)``.
+
+    Attributes:
+        lower: Infimum of the reachable stiffness of each joint.
+        upper: Supremum of the reachable stiffness of each joint.
+    """
 
     lower: FloatArray
     upper: FloatArray

@@ -29,7 +29,14 @@ _aba = pin.aba
 
 
 class ElasticJointState(NamedTuple):
-    """The four blocks of an elastic-joint state, each shape ``(n,)``."""
+    """The four blocks of an elastic-joint state, each shape ``(n,)``.
+
+    Attributes:
+        q: Link positions in [rad].
+        dq: Link velocities in [rad/s].
+        theta: Motor positions θ in [rad] (their joint-side positions are Cθ).
+        dtheta: Motor velocities θ̇ in [rad/s].
+    """
 
     q: FloatArray
     dq: FloatArray

@@ -82,7 +82,13 @@ class LieDerivatives(NamedTuple):
 
 
 class OutputDerivatives(NamedTuple):
-    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``."""
+    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``.
+
+    Attributes:
+        snap: Link snap q⁽⁴⁾ in [rad/s⁴].
+        stiffness_acceleration: Second time derivative S̈ of the joint stiffness in
+            [N·m/(rad·s²)].
+    """
 
     snap: FloatArray
     stiffness_acceleration: FloatArray

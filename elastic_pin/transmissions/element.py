@@ -41,7 +41,12 @@ _ORDERS = (0, 1, 2, 3)
 
 
 class WorkingRange(NamedTuple):
-    """Open interval ``lower < ε < upper`` of valid deflections in [m] (scalars or per joint)."""
+    """Open interval ``lower < ε < upper`` of valid deflections in [m] (scalars or per joint).
+
+    Attributes:
+        lower: Lower bound (``-inf`` when unbounded below).
+        upper: Upper bound (``inf`` when unbounded above).
+    """
 
     lower: FloatArray
     upper: FloatArray
@@ -59,6 +64,15 @@ class ForceKernel(NamedTuple):
     dynamics costs a single ufunc call ``func(z, out)``, which writes h(z) into ``out``.
     ``func`` is ``None`` when h ≡ 0 (the linear law). The constants are scalars or one value
     per joint; they broadcast against deflections laid out as ``(2, n)`` (α row, β row).
+
+    Attributes:
+        scale_in: Factor of ε in the argument of h (the exponential law's b, the sinh law's a,
+            in [1/m]; 1 for a law used as its own core).
+        func: The core h as ``func(z, out)``, writing h(z) into ``out``; ``None`` when h ≡ 0.
+        scale_out: Factor of h in the force (the exponential and sinh laws' k in [N], the
+            quadratic law's k₂ in [N/m²]).
+        linear: Coefficient of the linear part in [N/m].
+        offset: Constant part of the force in [N].
     """
 
     scale_in: ArrayLike
