@@ -82,7 +82,13 @@ class LieDerivatives(NamedTuple):
 
 
 class OutputDerivatives(NamedTuple):
-    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``."""
+    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``.
+
+    Attributes:
+        snap: Link snap q⁽⁴⁾ in [rad/s⁴].
+        stiffness_acceleration: Second time derivative S̈ of the joint stiffness in
+            [N·m/(rad·s²)].
+    """
 
     snap: FloatArray
     stiffness_acceleration: FloatArray
@@ -99,8 +105,8 @@ class DecouplingDeterminants(NamedTuple):
 
     Attributes:
         det: det_i, shape ``(n,)``.
-        scale: |a_α b_β| + |a_β b_α|, the size det_i is compared with, shape ``(n,)``.
-        singular: ``True`` where |det_i| ≤ tol·scale_i (or scale_i = 0).
+        scale: ``|a_α b_β| + |a_β b_α|``, the size det_i is compared with, shape ``(n,)``.
+        singular: ``True`` where ``|det_i| ≤ tol·scale_i`` (or scale_i = 0).
     """
 
     det: FloatArray
