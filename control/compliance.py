@@ -35,8 +35,10 @@ from ._common import check_robot, gain_matrix, wrap_angle
 from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
 
-__all__ = ["CartesianCompliance"]
+__all__ = ["CartesianCompliance", "PoseReference"]
 
+#: A target pose x_d in [m] and [rad], shape ``(m,)``, or a function of time [s] giving it
+#: (a :class:`~elastic_pin.control.QuinticLine` is one).
 PoseReference = ArrayLike | Callable[[float], ArrayLike]
 
 

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import solve_continuous_are
 
-from elastic_pin._validation import FloatArray, _short
+from elastic_pin._validation import FloatArray, short_repr
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
@@ -63,7 +63,7 @@ def _per_joint_rows(name: str, value: ArrayLike, n: int, width: int) -> FloatArr
     if arr.shape != (n, width) or not np.all(np.isfinite(arr)):
         raise InvalidArgument(
             f"`{name}` must be finite with shape ({width},) (all joints) or ({n}, {width}), got "
-            f"{_short(value)}"
+            f"{short_repr(value)}"
         )
     return arr
 
@@ -97,8 +97,8 @@ class FeedbackGains:
                 poles = np.linalg.eigvals(companion_matrix(row))
                 if not np.all(poles.real < 0.0):
                     raise InvalidArgument(
-                        f"`{label}` gains of joint {i} {_short(row)} are not Hurwitz (eqs. "
-                        f"32-33): closed-loop poles {_short(poles)}"
+                        f"`{label}` gains of joint {i} {short_repr(row)} are not Hurwitz (eqs. "
+                        f"32-33): closed-loop poles {short_repr(poles)}"
                     )
 
     @property
@@ -138,14 +138,15 @@ class FeedbackGains:
                 p = np.broadcast_to(p, (n, width))
             if p.shape != (n, width) or not np.all(np.isfinite(p)):
                 raise InvalidArgument(
-                    f"`{name}` must have shape ({width},) or ({n}, {width}), got {_short(poles)}"
+                    f"`{name}` must have shape ({width},) or ({n}, {width}), got "
+                    f"{short_repr(poles)}"
                 )
             coef = []
             for row in p:
                 c = np.poly(row)
                 if np.max(np.abs(c.imag)) > 1e-9 * np.max(np.abs(c)):
                     raise InvalidArgument(
-                        f"`{name}` {_short(row)}: complex poles must come in conjugate pairs"
+                        f"`{name}` {short_repr(row)}: complex poles must come in conjugate pairs"
                     )
                 coef.append(c.real[1:][::-1])  # [K₀, …, K_{r−1}]
             rows.append(np.array(coef))
@@ -194,11 +195,11 @@ class FeedbackGains:
             if np.any(W < 0.0) or np.any(W[:, 0] <= 0.0):
                 raise InvalidArgument(
                     f"`{name}` must be non-negative with a positive first entry (the error "
-                    f"itself), got {_short(weights)}"
+                    f"itself), got {short_repr(weights)}"
                 )
             R = np.broadcast_to(np.array(r, dtype=float), (n,))
             if not np.all(np.isfinite(R)) or np.any(R <= 0.0):
-                raise InvalidArgument(f"`{rname}` must be positive, got {_short(r)}")
+                raise InvalidArgument(f"`{rname}` must be positive, got {short_repr(r)}")
             A = companion_matrix(np.zeros(width))
             B = np.zeros((width, 1))
             B[-1, 0] = 1.0
@@ -303,6 +304,9 @@ class FeedbackLinearization:
         th, dth = m.theta, m.dtheta
         return np.concatenate((m.q, m.dq, th[:n], dth[:n], th[n:], dth[n:]))
 
+    def reset(self) -> None:
+        """Nothing to forget: the law is static, u(t) depends on the measurement at t alone."""
+
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``."""
         return self.control(t, self.state_from_measurement(m))
@@ -377,6 +381,6 @@ class FeedbackLinearization:
     def __repr__(self) -> str:
         return (
             f"FeedbackLinearization({self.robot.name!r}, position poles "
-            f"{_short(self.gains.position_poles[0])}, stiffness poles "
-            f"{_short(self.gains.stiffness_poles[0])})"
+            f"{short_repr(self.gains.position_poles[0])}, stiffness poles "
+            f"{short_repr(self.gains.stiffness_poles[0])})"
         )

@@ -10,9 +10,10 @@ Both :class:`~elastic_pin.control.CartesianCompliance` and
 - ``"online"``: g(θ̃), eq. 26 (De Luca, Siciliano and Zollo's on-line compensation);
 - ``"static"``: g(q̄(θ)) at the static link-position estimate, the solution of
   q̄ + K⁻¹g(q̄) = θ_j (beyond the paper, after Ott, Albu-Schäffer et al. 2004), solved by the
-  warm-started fixed point of :class:`StaticLinkEstimate`. :class:`GravityCompensatedLaw` is the
-base of both laws: it holds their compensation and the quantities of eqs. 7 and 11 derived from
-it.
+  warm-started fixed point of :class:`StaticLinkEstimate`.
+
+:class:`GravityCompensatedLaw` is the base of both laws: it holds their compensation and the
+quantities of eqs. 7 and 11 derived from it.
 """
 
 from __future__ import annotations

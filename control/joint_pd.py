@@ -77,7 +77,8 @@ class JointPD(GravityCompensatedLaw):
     def task_error(self, t: float, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """e = q_d − q in [rad] and its task Jacobian, the identity: ``(n,)`` and ``(n, n)``.
 
-        The joint-space counterpart of :meth:`CartesianCompliance.task_error`: the law is
+        The joint-space counterpart of
+        :meth:`~elastic_pin.control.CartesianCompliance.task_error`: the law is
         ``u = K_P e(θ̃) − K_D θ̇ + g_c`` with the task map x(q) = q.
         """
         del t

@@ -28,20 +28,18 @@ def short_repr(value: object) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
-# The former name, still imported by modules that have not moved to `short_repr` yet.
-_short = short_repr
-
-
 def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
     """Return ``value`` as a finite float vector of shape ``(size,)``."""
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a numeric array, got {_short(value)}") from exc
+        raise InvalidArgument(
+            f"`{name}` must be a numeric array, got {short_repr(value)}"
+        ) from exc
     if arr.shape != (size,):
         raise InvalidArgument(f"`{name}` must have shape ({size},), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     return arr
 
 
@@ -50,11 +48,13 @@ def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArray
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a numeric matrix, got {_short(value)}") from exc
+        raise InvalidArgument(
+            f"`{name}` must be a numeric matrix, got {short_repr(value)}"
+        ) from exc
     if arr.shape != shape:
         raise InvalidArgument(f"`{name}` must have shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     return arr
 
 
@@ -71,9 +71,9 @@ def per_joint(
         arr = np.full(size, scalar)
     arr = as_vector(name, arr, size)
     if positive and not np.all(arr > 0.0):
-        raise InvalidArgument(f"`{name}` must be positive, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be positive, got {short_repr(arr)}")
     if nonnegative and not np.all(arr >= 0.0):
-        raise InvalidArgument(f"`{name}` must be non-negative, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be non-negative, got {short_repr(arr)}")
     return arr
 
 

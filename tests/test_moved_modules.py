@@ -2,7 +2,8 @@
 
 ``elastic_pin.transmissions`` became a package (element, laws, custom, jointwise, presets,
 spec) and ``elastic_pin.higher_order`` split into ``elastic_pin.models.higher_order`` and
-``elastic_pin.models.output_dynamics``; the old paths re-export every name they had.
+``elastic_pin.models.output_dynamics`` (whose result tuples are in
+``elastic_pin.models.output_results``); the old paths re-export every name they had.
 """
 
 from __future__ import annotations
@@ -28,12 +29,12 @@ FORMER_TRANSMISSIONS = {
 }
 FORMER_HIGHER_ORDER = {
     "AntagonisticOutputDynamics": "elastic_pin.models.output_dynamics",
-    "DecouplingDeterminants": "elastic_pin.models.output_dynamics",
+    "DecouplingDeterminants": "elastic_pin.models.output_results",
     "ForwardDynamicsDerivatives": "elastic_pin.models.higher_order",
     "HigherOrderDynamics": "elastic_pin.models.higher_order",
     "InverseDynamicsDerivatives": "elastic_pin.models.higher_order",
-    "LieDerivatives": "elastic_pin.models.output_dynamics",
-    "OutputDerivatives": "elastic_pin.models.output_dynamics",
+    "LieDerivatives": "elastic_pin.models.output_results",
+    "OutputDerivatives": "elastic_pin.models.output_results",
     "decoupling_matrix": "elastic_pin.models.output_dynamics",
     "lie_derivatives": "elastic_pin.models.output_dynamics",
 }

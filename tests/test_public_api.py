@@ -103,14 +103,7 @@ def lifecycle_objects() -> dict[str, object]:
     [
         "CartesianCompliance",
         "JointPD",
-        pytest.param(
-            "FeedbackLinearization",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="stateless, but without reset() yet: control/feedback_linearization.py "
-                "was out of bounds for this change",
-            ),
-        ),
+        "FeedbackLinearization",
         "FilteredSensors",
     ],
 )

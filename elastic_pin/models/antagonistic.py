@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, _short, as_vector, per_joint
+from .._validation import FloatArray, as_vector, per_joint, short_repr
 from ..arm import Arm
 from ..errors import InvalidArgument
 from ..transmissions import TransmissionElement, combine_elements
@@ -124,7 +124,9 @@ def _per_motor(
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a number or array, got {_short(value)}") from exc
+        raise InvalidArgument(
+            f"`{name}` must be a number or array, got {short_repr(value)}"
+        ) from exc
     if arr.ndim == 0:
         arr = np.full(2 * n, float(arr))
     elif arr.shape == (n,):
@@ -360,7 +362,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
             if u is not None:
                 as_vector("u", u, 2 * n)
             raise InvalidArgument(
-                f"`x` {_short(x)} gives non-finite transmission forces (the elements "
+                f"`x` {short_repr(x)} gives non-finite transmission forces (the elements "
                 "overflow): a runaway state"
             )
         dx = dx_check[:nx]

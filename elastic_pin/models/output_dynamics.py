@@ -14,16 +14,20 @@ jerk/snap pass of :mod:`~elastic_pin.models.higher_order`; the transmissions' F 
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, _short, as_vector
+from .._validation import FloatArray, as_vector, short_repr
 from ..errors import InvalidArgument, SingularDecoupling, WorkingRangeError
 from .antagonistic import AntagonisticRobot
 from .higher_order import HigherOrderDynamics
+from .output_results import (
+    DecouplingDeterminants,
+    LieDerivatives,
+    OutputDerivatives,
+    OutputEvaluation,
+)
 
 __all__ = [
     "AntagonisticOutputDynamics",
@@ -36,125 +40,6 @@ __all__ = [
 ]
 
 _F64 = np.dtype(np.float64)
-
-
-class LieDerivatives(NamedTuple):
-    """Lie derivatives of the outputs y = [q, S] along the drift f(x) (Palli eqs. 14-20).
-
-    The link output has relative degree 4 and the stiffness output relative degree 2:
-    ``q⁽⁴⁾ = snap + Q_q u`` and ``S̈ = stiffness_acceleration + Q_S u`` with the decoupling
-    matrix ``Q = [Q_q; Q_S]`` (eqs. 21-22). Palli's θ is the library's q.
-
-    Attributes:
-        q: h_q = q in [rad], shape ``(n,)``.
-        dq: L_f h_q = q̇ in [rad/s].
-        ddq: L_f² h_q = q̈ in [rad/s²].
-        dddq: L_f³ h_q = q⁽³⁾ in [rad/s³].
-        snap: L_f⁴ h_q in [rad/s⁴], the part of q⁽⁴⁾ that does not depend on u.
-        stiffness: h_S = S in [N·m/rad], shape ``(n,)``.
-        stiffness_rate: L_f h_S = Ṡ in [N·m/(rad·s)].
-        stiffness_acceleration: L_f² h_S in [N·m/(rad·s²)], the part of S̈ without u.
-        decoupling: Q(x) = [L_g L_f³ h_q; L_g L_f h_S], shape ``(2n, 2n)``, columns ordered
-            like u = [τ_α, τ_β].
-    """
-
-    q: FloatArray
-    dq: FloatArray
-    ddq: FloatArray
-    dddq: FloatArray
-    snap: FloatArray
-    stiffness: FloatArray
-    stiffness_rate: FloatArray
-    stiffness_acceleration: FloatArray
-    decoupling: FloatArray
-
-    @property
-    def z(self) -> FloatArray:
-        """Linearizing coordinates Φ(x) = [q, q̇, q̈, q⁽³⁾, S, Ṡ] (eqs. 14, 28), shape ``(6n,)``."""
-        return np.concatenate(
-            (self.q, self.dq, self.ddq, self.dddq, self.stiffness, self.stiffness_rate)
-        )
-
-    @property
-    def drift(self) -> FloatArray:
-        """[L_f⁴ h_q; L_f² h_S], the input-free part of [q⁽⁴⁾; S̈] (eq. 23), shape ``(2n,)``."""
-        return np.concatenate((self.snap, self.stiffness_acceleration))
-
-
-class OutputDerivatives(NamedTuple):
-    """q⁽⁴⁾ and S̈ under a given input: ``drift + Q(x) u``, each shape ``(n,)``.
-
-    Attributes:
-        snap: Link snap q⁽⁴⁾ in [rad/s⁴].
-        stiffness_acceleration: Second time derivative S̈ of the joint stiffness in
-            [N·m/(rad·s²)].
-    """
-
-    snap: FloatArray
-    stiffness_acceleration: FloatArray
-
-
-class DecouplingDeterminants(NamedTuple):
-    """Per-joint factors of det Q(x) = Π det_i / det M(q).
-
-    Q(x) = diag(M⁻¹, I)·R with R made of diagonal blocks, so joint i contributes the 2×2
-    determinant det_i = −a_α b_β − a_β b_α of ``[[−a_α, a_β], [b_α, b_β]]``, where a_α =
-    r_j r_m F'(ε_α)/J_α and a_β = r_j r_m F'(ε_β)/J_β (how the motor torques reach the link
-    snap, eqs. 16-17) and b_α = r_j² r_m F''(ε_α)/J_α, b_β = r_j² r_m F''(ε_β)/J_β (how they
-    reach S̈, eqs. 19-20).
-
-    Attributes:
-        det: det_i, shape ``(n,)``.
-        scale: ``|a_α b_β| + |a_β b_α|``, the size det_i is compared with, shape ``(n,)``.
-        singular: ``True`` where ``|det_i| ≤ tol·scale_i`` (or scale_i = 0).
-    """
-
-    det: FloatArray
-    scale: FloatArray
-    singular: np.ndarray
-
-
-class OutputEvaluation(NamedTuple):
-    """Everything one state gives, in the form a feedback-linearizing controller uses it.
-
-    The result of :meth:`AntagonisticOutputDynamics.evaluate`. Per joint i the outputs obey
-    ``M q⁽⁴⁾ = ddtau_drift_minus_c4 − a_alpha τ_α + a_beta τ_β`` and ``S̈ =
-    stiffness_acceleration + b_alpha τ_α + b_beta τ_β`` (eqs. 16-20, link rows with the sign
-    of eq. 1).
-
-    Attributes:
-        x: The state evaluated, ``(6n,)`` (the caller's array when it was already valid).
-        q: Link positions in [rad], ``(n,)`` (a view of ``x``).
-        dq: Link velocities in [rad/s], ``(n,)`` (a view of ``x``).
-        ddq: q̈ = L_f² h_q in [rad/s²], ``(n,)``.
-        dddq: q⁽³⁾ = L_f³ h_q in [rad/s³], ``(n,)``.
-        M: Mass matrix M(q) in [kg·m²], ``(n, n)``.
-        ddtau_drift_minus_c4: τ̈ with u = 0 minus c₄, i.e. M L_f⁴ h_q, in [N·m/s²], ``(n,)``.
-        stiffness: S in [N·m/rad], ``(n,)``.
-        stiffness_rate: Ṡ = L_f h_S in [N·m/(rad·s)], ``(n,)``.
-        stiffness_acceleration: L_f² h_S in [N·m/(rad·s²)], ``(n,)``.
-        a_alpha: r_j r_m F'(ε_α)/J_α, how τ_α reaches M q⁽⁴⁾ (with a minus sign), ``(n,)``.
-        a_beta: r_j r_m F'(ε_β)/J_β, how τ_β reaches M q⁽⁴⁾, ``(n,)``.
-        b_alpha: r_j² r_m F''(ε_α)/J_α, how τ_α reaches S̈, ``(n,)``.
-        b_beta: r_j² r_m F''(ε_β)/J_β, how τ_β reaches S̈, ``(n,)``.
-        eps: Deflections [ε_α; ε_β] in [m], ``(2, n)``.
-    """
-
-    x: FloatArray
-    q: FloatArray
-    dq: FloatArray
-    ddq: FloatArray
-    dddq: FloatArray
-    M: FloatArray
-    ddtau_drift_minus_c4: FloatArray
-    stiffness: FloatArray
-    stiffness_rate: FloatArray
-    stiffness_acceleration: FloatArray
-    a_alpha: FloatArray
-    a_beta: FloatArray
-    b_alpha: FloatArray
-    b_beta: FloatArray
-    eps: FloatArray
 
 
 def _deflection_maps(robot: AntagonisticRobot) -> tuple[FloatArray, FloatArray]:
@@ -401,7 +286,7 @@ class AntagonisticOutputDynamics:
         S = as_vector("stiffness", stiffness, n)
         dS = as_vector("stiffness_rate", stiffness_rate, n)
         if np.any(S <= 0.0):
-            raise InvalidArgument(f"`stiffness` must be positive, got {_short(S)}")
+            raise InvalidArgument(f"`stiffness` must be positive, got {short_repr(S)}")
         rj, rm, D = self._rj, self._rm, self._damping
         tau, M, c3 = self.dynamics.prepare(qv, v, a)
         phi = -tau - D * v
@@ -409,8 +294,8 @@ class AntagonisticOutputDynamics:
         if np.any(sol.failed):
             bad = "; ".join(f"joint {i}: {sol.reason[i]}" for i in np.nonzero(sol.failed)[0])
             raise WorkingRangeError(
-                f"no deflections of {self.robot.spring!r} give the torque {_short(phi)} N·m "
-                f"and stiffness {_short(S)} N·m/rad: {bad}"
+                f"no deflections of {self.robot.spring!r} give the torque {short_repr(phi)} N·m "
+                f"and stiffness {short_repr(S)} N·m/rad: {bad}"
             )
         eps = np.array([sol.eps_alpha, sol.eps_beta])
         dphi = -(M @ j + c3) - D * a
@@ -423,7 +308,7 @@ class AntagonisticOutputDynamics:
         if np.any((np.abs(det) <= self.singularity_tol * scale) | (scale == 0.0)):
             raise SingularDecoupling(
                 f"the stiffness and torque rates cannot be set independently at deflections "
-                f"eps_alpha = {_short(eps[0])} m, eps_beta = {_short(eps[1])} m (Q(x) is "
+                f"eps_alpha = {short_repr(eps[0])} m, eps_beta = {short_repr(eps[1])} m (Q(x) is "
                 "singular there)"
             )
         de_alpha = (dphi * a22 - a12 * dS) / det
@@ -511,7 +396,7 @@ def _singularity_message(
                 "law this is S = 0, eq. 46)"
             )
         parts.append(f"{head}: {why} (det = {dets.det[i]:.3g}, scale {dets.scale[i]:.3g})")
-    return f"decoupling matrix Q(x) is singular at x = {_short(ev.x)}: " + "; ".join(parts)
+    return f"decoupling matrix Q(x) is singular at x = {short_repr(ev.x)}: " + "; ".join(parts)
 
 
 def lie_derivatives(robot: AntagonisticRobot, x: ArrayLike) -> LieDerivatives:

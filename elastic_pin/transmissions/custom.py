@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, _short
+from .._validation import FloatArray, short_repr
 from ..errors import InvalidArgument
 from .element import TransmissionElement, as_constant, as_deflection, format_value
 
@@ -74,7 +74,7 @@ class CustomSpring(TransmissionElement):
         self.name = str(name)
         scale = as_constant("deflection_scale", deflection_scale, positive=True)
         if scale.ndim != 0:
-            raise InvalidArgument(f"`deflection_scale` must be a scalar, got {_short(scale)}")
+            raise InvalidArgument(f"`deflection_scale` must be a scalar, got {short_repr(scale)}")
         self._scale = scale
         super().__init__(working_range)
         self._nominal: FloatArray | None = None

@@ -21,7 +21,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, _short
+from .._validation import FloatArray, short_repr
 from ..errors import InvalidArgument, WorkingRangeError
 from .presets import PairSolution, newton_pair
 
@@ -93,16 +93,18 @@ def as_constant(name: str, value: ArrayLike, *, positive: bool = False) -> Float
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a number or array, got {_short(value)}") from exc
+        raise InvalidArgument(
+            f"`{name}` must be a number or array, got {short_repr(value)}"
+        ) from exc
     if arr.ndim > 1:
         raise InvalidArgument(
             f"`{name}` must be a scalar or a vector with one value per joint, got shape "
             f"{arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
-        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     if positive and not np.all(arr > 0.0):
-        raise InvalidArgument(f"`{name}` must be positive, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be positive, got {short_repr(arr)}")
     arr.flags.writeable = False  # an element is immutable: robots precompute from it
     return arr
 
@@ -116,9 +118,9 @@ def as_deflection(eps: ArrayLike, name: str = "eps") -> FloatArray:
     try:
         arr = np.asarray(eps, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a numeric array, got {_short(eps)}") from exc
+        raise InvalidArgument(f"`{name}` must be a numeric array, got {short_repr(eps)}") from exc
     if not np.isfinite(arr).all():
-        raise InvalidArgument(f"`{name}` must be finite, got {_short(arr)}")
+        raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     return arr
 
 
@@ -150,7 +152,7 @@ def as_working_range(value: object) -> WorkingRange:
         raise InvalidArgument(f"`working_range` bounds have mismatched shapes: {value!r}") from exc
     if not ok:
         raise InvalidArgument(
-            f"`working_range` must satisfy lower < upper, got ({_short(lo)}, {_short(hi)})"
+            f"`working_range` must satisfy lower < upper, got ({short_repr(lo)}, {short_repr(hi)})"
         )
     return WorkingRange(lo, hi)
 
@@ -160,7 +162,7 @@ def format_value(value: ArrayLike) -> str:
     arr = np.asarray(value)
     if arr.ndim == 0:
         return f"{float(arr):.6g}"
-    return _short(arr)
+    return short_repr(arr)
 
 
 def _check_upto(upto: object, name: str = "upto") -> int:
@@ -425,7 +427,7 @@ class TransmissionElement(ABC):
                 f"{T.shape} and {C.shape}"
             )
         if not np.all(C > 0.0):
-            raise InvalidArgument(f"`stiffness_sum` must be positive, got {_short(C)}")
+            raise InvalidArgument(f"`stiffness_sum` must be positive, got {short_repr(C)}")
         if method not in ("auto", "newton"):
             raise InvalidArgument(f"`method` must be 'auto' or 'newton', got {method!r}")
         sol = self._closed_form_pair(T, C) if method == "auto" else None

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, _short
+from .._validation import FloatArray, short_repr
 from ..errors import InvalidArgument
 from .element import (
     ForceKernel,
@@ -142,7 +142,7 @@ class QuadraticSpring(TransmissionElement):
         if not np.all(self.k2 != 0.0):
             raise InvalidArgument(
                 f"`k2` must be non-zero (k2 = 0 is a LinearSpring, whose stiffness an "
-                f"antagonistic pair cannot adjust), got {_short(self.k2)}"
+                f"antagonistic pair cannot adjust), got {short_repr(self.k2)}"
             )
         self._k1 = as_constant("k1", k1)
         self._k0 = as_constant("k0", k0)
