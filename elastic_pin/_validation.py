@@ -28,14 +28,17 @@ def short_repr(value: object) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
+def float_array(name: str, value: object, expected: str = "a numeric array") -> FloatArray:
+    """``value`` as a fresh float array, or an error saying ``name`` must be ``expected``."""
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}") from exc
+
+
 def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
     """Return ``value`` as a finite float vector of shape ``(size,)``."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(
-            f"`{name}` must be a numeric array, got {short_repr(value)}"
-        ) from exc
+    arr = float_array(name, value)
     if arr.shape != (size,):
         raise InvalidArgument(f"`{name}` must have shape ({size},), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -45,12 +48,7 @@ def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
 
 def as_matrix(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArray:
     """Return ``value`` as a finite float matrix of the given shape."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(
-            f"`{name}` must be a numeric matrix, got {short_repr(value)}"
-        ) from exc
+    arr = float_array(name, value, "a numeric matrix")
     if arr.shape != shape:
         raise InvalidArgument(f"`{name}` must have shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector, per_joint, short_repr
+from .._validation import FloatArray, as_vector, float_array, per_joint, short_repr
 from ..arm import Arm
 from ..errors import InvalidArgument
 from ..transmissions import TransmissionElement, combine_elements
@@ -121,12 +121,7 @@ def _per_motor(
     name: str, value: ArrayLike, n: int, *, positive: bool = False, nonnegative: bool = False
 ) -> FloatArray:
     """A constant per motor, shape ``(2n,)`` ordered [α motors, β motors]."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(
-            f"`{name}` must be a number or array, got {short_repr(value)}"
-        ) from exc
+    arr = float_array(name, value, "a number or array")
     if arr.ndim == 0:
         arr = np.full(2 * n, float(arr))
     elif arr.shape == (n,):

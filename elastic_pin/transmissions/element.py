@@ -21,7 +21,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, short_repr
+from .._validation import FloatArray, float_array, short_repr
 from ..errors import InvalidArgument, WorkingRangeError
 from .presets import PairSolution, newton_pair
 
@@ -90,12 +90,7 @@ def as_constant(name: str, value: ArrayLike, *, positive: bool = False) -> Float
         InvalidArgument: ``value`` is not numeric, has more than one axis, is not finite, or
             (with ``positive``) is not positive; the message names ``name``.
     """
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(
-            f"`{name}` must be a number or array, got {short_repr(value)}"
-        ) from exc
+    arr = float_array(name, value, "a number or array")
     if arr.ndim > 1:
         raise InvalidArgument(
             f"`{name}` must be a scalar or a vector with one value per joint, got shape "
