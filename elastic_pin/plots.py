@@ -334,7 +334,7 @@ def plot_energy(result: SimulationResult, *, title: str | None = None) -> Figure
 def _title(result: SimulationResult, what: str, title: str | None) -> str:
     if title is not None:
         return title
-    name = getattr(result.robot, "name", result.robot.arm.name)
+    name = result.robot.name
     return f"{name}: {what}"
 
 

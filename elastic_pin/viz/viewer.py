@@ -124,7 +124,7 @@ class Viewer:
         self._range_fixed = fixed_range is not None
         self._force_scale_fixed = fixed_scale is not None
         self._camera_fixed = camera is not None
-        name = str(getattr(self.robot, "name", self.arm.name))
+        name = self.arm.name if self.robot is None else self.robot.name
         self.title = title if title is not None else f"elastic-pin: {name}"
 
         live_window: Any = None  # a LiveServer of ours, or a ViewerWindow of the user's
