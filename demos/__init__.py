@@ -43,6 +43,7 @@ __all__ = [
     "names",
     "script_main",
     "single_run",
+    "writable_folder",
 ]
 
 
@@ -173,6 +174,24 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def writable_folder(name: str, folder: Path) -> None:
+    """Create ``folder`` if needed and check that files can be written in it.
+
+    Raises:
+        InvalidArgument: It is a file, or it cannot be created or written (the message names
+            ``name`` and the folder).
+    """
+    if folder.exists() and not folder.is_dir():
+        raise InvalidArgument(f"`{name}` {str(folder)!r} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".elastic-pin-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise InvalidArgument(f"`{name}` {str(folder)!r} cannot be written: {exc}") from exc
+
+
 def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -> int:
     """Run demo ``name``, print the written paths on stdout; with ``viewer`` serve until Ctrl-C.
 
@@ -182,6 +201,7 @@ def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -
     try:
         demo = get(name)
         out_dir = out if out is not None else Path("out") / name
+        writable_folder("--out", out_dir)  # before minutes of simulation, not after
         paths = demo.run(out_dir, duration=duration, viewer=viewer)
     except ElasticPinError as exc:
         print(f"elastic-pin: error: {exc}", file=sys.stderr)

@@ -99,3 +99,10 @@ def nonnegative_scalar(name: str, value: object) -> float:
     if not np.isfinite(val) or val < 0.0:
         raise InvalidArgument(f"`{name}` must be a non-negative number, got {val!r}")
     return val
+
+
+def count(name: str, value: object, minimum: int = 0) -> int:
+    """Return ``value`` as an integer of at least ``minimum`` (bools and floats refused)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise InvalidArgument(f"`{name}` must be an integer >= {minimum}, got {value!r}")
+    return int(value)

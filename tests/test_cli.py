@@ -105,6 +105,21 @@ def test_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--duration" in capsys.readouterr().err
 
 
+def test_a_bad_output_folder_is_refused_before_the_demo_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ran = []
+    monkeypatch.setattr(demos.Demo, "run", lambda self, *a, **k: ran.append(self.name) or [])
+    a_file = tmp_path / "taken"
+    a_file.write_text("")
+    assert cli.main(["demo", "passive_two_link", "--out", str(a_file)]) == 1
+    err = capsys.readouterr().err
+    assert "`--out`" in err and "is a file" in err
+    assert ran == []  # nothing simulated
+    assert cli.main(["demo", "passive_two_link", "--out", str(tmp_path / "fresh")]) == 0
+    assert ran == ["passive_two_link"]
+
+
 def test_console_script_is_declared() -> None:
     (script,) = [
         e for e in metadata.entry_points(group="console_scripts") if e.name == "elastic-pin"

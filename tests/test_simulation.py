@@ -383,3 +383,39 @@ def test_result_names_its_entries_and_says_how_it_ended() -> None:
     )
     assert np.array_equal(res.theta, res.x[:, [4, 5, 8, 9]])
     assert np.array_equal(res.dtheta, res.x[:, [6, 7, 10, 11]])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "argument"),
+    [
+        ({"t_final": True}, "t_final"),
+        ({"t_final": "1"}, "t_final"),
+        ({"sensors": "theta"}, "sensors"),
+        ({"divergence_limit": float("nan")}, "divergence_limit"),
+        ({"divergence_limit": -1.0}, "divergence_limit"),
+        ({"t_final": 1e9}, "t_final"),  # would allocate terabytes (was: a raw MemoryError)
+    ],
+)
+def test_leftover_arguments_are_named(kwargs: dict, argument: str) -> None:
+    robot = ep.load_robot("two_link")
+    args = {"t_final": 0.01, "dt_control": 1e-3}
+    args.update(kwargs)
+    with pytest.raises(ep.InvalidArgument, match=f"`{argument}`"):
+        ep.simulate(robot, None, robot.rest_state(np.zeros(2)), **args)
+
+
+def test_complex_torques_are_a_controller_error() -> None:
+    robot = ep.load_robot("two_link")
+    with pytest.raises(ep.ControllerError, match="complex torques"):
+        ep.simulate(
+            robot, lambda t, m: np.array([1.0 + 1e-3j, 0.0]), robot.rest_state(np.zeros(2)), 0.01
+        )
+
+
+def test_progress_is_plain_lines_when_redirected(capsys: pytest.CaptureFixture[str]) -> None:
+    robot = ep.load_robot("two_link")
+    ep.simulate(robot, None, robot.rest_state(np.zeros(2)), 0.01, 1e-3, progress=True)
+    err = capsys.readouterr().err  # captured: not a terminal
+    assert "\r" not in err
+    lines = err.splitlines()
+    assert len(lines) == 10 and lines[-1].strip() == "simulated   0.010 / 0.010 s"

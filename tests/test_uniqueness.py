@@ -81,3 +81,23 @@ def test_redundant_arm_margin_says_why() -> None:
     assert margin.lambda_min == pytest.approx(0.0, abs=1e-6)
     assert margin.margin < 0.0
     assert "null" in margin.note and "cannot hold" in margin.note
+
+
+@pytest.mark.parametrize("alpha", [-1.0, float("nan"), "2", True])
+def test_gravity_bound_argument_is_checked(alpha: object) -> None:
+    law = two_link_compliance("constant")
+    with pytest.raises(ep.InvalidArgument, match="`alpha`"):
+        analysis.uniqueness_margin(law.robot, law, alpha=alpha)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("starts", [-5, 2.5, True, "10"])
+def test_number_of_starts_is_checked(starts: object) -> None:
+    law = two_link_compliance("constant")
+    with pytest.raises(ep.InvalidArgument, match="`starts` must be an integer >= 0"):
+        analysis.find_equilibria(
+            law.robot,
+            law,
+            lower=[-np.pi, 0.1],
+            upper=[np.pi, 3.0],
+            starts=starts,  # type: ignore[arg-type]
+        )

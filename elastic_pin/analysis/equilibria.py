@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import root
 
-from .._validation import FloatArray, as_vector
+from .._validation import FloatArray, as_vector, count
 from ..errors import InvalidArgument
 from ..models.base import Measurement
 from ..models.elastic_joint import ElasticJointRobot
@@ -95,7 +95,7 @@ def find_equilibria(
         return u - robot.rest_torque(q)
 
     found: list[Equilibrium] = []
-    guesses = [law.q_d] + [rng.uniform(lo, hi) for _ in range(starts)]
+    guesses = [law.q_d] + [rng.uniform(lo, hi) for _ in range(count("starts", starts))]
     for q0 in guesses:
         sol = root(residual, q0, method="hybr", tol=1e-14)
         q = np.asarray(sol.x, dtype=float)

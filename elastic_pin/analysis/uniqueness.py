@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import nonnegative_scalar
 from ..models.elastic_joint import ElasticJointRobot
 from .gravity_bound import certified_gravity_bound
 from .laws import RegulationLaw, as_regulation_law
@@ -63,7 +64,7 @@ def uniqueness_margin(
     m = J.shape[0]
     Kbar = np.block([[K, -K], [-K, K + KP]])
     lam = float(np.linalg.eigvalsh(Kbar).min())
-    a = certified_gravity_bound(robot.arm) if alpha is None else float(alpha)
+    a = certified_gravity_bound(robot.arm) if alpha is None else nonnegative_scalar("alpha", alpha)
     redundant = m < n
     note = ""
     if redundant:

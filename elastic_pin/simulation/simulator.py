@@ -27,7 +27,10 @@ from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
 from .sensors import sensor_model
 
-__all__ = ["simulate"]
+__all__ = ["MAX_RECORD_BYTES", "simulate"]
+
+#: Largest record a run may allocate [bytes]: time, states, inputs and contact forces.
+MAX_RECORD_BYTES = 4 * 2**30
 
 ControlLaw = Controller | Callable[[float, Measurement], ArrayLike]
 
@@ -98,10 +101,18 @@ def simulate(
         raise InvalidArgument(
             f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
         )
+    limit_state = positive_scalar("divergence_limit", divergence_limit)
     n_samples = round(t_final / dt)
     if n_samples < 1 or abs(n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise InvalidArgument(
             f"`t_final` {t_final} must be a positive multiple of `dt_control` {dt}"
+        )
+    record = (n_samples + 1) * (robot.nx + robot.nu + 3) * 8
+    if record > MAX_RECORD_BYTES:
+        raise InvalidArgument(
+            f"`t_final` {t_final:g} s at `dt_control` {dt:g} s records {n_samples + 1} samples, "
+            f"{record / 2**30:.1f} GiB (limit {MAX_RECORD_BYTES / 2**30:.0f} GiB): simulate "
+            "shorter pieces, or sample the controller less often"
         )
     sense = sensor_model(robot, sensors)
     limit = (
@@ -148,10 +159,10 @@ def simulate(
         w = w_zero if u is u_zero else robot.input_term(u)
         x = advance(x, w, t)
         # One reduction: NaN fails the comparison, inf exceeds any limit.
-        if not float(np.abs(x).max()) <= divergence_limit:
+        if not float(np.abs(x).max()) <= limit_state:
             raise SimulationDiverged(
                 f"simulation diverged at t = {t + dt:.6g} s: state "
-                f"{np.array2string(x, precision=4)} (limit {divergence_limit:g}); check gains, "
+                f"{np.array2string(x, precision=4)} (limit {limit_state:g}); check gains, "
                 "torque limits or the step",
                 time=t + dt,
                 state=x,
@@ -174,6 +185,10 @@ def simulate(
 
 def _command(controller: ControlLaw, t: float, m: Measurement, nu: int) -> FloatArray:
     raw = controller(t, m)
+    if np.iscomplexobj(raw):
+        raise ControllerError(
+            f"controller returned complex torques {np.asarray(raw)} at t = {t:.6g} s"
+        )
     try:
         u = np.array(raw, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -197,12 +212,18 @@ def _progress(
     if not progress:
         return None
     state = {"next": 0.1}
+    # On a terminal one line is rewritten in place; redirected, every report is a line of its
+    # own (carriage returns would run the reports together in a log file).
+    terminal = sys.stderr.isatty()
 
     def report(t: float, t_final: float) -> None:
         if t >= state["next"] * t_final - 1e-12:
-            print(f"\r  simulated {t:7.3f} / {t_final:.3f} s", end="", file=sys.stderr)
+            line = f"  simulated {t:7.3f} / {t_final:.3f} s"
+            if terminal:
+                end = "\n" if t >= t_final - 1e-12 else ""
+                print("\r" + line, end=end, file=sys.stderr, flush=True)
+            else:
+                print(line, file=sys.stderr, flush=True)
             state["next"] += 0.1
-            if t >= t_final - 1e-12:
-                print(file=sys.stderr)
 
     return report
