@@ -29,7 +29,7 @@ from .sensors import sensor_model
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 
-#: Largest record a run may allocate [bytes]: time, states, inputs and contact forces.
+#: Largest record a run may allocate in [bytes], for the times, states, inputs and contact forces.
 MAX_RECORD_BYTES = 4 * 2**30
 
 ControlLaw = Controller | Callable[[float, Measurement], ArrayLike]
