@@ -191,7 +191,8 @@ def read_urdf(
     if len(moving) > max_joints:
         raise URDFError(_over(file, f"has {len(moving)} moving joints", "max_joints", max_joints))
 
-    roots = (file.resolve().parent, *dirs)
+    urdf_dir = file.resolve().parent
+    roots = (urdf_dir, *dirs)
     meshes: list[MeshReference] = []
     for link in links:
         for element in ("visual", "collision"):
@@ -203,7 +204,7 @@ def read_urdf(
                     link.get("name", ""),
                     element,
                     mesh.get("filename", ""),
-                    file.resolve().parent,
+                    urdf_dir,
                     dirs,
                     roots,
                     allow_external_meshes,

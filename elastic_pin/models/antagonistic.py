@@ -261,7 +261,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         return Deflections(eps[0].copy(), eps[1].copy())
 
     def joint_torque(self, x: ArrayLike) -> FloatArray:
-        """Transmission torque on the links φ = r_j(F(ε_α) − F(ε_β)) in [N·m] (eq. 39)."""
+        """The term φ = r_j(F(ε_α) − F(ε_β)) of the link equation in [N·m] (eq. 39)."""
         F = self.spring.derivatives(self._eps(self.check_state(x)), 0, check=False)[0]
         return np.asarray(self.joint_radius * (F[0] - F[1]))
 

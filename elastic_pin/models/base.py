@@ -145,6 +145,10 @@ class ActuatedRobot(ABC):
     arm: Arm
     name: str
     layout: StateLayout
+    #: Size of the state (``layout.nx``).
+    nx: int
+    #: Number of motors, the size of the input u (``layout.nu``).
+    nu: int
     motor_inertia: FloatArray
     #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
     variable_stiffness: ClassVar[bool] = False
@@ -158,16 +162,9 @@ class ActuatedRobot(ABC):
         self.arm = arm
         self.name = name if name is not None else arm.name
         self.layout = StateLayout.from_blocks(arm.joint_names, blocks, motors)
-
-    @property
-    def nx(self) -> int:
-        """Size of the state."""
-        return self.layout.nx
-
-    @property
-    def nu(self) -> int:
-        """Number of motors (size of the input u)."""
-        return self.layout.nu
+        # The sizes as plain attributes: `dynamics` reads them on every call.
+        self.nx = self.layout.nx
+        self.nu = self.layout.nu
 
     @property
     def n(self) -> int:
@@ -218,11 +215,15 @@ class ActuatedRobot(ABC):
     # -- what the transmissions do ------------------------------------------------------
     @abstractmethod
     def joint_torque(self, x: ArrayLike) -> FloatArray:
-        """Torque of the transmissions on the links in [N·m], shape ``(n,)``."""
+        """The transmissions' term τ_e of the link equation in [N·m], shape ``(n,)``.
+
+        ``M q̈ + S q̇ + g(q) + τ_e = J(q)ᵀh`` (Zollo eq. 1, Palli eq. 1): the transmissions push
+        the links with −τ_e, so τ_e = −g(q) at rest and τ_e = ∂U_e/∂q.
+        """
 
     @abstractmethod
     def stiffness(self, x: ArrayLike) -> FloatArray:
-        """Joint stiffness ∂(joint torque)/∂q, sign-flipped to be positive, [N·m/rad], ``(n,)``."""
+        """Joint stiffness ∂τ_e/∂q in [N·m/rad], shape ``(n,)`` (diagonal: joint i's own q_i)."""
 
     @abstractmethod
     def commanded_link_position(self, x: ArrayLike) -> FloatArray:
