@@ -19,11 +19,13 @@ from .errors import (
     ControllerError,
     ElasticPinError,
     InvalidArgument,
+    JointLimitError,
     MeshFallbackWarning,
     MissingDependency,
     ParameterFileError,
     SimulationDiverged,
     SingularDecoupling,
+    StepLimitError,
     UnknownFrame,
     UnknownRobot,
     URDFError,
@@ -41,7 +43,14 @@ from .models import (
 )
 from .robot_schema import validate_robot_file
 from .robots import RobotSpec, load_robot, robot_spec
-from .simulation import RK4, Adaptive, SimulationResult, simulate
+from .simulation import (
+    RK4,
+    Adaptive,
+    JointLimitContact,
+    JointStops,
+    SimulationResult,
+    simulate,
+)
 from .transmissions import (
     CustomSpring,
     ExponentialSpring,
@@ -71,6 +80,9 @@ __all__ = [
     "Environment",
     "ExponentialSpring",
     "InvalidArgument",
+    "JointLimitContact",
+    "JointLimitError",
+    "JointStops",
     "LinearSpring",
     "Linearization",
     "Measurement",
@@ -85,6 +97,7 @@ __all__ = [
     "SingularDecoupling",
     "SinhSpring",
     "StateLayout",
+    "StepLimitError",
     "ToolKinematics",
     "TransmissionElement",
     "URDFError",

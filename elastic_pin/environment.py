@@ -32,6 +32,19 @@ class Environment(ABC):
     def in_contact(self, position: FloatArray) -> bool:
         """Whether the tool at ``position`` touches the environment (no force otherwise)."""
 
+    def stiffness_matrix(self) -> FloatArray | None:
+        """−∂f/∂p in contact in [N/m], shape ``(3, 3)``, or ``None`` when unknown.
+
+        The simulator's fixed-step integrator refines its step in contact from it (with the
+        tool's effective mass); an environment that returns ``None`` is still detected between
+        samples, but the step is not adapted to it.
+        """
+        return None
+
+    def damping_matrix(self) -> FloatArray | None:
+        """−∂f/∂ṗ in contact in [N·s/m], shape ``(3, 3)``, or ``None`` when unknown."""
+        return None
+
 
 @dataclass(frozen=True)
 class ElasticWall(Environment):
@@ -75,6 +88,14 @@ class ElasticWall(Environment):
     def in_contact(self, position: FloatArray) -> bool:
         """Whether the tool is behind the plane (δ > 0)."""
         return self.penetration(position) > 0.0
+
+    def stiffness_matrix(self) -> FloatArray:
+        """K_e n nᵀ in [N/m], shape ``(3, 3)``: the wall resists along its normal only."""
+        return self.stiffness * np.outer(self.normal, self.normal)
+
+    def damping_matrix(self) -> FloatArray:
+        """D_e n nᵀ in [N·s/m], shape ``(3, 3)``."""
+        return self.damping * np.outer(self.normal, self.normal)
 
     def force(self, position: FloatArray, velocity: FloatArray) -> FloatArray:
         """``max(0, K_e δ − D_e ṗ·n) n`` in [N] while δ > 0 (the wall never pulls), else 0."""

@@ -11,11 +11,13 @@ __all__ = [
     "ControllerError",
     "ElasticPinError",
     "InvalidArgument",
+    "JointLimitError",
     "MeshFallbackWarning",
     "MissingDependency",
     "ParameterFileError",
     "SimulationDiverged",
     "SingularDecoupling",
+    "StepLimitError",
     "URDFError",
     "UnknownFrame",
     "UnknownRobot",
@@ -89,6 +91,45 @@ class SimulationDiverged(ElasticPinError, RuntimeError):
         super().__init__(message)
         self.time = time
         self.state = state
+
+
+class JointLimitError(ElasticPinError, RuntimeError):
+    """A joint passed one of its position limits in a run with ``joint_limits="error"``.
+
+    Attributes:
+        joint: Name of the joint.
+        side: ``"lower"`` or ``"upper"``.
+        time: Time of the first sample beyond the limit in [s].
+        position: The joint's position at that sample in [rad] (or [m]).
+        limit: The limit it passed in [rad] (or [m]).
+    """
+
+    def __init__(
+        self, message: str, joint: str, side: str, time: float, position: float, limit: float
+    ) -> None:
+        super().__init__(message)
+        self.joint = joint
+        self.side = side
+        self.time = time
+        self.position = position
+        self.limit = limit
+
+
+class StepLimitError(ElasticPinError, RuntimeError):
+    """A contact or an engaged joint stop needs a finer step than the integrator may take.
+
+    The message says which step is needed and what to change (the stiffness, the control
+    period, or ``RK4(max_substeps=...)``).
+
+    Attributes:
+        time: Simulation time in [s] of the control period that needed it.
+        step: The RK4 step it needs in [s].
+    """
+
+    def __init__(self, message: str, time: float, step: float) -> None:
+        super().__init__(message)
+        self.time = time
+        self.step = step
 
 
 class MissingDependency(ElasticPinError, ImportError):

@@ -46,6 +46,7 @@ def test_energy_conserved_on_adaptive_path(name: str) -> None:
         method="adaptive",
         rtol=1e-12,
         atol=1e-12,
+        joint_limits="ignore",  # the free swing passes the joint limits; stops would dissipate
     )
     drift = np.max(np.abs(res.energy - res.energy[0])) / oscillating_energy(res)
     assert drift < 1e-9
@@ -64,7 +65,8 @@ def test_energy_drift_of_fixed_step_within_rk4_bound(name: str, step_ratio) -> N
     robot = conservative(name)
     x0 = moving_start(robot, name)
     kwargs = {} if step_ratio is None else {"step_ratio": step_ratio}
-    res = ep.simulate(robot, None, x0, t_final=5.0, **kwargs)
+    # The free swing passes the joint limits, where damped stops would dissipate energy.
+    res = ep.simulate(robot, None, x0, t_final=5.0, joint_limits="ignore", **kwargs)
     omega = robot.highest_frequency(x0)
     steps = 5.0 / res.step
     bound = steps * (omega * res.step) ** 6 / 72.0

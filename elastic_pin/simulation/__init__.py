@@ -2,11 +2,13 @@
 
 :func:`simulate` samples a controller with zero-order hold and advances the plant between
 samples with an integrator chosen by an option object (:class:`RK4`, :class:`Adaptive`); it
-returns a :class:`SimulationResult`. Controllers and sensor pipelines follow the
+returns a :class:`SimulationResult`. The arm's position limits act as hard stops
+(:class:`JointStops`), and the step is refined where a stop or a contact acts. Controllers and sensor pipelines follow the
 :class:`Controller` and :class:`SensorModel` protocols (a call and a ``reset()``).
 """
 
 from .integrators import RK4, Adaptive, Integrator, Plant
+from .stops import JointLimitContact, JointStops
 from .protocols import Controller, SensorModel
 from .result import SimulationResult
 from .sensors import IdealSensors
@@ -18,6 +20,8 @@ __all__ = [
     "Controller",
     "IdealSensors",
     "Integrator",
+    "JointLimitContact",
+    "JointStops",
     "Plant",
     "SensorModel",
     "SimulationResult",

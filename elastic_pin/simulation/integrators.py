@@ -24,11 +24,20 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from .._validation import FloatArray, positive_scalar
+from .._validation import FloatArray, count, positive_scalar
 from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 
-__all__ = ["RK4", "Adaptive", "Integrator", "Plant", "Stepper", "integrator_from"]
+__all__ = [
+    "RK4",
+    "Adaptive",
+    "FusedRK4",
+    "Integrator",
+    "Plant",
+    "Stepper",
+    "fused_rk4",
+    "integrator_from",
+]
 
 #: External joint torques of a state, or ``None`` when nothing touches the robot.
 ExternalTorque = Callable[[FloatArray], "FloatArray | None"]
@@ -64,10 +73,14 @@ class RK4:
             steps per period of the stiffest mode; RK4 is stable up to 2.83, and 1.1 halves the
             cost on Dexter for a ~1e-5 rad deviation after 1 s (see ``benchmarks/``).
         max_step: Optional further upper bound on the step in [s].
+        max_substeps: Most steps per control period that a stiff contact or an engaged joint
+            stop may ask for (:mod:`~elastic_pin.simulation.contact_step`); a run that needs
+            more stops with an error naming the step it needs.
     """
 
     step_ratio: float = 0.5
     max_step: float | None = None
+    max_substeps: int = 1000
 
     name = "rk4"
 
@@ -75,6 +88,7 @@ class RK4:
         positive_scalar("step_ratio", self.step_ratio)
         if self.max_step is not None:
             positive_scalar("max_step", self.max_step)
+        count("max_substeps", self.max_substeps, minimum=1)
 
     def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
         """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
@@ -91,7 +105,7 @@ class RK4:
         h = dt / substeps
         L = robot.linear_part()
         if L is not None and external is None:
-            fused = _fused_rk4(robot, L, h, substeps)
+            fused = fused_rk4(robot, L, h, substeps).advance
             return (lambda x, w, t: fused(x, w)), h
         rhs = robot.state_derivative
         return (lambda x, w, t: _rk4(rhs, external, x, w, h, substeps)), h
@@ -214,15 +228,28 @@ def _rk4(
     return x
 
 
-def _fused_rk4(
-    robot: ActuatedRobot, L: FloatArray, h: float, substeps: int
-) -> Callable[[FloatArray, FloatArray], FloatArray]:
+class FusedRK4(NamedTuple):
+    """The fused RK4 stepper of one run and where it leaves its integration nodes.
+
+    Attributes:
+        advance: ``x_next = advance(x, w)`` over one control period.
+        link_nodes: The link positions q at every RK4 stage of the last ``advance`` call,
+            shape ``(substeps, 4, n)`` (a view, overwritten by the next call): the joint stops
+            check them (:mod:`~elastic_pin.simulation.stops`).
+    """
+
+    advance: Callable[[FloatArray, FloatArray], FloatArray]
+    link_nodes: FloatArray
+
+
+def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> FusedRK4:
     """``substeps`` classical RK4 steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
 
     Everything in ẋ except ABA's q̈ is linear in (x, w), so within one RK4 step each stage's
     ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps of
     z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i). Precomputing them turns each stage into
-    one small matrix-vector product and one ABA call.
+    one small matrix-vector product and one ABA call. Each stage writes its ABA arguments to a
+    slot of its own, so that the nodes of a whole period can be inspected afterwards.
     """
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
@@ -249,22 +276,26 @@ def _fused_rk4(
     aba = pin.aba
     z = np.zeros(dz)
     z_x, z_w = z[:nx], z[nx : 2 * nx]
-    g = np.empty(3 * n)
-    g_q, g_v, g_tau = g[:n], g[n : 2 * n], g[2 * n :]
-    plan = [(G, z[2 * nx + i * n : 2 * nx + (i + 1) * n]) for i, G in enumerate(stage_maps)]
+    nodes = np.zeros((substeps, 4, 3 * n))
+    plan = [
+        [
+            (G, z[2 * nx + i * n : 2 * nx + (i + 1) * n], g, g[:n], g[n : 2 * n], g[2 * n :])
+            for i, (G, g) in enumerate(zip(stage_maps, nodes[s], strict=True))
+        ]
+        for s in range(substeps)
+    ]
     x_end = np.empty(nx)
     matmul, copyto = np.matmul, np.copyto
-    steps = range(substeps)
 
     def step(x: FloatArray, w: FloatArray) -> FloatArray:
         copyto(z_x, x)
         copyto(z_w, w)
-        for _ in steps:
-            for G, a in plan:
+        for stages in plan:
+            for G, a, g, g_q, g_v, g_tau in stages:
                 matmul(G, z, out=g)
                 copyto(a, aba(model, data, g_q, g_v, g_tau))
             matmul(end, z, out=x_end)
             copyto(z_x, x_end)
         return x_end.copy()
 
-    return step
+    return FusedRK4(step, nodes[:, :, :n])

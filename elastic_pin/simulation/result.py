@@ -8,6 +8,7 @@ signals (q, θ, the tool pose of Zollo eq. 5, the energy) computed from the stat
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..models.base import ActuatedRobot
+from .stops import JointLimitContact, joint_limit_contacts, sample_penetration
 
 __all__ = ["SimulationResult"]
 
@@ -30,9 +32,21 @@ class SimulationResult:
         u: Motor torques applied from each sample on in [N·m], shape ``(N, nu)``.
         contact_force: Force of the environment on the tool in [N], world frame, ``(N, 3)``.
         method: The integrator's name, ``"rk4"`` or ``"adaptive"``.
-        step: Integration step in [s] (``nan`` for the adaptive method).
+        step: The free-motion integration step in [s] (``nan`` for the adaptive method); in
+            control periods with an engaged joint stop or contact the step is finer (see
+            ``min_step``).
         success: Whether the run reached ``t_final``.
         message: How the run ended.
+        at_joint_limit: +1 where a joint was beyond its upper limit, −1 beyond its lower
+            limit, at the sample or at an integration node of the control period ending there,
+            else 0, shape ``(N, n)`` (int8); default from the sampled q.
+        joint_limit_penetration: The signed largest penetration beyond a limit in the same
+            sense in [rad] (or [m]), shape ``(N, n)``; default from the sampled q.
+        peak_contact_force: Largest magnitude of the contact force over the control period
+            ending at each sample, its integration nodes included, in [N], shape ``(N,)``
+            (a contact shorter than a period is not lost); default from the samples.
+        min_step: The smallest integration step used in [s] (``nan`` for the adaptive
+            method, ``step`` when no period was refined).
     """
 
     robot: ActuatedRobot
@@ -44,6 +58,26 @@ class SimulationResult:
     step: float
     success: bool = True
     message: str = ""
+    at_joint_limit: np.ndarray | None = None
+    joint_limit_penetration: FloatArray | None = None
+    peak_contact_force: FloatArray | None = None
+    min_step: float = math.nan
+
+    def __post_init__(self) -> None:
+        # Records built from the samples alone when the simulator gives none (plain arrays, so
+        # that a saved result keeps them).
+        if self.joint_limit_penetration is None:
+            pen = sample_penetration(self.robot, self.x[:, : self.robot.n])
+            object.__setattr__(self, "joint_limit_penetration", pen)
+        if self.at_joint_limit is None:
+            at = np.sign(self.joint_limit_penetration).astype(np.int8)
+            object.__setattr__(self, "at_joint_limit", at)
+        if self.peak_contact_force is None:
+            peak = np.linalg.norm(self.contact_force, axis=1)
+            peak[1:] = np.maximum(peak[1:], peak[:-1])
+            object.__setattr__(self, "peak_contact_force", peak)
+        if math.isnan(self.min_step) and not math.isnan(self.step):
+            object.__setattr__(self, "min_step", self.step)
 
     @property
     def state_labels(self) -> tuple[str, ...]:
@@ -74,6 +108,18 @@ class SimulationResult:
     def dtheta(self) -> FloatArray:
         """Motor velocities, shape ``(N, nu)``."""
         return self.x[:, self.robot.layout.motor_velocities]
+
+    @cached_property
+    def joint_limit_contacts(self) -> list[JointLimitContact]:
+        """The stretches of samples in which a joint was at one of its limits, in time order
+        (from :attr:`at_joint_limit` and :attr:`joint_limit_penetration`)."""
+        assert self.at_joint_limit is not None and self.joint_limit_penetration is not None
+        return joint_limit_contacts(
+            self.robot.arm.joint_names,
+            self.time,
+            self.at_joint_limit,
+            self.joint_limit_penetration,
+        )
 
     @cached_property
     def tool_pose(self) -> FloatArray:

@@ -23,9 +23,11 @@ from ..errors import ControllerError, InvalidArgument, SimulationDiverged, Worki
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
 from .integrators import Integrator, Plant, integrator_from
+from .periods import period_stepper
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
 from .sensors import sensor_model
+from .stops import JointStops
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 
@@ -54,6 +56,7 @@ def simulate(
     max_step: float | None = None,
     rtol: float | None = None,
     atol: float | None = None,
+    joint_limits: str | JointStops = "stop",
 ) -> SimulationResult:
     """Simulate ``robot`` under a sampled controller.
 
@@ -83,11 +86,20 @@ def simulate(
         max_step: Shorthand for ``method=RK4(max_step=...)`` [s].
         rtol: Shorthand for ``method=Adaptive(rtol=...)``.
         atol: Shorthand for ``method=Adaptive(atol=...)``.
+        joint_limits: What the arm's position limits do: ``"stop"`` (hard stops, stiff,
+            damped and unilateral, with the parameters of
+            :class:`~elastic_pin.simulation.stops.JointStops`; pass one to change them),
+            ``"error"`` (raise at the first sample beyond a limit) or ``"ignore"``. Joints
+            without finite limits have no stops. The step is refined in the control periods
+            in which a stop or a contact acts (:mod:`~elastic_pin.simulation.periods`).
 
     Raises:
         SimulationDiverged: The state became non-finite or ran away (time and state given).
         ControllerError: The controller returned a wrong shape or non-finite torques.
         WorkingRangeError: A transmission left its working range (``on_range_violation``).
+        JointLimitError: A joint passed a limit with ``joint_limits="error"``.
+        StepLimitError: A stiff contact or stop needs more steps per period than
+            ``RK4(max_substeps=...)`` allows.
     """
     if not isinstance(robot, ActuatedRobot):
         raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
@@ -107,7 +119,8 @@ def simulate(
         raise InvalidArgument(
             f"`t_final` {t_final} must be a positive multiple of `dt_control` {dt}"
         )
-    record = (n_samples + 1) * (robot.nx + robot.nu + 3) * 8
+    # States, inputs, contact forces, and the joint-limit and peak-force records.
+    record = (n_samples + 1) * (robot.nx + robot.nu + 4 + 2 * robot.n) * 8
     if record > MAX_RECORD_BYTES:
         raise InvalidArgument(
             f"`t_final` {t_final:g} s at `dt_control` {dt:g} s records {n_samples + 1} samples, "
@@ -123,7 +136,8 @@ def simulate(
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
     report = _progress(progress)
-    advance, step = integrator.stepper(Plant(robot, x, dt, external))
+    stepping = period_stepper(integrator, Plant(robot, x, dt, external), envs, joint_limits)
+    advance, step = stepping.advance, stepping.step
     if reset:
         reset_if_stateful(controller)
         reset_if_stateful(sense)
@@ -180,6 +194,7 @@ def simulate(
         step=step,
         success=True,
         message=f"reached t_final = {t_final:g} s ({n_samples} samples)",
+        **stepping.record(xs, forces)._asdict(),
     )
 
 

@@ -1,0 +1,354 @@
+"""One control period at a time: the free-motion step, redone finer where a stop or contact acts.
+
+Per control period the plant is first advanced with the integrator's free-motion stepper (RK4
+with the step from the plant at x₀, fused stages where they apply). If any RK4 node of the
+period lies beyond a joint limit (:mod:`~elastic_pin.simulation.stops`) or in contact with an
+environment, the period is redone from its start state with the stop torques and contact
+forces at every node and the step of :mod:`~elastic_pin.simulation.contact_step`,
+h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²). A stop torque or a contact force is exactly
+zero at a node outside the limits and out of contact, so a period in which none acts is the
+free-motion step bit for bit, and far from limits and walls a run costs the same as without
+them. While a refined period ends engaged, the next one is refined at once. The adaptive method
+(DOP853) integrates stops and contact in its right-hand side; a period in which they act, at a
+step point or on a grid of its dense output, is redone with ``max_step`` at the contact step.
+Each refined period leaves its largest stop penetration and contact force peak for the
+result (:class:`StepRecord`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .._validation import FloatArray
+from ..environment import Environment
+from ..errors import SimulationDiverged
+from ..models.base import ActuatedRobot
+from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
+from .contact_step import refined_substeps as _substeps
+from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
+from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
+
+__all__ = ["PeriodStepper", "StepRecord", "period_stepper"]
+
+#: While a contact lasts, the refined step is recomputed every this many control periods.
+REFRESH = 10
+#: ``x_next = advance(x, w, t)`` over one control period.
+Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
+
+
+class StepRecord(NamedTuple):
+    """What the steppers leave for the result, per sample (the period ending there).
+
+    Attributes:
+        at_joint_limit: +1 / −1 where a joint was beyond its upper / lower limit at the sample
+            or at a node of the period ending there, else 0, shape ``(N, n)`` (int8).
+        joint_limit_penetration: The signed largest penetration there [rad], ``(N, n)``.
+        peak_contact_force: Largest |f| of the contact force over the period ending at each
+            sample (and at the sample itself) [N], shape ``(N,)``.
+        min_step: Smallest RK4 step used [s] (``nan`` for the adaptive method).
+    """
+
+    at_joint_limit: np.ndarray
+    joint_limit_penetration: FloatArray
+    peak_contact_force: FloatArray
+    min_step: float
+
+
+class PeriodStepper:
+    """The stepper of one run: ``advance(x, w, t)`` over a period, and its records.
+
+    Args:
+        integrator: The option object.
+        plant: The plant, start state, period and contact torques.
+        envs: The environments (for the contact step and the peak force).
+        joint_limits: ``"stop"``, ``"error"``, ``"ignore"`` or a :class:`JointStops`.
+
+    Attributes:
+        step: The free-motion RK4 step [s] (``nan`` for the adaptive method).
+        stops: The stops of the run, or ``None``.
+    """
+
+    def __init__(
+        self,
+        integrator: Integrator,
+        plant: Plant,
+        envs: list[Environment],
+        joint_limits: str | JointStops,
+    ) -> None:
+        robot, x0, dt, external = plant
+        mode, options = joint_limit_options(joint_limits)
+        self.robot, self.dt, self.envs = robot, dt, envs
+        self.n = n = robot.n
+        self._period = 0
+        self._pen: dict[int, FloatArray] = {}
+        self._peak: dict[int, float] = {}
+        self._tail = 0.0  # |f| one fine step before the end of the last refined period
+        self._fine = False  # the last period was refined and ended engaged
+        self._mask = np.zeros(n, dtype=bool)
+        self._substeps_fine = 0  # steps per refined period, 0 when to be computed
+        lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+        limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
+        self.omega = robot.highest_frequency(x0) if (limited or envs) else 0.0
+        checker = None
+        if limited and mode != "ignore":
+            checker = StopTorques(robot, x0, options, self.omega)
+        self.stops = checker if mode == "stop" else None
+        self._loads: NodeLoads = node_loads(robot, envs, self.stops)
+        self._check = checker if mode == "error" else None
+        self.min_step = math.inf
+        base, self.step = integrator.stepper(plant)
+        if isinstance(integrator, Adaptive):
+            self._adaptive = integrator
+            self.step = self.min_step = float("nan")
+            self.advance: Advance = base if (self.stops is None and not envs) else self._adapt
+            self._rk4 = RK4()
+        else:
+            self._rk4 = integrator
+            self.advance = base
+            if self.stops is not None or envs:
+                self._coarse, self._nodes, self._hit = self._coarse_stepper(plant, base)
+                self.advance = self._guarded
+        if self._check is not None:
+            # The guarded and adaptive passes count the periods themselves.
+            self._counts = self.advance is not base
+            self._checked_base = self.advance
+            self.advance = self._checked
+
+    # -- the free-motion pass and its check -------------------------------------------------
+    def _coarse_stepper(
+        self, plant: Plant, base: Advance
+    ) -> tuple[Advance, FloatArray, list[bool]]:
+        robot, _, dt, external = plant
+        substeps = round(dt / self.step)
+        L = robot.linear_part()
+        hit = [False]
+        if L is not None and external is None:
+            fused = fused_rk4(robot, L, self.step, substeps)
+            advance = fused.advance
+            return (lambda x, w, t: advance(x, w)), fused.link_nodes, hit
+        nodes = np.zeros((substeps, 4, self.n))
+        rhs, h, n = robot.state_derivative, self.step, self.n
+
+        def flagged(x: FloatArray) -> FloatArray | None:
+            tau = None if external is None else external(x)
+            if tau is not None:
+                hit[0] = True
+            return tau
+
+        def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+            # The arithmetic of integrators' RK4 loop, keeping each node's q.
+            half, sixth = 0.5 * h, h / 6.0
+            for s in range(substeps):
+                node = nodes[s]
+                node[0] = x[:n]
+                k1 = rhs(x, w, flagged(x))
+                x2 = x + half * k1
+                node[1] = x2[:n]
+                k2 = rhs(x2, w, flagged(x2))
+                x3 = x + half * k2
+                node[2] = x3[:n]
+                k3 = rhs(x3, w, flagged(x3))
+                x4 = x + h * k3
+                node[3] = x4[:n]
+                k4 = rhs(x4, w, flagged(x4))
+                x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+            return x
+
+        return coarse, nodes, hit
+
+    def _guarded(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        self._period += 1
+        if not self._fine:
+            self._hit[0] = False
+            x_next = self._coarse(x, w, t)
+            stops = self.stops
+            if not self._hit[0] and (stops is None or not stops.engaged(self._nodes)):
+                return x_next
+            if stops is not None:
+                nodes = self._nodes
+                self._mask = ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
+            self._substeps_fine = 0
+        return self._refine(x, w, t)
+
+    def _checked(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        check = self._check
+        assert check is not None
+        if self._period == 0:
+            check.check(x[: self.n], t)
+        x_next = self._checked_base(x, w, t)
+        if not self._counts:
+            self._period += 1
+        check.check(x_next[: self.n], t + self.dt)
+        return x_next
+
+    # -- the refined pass -------------------------------------------------------------------
+    def _frequency(self, x: FloatArray, contact: bool) -> float:
+        q = x[: self.n]
+        omega2 = self.omega**2
+        if self.stops is not None:
+            omega2 += self.stops.frequency(q, self._mask) ** 2
+        if contact and self.envs:
+            omega2 += contact_frequency(self.robot, self.envs, q) ** 2
+        return math.sqrt(omega2)
+
+    def _refine(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        rk4 = self._rk4
+        contact = bool(self.envs)
+        while True:
+            # The fast mode's frequency changes with the configuration, slowly during one
+            # contact: it is computed at the onset and every REFRESH periods in contact.
+            if self._substeps_fine == 0 or self._period % REFRESH == 0:
+                omega = self._frequency(x, contact)
+                self._substeps_fine = _substeps(
+                    self.dt, omega, rk4.step_ratio, rk4.max_step, rk4.max_substeps, t, self._cause
+                )
+            m = self._substeps_fine
+            x_next, forces, pen, touched, last = self._fine_pass(x, w, m)
+            if self.stops is None or not (touched & ~self._mask).any():
+                break
+            self._mask |= touched  # a stop engaged that the step did not account for
+            self._substeps_fine = 0
+        h = self.dt / m
+        self.min_step = min(self.min_step, h)
+        k = self._period
+        if pen is not None:
+            self._pen[k] = pen
+        peak = peak_of_samples(np.concatenate(([self._tail], forces)))
+        if peak > 0.0:
+            self._peak[k] = peak
+        self._tail = forces[-2] if forces.size > 1 else 0.0
+        self._fine = last
+        if not last:
+            self._tail = 0.0
+            self._mask[:] = False
+            self._substeps_fine = 0
+        return x_next
+
+    def _cause(self) -> str:
+        parts = []
+        if self.stops is not None and self._mask.any():
+            names = [self.robot.arm.joint_names[i] for i in np.flatnonzero(self._mask)]
+            parts.append(f"the joint stops of {names}")
+        if self.envs:
+            stiff = [e.stiffness_matrix() for e in self.envs]
+            k = max((float(np.abs(s).max()) for s in stiff if s is not None), default=0.0)
+            parts.append(f"the contact with the environment (stiffness {k:.3g} N/m)")
+        return " and ".join(parts) or "the plant"
+
+    def _fine_pass(
+        self, x: FloatArray, w: FloatArray, m: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None, np.ndarray, bool]:
+        """RK4 with the loads at every node: end state, |f| at the m + 1 step boundaries, the
+        signed largest penetration (``None`` if none), the joints touched, whether the end is
+        engaged."""
+        rhs, loads, n = self.robot.state_derivative, self._loads, self.n
+        h = self.dt / m
+        half, sixth = 0.5 * h, h / 6.0
+        forces = np.zeros(m + 1)
+        depth = np.zeros(n)
+        seen = False
+
+        def keep(pen: FloatArray | None) -> None:
+            nonlocal depth, seen
+            if pen is not None:
+                seen = True
+                depth = np.where(np.abs(pen) > np.abs(depth), pen, depth)
+
+        for s in range(m):
+            tau, forces[s], pen = loads(x)
+            keep(pen)
+            k1 = rhs(x, w, tau)
+            x2 = x + half * k1
+            tau, _, pen = loads(x2)
+            keep(pen)
+            k2 = rhs(x2, w, tau)
+            x3 = x + half * k2
+            tau, _, pen = loads(x3)
+            keep(pen)
+            k3 = rhs(x3, w, tau)
+            x4 = x + h * k3
+            tau, _, pen = loads(x4)
+            keep(pen)
+            k4 = rhs(x4, w, tau)
+            x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        tau, forces[m], pen = loads(x)
+        keep(pen)
+        return x, forces, (depth if seen else None), depth != 0.0, tau is not None
+
+    # -- the adaptive method ----------------------------------------------------------------
+    def _adapt(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        self._period += 1
+        rhs, loads, dt, n = self.robot.state_derivative, self._loads, self.dt, self.n
+        ad = self._adaptive
+
+        def f(_t: float, y: FloatArray) -> FloatArray:
+            return rhs(y, w, loads(y)[0])
+
+        def solve(max_step: float) -> object:
+            sol = solve_ivp(
+                f,
+                (t, t + dt),
+                x,
+                method="DOP853",
+                rtol=ad.rtol,
+                atol=ad.atol,
+                max_step=max_step,
+                dense_output=True,
+            )
+            if not sol.success:
+                raise SimulationDiverged(
+                    f"adaptive integration failed after t = {t:.6g} s: {sol.message}",
+                    time=t,
+                    state=x,
+                )
+            return sol
+
+        if self.stops is not None:
+            self._mask = np.isfinite(self.stops.lower) | np.isfinite(self.stops.upper)
+        h = self._rk4.step_ratio / self._frequency(x, True)
+        grid = np.linspace(t, t + dt, max(2, math.ceil(dt / h) + 1))
+        sol = solve(math.inf)
+        states = np.column_stack((sol.y, sol.sol(grid)))  # type: ignore[attr-defined]
+        if not any(loads(y)[0] is not None for y in states.T):
+            return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
+        sol = solve(h)
+        fine = np.linspace(t, t + dt, max(3, 4 * math.ceil(dt / h) + 1))
+        evaluated = [loads(y) for y in sol.sol(fine).T]  # type: ignore[attr-defined]
+        pens = [p for _, _, p in evaluated if p is not None]
+        if pens:
+            stack = np.array(pens)
+            self._pen[self._period] = stack[np.argmax(np.abs(stack), axis=0), np.arange(n)]
+        peak = peak_of_samples(np.array([m for _, m, _ in evaluated]))
+        if peak > 0.0:
+            self._peak[self._period] = peak
+        return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
+
+    # -- records ----------------------------------------------------------------------------
+    def record(self, xs: FloatArray, forces: FloatArray) -> StepRecord:
+        """The per-sample records of the run, from the samples and the refined periods."""
+        n = self.n
+        pen = sample_penetration(self.robot, xs[:, :n])
+        for k, p in self._pen.items():
+            if k < len(pen):
+                pen[k] = np.where(np.abs(p) > np.abs(pen[k]), p, pen[k])
+        at = np.sign(pen).astype(np.int8)
+        magnitude = np.linalg.norm(forces, axis=1)
+        peak = magnitude.copy()
+        peak[1:] = np.maximum(magnitude[1:], magnitude[:-1])
+        for k, v in self._peak.items():
+            if k < len(peak):
+                peak[k] = max(peak[k], v)
+        return StepRecord(at, pen, peak, min(self.min_step, self.step))
+
+
+def period_stepper(
+    integrator: Integrator, plant: Plant, envs: list[Environment], joint_limits: object
+) -> PeriodStepper:
+    """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
+    mode, options = joint_limit_options(joint_limits)
+    return PeriodStepper(integrator, plant, envs, options if mode == "stop" else mode)

@@ -1,0 +1,252 @@
+"""Hard joint stops: the arm's position limits as stiff, damped, unilateral springs.
+
+A joint i with finite limits [q_lo, q_hi] feels, beyond a limit, the torque of a stop that
+pushes back and never pulls. With the penetration δ = q_i − q_hi > 0 past the upper limit the
+stop torque is τ_i = −max(0, k_i δ + d_i q̇_i); with δ = q_lo − q_i > 0 past the lower limit it is
+τ_i = max(0, k_i δ − d_i q̇_i); inside the limits it is zero. A link pressed into its stop by a
+torque τ rests at the limit plus the static penetration τ/k_i. The stops act on the link
+positions q only and only in the simulator: the smooth model that ``linearize``, the feedback
+linearization and the equilibrium analysis use has no stops.
+
+Default parameters (:class:`JointStops`): the stop of joint i is a spring-damper on the joint's
+effective inertia m_i = 1/(M⁻¹(q₀))_ii (the link inertia the stop decelerates, at the initial
+configuration), tuned to the natural frequency ω_s = ``frequency_ratio``·ω_max (ω_max the
+plant's highest natural frequency at x₀, at least 100 rad/s) and the damping ratio ζ:
+k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i). With the default ratio 10 a stop is about 100 times
+stiffer than the plant's stiffest spring on that inertia, so a link pressed in by its
+transmission stops within about 1 % of the spring's deflection past the limit, while the
+fixed-step integrator needs about 10 times more steps only in the control periods in which a
+stop is engaged. ζ = 1 (critically damped) ends an impact with little rebound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
+from ..errors import InvalidArgument, JointLimitError
+from ..models.base import ActuatedRobot
+
+__all__ = [
+    "JOINT_LIMIT_MODES",
+    "MIN_STOP_FREQUENCY",
+    "JointLimitContact",
+    "JointStops",
+    "StopTorques",
+    "joint_limit_contacts",
+    "joint_limit_options",
+    "limit_violation_error",
+    "sample_penetration",
+]
+
+#: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
+JOINT_LIMIT_MODES = ("stop", "error", "ignore")
+#: Lowest default natural frequency of a stop in [rad/s] (for plants with very soft springs).
+MIN_STOP_FREQUENCY = 100.0
+
+
+@dataclass(frozen=True)
+class JointStops:
+    """Options of the hard stops at the joint limits (``simulate(joint_limits=JointStops(...))``).
+
+    Attributes:
+        stiffness: Stop stiffness k in [N·m/rad] (or [N/m] for prismatic joints), a scalar or
+            one value per joint ``(n,)``; ``None`` chooses k_i = m_i ω_s² (module docstring).
+        damping_ratio: ζ of each stop on its joint's effective inertia, scalar or ``(n,)``,
+            non-negative; d_i = 2ζ_i sqrt(k_i m_i).
+        frequency_ratio: ω_s/ω_max of the default stiffness (unused when ``stiffness`` is
+            given); positive.
+    """
+
+    stiffness: float | ArrayLike | None = None
+    damping_ratio: float | ArrayLike = 1.0
+    frequency_ratio: float = 10.0
+
+    def __post_init__(self) -> None:
+        positive_scalar("frequency_ratio", self.frequency_ratio)
+        if self.stiffness is not None and np.ndim(self.stiffness) == 0:
+            positive_scalar("stiffness", self.stiffness)
+        if np.ndim(self.damping_ratio) == 0:
+            nonnegative_scalar("damping_ratio", self.damping_ratio)
+
+
+def joint_limit_options(joint_limits: object) -> tuple[str, JointStops]:
+    """The mode (``"stop"``, ``"error"``, ``"ignore"``) and stop options of ``joint_limits``."""
+    if isinstance(joint_limits, JointStops):
+        return "stop", joint_limits
+    if isinstance(joint_limits, str) and joint_limits in JOINT_LIMIT_MODES:
+        return joint_limits, JointStops()
+    raise InvalidArgument(
+        "`joint_limits` must be 'stop', 'error', 'ignore' or ep.JointStops(...), got "
+        f"{short_repr(joint_limits)}"
+    )
+
+
+def _eigen_factor(zeta: FloatArray) -> FloatArray:
+    """|λ|/ω_n of a damped oscillator: 1 up to critical damping, ζ + sqrt(ζ² − 1) above."""
+    return np.where(zeta > 1.0, zeta + np.sqrt(np.maximum(zeta * zeta - 1.0, 0.0)), 1.0)
+
+
+class StopTorques:
+    """The stops of one run, resolved for a robot: which joints, their limits, k and d.
+
+    Args:
+        robot: The plant.
+        x0: Initial state (the effective inertias are taken at its configuration).
+        options: The stop options.
+        plant_frequency: ω_max of the plant at ``x0`` in [rad/s] (for the default stiffness).
+
+    Attributes:
+        joints: Indices of the joints with at least one finite limit, shape ``(m,)``.
+        lower: Lower limits of all joints (``-inf`` where there is none), shape ``(n,)``.
+        upper: Upper limits of all joints (``inf`` where there is none), shape ``(n,)``.
+        stiffness: k of each joint's stops (0 where there is none), shape ``(n,)``.
+        damping: d of each joint's stops (0 where there is none), shape ``(n,)``.
+    """
+
+    def __init__(
+        self, robot: ActuatedRobot, x0: FloatArray, options: JointStops, plant_frequency: float
+    ) -> None:
+        arm = robot.arm
+        n = self.n = robot.n
+        self.names = arm.joint_names
+        lo, hi = arm.lower_limits, arm.upper_limits
+        limited = np.isfinite(lo) | np.isfinite(hi)
+        self.joints = np.flatnonzero(limited)
+        self.lower = np.where(np.isfinite(lo), lo, -np.inf)
+        self.upper = np.where(np.isfinite(hi), hi, np.inf)
+        self._arm = arm
+        m_eff = 1.0 / np.diag(np.linalg.inv(arm.mass_matrix(x0[:n])))
+        if options.stiffness is None:
+            omega = max(options.frequency_ratio * plant_frequency, MIN_STOP_FREQUENCY)
+            k = m_eff * omega**2
+        else:
+            k = per_joint("stiffness", options.stiffness, n, positive=True)
+        zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)
+        self.stiffness = np.where(limited, k, 0.0)
+        self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
+        self.damping_ratio = zeta
+        self._factor = _eigen_factor(zeta)
+        # Quick test for the common case of every joint limited: all nodes inside the
+        # narrowest range [max lower, min upper] means no stop can be engaged.
+        self._all = bool(limited.all())
+        self._lo_max = float(self.lower.max())
+        self._hi_min = float(self.upper.min())
+
+    def engaged(self, q: FloatArray) -> bool:
+        """Whether any link position of ``q`` (shape ``(..., n)``) lies beyond a limit."""
+        if self._all and q.max() <= self._hi_min and q.min() >= self._lo_max:
+            return False
+        return bool((q > self.upper).any() or (q < self.lower).any())
+
+    def penetration(self, q: FloatArray) -> FloatArray:
+        """Signed penetration beyond the limits, shape of ``q``: δ > 0 past the upper limit,
+        −δ past the lower one, 0 inside."""
+        return np.maximum(q - self.upper, 0.0) - np.maximum(self.lower - q, 0.0)
+
+    def torque(self, x: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+        """The stop torques on the links at state ``x`` in [N·m] and the signed penetration
+        (:meth:`penetration`), each shape ``(n,)``; ``None`` when no joint is beyond a limit."""
+        n = self.n
+        q = x[:n]
+        if not self.engaged(q):
+            return None
+        pen = self.penetration(q)
+        # Past the upper limit (pen > 0) the stop pushes down with max(0, k δ + d q̇); past the
+        # lower one (pen < 0) up with max(0, k δ − d q̇) = −min(0, k·pen + d q̇).
+        s = self.stiffness * pen + self.damping * x[n : 2 * n]
+        tau = np.where(pen > 0.0, -np.maximum(s, 0.0), -np.minimum(s, 0.0))
+        tau[pen == 0.0] = 0.0
+        return tau, pen
+
+    def frequency(self, q: FloatArray, joints: FloatArray) -> float:
+        """Highest eigenvalue modulus in [rad/s] of the stops of ``joints`` (a boolean mask of
+        shape ``(n,)``) on the arm at ``q``: sqrt(λ_max(√K M⁻¹ √K)) times the damping factor."""
+        if not joints.any():
+            return 0.0
+        Minv = np.linalg.inv(self._arm.mass_matrix(q))[np.ix_(joints, joints)]
+        root = np.sqrt(self.stiffness[joints])
+        lam = float(np.linalg.eigvalsh(root[:, None] * Minv * root[None, :]).max())
+        return math.sqrt(max(lam, 0.0)) * float(self._factor[joints].max())
+
+    def check(self, q: FloatArray, t: float) -> None:
+        """Raise :class:`~elastic_pin.errors.JointLimitError` if ``q`` is beyond a limit."""
+        if not self.engaged(q):
+            return
+        signed = self.penetration(q)
+        i = int(np.argmax(np.abs(signed)))
+        raise limit_violation_error(self.names[i], q[i], self.lower[i], self.upper[i], t)
+
+
+def limit_violation_error(
+    joint: str, position: float, lower: float, upper: float, t: float
+) -> JointLimitError:
+    """The error of ``joint_limits="error"`` for a joint at ``position`` at time ``t``."""
+    side, limit = ("upper", upper) if position > upper else ("lower", lower)
+    return JointLimitError(
+        f"joint {joint!r} passed its {side} limit {limit:.6g} at t = {t:.6g} s (position "
+        f"{position:.6g}); pass joint_limits='stop' to simulate hard stops, or 'ignore'",
+        joint=joint,
+        side=side,
+        time=t,
+        position=float(position),
+        limit=float(limit),
+    )
+
+
+def sample_penetration(robot: ActuatedRobot, q: FloatArray) -> FloatArray:
+    """Signed penetration of the sampled link positions ``q`` (N, n) beyond the arm's limits."""
+    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+    lo = np.where(np.isfinite(lo), lo, -np.inf)
+    hi = np.where(np.isfinite(hi), hi, np.inf)
+    return np.maximum(q - hi, 0.0) - np.maximum(lo - q, 0.0)
+
+
+class JointLimitContact(NamedTuple):
+    """One stretch of time in which a joint was at (beyond) one of its limits.
+
+    Attributes:
+        joint: Name of the joint.
+        side: ``"lower"`` or ``"upper"``.
+        start: First sample time of the stretch in [s].
+        end: Last sample time of the stretch in [s].
+        max_penetration: Largest penetration beyond the limit in the stretch in [rad] (or
+            [m]), including the integration nodes between the samples.
+    """
+
+    joint: str
+    side: str
+    start: float
+    end: float
+    max_penetration: float
+
+
+def joint_limit_contacts(
+    names: list[str], time: FloatArray, at_limit: Any, penetration: FloatArray
+) -> list[JointLimitContact]:
+    """The stretches of consecutive samples with ``at_limit`` ≠ 0, per joint and side.
+
+    Args:
+        names: Joint names, ``(n,)``.
+        time: Sample times [s], ``(N,)``.
+        at_limit: +1 (upper), −1 (lower) or 0 per sample and joint, ``(N, n)``.
+        penetration: Signed largest penetration per sample and joint, ``(N, n)``.
+    """
+    contacts = []
+    for i, name in enumerate(names):
+        column = np.asarray(at_limit[:, i])
+        for sign, side in ((1, "upper"), (-1, "lower")):
+            on = np.concatenate(([False], column == sign, [False]))
+            edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+            for a, b in zip(edges[::2], edges[1::2], strict=True):
+                depth = float(np.max(np.abs(penetration[a:b, i])))
+                contacts.append(
+                    JointLimitContact(name, side, float(time[a]), float(time[b - 1]), depth)
+                )
+    contacts.sort(key=lambda c: (c.start, c.joint))
+    return contacts
