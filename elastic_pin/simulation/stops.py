@@ -12,11 +12,11 @@ Default parameters (:class:`JointStops`): the stop of joint i is a spring-damper
 effective inertia m_i = 1/(M⁻¹(q₀))_ii (the link inertia the stop decelerates, at the initial
 configuration), tuned to the natural frequency ω_s = ``frequency_ratio``·ω_max (ω_max the
 plant's highest natural frequency at x₀, at least 100 rad/s) and the damping ratio ζ:
-k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i). With the default ratio 10 a stop is about 100 times
+k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i). With the default ratio 5 a stop is about 25 times
 stiffer than the plant's stiffest spring on that inertia, so a link pressed in by its
-transmission stops within about 1 % of the spring's deflection past the limit, while the
-fixed-step integrator needs about 10 times more steps only in the control periods in which a
-stop is engaged. ζ = 1 (critically damped) ends an impact with little rebound.
+transmission stops within about 4 % of the spring's deflection past the limit (on Dexter
+driven into its limits by the eq. 6 law, within 4e-5 rad), while the fixed-step integrator
+needs about 5 times more steps, only in the control periods in which a stop is engaged. ζ = 1 (critically damped) ends an impact with little rebound.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ class JointStops:
 
     stiffness: float | ArrayLike | None = None
     damping_ratio: float | ArrayLike = 1.0
-    frequency_ratio: float = 10.0
+    frequency_ratio: float = 5.0
 
     def __post_init__(self) -> None:
         positive_scalar("frequency_ratio", self.frequency_ratio)
@@ -154,15 +154,15 @@ class StopTorques:
         (:meth:`penetration`), each shape ``(n,)``; ``None`` when no joint is beyond a limit."""
         n = self.n
         q = x[:n]
-        if not self.engaged(q):
+        over = q - self.upper
+        under = self.lower - q
+        if over.max() <= 0.0 and under.max() <= 0.0:
             return None
-        pen = self.penetration(q)
+        pen = np.maximum(over, 0.0) - np.maximum(under, 0.0)
         # Past the upper limit (pen > 0) the stop pushes down with max(0, k δ + d q̇); past the
-        # lower one (pen < 0) up with max(0, k δ − d q̇) = −min(0, k·pen + d q̇).
+        # lower one (pen < 0) up with max(0, k δ − d q̇) = −min(0, k·pen + d q̇); else nothing.
         s = self.stiffness * pen + self.damping * x[n : 2 * n]
-        tau = np.where(pen > 0.0, -np.maximum(s, 0.0), -np.minimum(s, 0.0))
-        tau[pen == 0.0] = 0.0
-        return tau, pen
+        return -np.clip(s, np.where(pen < 0.0, -np.inf, 0.0), np.where(pen > 0.0, np.inf, 0.0)), pen
 
     def frequency(self, q: FloatArray, joints: FloatArray) -> float:
         """Highest eigenvalue modulus in [rad/s] of the stops of ``joints`` (a boolean mask of

@@ -1,0 +1,235 @@
+"""Hard stops at the joint limits (issue 11, point 1): statics, unilaterality, dissipation,
+the error and ignore modes, step refinement, and the zollo_dexter regression."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import elastic_pin as ep
+from elastic_pin import control
+from elastic_pin.simulation.stops import StopTorques
+
+DATA = Path(__file__).parent / "data"
+G_TORQUE = 9.81 * 0.25  # m g l_c of the one-link pendulum [N·m]
+
+
+@pytest.fixture(scope="module")
+def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
+    """The one-link pendulum of tests/data with limits ±0.5 rad."""
+    text = (DATA / "one_link.urdf").read_text()
+    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
+    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
+    path.write_text(text)
+    return ep.load_arm(path)
+
+
+def pendulum(arm: ep.Arm, **kwargs: float) -> ep.ElasticJointRobot:
+    return ep.ElasticJointRobot(arm, stiffness=50.0, motor_inertia=0.05, **kwargs)
+
+
+def test_pendulum_rests_at_the_limit_plus_the_static_penetration(limited_arm) -> None:
+    """Released horizontally, the pendulum falls onto its lower stop and rests where the stop
+    carries gravity: k δ = m g l_c cos(q_lo − δ)."""
+    robot = pendulum(limited_arm, motor_damping=0.5, link_damping=0.5)
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    res = ep.simulate(robot, None, x0, 4.0)
+    stops = StopTorques(robot, x0, ep.JointStops(), robot.highest_frequency(x0))
+    k = stops.stiffness[0]
+    delta = 0.0
+    for _ in range(20):  # fixed point, contracting by G_TORQUE/k ≈ 2e-4 per iteration
+        delta = G_TORQUE * np.cos(-0.5 - delta) / k
+    assert 1e-5 < delta < 1e-3  # a hard stop, but a visible penetration to test against
+    assert np.max(np.abs(res.dq[-10:])) < 1e-7  # at rest
+    assert res.q[-1, 0] == pytest.approx(-0.5 - delta, abs=1e-4 * delta)
+    assert res.at_joint_limit[-1, 0] == -1
+    assert res.joint_limit_penetration[-1, 0] == pytest.approx(-delta, rel=1e-4)
+    last = res.joint_limit_contacts[-1]
+    assert (last.joint, last.side, last.end) == ("joint1", "lower", 4.0)
+    # The default stiffness is the documented one: 1/(M⁻¹)_ii ω_s², ω_s = 5 ω_max.
+    m_eff = 1.0 / np.linalg.inv(limited_arm.mass_matrix([0.0]))[0, 0]
+    omega = max(5.0 * robot.highest_frequency(x0), ep.simulation.stops.MIN_STOP_FREQUENCY)
+    assert k == pytest.approx(m_eff * omega**2, rel=1e-12)
+    assert stops.damping[0] == pytest.approx(2.0 * np.sqrt(k * m_eff), rel=1e-12)
+
+
+def test_stop_pushes_and_never_pulls(limited_arm) -> None:
+    robot = pendulum(limited_arm)
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    stops = StopTorques(robot, x0, ep.JointStops(stiffness=1e3, damping_ratio=1.0), 40.0)
+    k, d = 1e3, stops.damping[0]
+    assert stops.torque(robot.state([0.49], [5.0], [0.0], [0.0])) is None  # inside
+    tau, pen = stops.torque(robot.state([0.51], [0.1], [0.0], [0.0]))
+    assert tau[0] == pytest.approx(-(k * 0.01 + d * 0.1), rel=1e-9) and pen[0] > 0
+    tau, _ = stops.torque(robot.state([-0.52], [-0.1], [0.0], [0.0]))
+    assert tau[0] == pytest.approx(k * 0.02 + d * 0.1, rel=1e-9)
+    # Leaving the stop fast: the damper would pull, the stop does not.
+    for q, dq in ((0.5001, -10.0), (-0.5001, 10.0)):
+        tau, _ = stops.torque(robot.state([q], [dq], [0.0], [0.0]))
+        assert tau[0] == 0.0
+
+
+def test_energy_dissipated_by_the_stop_is_non_negative(limited_arm) -> None:
+    """A conservative pendulum bouncing on its stops: out of contact the energy never grows;
+    with an undamped stop it is kept to integrator accuracy."""
+    robot = pendulum(limited_arm)
+    x0 = robot.state([0.3], [3.0], [0.3], [3.0])
+    for zeta in (0.0, 0.5, 1.0):
+        stops = ep.JointStops(stiffness=3e3, damping_ratio=zeta)
+        res = ep.simulate(robot, None, x0, 1.0, joint_limits=stops, step_ratio=0.2)
+        assert len(res.joint_limit_contacts) >= 2
+        free = np.all(res.at_joint_limit == 0, axis=1)
+        E = res.energy[free]
+        jumps = np.diff(E)[np.diff(np.flatnonzero(free)) > 1]  # across each contact
+        assert len(jumps) >= 2
+        if zeta == 0.0:
+            # Kept to the accuracy of RK4 across the stop's kink (measured 2.4e-3).
+            assert np.all(np.abs(jumps) < 5e-3 * E[0])
+        else:
+            assert np.all(jumps < 0.0) and E[-1] < 0.9 * E[0]
+        assert np.all(np.abs(np.diff(E)[np.diff(np.flatnonzero(free)) == 1]) < 1e-6 * E[0])
+
+
+def test_error_mode_names_the_joint_side_time_and_position(limited_arm) -> None:
+    robot = pendulum(limited_arm)
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    with pytest.raises(ep.JointLimitError, match=r"'joint1' passed its lower limit -0.5") as info:
+        ep.simulate(robot, None, x0, 2.0, joint_limits="error")
+    err = info.value
+    reference = ep.simulate(robot, None, x0, 2.0, joint_limits="ignore")
+    k = int(np.argmax(reference.q[:, 0] < -0.5))
+    assert (err.joint, err.side, err.limit) == ("joint1", "lower", -0.5)
+    assert err.time == pytest.approx(reference.time[k], abs=1e-12)
+    assert err.position == reference.q[k, 0]
+
+
+def _today(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, dt: float) -> np.ndarray:
+    """The free-motion RK4 loop as simulate ran it before joint stops (no controller)."""
+    advance, _ = ep.RK4().stepper(ep.simulation.Plant(robot, x0, dt))
+    w = robot.input_term(np.zeros(robot.nu))
+    xs = [x0]
+    for k in range(round(t_final / dt)):
+        xs.append(advance(xs[-1], w, k * dt))
+    return np.array(xs)
+
+
+def test_ignore_reproduces_the_free_run_bit_for_bit(limited_arm) -> None:
+    robot = pendulum(limited_arm)
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    res = ep.simulate(robot, None, x0, 1.0, joint_limits="ignore")
+    assert np.array_equal(res.x, _today(robot, x0, 1.0, 1e-3))
+    assert res.q.min() < -1.0  # it does pass the limit
+
+
+@pytest.mark.parametrize("kind", ["elastic", "antagonistic", "wall_far_away"])
+def test_default_far_from_limits_is_bit_identical_to_ignore(kind, two_link_vsa) -> None:
+    robot: ep.ActuatedRobot = ep.load_robot("two_link")
+    q0 = np.array([0.3, 0.5])
+    x0 = robot.state(q0, 0.3 * np.ones(2), q0 + 0.01, np.zeros(2))
+    env = None
+    if kind == "antagonistic":
+        robot = two_link_vsa
+        x0 = robot.rest_state(q0, 20.0)
+    elif kind == "wall_far_away":
+        env = ep.ElasticWall([0.0, 0.0, -5.0], [0.0, 0.0, 1.0], 1e6)
+    t_final = 0.1 if kind == "antagonistic" else 0.3  # before the unheld cables go slack
+    a = ep.simulate(robot, None, x0, t_final, environment=env)
+    b = ep.simulate(robot, None, x0, t_final, environment=env, joint_limits="ignore")
+    assert np.array_equal(a.x, b.x)
+    assert not a.at_joint_limit.any() and a.min_step == a.step
+    # Within the limits (±π) all along, but far from them is a claim about the run: check it.
+    assert np.abs(a.q).max() < 3.0
+
+
+def test_halving_the_step_ratio_refines_the_bounce(limited_arm) -> None:
+    """The bounce on a stop converges with the stop-aware step: each halving of step_ratio
+    divides the change of the end state by ≥ 3.5. (Not by RK4's 16: with damping the stop
+    torque jumps by d·q̇ at the onset, which falls inside a step; measured 3.8 and 8.6.)"""
+    robot = ep.ElasticJointRobot(limited_arm, stiffness=200.0, motor_inertia=0.05)
+    x0 = robot.state([0.4], [2.0], [0.4], [2.0])
+    stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
+    ends = [
+        ep.simulate(robot, None, x0, 0.2, 1e-2, step_ratio=r, joint_limits=stops)
+        for r in (0.4, 0.2, 0.1, 0.05)
+    ]
+    assert ends[0].min_step < ends[0].step  # the bounce was refined
+    changes = [np.abs(a.x[-1] - b.x[-1]).max() for a, b in zip(ends, ends[1:], strict=False)]
+    assert changes[0] > 1e-3  # the bounce is resolved differently, so the test can fail
+    assert changes[0] / changes[1] > 3.5 and changes[1] / changes[2] > 3.5
+
+
+def test_joints_without_limits_have_no_stops(limited_arm) -> None:
+    model = pin.Model(limited_arm.model)
+    model.lowerPositionLimit = np.array([-np.inf])
+    model.upperPositionLimit = np.array([np.inf])
+    robot = pendulum(ep.Arm(model, "tool"))
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    res = ep.simulate(robot, None, x0, 1.0)
+    assert np.array_equal(res.x, _today(robot, x0, 1.0, 1e-3))
+    assert not res.at_joint_limit.any() and res.joint_limit_contacts == []
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("bounce", "`joint_limits` must be 'stop', 'error', 'ignore' or ep.JointStops"),
+        (3, "`joint_limits` must be"),
+        (ep.JointStops(stiffness=[1.0, 2.0]), r"`stiffness` must have shape \(1,\)"),
+        (ep.JointStops(damping_ratio=[-1.0]), "`damping_ratio` must be non-negative"),
+    ],
+)
+def test_bad_joint_limits_are_named(limited_arm, value, message) -> None:
+    robot = pendulum(limited_arm)
+    with pytest.raises(ep.InvalidArgument, match=message):
+        ep.simulate(robot, None, robot.state([0.0], [0.0], [0.0], [0.0]), 0.01, joint_limits=value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"stiffness": -1.0}, "`stiffness` must be a positive number, got -1.0"),
+        ({"damping_ratio": float("nan")}, "`damping_ratio` must be a non-negative number"),
+        ({"frequency_ratio": 0.0}, "`frequency_ratio` must be a positive number, got 0.0"),
+    ],
+)
+def test_joint_stops_options_are_checked(kwargs, message) -> None:
+    with pytest.raises(ep.InvalidArgument, match=message):
+        ep.JointStops(**kwargs)
+
+
+def _zollo_dexter_eq6():
+    spec = importlib.util.spec_from_file_location(
+        "zollo_dexter_demo", Path(__file__).parents[1] / "demos" / "zollo_dexter.py"
+    )
+    assert spec is not None and spec.loader is not None
+    demo = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = demo
+    spec.loader.exec_module(demo)
+    robot = ep.load_robot("dexter")
+    q0 = ep.robot_spec("dexter").start_configuration
+    path, q_d = demo.plan(robot, q0, demo.X_D)
+    law = control.CartesianCompliance(
+        robot, path, demo.KP_CONSTANT, demo.KD, q_d=q_d, gravity="constant", t_end=demo.MOVE_TIME
+    )
+    return robot, law, robot.rest_state(q0)
+
+
+def test_zollo_dexter_eq6_run_stays_within_its_limits() -> None:
+    """Regression: the demo's eq. 6 upward run drove joint 2 to 3.13 rad and joint 4 to −20.9
+    rad against limits of ±1 and ±2 rad. With the default stops joint 2 rests on its upper
+    stop from t ≈ 2.28 s, within 1e-4 rad."""
+    robot, law, x0 = _zollo_dexter_eq6()
+    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+    free = ep.simulate(robot, law, x0, 2.6, joint_limits="ignore")
+    assert free.q[-1, 1] > hi[1] + 0.1  # the reproduction: well past the limit
+    res = ep.simulate(robot, law, x0, 2.6)
+    assert np.all(res.q <= hi + 1e-4) and np.all(res.q >= lo - 1e-4)
+    first = res.joint_limit_contacts[0]
+    assert (first.joint, first.side) == ("joint2", "upper")
+    assert first.start == pytest.approx(free.time[np.argmax(free.q[:, 1] > hi[1])], abs=2e-3)
+    assert res.min_step < res.step
