@@ -88,7 +88,9 @@ def test_default_peak_force_within_one_percent_of_the_adaptive_reference(
 def test_contact_needing_too_many_steps_stops_with_what_to_change(falling) -> None:
     robot, x0 = falling
     wall = ep.ElasticWall(*FLOOR, 1e10)
-    with pytest.raises(ep.StepLimitError, match=r"needs an RK4 step h <= .*`max_substeps` 50") as info:
+    with pytest.raises(
+        ep.StepLimitError, match=r"needs an RK4 step h <= .*`max_substeps` 50"
+    ) as info:
         ep.simulate(robot, None, x0, T_FALL, environment=wall, method=ep.RK4(max_substeps=50))
     assert "stiffness 1e+10 N/m" in str(info.value)
     assert 0.0 < info.value.time < T_FALL and info.value.step < 1e-5

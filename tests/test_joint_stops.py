@@ -4,6 +4,7 @@ the error and ignore modes, step refinement, and the zollo_dexter regression."""
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import sys
 from pathlib import Path
 
@@ -158,7 +159,7 @@ def test_halving_the_step_ratio_refines_the_bounce(limited_arm) -> None:
         for r in (0.4, 0.2, 0.1, 0.05)
     ]
     assert ends[0].min_step < ends[0].step  # the bounce was refined
-    changes = [np.abs(a.x[-1] - b.x[-1]).max() for a, b in zip(ends, ends[1:], strict=False)]
+    changes = [np.abs(a.x[-1] - b.x[-1]).max() for a, b in itertools.pairwise(ends)]
     assert changes[0] > 1e-3  # the bounce is resolved differently, so the test can fail
     assert changes[0] / changes[1] > 3.5 and changes[1] / changes[2] > 3.5
 

@@ -27,7 +27,6 @@ from scipy.integrate import solve_ivp
 from .._validation import FloatArray
 from ..environment import Environment
 from ..errors import SimulationDiverged
-from ..models.base import ActuatedRobot
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
 from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
@@ -80,7 +79,7 @@ class PeriodStepper:
         envs: list[Environment],
         joint_limits: str | JointStops,
     ) -> None:
-        robot, x0, dt, external = plant
+        robot, x0, dt, _external = plant
         mode, options = joint_limit_options(joint_limits)
         self.robot, self.dt, self.envs = robot, dt, envs
         self.n = n = robot.n

@@ -16,7 +16,8 @@ k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i). With the default ratio 5 a stop is ab
 stiffer than the plant's stiffest spring on that inertia, so a link pressed in by its
 transmission stops within about 4 % of the spring's deflection past the limit (on Dexter
 driven into its limits by the eq. 6 law, within 4e-5 rad), while the fixed-step integrator
-needs about 5 times more steps, only in the control periods in which a stop is engaged. ζ = 1 (critically damped) ends an impact with little rebound.
+needs about 5 times more steps, only in the control periods in which a stop is engaged.
+ζ = 1 (critically damped) ends an impact with little rebound.
 """
 
 from __future__ import annotations
@@ -162,7 +163,9 @@ class StopTorques:
         # Past the upper limit (pen > 0) the stop pushes down with max(0, k δ + d q̇); past the
         # lower one (pen < 0) up with max(0, k δ − d q̇) = −min(0, k·pen + d q̇); else nothing.
         s = self.stiffness * pen + self.damping * x[n : 2 * n]
-        return -np.clip(s, np.where(pen < 0.0, -np.inf, 0.0), np.where(pen > 0.0, np.inf, 0.0)), pen
+        return -np.clip(
+            s, np.where(pen < 0.0, -np.inf, 0.0), np.where(pen > 0.0, np.inf, 0.0)
+        ), pen
 
     def frequency(self, q: FloatArray, joints: FloatArray) -> float:
         """Highest eigenvalue modulus in [rad/s] of the stops of ``joints`` (a boolean mask of

@@ -2,7 +2,8 @@
 
 The links, the ghost (what it shows, and its exaggeration), the stiffness colour scale
 (:data:`STIFFNESS_COLOURS`, also the colours of the viewer's discs) with the range it spans,
-the length scale of the contact force arrow, and the target and tool frames. The viewer
+the length scale of the contact force arrow, the markers of joints at a position limit, and the
+target and tool frames. The viewer
 hangs the picture in front of its camera, so it stays in a corner of the view; this module only
 draws it, and needs no meshcat.
 """
@@ -12,7 +13,10 @@ from __future__ import annotations
 import io
 from typing import Any
 
-__all__ = ["STIFFNESS_COLOURS", "ghost_label", "legend_png"]
+__all__ = ["STIFFNESS_COLOURS", "STOP_RGB", "ghost_label", "legend_png"]
+
+#: Colour of the markers of joints at a position limit (on their stops), RGB in [0, 1].
+STOP_RGB = (0.85, 0.0, 0.75)
 
 #: The colours of the stiffness levels, soft (dark blue) to stiff (yellow), as RGB in [0, 1]
 #: (Viridis sampled at 8 points).
@@ -46,6 +50,7 @@ def legend_png(
     stiffness_range: tuple[float, float] | None,
     force_scale: float | None,
     target: bool,
+    stops: bool = False,
 ) -> tuple[bytes, float]:
     """The legend as a PNG (drawn with Pillow, which meshcat requires) and its aspect ratio.
 
@@ -59,6 +64,7 @@ def legend_png(
             draws no bar.
         force_scale: Arrow length per contact force [m/N]; ``None`` draws no arrow row.
         target: Show the row of the target and tool frames.
+        stops: Show the row of the markers of joints at a position limit.
 
     Returns:
         The PNG bytes and the picture's width / height.
@@ -75,6 +81,9 @@ def legend_png(
     if force_scale is not None:
         label = f"contact force on the tool, 0.1 m = {0.1 / force_scale:.3g} N"
         rows.append(("swatch", ((217, 26, 26), label)))
+    if stops:
+        rgb = tuple(int(255 * v) for v in STOP_RGB)
+        rows.append(("swatch", (rgb, "joint at a position limit (on its stop)")))
     if target:
         label = "target frame (large) and tool frame, x y z = r g b"
         rows.append(("swatch", ((30, 30, 30), label)))

@@ -4,7 +4,8 @@ A node's pose is a rigid transform (4, 4) and a scale (3,) or ``None`` (:data:`P
 viewer sends it as one matrix, or records poses frame by frame as an animation. Here are the
 poses of the arm's geometries from Pinocchio's placements (:func:`geometry_poses`), of the
 stiffness discs, each at the level of the colour scale the joint stiffness falls in and sized
-by it (:func:`disc_poses`), and of the contact force arrow (:func:`arrow_poses`). meshcat cannot
+by it (:func:`disc_poses`), of the contact force arrow (:func:`arrow_poses`), and of the
+markers of joints at a position limit (:func:`stop_marker_poses`). meshcat cannot
 animate visibility reliably, so hidden discs and arrows shrink to nothing instead. Only numpy
 and Pinocchio are needed.
 """
@@ -29,6 +30,7 @@ __all__ = [
     "geometry_poses",
     "homogeneous",
     "rotation_from_y",
+    "stop_marker_poses",
 ]
 
 #: A node's pose, a rigid transform (shape ``(4, 4)``) and a scale (shape ``(3,)``, or
@@ -138,3 +140,20 @@ def arrow_poses(
     shaft = max(length - ARROW_HEAD, 1e-4)
     poses[f"{root}/shaft"] = (homogeneous(R, origin), np.array([1.0, shaft, 1.0]))
     poses[f"{root}/head"] = (homogeneous(R, origin + shaft * d), np.ones(3))
+
+
+def stop_marker_poses(
+    poses: dict[str, Pose],
+    root: str,
+    model: pin.Model,
+    data: pin.Data,
+    joints: list[int],
+    at_limit: FloatArray | None,
+) -> None:
+    """Add the markers ``root/jointJ`` at the joint origins of ``data``: shown where
+    ``at_limit`` (one entry per coordinate, shape ``(n,)``) is non-zero, shrunk away elsewhere
+    and when ``at_limit`` is ``None``."""
+    for j in joints:
+        shown = at_limit is not None and at_limit[model.joints[j].idx_v] != 0
+        T = homogeneous(np.eye(3), np.array(data.oMi[j].translation))
+        poses[f"{root}/joint{j}"] = (T, np.ones(3) if shown else np.full(3, _HIDDEN_SCALE))

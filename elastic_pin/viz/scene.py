@@ -16,7 +16,7 @@ from __future__ import annotations
 import base64
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,19 +28,20 @@ from ..environment import ElasticWall
 from ..errors import MissingDependency
 from ..models.base import ActuatedRobot
 from .geometry import ghost_geometry, visual_geometry
-from .legend import STIFFNESS_COLOURS, ghost_label, legend_png
+from .legend import ghost_label, legend_png
 from .page import page_html
 from .poses import (
-    ARROW_HEAD,
     Pose,
     arrow_poses,
     colour_range,
     disc_poses,
     geometry_poses,
     homogeneous,
+    stop_marker_poses,
 )
 from .robot_quantities import has_variable_stiffness, joint_stiffness, motor_side_configuration
 from .server import LiveServer
+from .shapes import add_arrow, add_discs, add_stop_markers, add_triad, material
 
 try:
     import meshcat
@@ -57,7 +58,7 @@ except ImportError as exc:  # pragma: no cover - meshcat is a dependency of elas
 __all__ = ["PARTS", "ROOT", "RobotScene", "SceneRecorder", "connect"]
 
 #: Names of the scene parts that the viewer's ``set_visible`` switches.
-PARTS = ("link", "ghost", "stiffness", "wall", "contact", "target", "tool", "legend")
+PARTS = ("link", "ghost", "stiffness", "wall", "contact", "stops", "target", "tool", "legend")
 #: The node under which every elastic-pin node hangs (``/meshcat/elastic_pin``).
 ROOT = "elastic_pin"
 
@@ -65,9 +66,7 @@ _CAMERA = "/Cameras/default"
 _CAMERA_OBJECT = "/Cameras/default/rotated/<object>"
 _LEGEND = _CAMERA_OBJECT + "/elastic_pin_legend"
 _GHOST_RGBA = (0.98, 0.55, 0.10, 0.30)
-_FORCE_RGB = (0.85, 0.10, 0.10)
 _WALL_RGBA = (0.45, 0.55, 0.62, 0.45)
-_DISC_THICKNESS = 0.012
 
 
 class SceneRecorder:
@@ -145,25 +144,6 @@ def connect(zmq_url: str) -> ViewerWindow:
 
 
 # -- shapes ------------------------------------------------------------------------------------
-def _rgb_int(rgb: Sequence[float]) -> int:
-    r, g, b = (round(255 * max(0.0, min(1.0, c))) for c in rgb[:3])
-    return (r << 16) + (g << 8) + b
-
-
-def _material(rgba: Sequence[float]) -> mg.MeshPhongMaterial:
-    mat = mg.MeshPhongMaterial(color=_rgb_int(rgba))
-    if len(rgba) > 3 and rgba[3] < 1.0:
-        mat = mg.MeshPhongMaterial(color=_rgb_int(rgba), transparent=True, opacity=float(rgba[3]))
-    return mat
-
-
-def _shifted(geometry: mg.Geometry, offset: Sequence[float]) -> mg.Geometry:
-    """Attach a constant offset to a meshcat geometry (its intrinsic transform)."""
-    T = mtf.translation_matrix(list(offset))
-    geometry.intrinsic_transform = lambda: T
-    return geometry
-
-
 class _Plane(mg.Geometry):
     """three.js PlaneGeometry (meshcat 0.3 has none), used for the legend."""
 
@@ -197,37 +177,6 @@ def _load_arm(
         # pinocchio warns once per geometry it cannot draw; say it once for the arm instead.
         warnings.simplefilter("ignore", UserWarning)
         viz.loadViewerModel(rootNodeName=root, visual_color=rgba)
-
-
-def _add_triad(vis: meshcat.Visualizer, root: str, length: float, width: float) -> None:
-    colours = ((0.9, 0.1, 0.1), (0.1, 0.7, 0.1), (0.1, 0.2, 0.9))
-    for axis, rgb in enumerate(colours):
-        size = [width, width, width]
-        size[axis] = length
-        offset = [0.0, 0.0, 0.0]
-        offset[axis] = length / 2.0
-        vis[f"{root}/axis{axis}"].set_object(_shifted(mg.Box(size), offset), _material(rgb))
-    vis[f"{root}/origin"].set_object(mg.Sphere(1.5 * width), _material((0.2, 0.2, 0.2)))
-
-
-def _add_discs(vis: meshcat.Visualizer, joints: list[int]) -> list[str]:
-    """One disc per joint and stiffness level (one level shows at a time); their paths."""
-    paths = []
-    for j in joints:
-        for b, rgb in enumerate(STIFFNESS_COLOURS):
-            path = f"{ROOT}/stiffness/joint{j}/level{b}"
-            vis[path].set_object(mg.Cylinder(_DISC_THICKNESS, 1.0), _material(rgb))
-            paths.append(path)
-    return paths
-
-
-def _add_arrow(vis: meshcat.Visualizer) -> list[str]:
-    """The contact force arrow, a unit shaft and a head along y from the origin; their paths."""
-    shaft = _shifted(mg.Cylinder(1.0, 0.008), [0.0, 0.5, 0.0])
-    head = _shifted(mg.Cylinder(ARROW_HEAD, radiusTop=0.0, radiusBottom=0.02), [0.0, 0.02, 0.0])
-    vis[f"{ROOT}/contact/shaft"].set_object(shaft, _material(_FORCE_RGB))
-    vis[f"{ROOT}/contact/head"].set_object(head, _material(_FORCE_RGB))
-    return [f"{ROOT}/contact/shaft", f"{ROOT}/contact/head"]
 
 
 def _show_legend(vis: meshcat.Visualizer, png: bytes, aspect: float) -> None:
@@ -313,18 +262,18 @@ class RobotScene:
         vis["/Grid"].set_property("visible", bool(grid))
         vis["/Axes"].set_property("visible", False)
         if self.variable_stiffness:
-            self._scaled.update(_add_discs(vis, self._revolute))
+            self._scaled.update(add_discs(vis, ROOT, self._revolute))
             self.parts["stiffness"] = [f"{ROOT}/stiffness"]
         if walls:
             self.parts["wall"] = [f"{ROOT}/wall/wall{i}" for i in range(len(walls))]
             for path in self.parts["wall"]:
-                vis[path].set_object(mg.Box([1.0, 1.0, 0.004]), _material(_WALL_RGBA))
+                vis[path].set_object(mg.Box([1.0, 1.0, 0.004]), material(_WALL_RGBA))
             self.place_walls(np.zeros(3), self.reach())
         if contact:
             self.add_contact_arrow()
         if target is not None:
             for part, length, width in (("target", 0.12, 0.008), ("tool", 0.07, 0.005)):
-                _add_triad(vis, f"{ROOT}/{part}", length, width)
+                add_triad(vis, f"{ROOT}/{part}", length, width)
                 self.parts[part] = [f"{ROOT}/{part}"]
 
     @property
@@ -334,8 +283,18 @@ class RobotScene:
 
     def add_contact_arrow(self) -> None:
         """Add the arrow of the contact force on the tool (a shaft and a head)."""
-        self._scaled.update(_add_arrow(self.vis))
+        self._scaled.update(add_arrow(self.vis, ROOT))
         self.parts["contact"] = [f"{ROOT}/contact"]
+
+    @property
+    def has_stop_markers(self) -> bool:
+        """Whether the joints carry the markers shown while at a position limit."""
+        return "stops" in self.parts
+
+    def add_stop_markers(self) -> None:
+        """Add a marker per joint, shown while the joint is at one of its limits."""
+        self._scaled.update(add_stop_markers(self.vis, ROOT, self._revolute))
+        self.parts["stops"] = [f"{ROOT}/stops"]
 
     def set_visible(self, part: str, visible: bool) -> None:
         """Show or hide the nodes of ``part`` (one of :data:`PARTS`; absent parts: nothing)."""
@@ -372,7 +331,7 @@ class RobotScene:
         """Draw the legend again if what it says changed (stiffness range, force scale)."""
         stiffness_range = self.stiffness_range if self.variable_stiffness else None
         force_scale = self.force_scale if self.has_contact else None
-        key = (stiffness_range, force_scale, self.target is not None)
+        key = (stiffness_range, force_scale, self.target is not None, self.has_stop_markers)
         if key == self._legend_key:
             return
         self._legend_key = key
@@ -382,6 +341,7 @@ class RobotScene:
             stiffness_range=stiffness_range,
             force_scale=force_scale,
             target=self.target is not None,
+            stops=self.has_stop_markers,
         )
         _show_legend(self.vis, png, aspect)
         self.parts["legend"] = [_LEGEND]
@@ -405,8 +365,15 @@ class RobotScene:
         v = J @ dq
         return sum((w.force(p, v) for w in self.walls), np.zeros(3))
 
-    def poses(self, x: FloatArray, t: float, force: FloatArray | None) -> dict[str, Pose]:
-        """Pose of every moving node at state ``x``, time ``t`` [s] and contact ``force`` [N]."""
+    def poses(
+        self,
+        x: FloatArray,
+        t: float,
+        force: FloatArray | None,
+        at_limit: FloatArray | None = None,
+    ) -> dict[str, Pose]:
+        """Pose of every moving node at state ``x``, time ``t`` [s] and contact ``force`` [N];
+        ``at_limit`` (n,) is non-zero for the joints at a position limit."""
         model, data = self._model, self._data
         q, qm = self.link_and_motor(x)
         poses: dict[str, Pose] = {}
@@ -426,6 +393,8 @@ class RobotScene:
             if span is None and S is not None:
                 span = colour_range(float(S.min()), float(S.max()))
             disc_poses(poses, f"{ROOT}/stiffness", data, self._revolute, S, span or (0.0, 1.0))
+        if self.has_stop_markers:
+            stop_marker_poses(poses, f"{ROOT}/stops", model, data, self._revolute, at_limit)
         pin.updateFramePlacement(model, data, self.arm.tool_frame_id)
         tool = data.oMf[self.arm.tool_frame_id]
         if self.has_contact:

@@ -7,7 +7,9 @@ joint-side motor positions θ_j = Cθ; for antagonistic joints (Palli eqs. 37-39
 link position the motors command, the root q̄ of the spring torque φ(q̄; α, β) = 0 (the
 equilibrium without gravity), and each joint carries a disc whose colour and size give the joint
 stiffness S = ∂φ/∂q (legend in the view). An elastic wall (Zollo eq. 42), the contact force on
-the tool (a red arrow) and a target tool frame are drawn when given. The viewer either serves a
+the tool (a red arrow) and a target tool frame are drawn when given; in the replay of a result, a
+joint at one of its position limits (on its hard stop) carries a magenta sphere while it is
+there. The viewer either serves a
 local Meshcat page (``live=True``: 127.0.0.1 only, URL printed, no browser opened unless asked,
 server gone with the process) or works offline; in both cases :meth:`Viewer.export_html`
 writes one self-contained HTML file that replays a simulation as an animation with no server
@@ -265,6 +267,9 @@ class Viewer:
             scene.add_contact_arrow()  # a result with contact draws the arrow
         if not scene.has_contact:
             forces = None
+        at_limit = result.at_joint_limit if isinstance(result, SimulationResult) else None
+        if at_limit is not None and at_limit.any() and not scene.has_stop_markers:
+            scene.add_stop_markers()  # a result with a joint at its stop marks the joint
         fps = positive_scalar("fps", fps)
         speed = positive_scalar("speed", speed)
         span = float(times[-1] - times[0])
@@ -278,11 +283,14 @@ class Viewer:
         if frame_forces is not None and not self._force_scale_fixed:
             peak = float(np.max(np.linalg.norm(frame_forces, axis=1)))
             scene.force_scale = 0.25 / peak if peak > 1e-9 else 0.002
+        # A joint is marked from a sample at its stop until the next sample (no interpolation).
+        sample = np.clip(np.searchsorted(times, frame_times + 1e-12, side="right") - 1, 0, None)
         frames = [
             scene.poses(
                 frame_states[k],
                 float(frame_times[k]),
                 None if frame_forces is None else frame_forces[k],
+                None if at_limit is None else at_limit[sample[k]],
             )
             for k in range(n_frames)
         ]
