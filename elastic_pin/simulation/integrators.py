@@ -187,7 +187,7 @@ def integrator_from(
         foreign = sorted(set(given) & {"rtol", "atol"})
         if foreign:
             raise InvalidArgument(f"{foreign} apply to method='adaptive', not 'rk4'")
-        return RK4(**given)
+        return RK4(**given)  # type: ignore[arg-type]
     if method == "adaptive":
         foreign = sorted(set(given) & {"step_ratio", "max_step"})
         if foreign:

@@ -170,7 +170,9 @@ class PeriodStepper:
                 return x_next
             if stops is not None:
                 nodes = self._nodes
-                self._mask = ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
+                self._mask = np.asarray(
+                    ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
+                )
             self._substeps_fine = 0
         return self._refine(x, w, t)
 

@@ -70,7 +70,7 @@ class SimulationResult:
             pen = sample_penetration(self.robot, self.x[:, : self.robot.n])
             object.__setattr__(self, "joint_limit_penetration", pen)
         if self.at_joint_limit is None:
-            at = np.sign(self.joint_limit_penetration).astype(np.int8)
+            at = np.sign(np.asarray(self.joint_limit_penetration)).astype(np.int8)
             object.__setattr__(self, "at_joint_limit", at)
         if self.peak_contact_force is None:
             peak = np.linalg.norm(self.contact_force, axis=1)

@@ -82,8 +82,8 @@ def legend_png(
         label = f"contact force on the tool, 0.1 m = {0.1 / force_scale:.3g} N"
         rows.append(("swatch", ((217, 26, 26), label)))
     if stops:
-        rgb = tuple(int(255 * v) for v in STOP_RGB)
-        rows.append(("swatch", (rgb, "joint at a position limit (on its stop)")))
+        stop_rgb = tuple(int(255 * v) for v in STOP_RGB)
+        rows.append(("swatch", (stop_rgb, "joint at a position limit (on its stop)")))
     if target:
         label = "target frame (large) and tool frame, x y z = r g b"
         rows.append(("swatch", ((30, 30, 30), label)))
