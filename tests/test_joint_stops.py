@@ -89,11 +89,12 @@ def test_energy_dissipated_by_the_stop_is_non_negative(limited_arm) -> None:
         jumps = np.diff(E)[np.diff(np.flatnonzero(free)) > 1]  # across each contact
         assert len(jumps) >= 2
         if zeta == 0.0:
-            # Kept to the accuracy of RK4 across the stop's kink (measured 2.4e-3).
-            assert np.all(np.abs(jumps) < 5e-3 * E[0])
+            # Kept to RK4's accuracy on the bounce at step_ratio 0.2 (measured 1.6e-5; 2.4e-3
+            # before the onset and release were located within the steps).
+            assert np.all(np.abs(jumps) < 5e-5 * E[0])
         else:
             assert np.all(jumps < 0.0) and E[-1] < 0.9 * E[0]
-        assert np.all(np.abs(np.diff(E)[np.diff(np.flatnonzero(free)) == 1]) < 1e-6 * E[0])
+        assert np.all(np.abs(np.diff(E)[np.diff(np.flatnonzero(free)) == 1]) < 1e-8 * E[0])
 
 
 def test_error_mode_names_the_joint_side_time_and_position(limited_arm) -> None:
@@ -147,21 +148,25 @@ def test_default_far_from_limits_is_bit_identical_to_ignore(kind, two_link_vsa) 
     assert np.abs(a.q).max() < 3.0
 
 
-def test_halving_the_step_ratio_refines_the_bounce(limited_arm) -> None:
-    """The bounce on a stop converges with the stop-aware step: each halving of step_ratio
-    divides the change of the end state by ≥ 3.5. (Not by RK4's 16: with damping the stop
-    torque jumps by d·q̇ at the onset, which falls inside a step; measured 3.8 and 8.6.)"""
+@pytest.mark.parametrize("zeta", [0.0, 1.0])
+def test_halving_the_step_ratio_refines_the_bounce_at_rk4_order(limited_arm, zeta) -> None:
+    """The bounce on a stop converges at RK4's fourth order: each halving of step_ratio
+    divides the change of the end state by about 2⁴ = 16 (measured 18-26), because the onset
+    and the release are located within the steps. (Stepping across them, the damped stop's
+    force jump at the onset gave ratios of 3.8 and 8.6.)"""
     robot = ep.ElasticJointRobot(limited_arm, stiffness=200.0, motor_inertia=0.05)
     x0 = robot.state([0.4], [2.0], [0.4], [2.0])
-    stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
+    stops = ep.JointStops(stiffness=2e3, damping_ratio=zeta)
     ends = [
         ep.simulate(robot, None, x0, 0.2, 1e-2, step_ratio=r, joint_limits=stops)
         for r in (0.4, 0.2, 0.1, 0.05)
     ]
     assert ends[0].min_step < ends[0].step  # the bounce was refined
+    assert len(ends[-1].joint_limit_contacts) == 1
     changes = [np.abs(a.x[-1] - b.x[-1]).max() for a, b in itertools.pairwise(ends)]
-    assert changes[0] > 1e-3  # the bounce is resolved differently, so the test can fail
-    assert changes[0] / changes[1] > 3.5 and changes[1] / changes[2] > 3.5
+    assert changes[0] > 1e-4  # the bounce is resolved differently, so the test can fail
+    ratios = np.array(changes[:-1]) / np.array(changes[1:])
+    assert np.all(ratios > 12.0) and np.all(ratios < 32.0), ratios
 
 
 def test_joints_without_limits_have_no_stops(limited_arm) -> None:

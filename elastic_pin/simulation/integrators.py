@@ -35,6 +35,7 @@ __all__ = [
     "Integrator",
     "Plant",
     "Stepper",
+    "fused_maps",
     "fused_rk4",
     "integrator_from",
 ]
@@ -242,14 +243,18 @@ class FusedRK4(NamedTuple):
     link_nodes: FloatArray
 
 
-def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> FusedRK4:
-    """``substeps`` classical RK4 steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
+def fused_maps(
+    robot: ActuatedRobot, L: FloatArray, h: float
+) -> tuple[list[FloatArray], FloatArray]:
+    """The linear maps of one fused RK4 step of size h of ẋ = L x + w (q̈ from ABA).
 
     Everything in ẋ except ABA's q̈ is linear in (x, w), so within one RK4 step each stage's
     ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps of
-    z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i). Precomputing them turns each stage into
-    one small matrix-vector product and one ABA call. Each stage writes its ABA arguments to a
-    slot of its own, so that the nodes of a whole period can be inspected afterwards.
+    z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i).
+
+    Returns:
+        The four stage maps, each shape ``(3n, 2nx + 4n)``, and the end-state map
+        ``(nx, 2nx + 4n)``.
     """
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
@@ -272,6 +277,19 @@ def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> F
         k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
         ks.append(k)
     end = np.ascontiguousarray(X + (h / 6.0) * (ks[0] + 2.0 * (ks[1] + ks[2]) + ks[3]))
+    return stage_maps, end
+
+
+def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> FusedRK4:
+    """``substeps`` classical RK4 steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
+
+    With the maps of :func:`fused_maps` each stage is one small matrix-vector product and one
+    ABA call. Each stage writes its ABA arguments to a slot of its own, so that the nodes of a
+    whole period can be inspected afterwards.
+    """
+    n, nx = robot.n, robot.nx
+    dz = 2 * nx + 4 * n
+    stage_maps, end = fused_maps(robot, L, h)
     model, data = robot.arm.model, robot.arm.data
     aba = pin.aba
     z = np.zeros(dz)

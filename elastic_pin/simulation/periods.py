@@ -29,6 +29,7 @@ from ..environment import Environment
 from ..errors import SimulationDiverged
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
+from .events import HybridPass
 from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
 from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
 
@@ -98,6 +99,7 @@ class PeriodStepper:
             checker = StopTorques(robot, x0, options, self.omega)
         self.stops = checker if mode == "stop" else None
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
+        self._hybrid = HybridPass(robot, self.stops, envs)
         self._check = checker if mode == "error" else None
         self.min_step = math.inf
         base, self.step = integrator.stepper(plant)
@@ -200,6 +202,7 @@ class PeriodStepper:
     def _refine(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         rk4 = self._rk4
         contact = bool(self.envs)
+        fresh = not self._fine  # modes from the state, unless carried from the last period
         while True:
             # The fast mode's frequency changes with the configuration, slowly during one
             # contact: it is computed at the onset and every REFRESH periods in contact.
@@ -209,11 +212,12 @@ class PeriodStepper:
                     self.dt, omega, rk4.step_ratio, rk4.max_step, rk4.max_substeps, t, self._cause
                 )
             m = self._substeps_fine
-            x_next, forces, pen, touched, last = self._fine_pass(x, w, m)
+            x_next, forces, pen, touched, last = self._hybrid.run(x, w, self.dt, m, fresh)
             if self.stops is None or not (touched & ~self._mask).any():
                 break
             self._mask |= touched  # a stop engaged that the step did not account for
             self._substeps_fine = 0
+            fresh = True
         h = self.dt / m
         self.min_step = min(self.min_step, h)
         k = self._period
@@ -240,46 +244,6 @@ class PeriodStepper:
             k = max((float(np.abs(s).max()) for s in stiff if s is not None), default=0.0)
             parts.append(f"the contact with the environment (stiffness {k:.3g} N/m)")
         return " and ".join(parts) or "the plant"
-
-    def _fine_pass(
-        self, x: FloatArray, w: FloatArray, m: int
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None, np.ndarray, bool]:
-        """RK4 with the loads at every node: end state, |f| at the m + 1 step boundaries, the
-        signed largest penetration (``None`` if none), the joints touched, whether the end is
-        engaged."""
-        rhs, loads, n = self.robot.state_derivative, self._loads, self.n
-        h = self.dt / m
-        half, sixth = 0.5 * h, h / 6.0
-        forces = np.zeros(m + 1)
-        depth = np.zeros(n)
-        seen = False
-
-        def keep(pen: FloatArray | None) -> None:
-            nonlocal depth, seen
-            if pen is not None:
-                seen = True
-                depth = np.where(np.abs(pen) > np.abs(depth), pen, depth)
-
-        for s in range(m):
-            tau, forces[s], pen = loads(x)
-            keep(pen)
-            k1 = rhs(x, w, tau)
-            x2 = x + half * k1
-            tau, _, pen = loads(x2)
-            keep(pen)
-            k2 = rhs(x2, w, tau)
-            x3 = x + half * k2
-            tau, _, pen = loads(x3)
-            keep(pen)
-            k3 = rhs(x3, w, tau)
-            x4 = x + h * k3
-            tau, _, pen = loads(x4)
-            keep(pen)
-            k4 = rhs(x4, w, tau)
-            x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
-        tau, forces[m], pen = loads(x)
-        keep(pen)
-        return x, forces, (depth if seen else None), depth != 0.0, tau is not None
 
     # -- the adaptive method ----------------------------------------------------------------
     def _adapt(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
