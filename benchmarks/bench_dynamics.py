@@ -47,6 +47,9 @@ STEP_RATIOS = (0.5, 1.1)  # 0.5 is simulate's default; 1.1: two RK4 steps per ms
 TARGET_DYNAMICS_RATIO = 2.0  # robot.dynamics ≤ 2× bare pin.aba
 TARGET_RTF = {"dexter": 20.0}  # simulated seconds per wall second, default method
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "dynamics.json"
+#: The zero-torque run falls onto the joint limits (Dexter's joint 2 at 0.47 s, then rests on
+#: stops); the table times the free-motion stepper, the same physics as before the stops.
+JOINT_LIMITS = "ignore"
 #: Simulated time of the accuracy check against the adaptive reference [s].
 ACCURACY_TIME = 1.0
 
@@ -134,7 +137,13 @@ def bench_calls(setups: list[dict[str, Any]], repeats: int, loop_seconds: float)
 def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, step_ratio: float):
     start = time.perf_counter()
     result = ep.simulate(
-        robot, None, x0, t_final=t_final, dt_control=DT_CONTROL, step_ratio=step_ratio
+        robot,
+        None,
+        x0,
+        t_final=t_final,
+        dt_control=DT_CONTROL,
+        step_ratio=step_ratio,
+        joint_limits=JOINT_LIMITS,
     )
     return time.perf_counter() - start, result
 
@@ -155,6 +164,7 @@ def bench_simulation(
             t_final=ACCURACY_TIME,
             dt_control=DT_CONTROL,
             method="adaptive",
+            joint_limits=JOINT_LIMITS,
         ).q[-1]
         for s in setups
     }

@@ -6,7 +6,9 @@ At rest (q̇ = θ̇ = 0) the link equation of the elastic-joint model gives Cθ 
 u(θ(q)) − Cᵀg(q) = 0 (eqs. 9, 28). :func:`find_equilibria` solves them from many starts in a
 box of joint space; :func:`closed_loop_eigenvalues` linearizes the closed loop
 ẋ = f(x, law(t, measure(x))) at a state (the plant's Jacobians analytic, the law's by central
-differences) and returns its eigenvalues, whose real parts decide local stability.
+differences) and returns its eigenvalues, whose real parts decide local stability. Both use
+the smooth model: the simulator's joint stops (:mod:`elastic_pin.simulation.stops`) and
+contacts are not in it, so an equilibrium past a joint limit is reported as it is.
 """
 
 from __future__ import annotations

@@ -305,7 +305,10 @@ class ActuatedRobot(ABC):
 
     @abstractmethod
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
-        """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench)."""
+        """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench).
+
+        The smooth model: the simulator's joint stops and contacts are not part of it.
+        """
 
     def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """The same as :meth:`linearize` (its earlier name)."""

@@ -91,9 +91,11 @@ class PeriodStepper:
         self._fine = False  # the last period was refined and ended engaged
         self._mask = np.zeros(n, dtype=bool)
         self._substeps_fine = 0  # steps per refined period, 0 when to be computed
+        self._fused: Callable[[FloatArray, FloatArray], FloatArray] | None = None
         lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
         limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
-        self.omega = robot.highest_frequency(x0) if (limited or envs) else 0.0
+        wanted = (limited and mode == "stop") or bool(envs)
+        self.omega = robot.highest_frequency(x0) if wanted else 0.0
         checker = None
         if limited and mode != "ignore":
             checker = StopTorques(robot, x0, options, self.omega)
@@ -114,6 +116,8 @@ class PeriodStepper:
             if self.stops is not None or envs:
                 self._coarse, self._nodes, self._hit = self._coarse_stepper(plant, base)
                 self.advance = self._guarded
+                if self.stops is not None and not envs and self._fused is not None:
+                    self.advance = self._fast_guard(self._fused, self._nodes, self.stops)
         if self._check is not None:
             # The guarded and adaptive passes count the periods themselves.
             self._counts = self.advance is not base
@@ -130,7 +134,7 @@ class PeriodStepper:
         hit = [False]
         if L is not None and external is None:
             fused = fused_rk4(robot, L, self.step, substeps)
-            advance = fused.advance
+            advance = self._fused = fused.advance
             return (lambda x, w, t: advance(x, w)), fused.link_nodes, hit
         nodes = np.zeros((substeps, 4, self.n))
         rhs, h, n = robot.state_derivative, self.step, self.n
@@ -177,6 +181,34 @@ class PeriodStepper:
                 )
             self._substeps_fine = 0
         return self._refine(x, w, t)
+
+    def _fast_guard(
+        self,
+        fused: Callable[[FloatArray, FloatArray], FloatArray],
+        nodes: FloatArray,
+        stops: StopTorques,
+    ) -> Advance:
+        """:meth:`_guarded` for the fused stepper with stops and no environment: the check of
+        the period's nodes is two reductions against the narrowest limits when every joint
+        has limits (the default run far from them pays little more)."""
+        lo_max, hi_min, every = stops.quick_bounds
+        refine, engaged = self._refine, stops.engaged
+        upper, lower = stops.upper, stops.lower
+
+        def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+            self._period += 1
+            if self._fine:
+                return refine(x, w, t)
+            x_next = fused(x, w)
+            if every and nodes.max() <= hi_min and nodes.min() >= lo_max:
+                return x_next
+            if not engaged(nodes):
+                return x_next
+            self._mask = np.asarray(((nodes > upper) | (nodes < lower)).any(axis=(0, 1)))
+            self._substeps_fine = 0
+            return refine(x, w, t)
+
+        return advance
 
     def _checked(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         check = self._check

@@ -9,20 +9,23 @@ positions q only and only in the simulator: the smooth model that ``linearize``,
 linearization and the equilibrium analysis use has no stops.
 
 Default parameters (:class:`JointStops`): the stop of joint i is a spring-damper on the joint's
-effective inertia m_i = 1/(M⁻¹(q₀))_ii (the link inertia the stop decelerates, at the initial
-configuration), tuned to the natural frequency ω_s = ``frequency_ratio``·ω_max (ω_max the
-plant's highest natural frequency at x₀, at least 100 rad/s) and the damping ratio ζ:
-k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i). With the default ratio 5 a stop is about 25 times
+effective inertia 1/(M⁻¹(q))_ii (the link inertia the stop decelerates), tuned to the natural
+frequency ω_s = ``frequency_ratio``·ω_max (ω_max the plant's highest natural frequency at x₀, at
+least 100 rad/s) and the damping ratio ζ: k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i), with m_i the
+smallest effective inertia found at q₀ and at 64 configurations drawn within the limits (fixed
+seed). The effective inertia of a wrist joint changes by an order of magnitude over the
+workspace (15 times on Dexter's joint 5); taking the smallest makes ω_s and ζ upper bounds
+wherever the contact happens, so that the step they ask for holds everywhere (the stop is then
+softer where the joint is heavier, by the same ratio). With the default ratio 5 a stop is about 25 times
 stiffer than the plant's stiffest spring on that inertia, so a link pressed in by its
 transmission stops within about 4 % of the spring's deflection past the limit (on Dexter
-driven into its limits by the eq. 6 law, within 4e-5 rad), while the fixed-step integrator
+driven into its limits by the eq. 6 law, within 3e-5 rad), while the fixed-step integrator
 needs about 5 times more steps, only in the control periods in which a stop is engaged.
 ζ = 1 (critically damped) ends an impact with little rebound.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -31,6 +34,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
 from ..errors import InvalidArgument, JointLimitError
+from ..arm import Arm
 from ..models.base import ActuatedRobot
 
 __all__ = [
@@ -43,6 +47,7 @@ __all__ = [
     "joint_limit_options",
     "limit_violation_error",
     "sample_penetration",
+    "smallest_effective_inertia",
 ]
 
 #: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
@@ -88,9 +93,17 @@ def joint_limit_options(joint_limits: object) -> tuple[str, JointStops]:
     )
 
 
-def _eigen_factor(zeta: FloatArray) -> FloatArray:
-    """|λ|/ω_n of a damped oscillator: 1 up to critical damping, ζ + sqrt(ζ² − 1) above."""
-    return np.where(zeta > 1.0, zeta + np.sqrt(np.maximum(zeta * zeta - 1.0, 0.0)), 1.0)
+#: Configurations drawn (besides q₀) to find the smallest effective inertia of each joint.
+INERTIA_SAMPLES = 64
+
+
+def smallest_effective_inertia(arm: Arm, q0: FloatArray) -> FloatArray:
+    """The smallest 1/(M⁻¹(q))_ii of each joint over q₀ and :data:`INERTIA_SAMPLES`
+    configurations drawn uniformly within the limits (fixed seed), shape ``(n,)``."""
+    rng = np.random.default_rng(0)
+    configurations = [q0] + [arm.random_configuration(rng) for _ in range(INERTIA_SAMPLES)]
+    largest = np.max([np.diag(np.linalg.inv(arm.mass_matrix(q))) for q in configurations], axis=0)
+    return 1.0 / largest
 
 
 class StopTorques:
@@ -122,7 +135,7 @@ class StopTorques:
         self.lower = np.where(np.isfinite(lo), lo, -np.inf)
         self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self._arm = arm
-        m_eff = 1.0 / np.diag(np.linalg.inv(arm.mass_matrix(x0[:n])))
+        m_eff = smallest_effective_inertia(arm, x0[:n])
         if options.stiffness is None:
             omega = max(options.frequency_ratio * plant_frequency, MIN_STOP_FREQUENCY)
             k = m_eff * omega**2
@@ -132,12 +145,17 @@ class StopTorques:
         self.stiffness = np.where(limited, k, 0.0)
         self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
         self.damping_ratio = zeta
-        self._factor = _eigen_factor(zeta)
         # Quick test for the common case of every joint limited: all nodes inside the
         # narrowest range [max lower, min upper] means no stop can be engaged.
         self._all = bool(limited.all())
         self._lo_max = float(self.lower.max())
         self._hi_min = float(self.upper.min())
+
+    @property
+    def quick_bounds(self) -> tuple[float, float, bool]:
+        """The largest lower and the smallest upper limit, and whether every joint is
+        limited: nodes within [largest lower, smallest upper] are inside every limit."""
+        return self._lo_max, self._hi_min, self._all
 
     def engaged(self, q: FloatArray) -> bool:
         """Whether any link position of ``q`` (shape ``(..., n)``) lies beyond a limit."""
@@ -169,13 +187,16 @@ class StopTorques:
 
     def frequency(self, q: FloatArray, joints: FloatArray) -> float:
         """Highest eigenvalue modulus in [rad/s] of the stops of ``joints`` (a boolean mask of
-        shape ``(n,)``) on the arm at ``q``: sqrt(λ_max(√K M⁻¹ √K)) times the damping factor."""
-        if not joints.any():
+        shape ``(n,)``) on the arm at ``q``: of ``[[0, I], [−M⁻¹K, −M⁻¹D]]`` on those joints."""
+        m = int(joints.sum())
+        if m == 0:
             return 0.0
         Minv = np.linalg.inv(self._arm.mass_matrix(q))[np.ix_(joints, joints)]
-        root = np.sqrt(self.stiffness[joints])
-        lam = float(np.linalg.eigvalsh(root[:, None] * Minv * root[None, :]).max())
-        return math.sqrt(max(lam, 0.0)) * float(self._factor[joints].max())
+        A = np.zeros((2 * m, 2 * m))
+        A[:m, m:] = np.eye(m)
+        A[m:, :m] = -Minv * self.stiffness[joints][None, :]
+        A[m:, m:] = -Minv * self.damping[joints][None, :]
+        return float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def check(self, q: FloatArray, t: float) -> None:
         """Raise :class:`~elastic_pin.errors.JointLimitError` if ``q`` is beyond a limit."""
