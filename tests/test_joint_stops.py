@@ -239,3 +239,26 @@ def test_zollo_dexter_eq6_run_stays_within_its_limits() -> None:
     assert (first.joint, first.side) == ("joint2", "upper")
     assert first.start == pytest.approx(free.time[np.argmax(free.q[:, 1] > hi[1])], abs=2e-3)
     assert res.min_step < res.step
+
+
+def test_adaptive_method_agrees_on_the_bounce(limited_arm) -> None:
+    """DOP853 with the stops in its right-hand side (redone at the stop's step where one acts)
+    against RK4 at a fine step: the same bounce to 1e-6 (measured 3e-8)."""
+    robot = ep.ElasticJointRobot(limited_arm, stiffness=200.0, motor_inertia=0.05)
+    x0 = robot.state([0.4], [2.0], [0.4], [2.0])
+    stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
+    ref = ep.simulate(robot, None, x0, 0.2, 1e-2, method="adaptive", joint_limits=stops)
+    rk4 = ep.simulate(robot, None, x0, 0.2, 1e-2, step_ratio=0.05, joint_limits=stops)
+    assert np.abs(rk4.x[-1] - ref.x[-1]).max() < 1e-6
+    (contact,) = ref.joint_limit_contacts
+    assert contact.max_penetration == pytest.approx(
+        rk4.joint_limit_contacts[0].max_penetration, rel=1e-3
+    )
+
+
+def test_error_mode_refuses_a_start_beyond_a_limit(limited_arm) -> None:
+    robot = pendulum(limited_arm)
+    with pytest.raises(ep.JointLimitError, match=r"upper limit 0.5 at t = 0 s \(position 0.6\)"):
+        ep.simulate(
+            robot, None, robot.state([0.6], [0.0], [0.6], [0.0]), 0.1, joint_limits="error"
+        )

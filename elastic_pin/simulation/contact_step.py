@@ -4,8 +4,9 @@ A stiff environment or an engaged joint stop adds a fast mode that the plant at 
 have. Its frequency bounds the integration step by the same rule as the free plant's
 (h ≤ step_ratio/ω): for the environments, ω_env is the largest eigenvalue modulus of the tool
 in contact, ``[[0, I], [−Λ⁻¹K_e, −Λ⁻¹D_e]]`` with Λ⁻¹ = J_p M⁻¹ J_pᵀ the tool's inverse
-effective mass (J_p the translational tool Jacobian); for an :class:`~elastic_pin.environment.
-ElasticWall` of normal n without damping, ω_env = sqrt(K_e nᵀ J_p M⁻¹ J_pᵀ n). The contact
+effective mass (J_p the translational tool Jacobian); for an
+:class:`~elastic_pin.environment.ElasticWall` of normal n without damping,
+ω_env = sqrt(K_e nᵀ J_p M⁻¹ J_pᵀ n). The contact
 step is h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²), a bound on the highest frequency of
 the sum of the stiffnesses. Here are these frequencies, the evaluation of stop torques and
 contact forces at an integration node, the peak of the contact force from its values at the
@@ -35,7 +36,7 @@ __all__ = [
     "refined_substeps",
 ]
 
-#: The loads at one node: the joint torques (``None`` when nothing acts), the contact force's
+#: The loads at one node, the joint torques (``None`` when nothing acts), the contact force's
 #: magnitude [N] and the signed stop penetration (``None`` when no stop is engaged).
 NodeLoads = Callable[[FloatArray], tuple["FloatArray | None", float, "FloatArray | None"]]
 
@@ -100,7 +101,8 @@ def refined_substeps(
 def node_loads(
     robot: ActuatedRobot, envs: list[Environment], stops: StopTorques | None
 ) -> NodeLoads:
-    """``loads(x)``: stop torque plus J_pᵀf of the contact force at a node, |f|, penetration."""
+    """``loads(x)``: stop torque plus J_pᵀf of the contact force at a node, the force's
+    magnitude, and the stop penetration."""
     arm = robot.arm
     model, data, fid = arm.model, arm.data, arm.tool_frame_id
     n = robot.n

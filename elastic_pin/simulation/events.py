@@ -45,7 +45,7 @@ class PassResult(NamedTuple):
 
     Attributes:
         x: The state at the period's end, shape ``(nx,)``.
-        forces: |f| of the contact force at the m + 1 uniform step boundaries [N].
+        forces: Magnitude of the contact force at the m + 1 uniform step boundaries [N].
         penetration: Signed largest stop penetration per joint [rad], ``(n,)``, or ``None``.
         touched: Joints whose stop was active at some time, boolean ``(n,)``.
         engaged: Whether a constraint (or another environment's contact) acts at the end.

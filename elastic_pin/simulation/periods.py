@@ -30,7 +30,7 @@ from ..errors import SimulationDiverged
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
 from .events import HybridPass
-from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
+from .integrators import RK4, Adaptive, Plant, fused_rk4
 from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
 
 __all__ = ["PeriodStepper", "StepRecord", "period_stepper"]
@@ -48,7 +48,7 @@ class StepRecord(NamedTuple):
         at_joint_limit: +1 / −1 where a joint was beyond its upper / lower limit at the sample
             or at a node of the period ending there, else 0, shape ``(N, n)`` (int8).
         joint_limit_penetration: The signed largest penetration there [rad], ``(N, n)``.
-        peak_contact_force: Largest |f| of the contact force over the period ending at each
+        peak_contact_force: Largest magnitude of the contact force over the period ending at each
             sample (and at the sample itself) [N], shape ``(N,)``.
         min_step: Smallest RK4 step used [s] (``nan`` for the adaptive method).
     """
@@ -75,7 +75,7 @@ class PeriodStepper:
 
     def __init__(
         self,
-        integrator: Integrator,
+        integrator: RK4 | Adaptive,
         plant: Plant,
         envs: list[Environment],
         joint_limits: str | JointStops,
@@ -191,17 +191,21 @@ class PeriodStepper:
         """:meth:`_guarded` for the fused stepper with stops and no environment: the check of
         the period's nodes is two reductions against the narrowest limits when every joint
         has limits (the default run far from them pays little more)."""
-        lo_max, hi_min, every = stops.quick_bounds
+        lo_max, hi_min, every, scale = stops.quick_bounds
         refine, engaged = self._refine, stops.engaged
         upper, lower = stops.upper, stops.lower
+        scaled = np.empty(nodes.shape)
+        multiply = np.multiply
 
         def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             self._period += 1
             if self._fine:
                 return refine(x, w, t)
             x_next = fused(x, w)
-            if every and nodes.max() <= hi_min and nodes.min() >= lo_max:
-                return x_next
+            if every:
+                s = nodes if scale is None else multiply(nodes, scale, out=scaled)
+                if s.max() <= hi_min and s.min() >= lo_max:
+                    return x_next
             if not engaged(nodes):
                 return x_next
             self._mask = np.asarray(((nodes > upper) | (nodes < lower)).any(axis=(0, 1)))
@@ -344,7 +348,7 @@ class PeriodStepper:
 
 
 def period_stepper(
-    integrator: Integrator, plant: Plant, envs: list[Environment], joint_limits: object
+    integrator: RK4 | Adaptive, plant: Plant, envs: list[Environment], joint_limits: object
 ) -> PeriodStepper:
     """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
     mode, options = joint_limit_options(joint_limits)

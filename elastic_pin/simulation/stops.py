@@ -16,12 +16,13 @@ smallest effective inertia found at q₀ and at 64 configurations drawn within t
 seed). The effective inertia of a wrist joint changes by an order of magnitude over the
 workspace (15 times on Dexter's joint 5); taking the smallest makes ω_s and ζ upper bounds
 wherever the contact happens, so that the step they ask for holds everywhere (the stop is then
-softer where the joint is heavier, by the same ratio). With the default ratio 5 a stop is about 25 times
-stiffer than the plant's stiffest spring on that inertia, so a link pressed in by its
-transmission stops within about 4 % of the spring's deflection past the limit (on Dexter
-driven into its limits by the eq. 6 law, within 3e-5 rad), while the fixed-step integrator
-needs about 5 times more steps, only in the control periods in which a stop is engaged.
-ζ = 1 (critically damped) ends an impact with little rebound.
+softer where the joint is heavier, by the same ratio). With the default ratio 5 a stop is
+about 25 times stiffer than the plant's stiffest spring on that inertia, so a link pressed in
+by its transmission stops within about 4 % of the spring's deflection past the limit (on
+Dexter driven into its limits by the eq. 6 law, within 3e-5 rad), while the fixed-step
+integrator needs about 5 times more steps, only in the control periods in which a stop is
+engaged. ζ = 1 (critically damped) ends an impact with little rebound: a link alone on its
+stop leaves it with 0.14 of its impact speed (0.30 at ζ = 0.5).
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
-from ..errors import InvalidArgument, JointLimitError
 from ..arm import Arm
+from ..errors import InvalidArgument, JointLimitError
 from ..models.base import ActuatedRobot
 
 __all__ = [
+    "INERTIA_SAMPLES",
     "JOINT_LIMIT_MODES",
     "MIN_STOP_FREQUENCY",
     "JointLimitContact",
@@ -145,22 +147,38 @@ class StopTorques:
         self.stiffness = np.where(limited, k, 0.0)
         self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
         self.damping_ratio = zeta
-        # Quick test for the common case of every joint limited: all nodes inside the
-        # narrowest range [max lower, min upper] means no stop can be engaged.
+        # Quick test for the common case of every joint limited: with the nodes scaled joint by
+        # joint so that every range becomes [−1, 1] around its middle (symmetric limits: no
+        # shift), all scaled nodes within [max scaled lower, min scaled upper] means no stop
+        # can be engaged; with equal ranges no scaling is needed.
         self._all = bool(limited.all())
-        self._lo_max = float(self.lower.max())
-        self._hi_min = float(self.upper.min())
+        same = (
+            self._all
+            and bool(np.all(self.lower == self.lower[0]))
+            and bool(np.all(self.upper == self.upper[0]))
+        )
+        if self._all and not same:
+            self._scale: FloatArray | None = 2.0 / (self.upper - self.lower)
+            self._lo_max = float((self.lower * self._scale).max())
+            self._hi_min = float((self.upper * self._scale).min())
+        else:
+            self._scale = None
+            self._lo_max = float(self.lower.max())
+            self._hi_min = float(self.upper.min())
 
     @property
-    def quick_bounds(self) -> tuple[float, float, bool]:
-        """The largest lower and the smallest upper limit, and whether every joint is
-        limited: nodes within [largest lower, smallest upper] are inside every limit."""
-        return self._lo_max, self._hi_min, self._all
+    def quick_bounds(self) -> tuple[float, float, bool, FloatArray | None]:
+        """The largest (scaled) lower and the smallest upper limit, whether every joint is
+        limited, and the per-joint scale of the nodes (``None`` when unscaled); nodes scaled so
+        and within [largest lower, smallest upper] are inside every limit."""
+        return self._lo_max, self._hi_min, self._all, self._scale
 
     def engaged(self, q: FloatArray) -> bool:
         """Whether any link position of ``q`` (shape ``(..., n)``) lies beyond a limit."""
-        if self._all and q.max() <= self._hi_min and q.min() >= self._lo_max:
-            return False
+        if self._all:
+            scaled = q if self._scale is None else q * self._scale
+            if scaled.max() <= self._hi_min and scaled.min() >= self._lo_max:
+                return False
         return bool((q > self.upper).any() or (q < self.lower).any())
 
     def penetration(self, q: FloatArray) -> FloatArray:
