@@ -80,8 +80,17 @@ def test_free_motion_agrees_with_mujoco(name: str, mj_step: float, t_final: floa
     x0[n : 2 * n] = 0.5
     x0[3 * n :] = -0.5
     dt = 1e-2 if name == "two_link" else 1e-3
+    # The MJCF joints are unlimited: the free swing passes the URDF limits, so no stops here.
     ours = ep.simulate(
-        robot, None, x0, t_final=t_final, dt_control=dt, method="adaptive", rtol=1e-11, atol=1e-12
+        robot,
+        None,
+        x0,
+        t_final=t_final,
+        dt_control=dt,
+        method="adaptive",
+        rtol=1e-11,
+        atol=1e-12,
+        joint_limits="ignore",
     )
 
     m = mujoco.MjModel.from_xml_string(mjcf(robot).replace("{dt}", repr(mj_step)))
