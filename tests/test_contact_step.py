@@ -85,6 +85,25 @@ def test_default_peak_force_within_one_percent_of_the_adaptive_reference(
     assert abs(error) < 0.01
 
 
+@pytest.mark.parametrize(("stiffness", "damping"), [(1e4, 50.0), (1e6, 500.0), (1e8, 5e3)])
+def test_damped_wall_peak_force_within_one_percent(falling, stiffness, damping) -> None:
+    """With damping (ζ ≈ 0.25) the force jumps to D_e·v at the onset: the onset is located
+    within the step and its sample enters the peak (measured 1.6e-4, 3.2e-3, 2.5e-3; 1.9e-2 at
+    1e6 N/m with the step boundaries alone)."""
+    robot, x0 = falling
+    wall = ep.ElasticWall(*FLOOR, stiffness, damping)
+    rk4 = ep.simulate(robot, None, x0, T_FALL, environment=wall)
+    ref = ep.simulate(robot, None, x0, T_FALL, environment=wall, method="adaptive")
+    assert rk4.peak_contact_force.max() == pytest.approx(ref.peak_contact_force.max(), rel=0.01)
+    assert np.abs(rk4.q - ref.q).max() < 1e-4
+
+
+def test_peak_of_unequally_spaced_samples() -> None:
+    t = np.array([0.0, 0.3, 0.5, 1.1, 1.4])
+    samples = 1.0 - (t - 0.62) ** 2  # a parabola peaking between samples
+    assert peak_of_samples(samples, t) == pytest.approx(1.0, rel=1e-12)
+
+
 def test_contact_needing_too_many_steps_stops_with_what_to_change(falling) -> None:
     robot, x0 = falling
     wall = ep.ElasticWall(*FLOOR, 1e10)

@@ -129,23 +129,34 @@ def node_loads(
     return loads
 
 
-def peak_of_samples(values: FloatArray) -> float:
-    """The peak of a smooth non-negative signal sampled at equal spacing, shape ``(m,)``.
+def peak_of_samples(values: FloatArray, times: FloatArray | None = None) -> float:
+    """The peak of a smooth non-negative signal from its samples, shape ``(m,)``.
 
     The largest sample, raised to the vertex of the parabola through it and its two
     neighbours where all three are positive (in contact) and it is the largest of them: for a
     contact force oscillating at ω sampled every h with ω h ≤ 0.5 the peak is then found to
-    about 1e-3 instead of 1 − cos(ω h/2) ≈ 3 %.
+    about 1e-3 instead of 1 − cos(ω h/2) ≈ 3 %. ``times`` (increasing, shape ``(m,)``) gives
+    the sample times; by default they are equally spaced.
     """
     if values.size == 0:
         return 0.0
     best = float(values.max())
     if values.size < 3 or best <= 0.0:
         return best
+    t = np.arange(values.size, dtype=float) if times is None else times
     a, b, c = values[:-2], values[1:-1], values[2:]
-    curvature = 2.0 * b - a - c
-    ok = (a > 0.0) & (c > 0.0) & (b >= a) & (b >= c) & (curvature > 0.0)
-    if ok.any():
-        vertex = b[ok] + (c[ok] - a[ok]) ** 2 / (8.0 * curvature[ok])
-        best = max(best, float(vertex.max()))
+    ok = (a > 0.0) & (c > 0.0) & (b >= a) & (b >= c)
+    for i in np.flatnonzero(ok):
+        # The parabola through (t_i, a), (t_i+1, b), (t_i+2, c) in divided differences.
+        t0, t1, t2 = t[i], t[i + 1], t[i + 2]
+        if not (t0 < t1 < t2):
+            continue
+        d1 = (b[i] - a[i]) / (t1 - t0)
+        d2 = (c[i] - b[i]) / (t2 - t1)
+        curvature = (d2 - d1) / (t2 - t0)
+        if curvature >= 0.0:
+            continue
+        slope_at_t1 = d1 + curvature * (t1 - t0)
+        vertex = b[i] - slope_at_t1**2 / (4.0 * curvature)
+        best = max(best, float(vertex))
     return best

@@ -45,13 +45,17 @@ class PassResult(NamedTuple):
 
     Attributes:
         x: The state at the period's end, shape ``(nx,)``.
-        forces: Magnitude of the contact force at the m + 1 uniform step boundaries [N].
+        times: Times of the force samples from the period's start [s]: the m + 1 uniform step
+            boundaries and the located onsets and releases, increasing.
+        forces: Magnitude of the contact force at those times [N] (after the switch at an
+            event).
         penetration: Signed largest stop penetration per joint [rad], ``(n,)``, or ``None``.
         touched: Joints whose stop was active at some time, boolean ``(n,)``.
         engaged: Whether a constraint (or another environment's contact) acts at the end.
     """
 
     x: FloatArray
+    times: FloatArray
     forces: FloatArray
     penetration: FloatArray | None
     touched: np.ndarray
@@ -250,13 +254,16 @@ class HybridPass:
             + (t3 - t2) * h * f1
         )
 
-    def _step(self, x: FloatArray, w: FloatArray, h: float, m: int) -> tuple[FloatArray, bool]:
-        """One uniform step, cut at the events inside it; and whether a mode switched."""
+    def _step(
+        self, x: FloatArray, w: FloatArray, h: float, m: int
+    ) -> tuple[FloatArray, list[tuple[float, float]]]:
+        """One uniform step, cut at the events inside it; and the time from the step's start
+        and the contact force magnitude of each event (after its switch)."""
         x_end = self._uniform(x, w, h, m)
         trig = self.triggers(x_end)
+        events: list[tuple[float, float]] = []
         if not (trig > 0.0).any():
-            return x_end, False
-        switched = False
+            return x_end, events
         left = h
         done = np.zeros(self.active.shape, dtype=bool)  # one switch per constraint and step
         for _ in range(MAX_EVENTS):
@@ -281,14 +288,14 @@ class HybridPass:
             left -= hi * left
             self.active = self.active ^ firing
             done |= firing
-            switched = True
+            events.append((h - left, self.loads(x[: self.n], x[self.n : 2 * self.n])[1]))
             if left <= 1e-12 * h:
-                return x, switched
+                return x, events
             x_end, _ = self._plain(x, w, left)
             trig = self.triggers(x_end)
             if not (trig > 0.0).any():
                 break
-        return x_end, switched
+        return x_end, events
 
     def run(self, x: FloatArray, w: FloatArray, dt: float, m: int, fresh: bool) -> PassResult:
         """m uniform steps over the period ``dt`` [s] from ``x`` (modes from ``x`` when
@@ -296,7 +303,8 @@ class HybridPass:
         if fresh:
             self.mode_of(x)
         n, h = self.n, dt / m
-        forces = np.zeros(m + 1)
+        times: list[float] = []
+        forces: list[float] = []
         depth = np.zeros(n)
         touched = np.zeros(n, dtype=bool)
         seen = False
@@ -313,11 +321,18 @@ class HybridPass:
         measure = bool(self.walls or self.loose)
         for s in range(m):
             if measure:
-                forces[s] = self.loads(x[:n], x[n : 2 * n])[1]
+                times.append(s * h)
+                forces.append(self.loads(x[:n], x[n : 2 * n])[1])
             keep(x)
-            x, _ = self._step(x, w, h, m)
-        if measure:
-            forces[m] = self.loads(x[:n], x[n : 2 * n])[1]
+            x, events = self._step(x, w, h, m)
+            if measure:
+                times.extend(s * h + e for e, _ in events)
+                forces.extend(f for _, f in events)
+        last = self.loads(x[:n], x[n : 2 * n])[1] if measure else 0.0
+        times.append(dt)
+        forces.append(last)
         keep(x)
-        engaged = bool(self.active.any()) or forces[m] > 0.0
-        return PassResult(x, forces, depth if seen else None, touched, engaged)
+        engaged = bool(self.active.any()) or last > 0.0
+        return PassResult(
+            x, np.array(times), np.array(forces), depth if seen else None, touched, engaged
+        )

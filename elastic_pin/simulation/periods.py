@@ -87,7 +87,8 @@ class PeriodStepper:
         self._period = 0
         self._pen: dict[int, FloatArray] = {}
         self._peak: dict[int, float] = {}
-        self._tail = 0.0  # |f| one fine step before the end of the last refined period
+        # Time and force magnitude of the sample before the end of the last refined period.
+        self._tail = (0.0, 0.0)
         self._fine = False  # the last period was refined and ended engaged
         self._mask = np.zeros(n, dtype=bool)
         self._substeps_fine = 0  # steps per refined period, 0 when to be computed
@@ -248,7 +249,7 @@ class PeriodStepper:
                     self.dt, omega, rk4.step_ratio, rk4.max_step, rk4.max_substeps, t, self._cause
                 )
             m = self._substeps_fine
-            x_next, forces, pen, touched, last = self._hybrid.run(x, w, self.dt, m, fresh)
+            x_next, times, forces, pen, touched, last = self._hybrid.run(x, w, self.dt, m, fresh)
             if self.stops is None or not (touched & ~self._mask).any():
                 break
             self._mask |= touched  # a stop engaged that the step did not account for
@@ -259,13 +260,16 @@ class PeriodStepper:
         k = self._period
         if pen is not None:
             self._pen[k] = pen
-        peak = peak_of_samples(np.concatenate(([self._tail], forces)))
+        tail_t, tail_f = self._tail
+        peak = peak_of_samples(
+            np.concatenate(([tail_f], forces)), np.concatenate(([tail_t - self.dt], times))
+        )
         if peak > 0.0:
             self._peak[k] = peak
-        self._tail = forces[-2] if forces.size > 1 else 0.0
+        self._tail = (float(times[-2]), float(forces[-2])) if forces.size > 1 else (0.0, 0.0)
         self._fine = last
         if not last:
-            self._tail = 0.0
+            self._tail = (0.0, 0.0)
             self._mask[:] = False
             self._substeps_fine = 0
         return x_next
