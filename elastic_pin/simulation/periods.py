@@ -4,11 +4,12 @@ Per control period the plant is first advanced with the integrator's free-motion
 with the step from the plant at x₀, fused stages where they apply). If any RK4 node of the
 period lies beyond a joint limit (:mod:`~elastic_pin.simulation.stops`) or in contact with an
 environment, the period is redone from its start state with the stop torques and contact
-forces at every node and the step of :mod:`~elastic_pin.simulation.contact_step`,
-h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²). A stop torque or a contact force is exactly
+forces, at the step of :mod:`~elastic_pin.simulation.contact_step`,
+h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²), and with each onset and release located within
+its step (:mod:`~elastic_pin.simulation.events`). A stop torque or a contact force is exactly
 zero at a node outside the limits and out of contact, so a period in which none acts is the
-free-motion step bit for bit, and far from limits and walls a run costs the same as without
-them. While a refined period ends engaged, the next one is refined at once. The adaptive method
+free-motion step bit for bit; far from limits and walls a run pays only the check of the
+period's nodes (two reductions when every joint is limited). While a refined period ends engaged, the next one is refined at once. The adaptive method
 (DOP853) integrates stops and contact in its right-hand side; a period in which they act, at a
 step point or on a grid of its dense output, is redone with ``max_step`` at the contact step.
 Each refined period leaves its largest stop penetration and contact force peak for the
