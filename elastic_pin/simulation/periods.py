@@ -9,9 +9,10 @@ h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²), and with each onset and 
 its step (:mod:`~elastic_pin.simulation.events`). A stop torque or a contact force is exactly
 zero at a node outside the limits and out of contact, so a period in which none acts is the
 free-motion step bit for bit; far from limits and walls a run pays only the check of the
-period's nodes (two reductions when every joint is limited). While a refined period ends engaged, the next one is refined at once. The adaptive method
-(DOP853) integrates stops and contact in its right-hand side; a period in which they act, at a
-step point or on a grid of its dense output, is redone with ``max_step`` at the contact step.
+period's nodes (two reductions when every joint is limited). While a refined period ends
+engaged, the next one is refined at once. The adaptive method (DOP853) integrates stops and
+contact in its right-hand side; a period in which they act, at a step point or on a grid of
+its dense output, is redone with ``max_step`` at the contact step.
 Each refined period leaves its largest stop penetration and contact force peak for the
 result (:class:`StepRecord`).
 """
