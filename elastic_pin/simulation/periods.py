@@ -198,7 +198,7 @@ class PeriodStepper:
         refine, engaged = self._refine, stops.engaged
         upper, lower = stops.upper, stops.lower
         scaled = np.empty(nodes.shape)
-        multiply = np.multiply
+        multiply, largest, smallest = np.multiply, np.maximum.reduce, np.minimum.reduce
 
         def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             self._period += 1
@@ -207,7 +207,7 @@ class PeriodStepper:
             x_next = fused(x, w)
             if every:
                 s = nodes if scale is None else multiply(nodes, scale, out=scaled)
-                if s.max() <= hi_min and s.min() >= lo_max:
+                if largest(s, axis=None) <= hi_min and smallest(s, axis=None) >= lo_max:
                     return x_next
             if not engaged(nodes):
                 return x_next
