@@ -3,9 +3,10 @@
 A robot parameter file is one JSON object beside (or pointing to) a URDF: it gives the tool
 frame, a start configuration and every constant the model needs (joint stiffness, rotor inertia,
 damping and coupling of elastic joints; transmission elements, pulley radii, inertia and damping
-of antagonistic joints), each number with a ``<key>_reason`` string saying where it comes from.
-The file names the version of the format it follows (``"schema": 1``). :data:`SCHEMAS` holds one
-:class:`Schema` per version this release reads, each a table of :class:`Key` entries (value type
+of antagonistic joints; optional dry friction of joints and motors), each number with a
+``<key>_reason`` string saying where it comes from. The file names the version of the format
+it follows (``"schema": 1``). :data:`SCHEMAS` holds one :class:`Schema` per version this
+release reads, each a table of :class:`Key` entries (value type
 from :mod:`elastic_pin.schema_types`, sign, unit, required or optional, reason required or not,
 robot kinds it belongs to); a later version is one more entry there. :func:`validate_robot_file`
 checks a parsed file against the version it declares; keys not in the table are errors, so a
@@ -28,6 +29,7 @@ from .schema_types import (
     REASON,
     Choice,
     Context,
+    FrictionObject,
     JointList,
     Number,
     PerJoint,
@@ -285,6 +287,26 @@ SCHEMA_1 = Schema(
             unit="N·m·s/rad",
             reason=True,
             doc="viscous friction of the joint bearing, link side",
+        ),
+        Key(
+            "joint_friction",
+            FrictionObject(),
+            required=False,
+            doc="dry friction of the joint bearing on q (simulator only), no friction if absent",
+        ),
+        Key(
+            "motor_friction",
+            FrictionObject(),
+            required=False,
+            kinds=_ELASTIC,
+            doc="dry friction of motor and gear on θ (simulator only), no friction if absent",
+        ),
+        Key(
+            "motor_friction",
+            FrictionObject(per_motor=True),
+            required=False,
+            kinds=_ANTAGONISTIC,
+            doc="dry friction of each motor and its gear (simulator only), none if absent",
         ),
     ),
 )

@@ -2,7 +2,8 @@
 
 Each bundled robot is ``urdf/<name>.urdf`` with ``urdf/<name>.json`` beside it. The JSON file
 holds the elastic parameters (joint stiffness, reflected rotor inertia, damping, optional
-coupling; or an antagonistic joint's transmission elements and pulleys) with a one-line reason
+coupling; or an antagonistic joint's transmission elements and pulleys; optional dry friction of
+joints and motors) with a one-line reason
 for each value, the tool frame and a start configuration, in the versioned format of
 :mod:`elastic_pin.robot_schema`. :func:`robot_spec` reads and checks a file;
 :func:`load_robot` builds the model it describes. A path to a user's JSON file works too.
@@ -24,6 +25,7 @@ from .errors import InvalidArgument, ParameterFileError, UnknownFrame, UnknownRo
 from .models.antagonistic import AntagonisticRobot
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
+from .models.friction import Friction
 from .robot_schema import check_joint_names, read_robot_file
 from .transmissions import element_from_spec
 
@@ -159,6 +161,27 @@ def _per_joint(spec: RobotSpec, key: str) -> FloatArray:
     return np.array([float(j[key]) for j in spec.raw["joints"]])
 
 
+_FRICTION_FIELDS = ("coulomb", "static", "stribeck_velocity", "viscous")
+
+
+def _friction(spec: RobotSpec, key: str, *, per_motor: bool = False) -> Friction | None:
+    """The joints' ``key`` objects as one :class:`Friction` (joints without one: zero), or
+    ``None`` when no joint gives it. ``per_motor``: pairs [α, β], in the order of u."""
+    joints = spec.raw["joints"]
+    if not any(key in j for j in joints):
+        return None
+    zero = dict.fromkeys(_FRICTION_FIELDS, 0.0) | {"stribeck_velocity": 1.0}
+    values = {}
+    for name in _FRICTION_FIELDS:
+        entries = [j.get(key, zero)[name] for j in joints]
+        if per_motor:
+            pairs = np.array([np.broadcast_to(np.asarray(e, dtype=float), (2,)) for e in entries])
+            values[name] = np.concatenate((pairs[:, 0], pairs[:, 1]))
+        else:
+            values[name] = np.array(entries, dtype=float)
+    return Friction(**values)
+
+
 def _elastic_joint(spec: RobotSpec, arm: Arm) -> ElasticJointRobot:
     coupling = spec.raw.get("coupling")
     return ElasticJointRobot(
@@ -169,13 +192,16 @@ def _elastic_joint(spec: RobotSpec, arm: Arm) -> ElasticJointRobot:
         link_damping=_per_joint(spec, "link_damping"),
         coupling=None if coupling is None else np.array(coupling, dtype=float),
         name=spec.name,
+        joint_friction=_friction(spec, "joint_friction"),
+        motor_friction=_friction(spec, "motor_friction"),
     )
 
 
 def _antagonistic(spec: RobotSpec, arm: Arm) -> AntagonisticRobot:
     """An antagonistic robot from per-joint entries: ``spring`` (an object with ``law`` and its
     constants), ``motor_radius``, ``joint_radius``, ``link_damping`` and ``motor_inertia``,
-    ``motor_damping`` (one number for both motors of the joint, or ``[α, β]``)."""
+    ``motor_damping`` (one number for both motors of the joint, or ``[α, β]``), and the optional
+    ``joint_friction``, ``motor_friction`` (its constants per motor like ``motor_damping``)."""
     joints = spec.raw["joints"]
     springs = [element_from_spec(j["spring"], f"joints[{i}].spring") for i, j in enumerate(joints)]
 
@@ -193,4 +219,6 @@ def _antagonistic(spec: RobotSpec, arm: Arm) -> AntagonisticRobot:
         motor_damping=per_motor("motor_damping"),
         link_damping=_per_joint(spec, "link_damping"),
         name=spec.name,
+        joint_friction=_friction(spec, "joint_friction"),
+        motor_friction=_friction(spec, "motor_friction", per_motor=True),
     )

@@ -23,6 +23,7 @@ __all__ = [
     "REASON",
     "Choice",
     "Context",
+    "FrictionObject",
     "JointList",
     "Number",
     "PerJoint",
@@ -233,6 +234,68 @@ class PerMotor(Value):
             ctx.fail(path, value, f"must be {self.description}")
         else:
             check_number(value, path, ctx, self.sign)
+
+
+@dataclass(frozen=True)
+class FrictionObject(Value):
+    """Friction of a joint or a motor: ``coulomb``, ``static``, ``stribeck_velocity``,
+    ``viscous`` (:class:`~elastic_pin.models.friction.Friction`), each with a reason.
+
+    Attributes:
+        per_motor: Whether each constant may also be a pair ``[α, β]`` (the two motors of an
+            antagonistic joint).
+    """
+
+    per_motor: bool = False
+
+    #: The constants, their sign and unit, in the order the messages list them.
+    FIELDS = (
+        ("coulomb", "non-negative", "N·m"),
+        ("static", "non-negative", "N·m"),
+        ("stribeck_velocity", "positive", "rad/s"),
+        ("viscous", "non-negative", "N·m·s/rad"),
+    )
+
+    @property
+    def description(self) -> str:
+        each = "a number or a pair [α, β]" if self.per_motor else "a number"
+        return (
+            'an object {"coulomb": F_c, "static": F_s, "stribeck_velocity": v_s, "viscous": '
+            f"b_v}}, each {each}, with static >= coulomb"
+        )
+
+    def check(self, value: object, path: str, ctx: Context) -> None:
+        if not isinstance(value, dict):
+            ctx.fail(path, value, f"must be {self.description}")
+        names = [f for f, _, _ in self.FIELDS]
+        for key, entry in value.items():
+            base = key[: -len(REASON)] if key.endswith(REASON) else key
+            if base not in names:
+                known = ", ".join(names)
+                ctx.fail(f"{path}.{key}", entry, f"is not a friction constant ({known})")
+        pairs: dict[str, list[float]] = {}
+        for name, sign, unit in self.FIELDS:
+            sub = f"{path}.{name}"
+            if name not in value:
+                ctx.missing(sub, f"in [{unit}], a {sign} number")
+            entry = value[name]
+            if self.per_motor:
+                PerMotor(sign).check(entry, sub, ctx)
+            else:
+                check_number(entry, sub, ctx, sign)
+            pairs[name] = [float(e) for e in entry] if isinstance(entry, list) else [entry] * 2
+            if name + REASON not in value:
+                missing_reason(sub, entry, ctx)
+        if any(s < c for s, c in zip(pairs["static"], pairs["coulomb"], strict=True)):
+            ctx.fail(
+                f"{path}.static",
+                value["static"],
+                f"must be at least `{path}.coulomb` {show(value['coulomb'])} (the breakaway "
+                "torque is not below the sliding one)",
+            )
+        for key in value:
+            if key.endswith(REASON):
+                check_reason(value, key, f"{path}.{key}", ctx)
 
 
 class SquareMatrix(Value):

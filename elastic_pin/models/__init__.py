@@ -12,6 +12,7 @@ from .antagonistic import (
 )
 from .base import ActuatedRobot, Linearization, Measurement, StateLayout
 from .elastic_joint import ElasticJointRobot, ElasticJointState
+from .friction import Friction
 
 __all__ = [
     "ActuatedRobot",
@@ -20,6 +21,7 @@ __all__ = [
     "Deflections",
     "ElasticJointRobot",
     "ElasticJointState",
+    "Friction",
     "JointTorqueDerivatives",
     "Linearization",
     "Measurement",

@@ -29,6 +29,7 @@ from ..transmissions import TransmissionElement, combine_elements
 from .antagonistic_fused import fused_terms
 from .antagonistic_presets import AntagonisticPresets, MotorPositions, StiffnessRange
 from .base import ActuatedRobot, Linearization
+from .friction import Friction
 
 __all__ = [
     "AntagonisticRobot",
@@ -179,6 +180,11 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
             same shapes as ``motor_inertia``.
         link_damping: Joint viscous friction D in [N·m·s/rad], non-negative, scalar or ``(n,)``.
         name: Label of the robot.
+        joint_friction: Dry friction of the joint bearings on q
+            (:class:`~elastic_pin.models.friction.Friction`, constants scalar or ``(n,)``), or
+            ``None``. Only the simulator applies it, not :meth:`dynamics`.
+        motor_friction: Dry friction of each motor (constants scalar, ``(n,)`` for both motors
+            of a joint, or ``(2n,)``, α motors then β motors), or ``None``; simulator only.
     """
 
     variable_stiffness = True
@@ -194,9 +200,12 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         link_damping: ArrayLike = 0.0,
         *,
         name: str | None = None,
+        joint_friction: Friction | None = None,
+        motor_friction: Friction | None = None,
     ) -> None:
         self._attach(arm, name, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta"))
         n = arm.nv
+        self._attach_friction(joint_friction, motor_friction, motor_pairs=n)
         self.spring = _joint_element(spring, n)
         self.motor_radius = per_joint("motor_radius", motor_radius, n, positive=True)
         self.joint_radius = per_joint("joint_radius", joint_radius, n, positive=True)

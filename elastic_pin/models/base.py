@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_vector
 from ..arm import Arm
 from ..errors import InvalidArgument
+from .friction import Friction, friction_for
 
 __all__ = ["ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
 
@@ -150,6 +151,10 @@ class ActuatedRobot(ABC):
     #: Number of motors, the size of the input u (``layout.nu``).
     nu: int
     motor_inertia: FloatArray
+    #: Dry friction of the joint bearings on q, shape ``(n,)`` constants, or ``None``.
+    joint_friction: Friction | None = None
+    #: Dry friction of the motors, ``(nu,)`` constants in the order of u, or ``None``.
+    motor_friction: Friction | None = None
     #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
     variable_stiffness: ClassVar[bool] = False
 
@@ -165,6 +170,23 @@ class ActuatedRobot(ABC):
         # The sizes as plain attributes: `dynamics` reads them on every call.
         self.nx = self.layout.nx
         self.nu = self.layout.nu
+
+    def _attach_friction(
+        self,
+        joint_friction: Friction | None,
+        motor_friction: Friction | None,
+        *,
+        motor_pairs: int | None = None,
+    ) -> None:
+        """Set ``joint_friction`` and ``motor_friction``, broadcast to the joints and motors.
+
+        Friction is not part of :meth:`dynamics` or :meth:`linearize` (the smooth model): the
+        simulator applies it (:mod:`elastic_pin.simulation.stick_slip`).
+        """
+        self.joint_friction = friction_for("joint_friction", joint_friction, self.arm.nv)
+        self.motor_friction = friction_for(
+            "motor_friction", motor_friction, self.nu, pairs=motor_pairs
+        )
 
     @property
     def n(self) -> int:

@@ -22,6 +22,7 @@ from .._validation import FloatArray, as_matrix, as_vector, per_joint
 from ..arm import Arm
 from ..errors import ElasticPinError, InvalidArgument
 from .base import ActuatedRobot, Linearization
+from .friction import Friction
 
 __all__ = ["ElasticJointRobot", "ElasticJointState"]
 
@@ -57,6 +58,11 @@ class ElasticJointRobot(ActuatedRobot):
         coupling: Constant motor-to-joint matrix C, shape ``(n, n)``, invertible; ``None``
             for the identity (no coupling).
         name: Label of the robot.
+        joint_friction: Dry friction of the joint bearings on q
+            (:class:`~elastic_pin.models.friction.Friction`, constants scalar or ``(n,)``), or
+            ``None``. Only the simulator applies it, not :meth:`dynamics`.
+        motor_friction: Dry friction of the motors on θ (constants scalar or ``(n,)``), or
+            ``None``; simulator only, like ``joint_friction``.
     """
 
     def __init__(
@@ -69,8 +75,11 @@ class ElasticJointRobot(ActuatedRobot):
         coupling: ArrayLike | None = None,
         *,
         name: str | None = None,
+        joint_friction: Friction | None = None,
+        motor_friction: Friction | None = None,
     ) -> None:
         self._attach(arm, name, ("q", "dq", "theta", "dtheta"), ("theta",))
+        self._attach_friction(joint_friction, motor_friction)
         n = arm.nv
         self.joint_stiffness = per_joint("stiffness", stiffness, n, positive=True)
         self.motor_inertia = per_joint("motor_inertia", motor_inertia, n, positive=True)

@@ -26,6 +26,7 @@ from .integrators import Integrator, Plant, integrator_from
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
 from .sensors import sensor_model
+from .stick_slip import friction_stepper, has_friction
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 
@@ -50,6 +51,7 @@ def simulate(
     on_range_violation: str = "error",
     progress: bool | Callable[[float, float], None] = False,
     reset: bool = True,
+    friction: bool = True,
     step_ratio: float | None = None,
     max_step: float | None = None,
     rtol: float | None = None,
@@ -79,6 +81,10 @@ def simulate(
         progress: Print progress to stderr (``True``) or call ``progress(t, t_final)``.
         reset: Call ``reset()`` of the controller and the sensor model before the first
             sample (``False`` continues their state from an earlier run).
+        friction: Apply the robot's dry friction (``robot.joint_friction``,
+            ``robot.motor_friction``) with stick-slip
+            (:mod:`~elastic_pin.simulation.stick_slip`); ``False`` simulates without it. Without
+            friction, or with all of it zero, the plain integrators run unchanged.
         step_ratio: Shorthand for ``method=RK4(step_ratio=...)``.
         max_step: Shorthand for ``method=RK4(max_step=...)`` [s].
         rtol: Shorthand for ``method=Adaptive(rtol=...)``.
@@ -123,7 +129,13 @@ def simulate(
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
     report = _progress(progress)
-    advance, step = integrator.stepper(Plant(robot, x, dt, external))
+    if not isinstance(friction, bool):
+        raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
+    plant = Plant(robot, x, dt, external)
+    if friction and has_friction(robot):
+        advance, step, _ = friction_stepper(integrator, plant)
+    else:
+        advance, step = integrator.stepper(plant)
     if reset:
         reset_if_stateful(controller)
         reset_if_stateful(sense)
