@@ -14,7 +14,7 @@ import math
 import re
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Literal, NoReturn
+from typing import Any, ClassVar, Literal, NoReturn
 
 from .errors import InvalidArgument, ParameterFileError
 from .transmissions import element_from_spec
@@ -249,7 +249,7 @@ class FrictionObject(Value):
     per_motor: bool = False
 
     #: The constants, their sign and unit, in the order the messages list them.
-    FIELDS = (
+    FIELDS: ClassVar[tuple[tuple[str, Sign, str], ...]] = (
         ("coulomb", "non-negative", "N·m"),
         ("static", "non-negative", "N·m"),
         ("stribeck_velocity", "positive", "rad/s"),

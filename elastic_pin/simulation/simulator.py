@@ -22,11 +22,12 @@ from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
+from .friction_stepper import friction_stepper
 from .integrators import Integrator, Plant, integrator_from
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
 from .sensors import sensor_model
-from .stick_slip import friction_stepper, has_friction
+from .stick_slip import has_friction
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 

@@ -32,19 +32,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray
-from ..errors import SimulationDiverged
 from ..models.base import ActuatedRobot
-from ..models.friction import Friction
-from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
+from ..models.friction import Friction, friction_for
 
-__all__ = ["FrictionEvent", "StickSlip", "friction_stepper", "has_friction"]
+__all__ = [
+    "EVENT_TOLERANCE",
+    "MAX_ITERATIONS",
+    "FrictionEvent",
+    "StickSlip",
+    "first_root",
+    "has_friction",
+    "stop_joints",
+]
 
 #: Event functions within this (dimensionless) margin of zero count as having occurred.
 EVENT_TOLERANCE = 1e-9
@@ -74,7 +79,22 @@ def has_friction(robot: ActuatedRobot) -> bool:
 
 
 def _zero(size: int) -> Friction:
-    return Friction(np.zeros(size))
+    zero = friction_for("friction", Friction(), size)
+    assert zero is not None
+    return zero
+
+
+def _law(f: Friction) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """:meth:`Friction.sliding_torque` with its constants bound (the simulator's inner call)."""
+    fc, dfs, bv = f.coulomb, f.static - f.coulomb, f.viscous
+    inv_vs = 1.0 / f.stribeck_velocity
+    exp = np.exp
+
+    def torque(v: FloatArray, direction: FloatArray) -> FloatArray:
+        r = v * inv_vs
+        return -(fc + dfs * exp(-r * r)) * direction - bv * v
+
+    return torque
 
 
 class StickSlip:
@@ -85,6 +105,13 @@ class StickSlip:
         external: External joint torques of a state (``Plant.external``), or ``None``.
 
     Attributes:
+        joint_tracked: The joints with dry friction (F_s > 0), whose modes are tracked.
+        motor_tracked: The motors (in the order of u) with dry friction.
+        velocity_indices: Where the tracked coordinates' velocities sit in the state, joints
+            first, then motors; every per-coordinate array of this class follows this order.
+        labels: The state labels of those velocities, e.g. ``"dq[joint1]"``.
+        stribeck_velocity: v_s of the tracked coordinates in [rad/s].
+        direction: Mode of each tracked coordinate, +1 or −1 (slipping that way) or 0 (stuck).
         events: Every mode change so far, in time order.
     """
 
@@ -107,18 +134,28 @@ class StickSlip:
         jt = np.flatnonzero(self._jf.static > 0.0)
         mt = np.flatnonzero(self._mf.static > 0.0)
         self._nj = len(jt)
-        self._joint_tracked = jt
-        self._motor_tracked = mt
-        self._vel = np.concatenate((n + jt, self._mv[mt])).astype(int)
+        self.joint_tracked = jt
+        self.motor_tracked = mt
+        self.velocity_indices = np.concatenate((n + jt, self._mv[mt])).astype(int)
         self._pos = np.concatenate((jt, self._mp[mt])).astype(int)
         self._static = np.concatenate((self._jf.static[jt], self._mf.static[mt]))
-        self._labels = [robot.layout.state_labels[i] for i in self._vel]
+        self.stribeck_velocity = np.concatenate(
+            (self._jf.stribeck_velocity[jt], self._mf.stribeck_velocity[mt])
+        )
+        self.labels = [robot.layout.state_labels[i] for i in self.velocity_indices]
         self._inertia_m = np.asarray(robot.motor_inertia, dtype=float)
+        self._joint_law = _law(self._jf)
+        self._motor_law = _law(self._mf)
+        self._rhs = robot.state_derivative
+        self._input_term = robot.input_term
+        self._crba = pin.crba
+        self._model, self._data = robot.arm.model, robot.arm.data
         # Slip directions of the tracked coordinates (0: stuck); untracked ones have no dry
         # friction and direction 0 gives their viscous part alone.
-        self.direction = np.zeros(len(self._vel))
+        self.direction = np.zeros(len(self.velocity_indices))
         self._dir_j = np.zeros(n)
         self._dir_m = np.zeros(nu)
+        self._set_directions()
         self._started = False
         self.events: list[FrictionEvent] = []
 
@@ -129,8 +166,23 @@ class StickSlip:
         return np.asarray(self.direction == 0.0)
 
     def _set_directions(self) -> None:
-        self._dir_j[self._joint_tracked] = self.direction[: self._nj]
-        self._dir_m[self._motor_tracked] = self.direction[self._nj :]
+        """Spread ``direction`` to the joints and motors, and index the stuck ones once."""
+        nj = self._nj
+        self._dir_j[self.joint_tracked] = self.direction[:nj]
+        self._dir_m[self.motor_tracked] = self.direction[nj:]
+        stuck = self.direction == 0.0
+        self._any_stuck = bool(stuck.any())
+        sm = np.flatnonzero(stuck[nj:])
+        k = self.motor_tracked[sm]
+        minus_inertia = -self._inertia_m[k]
+        self._stuck_m = (nj + sm, self._mv[k], self._mp[k], minus_inertia) if len(sm) else None
+        sj = np.flatnonzero(stuck[:nj])
+        if len(sj):
+            S = self.joint_tracked[sj]
+            F = np.setdiff1d(np.arange(self._n), S)
+            self._stuck_j: tuple[Any, ...] | None = (sj, S, F, np.ix_(F, F))
+        else:
+            self._stuck_j = None
 
     # -- dynamics in the current modes ---------------------------------------------------
     def evaluate(self, x: FloatArray, w: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -145,36 +197,29 @@ class StickSlip:
             ``(tracked,)``, zero for the slipping ones.
         """
         n = self._n
-        robot = self.robot
         tau_ext = None if self.external is None else self.external(x)
         if self._has_joint:
-            tau_f = self._jf.sliding_torque(x[n : 2 * n], self._dir_j)
+            tau_f = self._joint_law(x[n : 2 * n], self._dir_j)
             tau_ext = tau_f if tau_ext is None else tau_ext + tau_f
         if self._has_motor:
-            w = w + robot.input_term(self._mf.sliding_torque(x[self._mv], self._dir_m))
-        dx = robot.state_derivative(x, w, tau_ext)
-        lam = np.zeros(len(self._vel))
-        stuck = self.direction == 0.0
-        if not stuck.any():
+            w = w + self._input_term(self._motor_law(x[self._mv], self._dir_m))
+        dx = self._rhs(x, w, tau_ext)
+        lam = np.zeros(len(self.velocity_indices))
+        if not self._any_stuck:
             return dx, lam
-        sm = stuck[self._nj :]
-        if sm.any():
-            k = self._motor_tracked[sm]
-            lam[self._nj :][sm] = -self._inertia_m[k] * dx[self._mv[k]]
-            dx[self._mv[k]] = 0.0
-            dx[self._mp[k]] = 0.0
-        sj = stuck[: self._nj]
-        if sj.any():
-            S = self._joint_tracked[sj]
-            free = np.ones(n, dtype=bool)
-            free[S] = False
-            model, data = robot.arm.model, robot.arm.data
-            M = np.array(pin.crba(model, data, x[:n]))
+        if self._stuck_m is not None:
+            at, vel, pos, minus_inertia = self._stuck_m
+            lam[at] = minus_inertia * dx[vel]
+            dx[vel] = 0.0
+            dx[pos] = 0.0
+        if self._stuck_j is not None:
+            sj, S, F, FF = self._stuck_j
+            M = self._crba(self._model, self._data, x[:n])
             b = M @ dx[n : 2 * n]
             acc = np.zeros(n)
-            if free.any():
-                acc[free] = np.linalg.solve(M[np.ix_(free, free)], b[free])
-            lam[: self._nj][sj] = M[S] @ acc - b[S]
+            if len(F):
+                acc[F] = np.linalg.solve(M[FF], b[F])
+            lam[sj] = M[S] @ acc - b[S]
             dx[n : 2 * n] = acc
             dx[S] = 0.0
         return dx, lam
@@ -187,7 +232,7 @@ class StickSlip:
         g = (self._static - np.abs(lam)) / self._static
         slipping = self.direction != 0.0
         if slipping.any():
-            v = x[self._vel]
+            v = x[self.velocity_indices]
             with np.errstate(divide="ignore", invalid="ignore"):
                 gs = np.where(v_ref > 0.0, self.direction * v / v_ref, np.inf)
             g = np.where(slipping, gs, g)
@@ -195,22 +240,13 @@ class StickSlip:
 
     # -- transitions ----------------------------------------------------------------------
     def _zero_velocities(self, x: FloatArray, which: FloatArray) -> None:
-        """Set the velocities of tracked coordinates ``which`` (bool) to zero, in place, by the
-        least-kinetic-energy impulse (links: with the joints already stuck held at rest)."""
-        n = self._n
-        wm = which[self._nj :]
-        x[self._mv[self._motor_tracked[wm]]] = 0.0
+        """Set the velocities of tracked coordinates ``which`` (bool) to zero, in place (links:
+        with the joints already stuck held at rest, :func:`stop_joints`)."""
+        x[self._mv[self.motor_tracked[which[self._nj :]]]] = 0.0
         wj = which[: self._nj]
-        if not wj.any():
-            return
-        hold = np.zeros(n, dtype=bool)
-        hold[self._joint_tracked[wj | (self.direction[: self._nj] == 0.0)]] = True
-        v = x[n : 2 * n]
-        M = np.array(pin.crba(self.robot.arm.model, self.robot.arm.data, x[:n]))
-        Minv = np.linalg.inv(M)
-        v -= Minv[:, hold] @ np.linalg.solve(Minv[np.ix_(hold, hold)], v[hold])
-        v[hold] = 0.0
-        x[n : 2 * n] = v
+        if wj.any():
+            held = self.joint_tracked[wj | (self.direction[: self._nj] == 0.0)]
+            stop_joints(self.robot, x, held)
 
     def settle(self, x: FloatArray, w: FloatArray, t: float, candidates: FloatArray) -> None:
         """Make the modes consistent at ``x``: ``candidates`` (bool, at zero velocity) stick,
@@ -229,18 +265,19 @@ class StickSlip:
                 break
             self.direction[i] = -math.copysign(1.0, lam[i])
             self._set_directions()
-        for i in np.flatnonzero(candidates | (was != self.direction)):
+        for j in np.flatnonzero(candidates | (was != self.direction)):
+            i = int(j)
             if candidates[i]:
                 kind = "stick" if self.direction[i] == 0.0 else "reverse"
             elif was[i] == 0.0:
                 kind = "breakaway"
             else:
                 continue
-            self.events.append(FrictionEvent(t, self._labels[i], kind))
+            self.events.append(FrictionEvent(t, self.labels[i], kind))
 
     def start(self, x: FloatArray, w: FloatArray, t: float) -> None:
         """Modes from a state: moving coordinates slip their way, resting ones stick if held."""
-        v = x[self._vel]
+        v = x[self.velocity_indices]
         self.direction = np.sign(v)
         self._set_directions()
         self.settle(x, w, t, candidates=v == 0.0)
@@ -253,11 +290,21 @@ class StickSlip:
         if not self._started:
             self.start(x, w, t)
             return
-        v = x[self._vel]
+        v = x[self.velocity_indices]
         moving = v != 0.0
         if np.any(moving & (np.sign(v) != self.direction)):
             self.direction = np.where(moving, np.sign(v), self.direction)
             self._set_directions()
+
+    def checkpoint(self) -> tuple[FloatArray, int]:
+        """The modes and the length of the event log, for :meth:`restore`."""
+        return self.direction.copy(), len(self.events)
+
+    def restore(self, saved: tuple[FloatArray, int]) -> None:
+        """Return to the modes of a :meth:`checkpoint` and forget the events since."""
+        self.direction = saved[0].copy()
+        self._set_directions()
+        del self.events[saved[1] :]
 
     # -- one step with events -------------------------------------------------------------
     def step(
@@ -274,7 +321,7 @@ class StickSlip:
         remaining = h
         elapsed = 0.0
         for _ in range(4 * len(self.direction) + 4):
-            v_ref = np.abs(x[self._vel])
+            v_ref = np.abs(x[self.velocity_indices])
             x_end = integrate(x, w, remaining)
             g_end = self._events_at(x_end, w, v_ref)
             if not np.any(g_end <= 0.0):
@@ -286,12 +333,15 @@ class StickSlip:
             hit[int(np.argmin(g))] = True
             slipping = hit & (self.direction != 0.0)
             self._zero_velocities(x_ev, slipping)
-            stuck_hit = hit & (self.direction == 0.0)
-            if stuck_hit.any():
+            broke = hit & (self.direction == 0.0)
+            if broke.any():
+                # It slips the way the holding torque λ (the friction needed) would oppose.
                 _, lam = self.evaluate(x_ev, w)
-                self.direction[stuck_hit] = -np.sign(lam[stuck_hit])
+                self.direction[broke] = -np.sign(lam[broke])
                 self._set_directions()
-            self._settle_after(x_ev, w, t + elapsed, slipping, stuck_hit)
+                for i in np.flatnonzero(broke):
+                    self.events.append(FrictionEvent(t + elapsed, self.labels[i], "breakaway"))
+            self.settle(x_ev, w, t + elapsed, slipping)
             x = x_ev
             remaining = h - elapsed
             if remaining <= 1e-12 * h:
@@ -299,23 +349,8 @@ class StickSlip:
         # Too many events in one step (a Zeno-like sequence): finish it in the last modes.
         return self._finish(x, integrate(x, w, remaining), w, t + h)
 
-    def _settle_after(
-        self,
-        x: FloatArray,
-        w: FloatArray,
-        t: float,
-        candidates: FloatArray,
-        broke: FloatArray,
-    ) -> None:
-        for i in np.flatnonzero(broke):
-            self.events.append(FrictionEvent(t, self._labels[i], "breakaway"))
-        self.settle(x, w, t, candidates)
-
     def _events_at(self, x: FloatArray, w: FloatArray, v_ref: FloatArray) -> FloatArray:
-        if np.any(self.direction == 0.0):
-            lam = self.evaluate(x, w)[1]
-        else:
-            lam = np.zeros(len(self.direction))
+        lam = self.evaluate(x, w)[1] if self._any_stuck else np.zeros(len(self.direction))
         return self.event_values(x, lam, v_ref)
 
     def _locate(
@@ -327,41 +362,19 @@ class StickSlip:
         v_ref: FloatArray,
         integrate: Callable[[FloatArray, FloatArray, float], FloatArray],
     ) -> tuple[float, FloatArray]:
-        """The earliest root of min_i g_i in (0, span], and the state there (just past it)."""
-        # ga, gb are the bracket's weights (Illinois halves the one retained twice).
-        a, ga = 0.0, float(np.min(self._events_at(x0, w, v_ref)))
-        b, gb, xb = span, float(np.min(self._events_at(x_end, w, v_ref))), x_end
-        if ga <= 0.0:
-            return 0.0, x0.copy()
-        side = 0
-        for _ in range(MAX_ITERATIONS):
-            tau = b - gb * (b - a) / (gb - ga)
-            if not a < tau < b:
-                tau = 0.5 * (a + b)
-            x_tau = integrate(x0, w, tau)
-            g = float(np.min(self._events_at(x_tau, w, v_ref)))
-            if abs(g) <= EVENT_TOLERANCE:
-                return tau, x_tau
-            if g < 0.0:
-                b, gb, xb = tau, g, x_tau
-                if side == -1:
-                    ga *= 0.5
-                side = -1
-            else:
-                a, ga = tau, g
-                if side == 1:
-                    gb *= 0.5
-                side = 1
-            if b - a <= 1e-12 * span:
-                break
-        return b, xb
+        """The earliest root of min_i g_i in (0, span], and the state there."""
+
+        def g(x: FloatArray) -> float:
+            return float(np.min(self._events_at(x, w, v_ref)))
+
+        return first_root(g, x0, span, x_end, lambda tau: integrate(x0, w, tau))
 
     def _finish(self, x0: FloatArray, x_end: FloatArray, w: FloatArray, t: float) -> FloatArray:
         """End of a step: coordinates that slipped from rest and moved backwards stick again."""
         back = (
             (self.direction != 0.0)
-            & (x0[self._vel] == 0.0)
-            & (self.direction * x_end[self._vel] <= 0.0)
+            & (x0[self.velocity_indices] == 0.0)
+            & (self.direction * x_end[self.velocity_indices] <= 0.0)
         )
         if back.any():
             x_end = np.array(x_end)
@@ -370,81 +383,57 @@ class StickSlip:
         return x_end
 
 
-def _rk4_partial(model: StickSlip) -> Callable[[FloatArray, FloatArray, float], FloatArray]:
-    evaluate = model.evaluate
+def stop_joints(robot: ActuatedRobot, x: FloatArray, held: FloatArray) -> None:
+    """Bring the joints ``held`` to rest in place by the impulse of least kinetic energy.
 
-    def integrate(x: FloatArray, w: FloatArray, h: float) -> FloatArray:
-        half = 0.5 * h
-        k1 = evaluate(x, w)[0]
-        k2 = evaluate(x + half * k1, w)[0]
-        k3 = evaluate(x + half * k2, w)[0]
-        k4 = evaluate(x + h * k3, w)[0]
-        return np.asarray(x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
-
-    return integrate
-
-
-def _dop853_partial(
-    model: StickSlip, rtol: float, atol: float
-) -> Callable[[FloatArray, FloatArray, float], FloatArray]:
-    evaluate = model.evaluate
-
-    def integrate(x: FloatArray, w: FloatArray, h: float) -> FloatArray:
-        sol = solve_ivp(
-            lambda _t, y: evaluate(y, w)[0], (0.0, h), x, method="DOP853", rtol=rtol, atol=atol
-        )
-        if not sol.success:
-            raise SimulationDiverged(
-                f"adaptive integration with friction failed: {sol.message}", time=0.0, state=x
-            )
-        return np.array(sol.y[:, -1])
-
-    return integrate
-
-
-def friction_substeps(integrator: RK4, plant: Plant) -> int:
-    """RK4 steps per control period: the plant's own count, and enough to resolve the friction
-    law's steepest slope (b_v + √(2/e)(F_s − F_c)/v_s over the inertia) with ``step_ratio``."""
-    robot, x0, dt, _ = plant
-    steps = integrator.substeps(robot, x0, dt)
-    n = robot.n
-    rates = []
-    if robot.joint_friction is not None:
-        M = robot.arm.mass_matrix(x0[:n])
-        rates.append(robot.joint_friction.rate_bound() * np.diag(np.linalg.inv(M)))
-    if robot.motor_friction is not None:
-        rates.append(robot.motor_friction.rate_bound() / robot.motor_inertia)
-    omega = float(max((float(np.max(r)) for r in rates), default=0.0))
-    if omega > 0.0:
-        h_max = integrator.step_ratio / omega
-        if integrator.max_step is not None:
-            h_max = min(h_max, integrator.max_step)
-        steps = max(steps, math.ceil(dt / h_max - 1e-9))
-    return steps
-
-
-def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, float, StickSlip]:
-    """The stick-slip stepper over one control period, its step size h [s], and its model.
-
-    With :class:`~elastic_pin.simulation.integrators.RK4` each period is ``substeps`` RK4
-    steps (:func:`friction_substeps`), with events located inside each; with
-    :class:`~elastic_pin.simulation.integrators.Adaptive` each period is one DOP853 segment
-    (step ``nan``), events located the same way.
+    The M-orthogonal projection q̇ ← q̇ − M⁻¹_{:S}(M⁻¹_{SS})⁻¹q̇_S (S = ``held``) is the velocity
+    after an impulsive torque on S alone that stops S; it removes ½q̇_Sᵀ(M⁻¹_{SS})⁻¹q̇_S ≥ 0 of
+    kinetic energy and changes the other joints' velocities as little as that impulse does.
     """
-    model = StickSlip(plant.robot, plant.external)
-    dt = plant.dt
-    if isinstance(integrator, Adaptive):
-        integrate = _dop853_partial(model, integrator.rtol, integrator.atol)
-        substeps, h = 1, dt
-    else:
-        integrate = _rk4_partial(model)
-        substeps = friction_substeps(integrator, plant)
-        h = dt / substeps
+    n = robot.n
+    v = x[n : 2 * n]
+    Minv = np.linalg.inv(robot.arm.mass_matrix(x[:n]))
+    v -= Minv[:, held] @ np.linalg.solve(Minv[np.ix_(held, held)], v[held])
+    v[held] = 0.0
 
-    def step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
-        model.sync(x, w, t)
-        for i in range(substeps):
-            x = model.step(x, w, t + i * h, h, integrate)
-        return x
 
-    return step, (h if isinstance(integrator, RK4) else float("nan")), model
+def first_root(
+    g: Callable[[FloatArray], float],
+    x0: FloatArray,
+    span: float,
+    x_end: FloatArray,
+    advance: Callable[[float], FloatArray],
+) -> tuple[float, FloatArray]:
+    """The first τ in (0, span] where the event function g turns non-positive, and x(τ).
+
+    Illinois regula falsi between g(x0) > 0 and g(x_end) ≤ 0; ``advance(τ)`` integrates the
+    partial step from x0. Stops when |g| ≤ :data:`EVENT_TOLERANCE` (then either side of the
+    root) or after :data:`MAX_ITERATIONS`, returning the side past the root.
+    """
+    # ga, gb are the bracket's weights: Illinois halves the one kept twice in a row.
+    a, ga = 0.0, g(x0)
+    b, gb, xb = span, g(x_end), x_end
+    if ga <= 0.0:
+        return 0.0, x0.copy()
+    side = 0
+    for _ in range(MAX_ITERATIONS):
+        tau = b - gb * (b - a) / (gb - ga)
+        if not a < tau < b:
+            tau = 0.5 * (a + b)
+        x_tau = advance(tau)
+        value = g(x_tau)
+        if abs(value) <= EVENT_TOLERANCE:
+            return tau, x_tau
+        if value < 0.0:
+            b, gb, xb = tau, value, x_tau
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            a, ga = tau, value
+            if side == 1:
+                gb *= 0.5
+            side = 1
+        if b - a <= 1e-12 * span:
+            break
+    return b, xb
