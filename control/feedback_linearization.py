@@ -10,7 +10,9 @@ e = q_d − q and e_S = S_d − S obey those linear equations exactly. Gains com
 from the CARE of the integrator chains with diagonal weights (:class:`FeedbackGains`). The
 Lie derivatives are those of :mod:`elastic_pin.higher_order`, evaluated at the measured (or
 estimated) state; Q is inverted joint by joint in closed form, and a singular Q raises
-:class:`~elastic_pin.errors.SingularDecoupling` instead of returning a huge torque.
+:class:`~elastic_pin.errors.SingularDecoupling` instead of returning a huge torque. The law
+linearizes the smooth, friction-free model: viscous damping is in it, dry friction
+(``joint_friction``, ``motor_friction``) only in the simulator, where it is a disturbance.
 """
 
 from __future__ import annotations

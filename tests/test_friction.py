@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import elastic_pin as ep
-from elastic_pin.simulation.friction_stepper import friction_stepper
+from elastic_pin.simulation.friction_stepper import friction_stepper, friction_steps
 from elastic_pin.simulation.integrators import RK4, Plant
 from elastic_pin.simulation.stick_slip import has_friction
 
@@ -166,6 +166,34 @@ def test_coulomb_friction_with_a_spring_stops_at_the_closed_form(tmp_path: Path)
     k = int(np.ceil(times[-1] / 1e-3))
     assert np.all(xs[k:, 0] == xs[k, 0]) and np.all(xs[k:, 1] == 0.0)
     assert xs[k, 0] == pytest.approx(q, abs=1e-9)
+
+
+def test_the_steep_stribeck_slope_near_rest_gets_fine_steps(tmp_path: Path) -> None:
+    """v_s = 1 mm/s: the slope √(2/e)(F_s − F_c)/v_s over I is 2065/s, so RK4 needs h ≤ 0.24 ms
+    there but 1 ms elsewhere; the banded stepper must match fine steps throughout."""
+    arm = one_link(tmp_path, horizontal=True)
+    robot = ep.ElasticJointRobot(
+        arm,
+        50.0,
+        0.01,
+        joint_friction=ep.Friction(0.4, 0.6, stribeck_velocity=0.001),
+        motor_friction=ep.Friction(100.0),
+    )
+    x0 = robot.state([0.1], [0.0], [0.0], [0.0])
+    plant = Plant(robot, x0, 1e-3, None)
+    banded, h, model = friction_stepper(RK4(), plant)
+    steps = friction_steps(RK4(), plant, model)
+    assert (steps.coarse, steps.fine) == (1, 5) and h == 1e-3
+    fine, _, fine_model = friction_stepper(RK4(max_step=2e-4), plant)
+    x, y = x0, x0
+    w = np.zeros(4)
+    for k in range(800):
+        x, y = banded(x, w, k * 1e-3), fine(y, w, k * 1e-3)
+    assert [e.kind for e in model.events] == ["reverse"] * 5 + ["stick"]
+    times = [e.time for e in model.events]
+    # Coarse steps through the band would shift the reversals by 6e-6 s.
+    assert np.allclose(times, [e.time for e in fine_model.events], atol=1e-8, rtol=0)
+    assert x[0] == pytest.approx(y[0], abs=1e-10)
 
 
 # -- energy -------------------------------------------------------------------------------------

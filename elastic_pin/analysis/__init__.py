@@ -13,6 +13,8 @@
 
 The laws are taken through the :class:`RegulationLaw` protocol (:mod:`.laws`): the analysis
 never imports ``elastic_pin.control``, whose ``CartesianCompliance`` and ``JointPD`` satisfy it.
+Every analysis uses the smooth, friction-free model: viscous damping is in it, dry friction
+(``joint_friction``, ``motor_friction``) only in the simulator.
 """
 
 from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria

@@ -6,7 +6,9 @@ At rest (q̇ = θ̇ = 0) the link equation of the elastic-joint model gives Cθ 
 u(θ(q)) − Cᵀg(q) = 0 (eqs. 9, 28). :func:`find_equilibria` solves them from many starts in a
 box of joint space; :func:`closed_loop_eigenvalues` linearizes the closed loop
 ẋ = f(x, law(t, measure(x))) at a state (the plant's Jacobians analytic, the law's by central
-differences) and returns its eigenvalues, whose real parts decide local stability.
+differences) and returns its eigenvalues, whose real parts decide local stability. The model is
+the smooth, friction-free one (viscous damping in it, dry friction only in the simulator, where
+a stuck joint can rest anywhere its holding torque stays below the breakaway torque).
 """
 
 from __future__ import annotations

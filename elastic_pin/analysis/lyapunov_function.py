@@ -3,7 +3,9 @@
 V = ½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + P(q, θ) − P(q_d, θ_d), with the potential P of eq. 18 for constant
 gravity compensation and of eq. 34 for on-line compensation at θ̃. Along the closed loop its
 rate is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses; LaSalle's principle then
-gives convergence to (q_d, θ_d) when it is the unique equilibrium.
+gives convergence to (q_d, θ_d) when it is the unique equilibrium. The model is friction-free:
+viscous damping is in it, dry friction only in the simulator (its power is never positive, so V
+still does not rise there, but a joint may stick short of (q_d, θ_d)).
 """
 
 from __future__ import annotations

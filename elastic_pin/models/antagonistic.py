@@ -394,7 +394,10 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         return dx
 
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
-        """Analytic ∂ẋ/∂x and ∂ẋ/∂u (Pinocchio's ABA derivatives and F', chain rule)."""
+        """Analytic ∂ẋ/∂x and ∂ẋ/∂u (Pinocchio's ABA derivatives and F', chain rule).
+
+        Friction-free: the damping D, B_m is in the model, dry friction only in the simulator.
+        """
         xv = self.check_state(x)
         self.check_input(u)  # the dynamics are affine in u: B does not depend on it
         n = self.n

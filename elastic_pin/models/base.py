@@ -293,6 +293,9 @@ class ActuatedRobot(ABC):
     ) -> FloatArray:
         """State derivative ẋ = f(x, u, h), shape ``(nx,)``.
 
+        The smooth model: viscous damping is in it, dry friction (``joint_friction``,
+        ``motor_friction``) only in the simulator (:mod:`elastic_pin.simulation.stick_slip`).
+
         Args:
             x: State, shape ``(nx,)``.
             u: Motor torques in [N·m], shape ``(nu,)``; ``None`` for zero.
@@ -327,7 +330,12 @@ class ActuatedRobot(ABC):
 
     @abstractmethod
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
-        """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench)."""
+        """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench).
+
+        Like :meth:`dynamics` the linearization is friction-free: viscous damping
+        (``link_damping``, ``motor_damping``) is in the model, dry friction
+        (``joint_friction``, ``motor_friction``) only in the simulator.
+        """
 
     def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """The same as :meth:`linearize` (its earlier name)."""

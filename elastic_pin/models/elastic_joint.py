@@ -206,7 +206,10 @@ class ElasticJointRobot(ActuatedRobot):
         return 0.5 * float(deflection @ (self.joint_stiffness * deflection))
 
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
-        """Analytic ∂ẋ/∂x and ∂ẋ/∂u from Pinocchio's ABA derivatives."""
+        """Analytic ∂ẋ/∂x and ∂ẋ/∂u from Pinocchio's ABA derivatives.
+
+        Friction-free: the damping D_q, D_θ is in the model, dry friction only in the simulator.
+        """
         xv = self.check_state(x)
         uv = self.check_input(u)
         n = self.n

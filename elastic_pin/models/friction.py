@@ -27,7 +27,7 @@ from ..errors import InvalidArgument
 
 __all__ = ["Friction", "friction_for"]
 
-#: Slope bound of the Stribeck term, max over v of |d/dv exp(−(v/v_s)²)| · v_s = √(2/e).
+#: Slope bound of the Stribeck term, max over v of abs(d/dv exp(−(v/v_s)²)) · v_s = √(2/e).
 STRIBECK_SLOPE = math.sqrt(2.0 / math.e)
 
 
@@ -143,7 +143,7 @@ class Friction:
         return self.sliding_torque(v, np.sign(v))
 
     def rate_bound(self) -> FloatArray:
-        """The largest |∂τ_f/∂v| of the sliding law in [N·m·s/rad]: b_v + √(2/e)(F_s − F_c)/v_s.
+        """The largest abs(∂τ_f/∂v) of the sliding law in [N·m·s/rad]: b_v + √(2/e)(F_s − F_c)/v_s.
 
         Divided by an inertia it is the friction's rate [1/s] that an explicit integration
         step must resolve.

@@ -10,6 +10,8 @@ the linearizing coordinates (eq. 14). The rigid part, τ̇ and τ̈ of the arm, 
 jerk/snap pass of :mod:`~elastic_pin.models.higher_order`; the transmissions' F to F''' from
 :meth:`~elastic_pin.transmissions.TransmissionElement.derivatives`, and the deflection map
 (eqs. 37-38) from the robot's own :meth:`~elastic_pin.models.AntagonisticRobot.deflections`.
+The derivatives are those of the smooth, friction-free model: viscous damping is in it, dry
+friction (``joint_friction``, ``motor_friction``) only in the simulator.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Every joint and motor with dry friction (:class:`~elastic_pin.models.friction.Fr
 modes. *Slipping* in a direction s = ±1: the friction torque is the smooth law
 τ_f = −[F_c + (F_s − F_c)e^{−(v/v_s)²}]s − b_v v with s held constant, so that every integration
 step sees a smooth right-hand side. *Stuck*: velocity and acceleration are zero and the
-friction is the torque λ that holds the coordinate, as long as |λ| ≤ F_s. For the links the
+friction is the torque λ that holds the coordinate, as long as abs(λ) ≤ F_s. For the links the
 constrained dynamics are solved with the mass matrix: with a0 = ABA(q, q̇, τ) the unconstrained
 accelerations and b = M(q)a0 = τ − h(q, q̇), the free joints F move with M_FF q̈_F = b_F and
 the stuck joints S need λ_S = M_SF q̈_F − b_S. Motors have their own diagonal inertia and no
@@ -13,8 +13,8 @@ inertial coupling to the links (Spong's reduced model, Palli eqs. 2-3), so each 
 needs λ = −B θ̈_free alone. Motor friction enters through ``robot.input_term`` (a motor
 torque), joint friction beside the environment's torques (``Plant.external``).
 
-The mode changes are events located inside the step: the event functions are s·v/|v₀| for a
-slipping coordinate (its velocity reaches zero) and (F_s − |λ|)/F_s for a stuck one (its
+The mode changes are events located inside the step: the event functions are s·v/abs(v₀) for a
+slipping coordinate (its velocity reaches zero) and (F_s − abs(λ))/F_s for a stuck one (its
 holding torque reaches the breakaway torque); when one turns negative at the end of a step, the
 earliest root is found by the Illinois variant of regula falsi, re-integrating the partial step
 from the step's start, and the step continues from there in the new modes. A velocity that
@@ -225,7 +225,7 @@ class StickSlip:
         return dx, lam
 
     def event_values(self, x: FloatArray, lam: FloatArray, v_ref: FloatArray) -> FloatArray:
-        """The event functions (positive while each mode holds): s·v/|v₀| or (F_s − |λ|)/F_s.
+        """The event functions (positive while each mode holds): s·v/abs(v₀) or (F_s − abs(λ))/F_s.
 
         Coordinates excluded from event location (slipping from rest, ``v_ref`` = 0) give +inf.
         """
@@ -407,7 +407,7 @@ def first_root(
     """The first τ in (0, span] where the event function g turns non-positive, and x(τ).
 
     Illinois regula falsi between g(x0) > 0 and g(x_end) ≤ 0; ``advance(τ)`` integrates the
-    partial step from x0. Stops when |g| ≤ :data:`EVENT_TOLERANCE` (then either side of the
+    partial step from x0. Stops when abs(g) ≤ :data:`EVENT_TOLERANCE` (then either side of the
     root) or after :data:`MAX_ITERATIONS`, returning the side past the root.
     """
     # ga, gb are the bracket's weights: Illinois halves the one kept twice in a row.
