@@ -103,7 +103,9 @@ def friction_steps(integrator: RK4, plant: Plant, model: StickSlip) -> FrictionS
             h_max = min(h_max, integrator.max_step)
         return max(1, math.ceil(dt / h_max - 1e-9))
 
-    plant_steps = integrator.substeps(robot, x0, dt)
+    # The plant's own step, whatever enters its choice (stiffest mode, contacts, stops).
+    _, h_plant = integrator.stepper(plant)
+    plant_steps = max(1, round(dt / h_plant))
     coarse = max(plant_steps, count(max(viscous)))
     fine = max(coarse, count(float(np.max(stribeck, initial=0.0)) + max(viscous)))
     h_coarse = dt / coarse

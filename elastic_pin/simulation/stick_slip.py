@@ -157,6 +157,7 @@ class StickSlip:
         self._dir_m = np.zeros(nu)
         self._set_directions()
         self._started = False
+        self._memo: tuple[Any, ...] | None = None
         self.events: list[FrictionEvent] = []
 
     # -- modes ----------------------------------------------------------------------------
@@ -167,6 +168,7 @@ class StickSlip:
 
     def _set_directions(self) -> None:
         """Spread ``direction`` to the joints and motors, and index the stuck ones once."""
+        self._memo = None
         nj = self._nj
         self._dir_j[self.joint_tracked] = self.direction[:nj]
         self._dir_m[self.motor_tracked] = self.direction[nj:]
@@ -196,15 +198,22 @@ class StickSlip:
             ẋ (stuck coordinates with zero velocity and acceleration) and λ [N·m], shape
             ``(tracked,)``, zero for the slipping ones.
         """
+        # The end of one step is the start of the next: its evaluation is reused once (the
+        # memo is dropped whenever the modes or a state are changed in place).
+        memo = self._memo
+        if memo is not None and memo[0] is x and memo[1] is w:
+            return memo[2], memo[3]
         n = self._n
         tau_ext = None if self.external is None else self.external(x)
         if self._has_joint:
             tau_f = self._joint_law(x[n : 2 * n], self._dir_j)
             tau_ext = tau_f if tau_ext is None else tau_ext + tau_f
+        w_total = w
         if self._has_motor:
-            w = w + self._input_term(self._motor_law(x[self._mv], self._dir_m))
-        dx = self._rhs(x, w, tau_ext)
+            w_total = w + self._input_term(self._motor_law(x[self._mv], self._dir_m))
+        dx = self._rhs(x, w_total, tau_ext)
         lam = np.zeros(len(self.velocity_indices))
+        self._memo = (x, w, dx, lam)
         if not self._any_stuck:
             return dx, lam
         if self._stuck_m is not None:
@@ -242,6 +251,7 @@ class StickSlip:
     def _zero_velocities(self, x: FloatArray, which: FloatArray) -> None:
         """Set the velocities of tracked coordinates ``which`` (bool) to zero, in place (links:
         with the joints already stuck held at rest, :func:`stop_joints`)."""
+        self._memo = None
         x[self._mv[self.motor_tracked[which[self._nj :]]]] = 0.0
         wj = which[: self._nj]
         if wj.any():
@@ -317,7 +327,7 @@ class StickSlip:
     ) -> FloatArray:
         """Advance ``x`` by ``h`` [s] from time ``t`` with ``integrate(x, w, τ)`` (one smooth
         partial step of length τ in the current modes), locating every mode change inside."""
-        x = np.array(x, dtype=float)
+        x = np.asarray(x, dtype=float)
         remaining = h
         elapsed = 0.0
         for _ in range(4 * len(self.direction) + 4):
