@@ -196,6 +196,35 @@ def test_the_steep_stribeck_slope_near_rest_gets_fine_steps(tmp_path: Path) -> N
     assert x[0] == pytest.approx(y[0], abs=1e-10)
 
 
+@pytest.mark.parametrize("torque", [0.8, 1.2])
+def test_external_torques_are_held_or_slide_by_the_closed_form(
+    tmp_path: Path, torque: float
+) -> None:
+    """A constant external joint torque (the route of contacts and joint stops) on a single
+    inertia with F_s = F_c = 1 N·m: held below, and above it q − q0 = (τ − F_c)t²/(2I)."""
+    arm = one_link(tmp_path, horizontal=True)
+    inertia = 1.0 / 12.0
+    robot = ep.ElasticJointRobot(arm, 50.0, 0.01, joint_friction=ep.Friction(1.0))
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+
+    def external(x: np.ndarray) -> np.ndarray:
+        # Cancels the spring so that the link feels the external torque alone.
+        return np.array([torque + 50.0 * (x[0] - x[2])])
+
+    step, _, model = friction_stepper(RK4(), Plant(robot, x0, 1e-3, external))
+    x, w = x0, np.zeros(4)
+    for k in range(500):
+        x = step(x, w, k * 1e-3)
+    if torque < 1.0:
+        assert x[0] == 0.0 and x[1] == 0.0 and not model.events
+    else:
+        # The start state does not hold: it starts slipping (a start mode, not an event).
+        assert not model.events and model.direction.tolist() == [1.0]
+        a = (torque - 1.0) / inertia
+        assert x[0] == pytest.approx(0.5 * a * 0.5**2, rel=1e-12)
+        assert x[1] == pytest.approx(a * 0.5, rel=1e-12)
+
+
 # -- energy -------------------------------------------------------------------------------------
 def frictional_two_link() -> ep.ElasticJointRobot:
     """two_link without viscous damping, with Stribeck friction on joints and motors."""
