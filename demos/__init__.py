@@ -6,6 +6,9 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
   simulate headless, write the PNG figures and an HTML replay to ``out_dir``, return their
   paths; with ``viewer`` also serve the replay in a live Meshcat viewer;
 - ``simulate(duration=None)`` and ``write_outputs(result, out_dir)``, the two halves of ``run``;
+- ``DT`` (its control period [s]) and ``MAX_DURATION`` (the longest ``duration`` it accepts
+  [s], from the memory its records take), which ``--duration`` is checked against before
+  anything runs;
 - ``VIEWER_OPTIONS`` (keyword arguments of :class:`elastic_pin.viz.Viewer`),
   ``SNAPSHOT_TIME`` [s] and ``README_FIGURE`` (a figure's file stem), used by
   ``docs/make_images.py`` for the README pictures;
@@ -13,8 +16,10 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
   ``python demos/NAME.py [--out DIR] [--duration S] [--viewer]`` works too.
 
 The options and the way a demo is run from a command line (:func:`add_run_options`,
-:func:`execute`) live here too: ``elastic-pin demo NAME`` (:mod:`elastic_pin.cli`) and each
-demo script use the same code, and the demos never import the command line.
+:func:`execute`, :func:`check_duration`) and the progress report of a demo's runs
+(:class:`Progress`: run count, simulated time, time left) live here too: ``elastic-pin demo
+NAME`` (:mod:`elastic_pin.cli`) and each demo script use the same code, and the demos never
+import the command line.
 
 Adding a demo is one entry in :data:`DEMOS`.
 """
@@ -30,14 +35,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, TextIO
 
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 
 __all__ = [
     "DEMOS",
     "Demo",
+    "Progress",
     "add_run_options",
+    "check_duration",
     "execute",
     "get",
     "names",
@@ -144,6 +151,102 @@ def single_run(
     return run
 
 
+# -- progress of a demo's runs -------------------------------------------------------------------
+def _clock_text(seconds: float) -> str:
+    seconds = max(0.0, seconds)
+    if seconds < 60.0:
+        return f"{seconds:.0f} s"
+    minutes, rest = divmod(round(seconds), 60)
+    return f"{minutes} min {rest:02d} s"
+
+
+class Progress:
+    """Progress of a demo's simulations on stderr: which run of how many, and the time left.
+
+    ``progress = Progress(runs)``, then ``ep.simulate(..., progress=progress.run(label))`` for
+    each run. On a terminal each run's line is rewritten in place (at most every 0.2 s); when
+    stderr is redirected (a log file, a pipe) each report is a plain line of its own, at every
+    quarter of a run. The time left is extrapolated from the wall time spent so far, assuming
+    the remaining runs cost what the finished part did per run.
+
+    Args:
+        runs: How many simulations the demo runs.
+        stream: Where to write (default ``sys.stderr``, read when a report is written).
+        clock: Wall clock in [s] (for tests).
+    """
+
+    def __init__(
+        self,
+        runs: int,
+        stream: TextIO | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if runs < 1:
+            raise InvalidArgument(f"`runs` must be at least 1, got {runs}")
+        self.runs = runs
+        self.index = 0
+        self._stream = stream
+        self._clock = clock
+        self._start = clock()
+        self._open = False  # a terminal line waits for its newline
+
+    @property
+    def stream(self) -> TextIO:
+        """The stream the reports go to."""
+        return self._stream if self._stream is not None else sys.stderr
+
+    def run(self, label: str) -> Callable[[float, float], None]:
+        """Start the next run: the ``progress`` callback ``report(t, t_final)`` for simulate."""
+        self._close_line()
+        if self.index >= self.runs:
+            raise InvalidArgument(
+                f"`Progress` was made for {self.runs} runs; run {label!r} is one more"
+            )
+        self.index += 1
+        index, start = self.index, self._clock()
+        stream = self.stream
+        terminal = stream.isatty()
+        head = f"[{index:>{len(str(self.runs))}}/{self.runs}] {label}"
+        state = {"next": 0.25, "shown": -1.0}
+
+        def report(t: float, t_final: float) -> None:
+            now = self._clock()
+            done = t >= t_final - 1e-12
+            fraction = min(1.0, t / t_final)
+            if terminal:
+                if not done and now - state["shown"] < 0.2:
+                    return
+                state["shown"] = now
+            elif not done and fraction < state["next"]:
+                return
+            while state["next"] <= fraction:
+                state["next"] += 0.25
+            run_left = (now - start) * (1.0 - fraction) / fraction if fraction > 0 else 0.0
+            overall = (index - 1 + fraction) / self.runs
+            all_left = (now - self._start) * (1.0 - overall) / overall if overall > 0 else 0.0
+            line = f"{head}: {t:.3f} / {t_final:.3f} s simulated"
+            if done:
+                line += f" in {_clock_text(now - start)}"
+            else:
+                line += f", {_clock_text(run_left)} left"
+            if self.runs > 1 and (index < self.runs or not done):
+                line += f"; about {_clock_text(all_left)} left in all"
+            if terminal:
+                print("\r" + line + "\x1b[K", end="\n" if done else "", file=stream, flush=True)
+                self._open = not done
+            else:
+                print(line, file=stream, flush=True)
+
+        if not terminal:
+            print(head, file=stream, flush=True)
+        return report
+
+    def _close_line(self) -> None:
+        if self._open:
+            print(file=self.stream, flush=True)
+            self._open = False
+
+
 # -- running a demo from a command line ----------------------------------------------------------
 def _duration(text: str) -> float:
     try:
@@ -174,6 +277,36 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def check_duration(name: str, duration: float | None) -> None:
+    """Check a ``--duration`` for demo ``name`` before anything runs.
+
+    It must be at least one control period ``DT`` of the demo, a whole number of periods (the
+    demo does not round it silently), and at most the demo's ``MAX_DURATION``.
+
+    Raises:
+        InvalidArgument: It is not (the message names ``--duration``, the value and the bound).
+    """
+    if duration is None:
+        return
+    module = get(name).load()
+    dt, longest = float(module.DT), float(module.MAX_DURATION)
+    periods = round(duration / dt)
+    if duration < dt * (1.0 - 1e-9):
+        raise InvalidArgument(
+            f"`--duration` {duration:g} s is shorter than one control period of {name} ({dt:g} s)"
+        )
+    if abs(periods * dt - duration) > 1e-9 * max(1.0, duration):
+        raise InvalidArgument(
+            f"`--duration` {duration:g} s is not a whole number of {name}'s control periods "
+            f"({dt:g} s): try {periods * dt:g}"
+        )
+    if duration > longest:
+        raise InvalidArgument(
+            f"`--duration` {duration:g} s is longer than {name} runs ({longest:g} s at most, "
+            "for the memory its records take)"
+        )
+
+
 def writable_folder(name: str, folder: Path) -> None:
     """Create ``folder`` if needed and check that files can be written in it.
 
@@ -201,7 +334,9 @@ def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -
     try:
         demo = get(name)
         out_dir = out if out is not None else Path("out") / name
-        writable_folder("--out", out_dir)  # before minutes of simulation, not after
+        # Both before minutes of simulation, not after.
+        check_duration(name, duration)
+        writable_folder("--out", out_dir)
         paths = demo.run(out_dir, duration=duration, viewer=viewer)
     except ElasticPinError as exc:
         print(f"elastic-pin: error: {exc}", file=sys.stderr)

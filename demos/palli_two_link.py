@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from elastic_pin.demos import Progress
 
 import elastic_pin as ep
 from elastic_pin import control
@@ -32,6 +34,8 @@ from elastic_pin import control
 DURATION = 10.0
 #: Control period [s] (1 kHz), also the filters' sampling period.
 DT = 1e-3
+#: Longest ``duration`` [s]: the three runs hold about 0.4 MB per simulated second each.
+MAX_DURATION = 600.0
 #: Start pose [rad] (the bundled start configuration).
 Q0 = np.array([0.3, 0.5])
 #: CARE weights of the chains [e, ė, ë, e⁽³⁾] and [e_S, ė_S] (input weight 1).
@@ -81,7 +85,11 @@ def make_law(robot: ep.AntagonisticRobot, varying: bool = True) -> control.Feedb
 
 
 def _run(
-    robot: ep.AntagonisticRobot, law: control.FeedbackLinearization, t_final: float, filters: bool
+    robot: ep.AntagonisticRobot,
+    law: control.FeedbackLinearization,
+    t_final: float,
+    filters: bool,
+    progress: Callable[[float, float], None],
 ) -> ep.SimulationResult:
     sensors: Any = (
         control.FilteredSensors(robot, DT, **FILTER) if filters else ("theta", "dtheta", "q", "dq")
@@ -90,7 +98,7 @@ def _run(
     # Start on the reference (zero tracking errors, links and motors at rest).
     x0 = law.reference_state(0.0)
     return ep.simulate(
-        robot, law, x0, t_final=steps * DT, dt_control=DT, sensors=sensors, progress=True
+        robot, law, x0, t_final=steps * DT, dt_control=DT, sensors=sensors, progress=progress
     )
 
 
@@ -100,12 +108,16 @@ def simulate(duration: float | None = None) -> dict[str, Any]:
     robot = ep.load_robot("two_link_vsa")
     assert isinstance(robot, ep.AntagonisticRobot)
     law = make_law(robot)
-    print("  state-variable filters (Palli §VI)", file=sys.stderr)
-    filtered = _run(robot, law, t_final, filters=True)
-    print("  exact state", file=sys.stderr)
-    exact = _run(robot, law, t_final, filters=False)
-    print("  filters, constant stiffness reference", file=sys.stderr)
-    constant = _run(robot, make_law(robot, varying=False), t_final, filters=True)
+    progress = Progress(3)
+    filtered = _run(robot, law, t_final, True, progress.run("state-variable filters (Palli §VI)"))
+    exact = _run(robot, law, t_final, False, progress.run("exact state"))
+    constant = _run(
+        robot,
+        make_law(robot, varying=False),
+        t_final,
+        True,
+        progress.run("filters, constant stiffness reference"),
+    )
     return {"robot": robot, "law": law, "filtered": filtered, "exact": exact, "constant": constant}
 
 

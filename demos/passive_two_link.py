@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from elastic_pin.demos import single_run
+from elastic_pin.demos import Progress, single_run
 
 import elastic_pin as ep
 from elastic_pin import plots
@@ -25,6 +25,8 @@ from elastic_pin import plots
 DURATION = 5.0
 #: Sampling period of the (empty) controller and of the recorded result [s].
 DT = 2e-3
+#: Longest ``duration`` [s] (the record holds about 60 kB per simulated second).
+MAX_DURATION = 600.0
 #: Options of the viewer (the spring deflection is small, so it is drawn 20 times larger).
 VIEWER_OPTIONS: dict[str, Any] = {"deflection_scale": 20.0}
 #: Time of the README snapshot [s] and the figure shown beside it.
@@ -40,7 +42,8 @@ def simulate(duration: float | None = None) -> ep.SimulationResult:
     q0 = ep.robot_spec("two_link").start_configuration
     x0 = robot.state(q0, theta=q0)  # θ = q: the springs carry nothing yet
     steps = max(1, round(t_final / DT))
-    return ep.simulate(robot, None, x0, t_final=steps * DT, dt_control=DT, progress=True)
+    report = Progress(1).run("passive release")
+    return ep.simulate(robot, None, x0, t_final=steps * DT, dt_control=DT, progress=report)
 
 
 def write_outputs(result: ep.SimulationResult, out_dir: Path) -> list[Path]:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from elastic_pin.demos import single_run
+from elastic_pin.demos import Progress, single_run
 
 import elastic_pin as ep
 from elastic_pin import plots
@@ -29,6 +29,8 @@ from elastic_pin import plots
 DURATION = 8.0
 #: Control period [s] (1 kHz).
 DT = 1e-3
+#: Longest ``duration`` [s] (the record holds about 0.2 MB per simulated second).
+MAX_DURATION = 600.0
 #: Mean joint stiffness of the programme [N·m/rad] (joint 1 oscillates around it, joint 2
 #: stays constant).
 STIFFNESS_MEAN = np.array([30.0, 20.0])
@@ -95,7 +97,8 @@ def simulate(duration: float | None = None) -> ep.SimulationResult:
     controller = MotorPD(robot, q_d, stiffness_reference, MOTOR_KP, MOTOR_KD)
     x0 = robot.rest_state(q_d, stiffness_reference(0.0))
     steps = max(1, round(t_final / DT))
-    return ep.simulate(robot, controller, x0, t_final=steps * DT, dt_control=DT, progress=True)
+    report = Progress(1).run("stiffness programme")
+    return ep.simulate(robot, controller, x0, t_final=steps * DT, dt_control=DT, progress=report)
 
 
 def write_outputs(result: ep.SimulationResult, out_dir: Path) -> list[Path]:

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from elastic_pin.demos import Progress
 
 import elastic_pin as ep
 from elastic_pin import analysis, control
@@ -32,6 +33,8 @@ DURATION = 14.0
 #: The path's duration T [s] and the controller's sampling period [s].
 MOVE_TIME = 10.0
 DT = 1e-3
+#: Longest ``duration`` [s]: the 16 runs hold about 5 MB per simulated second each.
+MAX_DURATION = 120.0
 X_D = np.array([0.75, -0.06, 0.35, 0.0, -np.pi / 4, 0.0])
 KP_ONLINE = [330.0] * 3 + [12.0] * 3
 KP_CONSTANT = [120.0] * 3 + [12.0] * 3
@@ -49,6 +52,8 @@ SNAPSHOT_TIME = 6.0
 README_FIGURE = "errors_online_vs_constant"
 README_EXTRA_FIGURES = ("contact_force", "stability_scan")
 TASK = (0, 1, 2, 3, 4, 5)
+#: Simulations the demo runs: six laws, two wall impacts, and two laws per scanned length.
+RUNS = 8 + 2 * len(SCAN)
 
 
 @dataclass
@@ -85,6 +90,7 @@ def run_law(
     K_P: list[float],
     duration: float,
     label: str,
+    progress: Progress,
     environment: ep.Environment | None = None,
 ) -> Run:
     """Simulate one law from rest at q_start; a diverging run is recorded, not raised."""
@@ -93,7 +99,6 @@ def run_law(
         robot, path, K_P, KD, q_d=q_d, gravity=gravity, t_end=MOVE_TIME
     )
     steps = max(1, round(duration / DT))
-    print(f"  {label}", file=sys.stderr)
     try:
         result = ep.simulate(
             robot,
@@ -102,7 +107,7 @@ def run_law(
             t_final=steps * DT,
             dt_control=DT,
             environment=environment,
-            progress=True,
+            progress=progress.run(label),
         )
     except ep.SimulationDiverged as exc:
         return Run(label, law, path, None, diverged_at=exc.time)
@@ -129,17 +134,18 @@ def simulate(duration: float | None = None) -> dict[str, Any]:
     q0 = ep.robot_spec("dexter").start_configuration
     x0 = robot.arm.tool_pose(q0)
     _, q_goal = plan(robot, q0, X_D)
+    progress = Progress(RUNS)
+    laws = {
+        "online": (q0, X_D, "online", KP_ONLINE, "eq. 26, upward move"),
+        "constant": (q0, X_D, "constant", KP_CONSTANT, "eq. 6, upward"),
+        "online_down": (q_goal, x0, "online", KP_ONLINE, "eq. 26, downward move"),
+        "constant_down": (q_goal, x0, "constant", KP_CONSTANT, "eq. 6, downward move"),
+        "online_low": (q0, X_D, "online", KP_LOW, "eq. 26, lower K_P"),
+        "static": (q0, X_D, "static", KP_ONLINE, "g(q̄(θ)), upward"),
+    }
     runs = {
-        "online": run_law(robot, q0, X_D, "online", KP_ONLINE, t_final, "eq. 26, upward move"),
-        "constant": run_law(robot, q0, X_D, "constant", KP_CONSTANT, t_final, "eq. 6, upward"),
-        "online_down": run_law(
-            robot, q_goal, x0, "online", KP_ONLINE, t_final, "eq. 26, downward move"
-        ),
-        "constant_down": run_law(
-            robot, q_goal, x0, "constant", KP_CONSTANT, t_final, "eq. 6, downward move"
-        ),
-        "online_low": run_law(robot, q0, X_D, "online", KP_LOW, t_final, "eq. 26, lower K_P"),
-        "static": run_law(robot, q0, X_D, "static", KP_ONLINE, t_final, "g(q̄(θ)), upward"),
+        name: run_law(robot, start, goal, gravity, KP, t_final, label, progress)
+        for name, (start, goal, gravity, KP, label) in laws.items()
     }
     # Fig. 8: the same move against a wall standing in the way.
     p_wall = x0[:3] + WALL_FRACTION * (X_D[:3] - x0[:3])
@@ -154,14 +160,19 @@ def simulate(duration: float | None = None) -> dict[str, Any]:
             KP,
             t_final,
             f"eq. 26 against a wall, K_P = {KP[0]:g}",
+            progress,
             environment=wall,
         )
-    scan = stability_scan(robot, q0, x0, t_final)
+    scan = stability_scan(robot, q0, x0, t_final, progress)
     return {"robot": robot, "runs": runs, "wall": wall, "scan": scan}
 
 
 def stability_scan(
-    robot: ep.ElasticJointRobot, q0: np.ndarray, x0: np.ndarray, t_final: float
+    robot: ep.ElasticJointRobot,
+    q0: np.ndarray,
+    x0: np.ndarray,
+    t_final: float,
+    progress: Progress,
 ) -> list[dict[str, Any]]:
     """Final errors and the linearized closed loop at (q_d, θ_d) for moves of several lengths."""
     rows = []
@@ -177,6 +188,7 @@ def stability_scan(
                 KP,
                 t_final,
                 f"scan {fraction:.0%} of the move, {gravity}",
+                progress,
             )
             eig = analysis.closed_loop_eigenvalues(
                 robot, _regulator(run.law), robot.rest_state(run.law.q_d)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+import re
 import subprocess
 import sys
 from importlib import metadata
@@ -9,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+import elastic_pin as ep
 from elastic_pin import cli, demos
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -138,3 +141,93 @@ def test_zollo_dexter_demo_headless(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert {"errors_online_vs_constant.png", "contact_force.png", "stability_scan.png"} <= names
     assert (out_dir / "summary.json").stat().st_size > 0
     assert "final error" in captured.err
+
+
+class _Stream(io.StringIO):
+    def __init__(self, tty: bool) -> None:
+        super().__init__()
+        self.tty = tty
+
+    def isatty(self) -> bool:
+        return self.tty
+
+
+def _fake_clock(times: list[float]):
+    return lambda: times[0]
+
+
+def test_progress_counts_runs_and_estimates_the_time_left() -> None:
+    now = [100.0]
+    stream = _Stream(tty=False)
+    progress = demos.Progress(2, stream=stream, clock=_fake_clock(now))
+    report = progress.run("first")
+    now[0] = 102.0
+    report(0.5, 1.0)  # half of run 1 in 2 s: 2 s left in it, 6 s in all
+    now[0] = 104.0
+    report(1.0, 1.0)
+    second = progress.run("second")
+    now[0] = 105.0
+    second(0.5, 1.0)  # 3 of 4 halves in 5 s: 1.7 s left
+    lines = stream.getvalue().splitlines()
+    assert lines[0] == "[1/2] first"
+    assert lines[1] == "[1/2] first: 0.500 / 1.000 s simulated, 2 s left; about 6 s left in all"
+    assert lines[2] == "[1/2] first: 1.000 / 1.000 s simulated in 4 s; about 4 s left in all"
+    assert lines[3] == "[2/2] second"
+    assert lines[4] == "[2/2] second: 0.500 / 1.000 s simulated, 1 s left; about 2 s left in all"
+    assert "\r" not in stream.getvalue()  # redirected: plain lines only
+    with pytest.raises(ep.InvalidArgument, match="made for 2 runs"):
+        progress.run("third")
+
+
+def test_progress_redirected_reports_every_quarter_only() -> None:
+    stream = _Stream(tty=False)
+    report = demos.Progress(1, stream=stream).run("run")
+    for k in range(1, 101):
+        report(k / 100, 1.0)
+    lines = stream.getvalue().splitlines()
+    assert [line.split(":")[1].split("/")[0].strip() for line in lines[1:]] == [
+        "0.250",
+        "0.500",
+        "0.750",
+        "1.000",
+    ]
+
+
+def test_progress_on_a_terminal_rewrites_one_line_per_run() -> None:
+    now = [0.0]
+    stream = _Stream(tty=True)
+    progress = demos.Progress(2, stream=stream, clock=_fake_clock(now))
+    report = progress.run("a")
+    for k in range(1, 11):
+        now[0] += 0.1  # reports closer than 0.2 s apart are skipped
+        report(k / 10, 1.0)
+    progress.run("b")(0.5, 1.0)  # the first run's line was closed by its end
+    text = stream.getvalue()
+    assert text.count("\n") == 1 and text.endswith("left in all\x1b[K")
+    assert text.count("\r") == 6  # 0.2, 0.4, 0.6, 0.8, the end, run b
+
+
+@pytest.mark.parametrize(
+    ("duration", "match"),
+    [
+        ("0.0005", "shorter than one control period"),
+        ("0.0105", "not a whole number.*try 0.01"),
+        ("1e9", "longer than zollo_dexter runs"),
+    ],
+)
+def test_nonsensical_durations_are_refused_before_anything_runs(
+    duration: str, match: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ran = []
+    monkeypatch.setattr(demos.Demo, "run", lambda self, *a, **k: ran.append(self.name) or [])
+    assert cli.main(["demo", "zollo_dexter", "--duration", duration]) == 1
+    err = capsys.readouterr().err
+    assert "`--duration`" in err and re.search(match, err)
+    assert ran == []
+
+
+@pytest.mark.parametrize("name", demos.names())
+def test_every_demo_declares_its_period_and_longest_duration(name: str) -> None:
+    module = demos.get(name).load()
+    assert module.DT > 0 and module.MAX_DURATION >= module.DURATION
+    demos.check_duration(name, module.DURATION)  # its own default passes
