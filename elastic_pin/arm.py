@@ -5,9 +5,10 @@ terms of Zollo eq. 1 and Palli eq. 1: the inertia matrix M(q), the Coriolis matr
 (Christoffel form, so that Ṁ − 2S is skew-symmetric, property P2), the gravity vector
 g(q) = ∂U_g/∂q and its Jacobian ∂g/∂q (property P3, eq. 3), the tool pose as the 6-vector
 x = [p, roll, pitch, yaw] with the analytic Jacobian ẋ = J_A(q) q̇ used by Zollo's law (eq. 5),
-and the geometric Jacobian. Any URDF with one coordinate per joint (revolute or prismatic)
-works; example-robot-data arms are found through its installed data directory and reduced to
-their arm joints.
+and the geometric Jacobian. Any fixed-base URDF works: revolute, prismatic and continuous joints
+(the last read as revolute joints with infinite limits, so every joint has one coordinate);
+example-robot-data arms are found through its installed data directory and reduced to their
+arm joints.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from .urdf_source import (
     URDFSource,
     read_urdf,
 )
+from .urdf_tree import build_model, check_inertia, refuse_free_joints
 
 __all__ = [
     "Arm",
@@ -160,7 +162,9 @@ def load_arm(
     The URDF is read by :func:`~elastic_pin.urdf_source.read_urdf` before Pinocchio parses
     it: files over the size limits are refused, and meshes are taken only from the URDF's
     folder and ``package_dirs`` (others are drawn as simple shapes, with one
-    :class:`~elastic_pin.errors.MeshFallbackWarning`).
+    :class:`~elastic_pin.errors.MeshFallbackWarning`). Continuous joints become revolute joints
+    with infinite position limits (the angle is the coordinate, so nq = nv); floating and planar
+    joints are refused unless ``joints`` leaves them out, which locks them (a fixed base).
 
     Args:
         name_or_path: ``"two_link"``, ``"dexter"`` (see :func:`robot_names`), an
@@ -182,7 +186,9 @@ def load_arm(
 
     Raises:
         UnknownRobot: No such name or file.
-        URDFError: The file is over a limit, cannot be parsed, or has no usable arm.
+        URDFError: The file is over a limit or cannot be parsed; its tree is broken (a link
+            with two parents, a loop, a zero axis: the message names the joint or link); it
+            has a floating or planar joint, no moving joint, or joints that move no inertia.
         UnknownFrame: ``tool_frame`` is not a frame of the model.
     """
     name = str(name_or_path)
@@ -220,13 +226,16 @@ def load_arm(
         max_joints=max_joints,
         max_file_size=max_file_size,
     )
-    try:
-        model = pin.buildModelFromXML(source.xml)
-    except (RuntimeError, ValueError, OSError) as exc:
-        raise URDFError(f"cannot parse URDF file {path}: {exc}") from exc
+    model = build_model(source.xml, source.continuous_joints, path)
     keep = tuple(joints) if joints is not None else default_joints
     if keep is not None:
         model = _reduce(model, keep, path)
+    refuse_free_joints(model, path)
+    if model.nv == 0:
+        raise URDFError(
+            f"URDF file {path} has no moving joint (all its links are joined by fixed joints): "
+            "elastic-pin models arms with at least one revolute, continuous or prismatic joint"
+        )
     return Arm(
         model,
         tool_frame=tool_frame if tool_frame is not None else default_tool,
@@ -306,7 +315,9 @@ class Arm:
             ]
             raise URDFError(
                 f"`model` joints {bad} have more coordinates than velocities (continuous, "
-                "spherical or floating joints); elastic-pin needs one angle or length per joint"
+                "spherical, planar or floating joints); elastic-pin needs one angle or length "
+                "per joint (load_arm reads a URDF's continuous joints as revolute joints with "
+                "infinite limits)"
             )
         if np.any(np.asarray(model.armature) != 0.0):
             raise InvalidArgument(
@@ -331,7 +342,7 @@ class Arm:
             )
         self.tool_frame = frame
         self.tool_frame_id = model.getFrameId(frame)
-        self._check_inertia()
+        check_inertia(model, self.data, name)
 
     # -- sizes ---------------------------------------------------------------------------
     @property
@@ -346,29 +357,13 @@ class Arm:
 
     @property
     def lower_limits(self) -> FloatArray:
-        """Lower position limits, shape ``(n,)``."""
+        """Lower position limits, shape ``(n,)`` (−∞ for a continuous joint)."""
         return np.array(self.model.lowerPositionLimit, dtype=float)
 
     @property
     def upper_limits(self) -> FloatArray:
-        """Upper position limits, shape ``(n,)``."""
+        """Upper position limits, shape ``(n,)`` (+∞ for a continuous joint)."""
         return np.array(self.model.upperPositionLimit, dtype=float)
-
-    def _check_inertia(self) -> None:
-        q = pin.neutral(self.model)
-        M = pin.crba(self.model, self.data, q)
-        try:
-            np.linalg.cholesky(M)
-        except np.linalg.LinAlgError as exc:
-            light = [
-                self.model.names[j]
-                for j in range(1, self.model.njoints)
-                if self.model.inertias[j].mass <= 0.0
-            ]
-            raise URDFError(
-                f"arm {self.name!r}: the inertia matrix M(q) is not positive definite; bodies "
-                f"after joints {light} have no mass or inertia"
-            ) from exc
 
     def _q(self, q: ArrayLike, name: str = "q") -> FloatArray:
         return as_vector(name, q, self.nv)
@@ -475,7 +470,10 @@ class Arm:
         return ToolKinematics(pose=pose, analytic_jacobian=Ja, geometric_jacobian=Jg, rotation=R)
 
     def random_configuration(self, rng: np.random.Generator | None = None) -> FloatArray:
-        """A configuration drawn uniformly within the joint limits (clipped to ±π)."""
+        """A configuration drawn uniformly within the joint limits clipped to ±π.
+
+        The clip keeps continuous joints (infinite limits) at one turn.
+        """
         rng = np.random.default_rng() if rng is None else rng
         lo = np.maximum(self.lower_limits, -np.pi)
         hi = np.minimum(self.upper_limits, np.pi)

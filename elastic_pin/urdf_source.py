@@ -27,6 +27,9 @@ rewritten to an absolute path that was checked, or replaced by a simple shape. T
   :class:`~elastic_pin.errors.MeshFallbackWarning` lists them all when the file is read.
 - **XML**: documents with a ``<!DOCTYPE`` are refused (a URDF needs none; this rules out
   entity expansion whatever the XML parser).
+- **Tree**: :func:`~elastic_pin.urdf_tree.normalize_tree` checks the kinematic tree (one parent
+  per link, no loop, nonzero axes, ...) with messages that name the joint or link at fault, and
+  rewrites continuous joints as revolute joints whose limits become infinite after parsing.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InvalidArgument, MeshFallbackWarning, URDFError
+from .urdf_tree import normalize_tree
 
 __all__ = [
     "DEFAULT_MAX_FILE_SIZE",
@@ -98,6 +102,9 @@ class URDFSource:
         package_dirs: Folders searched for ``package://`` URIs (resolved).
         meshes: Every mesh reference, accepted or refused.
         allow_external_meshes: Whether meshes outside the allowed folders were admitted.
+        continuous_joints: The joints the file declares continuous; ``xml`` has them as
+            revolute joints whose limits :func:`~elastic_pin.urdf_tree.build_model` makes
+            infinite.
     """
 
     path: Path
@@ -105,6 +112,7 @@ class URDFSource:
     package_dirs: tuple[Path, ...]
     meshes: tuple[MeshReference, ...]
     allow_external_meshes: bool = False
+    continuous_joints: tuple[str, ...] = ()
 
     @property
     def refused(self) -> tuple[MeshReference, ...]:
@@ -148,8 +156,9 @@ def read_urdf(
 
     Raises:
         URDFError: The file is not a regular file, exceeds a limit (the message says which
-            keyword raises it), is not well-formed XML, has a ``<!DOCTYPE``, or is no
-            ``<robot>``.
+            keyword raises it), is not well-formed XML, has a ``<!DOCTYPE``, is no
+            ``<robot>``, or its kinematic tree is broken (see
+            :func:`~elastic_pin.urdf_tree.normalize_tree`).
         InvalidArgument: A limit is not a positive integer, or a package directory does not
             exist.
     """
@@ -190,6 +199,7 @@ def read_urdf(
         raise URDFError(_over(file, f"has {len(joints)} joints", "max_links", max_links))
     if len(moving) > max_joints:
         raise URDFError(_over(file, f"has {len(moving)} moving joints", "max_joints", max_joints))
+    continuous = normalize_tree(root, file)
 
     urdf_dir = file.resolve().parent
     roots = (urdf_dir, *dirs)
@@ -233,6 +243,7 @@ def read_urdf(
         package_dirs=dirs,
         meshes=tuple(meshes),
         allow_external_meshes=bool(allow_external_meshes),
+        continuous_joints=continuous,
     )
 
 

@@ -233,16 +233,21 @@ def test_urdf_with_massless_link(tmp_path: Path, one_link_path: Path) -> None:
     )
     f = tmp_path / "massless.urdf"
     f.write_text(text)
-    with pytest.raises(ep.URDFError, match="not positive definite"):
+    with pytest.raises(ep.URDFError, match=r"joints \['joint1'\] move no inertia.*'link1'"):
         ep.load_arm(f)
 
 
 def test_urdf_with_continuous_joint(tmp_path: Path, one_link_path: Path) -> None:
+    """A continuous joint loads as a revolute joint without limits (see test_urdf_kinds.py)."""
     text = one_link_path.read_text().replace('type="revolute"', 'type="continuous"')
     f = tmp_path / "continuous.urdf"
     f.write_text(text)
-    with pytest.raises(ep.URDFError, match="joint1"):
-        ep.load_arm(f)
+    arm = ep.load_arm(f)
+    assert arm.model.nq == arm.nv == 1
+    assert (arm.lower_limits[0], arm.upper_limits[0]) == (-np.inf, np.inf)
+    revolute = ep.load_arm(one_link_path)
+    q = np.array([0.7])
+    assert np.allclose(arm.gravity(q), revolute.gravity(q), rtol=0, atol=1e-14)
 
 
 def test_unknown_joint_to_keep() -> None:

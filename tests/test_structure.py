@@ -20,7 +20,15 @@ import elastic_pin as ep
 # controllers, and nothing in the core imports the presentation.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("foundation", ("elastic_pin.errors", "elastic_pin._validation")),
-    ("arm", ("elastic_pin.urdf_source", "elastic_pin.arm", "elastic_pin.environment")),
+    (
+        "arm",
+        (
+            "elastic_pin.urdf_source",
+            "elastic_pin.urdf_tree",
+            "elastic_pin.arm",
+            "elastic_pin.environment",
+        ),
+    ),
     ("transmissions", ("elastic_pin.transmissions",)),
     (
         "models",

@@ -331,6 +331,10 @@ def test_every_example_robot_data_urdf_is_within_the_default_limits() -> None:
     assert len(files) > 50
     biggest = 0
     for path in files:
+        if path.name == "ur3.urdf":  # an empty <robot> that xacro left behind
+            with pytest.raises(ep.URDFError, match="has no <link>"):
+                read_urdf(path)
+            continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ep.MeshFallbackWarning)
             source = read_urdf(path)
