@@ -70,6 +70,7 @@ class Key:
         reason: Whether ``<name>_reason`` (a string) must accompany it.
         kinds: The robot kinds whose files have this key.
         doc: What the key means, in one line.
+        every_joint: Whether an optional joint key is given for every joint or for none.
     """
 
     name: str
@@ -79,6 +80,7 @@ class Key:
     reason: bool = False
     kinds: tuple[str, ...] = KINDS
     doc: str = ""
+    every_joint: bool = False
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,17 @@ class Schema:
                     "has it too)",
                 )
             names[joint["name"]] = i
+        for key in self.keys("joint", kind).values():
+            if not key.every_joint:
+                continue
+            given = [key.name in joint for joint in data["joints"]]
+            if any(given) and not all(given):
+                i = given.index(False)
+                j = given.index(True)
+                ctx.missing(
+                    f"joints[{i}].{key.name}",
+                    f"joints[{j}] gives it: {key.doc} is given for every joint or for none",
+                )
 
     def _check_object(
         self,
@@ -285,6 +298,46 @@ SCHEMA_1 = Schema(
             unit="N·m·s/rad",
             reason=True,
             doc="viscous friction of the joint bearing, link side",
+        ),
+        Key(
+            "motor_torque_limit",
+            Number("positive"),
+            unit="N·m",
+            required=False,
+            reason=True,
+            kinds=_ELASTIC,
+            doc="peak torque of the joint's motor, reflected through the gear",
+            every_joint=True,
+        ),
+        Key(
+            "motor_torque_limit",
+            PerMotor("positive"),
+            unit="N·m",
+            required=False,
+            reason=True,
+            kinds=_ANTAGONISTIC,
+            doc="peak torque of each motor at its pulley",
+            every_joint=True,
+        ),
+        Key(
+            "motor_speed_limit",
+            Number("positive"),
+            unit="rad/s",
+            required=False,
+            reason=True,
+            kinds=_ELASTIC,
+            doc="speed limit of the joint's motor, reflected through the gear",
+            every_joint=True,
+        ),
+        Key(
+            "motor_speed_limit",
+            PerMotor("positive"),
+            unit="rad/s",
+            required=False,
+            reason=True,
+            kinds=_ANTAGONISTIC,
+            doc="speed limit of each motor at its pulley",
+            every_joint=True,
         ),
     ),
 )

@@ -2,7 +2,8 @@
 
 Each bundled robot is ``urdf/<name>.urdf`` with ``urdf/<name>.json`` beside it. The JSON file
 holds the elastic parameters (joint stiffness, reflected rotor inertia, damping, optional
-coupling; or an antagonistic joint's transmission elements and pulleys) with a one-line reason
+coupling; or an antagonistic joint's transmission elements and pulleys; optionally the motors'
+peak torque and speed, set with ``robot.set_motor_limits``) with a one-line reason
 for each value, the tool frame and a start configuration, in the versioned format of
 :mod:`elastic_pin.robot_schema`. :func:`robot_spec` reads and checks a file;
 :func:`load_robot` builds the model it describes. A path to a user's JSON file works too.
@@ -139,9 +140,15 @@ def load_robot(name_or_path: str | Path) -> ActuatedRobot:
     arm.name = spec.name
     check_joint_names(spec.raw, source, arm.joint_names)
     try:
+        robot: ActuatedRobot
         if spec.kind == "antagonistic":
-            return _antagonistic(spec, arm)
-        return _elastic_joint(spec, arm)
+            robot = _antagonistic(spec, arm)
+        else:
+            robot = _elastic_joint(spec, arm)
+        robot.set_motor_limits(
+            _motor_values(spec, "motor_torque_limit"), _motor_values(spec, "motor_speed_limit")
+        )
+        return robot
     except InvalidArgument as exc:
         # What the schema cannot see (an invertible coupling) the model's constructor checks;
         # its message names the argument, which is the file's key of that name.
@@ -157,6 +164,21 @@ def load_robot(name_or_path: str | Path) -> ActuatedRobot:
 
 def _per_joint(spec: RobotSpec, key: str) -> FloatArray:
     return np.array([float(j[key]) for j in spec.raw["joints"]])
+
+
+def _per_motor(spec: RobotSpec, key: str) -> FloatArray:
+    """An antagonistic joint's per-motor key (one number for both, or ``[α, β]``) in the order
+    of u: every α motor, then every β motor."""
+    joints = spec.raw["joints"]
+    pairs = np.array([np.broadcast_to(np.asarray(j[key], dtype=float), (2,)) for j in joints])
+    return np.concatenate((pairs[:, 0], pairs[:, 1]))
+
+
+def _motor_values(spec: RobotSpec, key: str) -> FloatArray | None:
+    """An optional motor key (the schema has it for every joint or for none), ``(nu,)``."""
+    if key not in spec.raw["joints"][0]:
+        return None
+    return _per_motor(spec, key) if spec.kind == "antagonistic" else _per_joint(spec, key)
 
 
 def _elastic_joint(spec: RobotSpec, arm: Arm) -> ElasticJointRobot:
@@ -178,19 +200,13 @@ def _antagonistic(spec: RobotSpec, arm: Arm) -> AntagonisticRobot:
     ``motor_damping`` (one number for both motors of the joint, or ``[α, β]``)."""
     joints = spec.raw["joints"]
     springs = [element_from_spec(j["spring"], f"joints[{i}].spring") for i, j in enumerate(joints)]
-
-    def per_motor(key: str) -> FloatArray:
-        # State order: every α motor, then every β motor.
-        pairs = np.array([np.broadcast_to(np.asarray(j[key], dtype=float), (2,)) for j in joints])
-        return np.concatenate((pairs[:, 0], pairs[:, 1]))
-
     return AntagonisticRobot(
         arm,
         spring=springs,
         motor_radius=_per_joint(spec, "motor_radius"),
         joint_radius=_per_joint(spec, "joint_radius"),
-        motor_inertia=per_motor("motor_inertia"),
-        motor_damping=per_motor("motor_damping"),
+        motor_inertia=_per_motor(spec, "motor_inertia"),
+        motor_damping=_per_motor(spec, "motor_damping"),
         link_damping=_per_joint(spec, "link_damping"),
         name=spec.name,
     )

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector
+from .._validation import FloatArray, as_vector, per_joint
 from ..arm import Arm
 from ..errors import InvalidArgument
 
@@ -170,6 +170,36 @@ class ActuatedRobot(ABC):
     def n(self) -> int:
         """Number of joints."""
         return self.arm.nv
+
+    # -- motor limits (applied by simulate(..., torque_limit="robot")) -------------------
+    #: Peak torque of each motor in [N·m], shape ``(nu,)`` in the order of u, or ``None``.
+    motor_torque_limit: FloatArray | None = None
+    #: Speed limit of each motor in [rad/s], shape ``(nu,)`` in the order of u, or ``None``.
+    motor_speed_limit: FloatArray | None = None
+
+    def set_motor_limits(
+        self, torque_limit: ArrayLike | None = None, speed_limit: ArrayLike | None = None
+    ) -> None:
+        """Set the motors' torque and speed limits (``None`` clears one).
+
+        :func:`~elastic_pin.robots.load_robot` sets them from the parameter file's
+        ``motor_torque_limit`` and ``motor_speed_limit``; ``simulate(..., torque_limit="robot")``
+        applies them (:mod:`~elastic_pin.simulation.saturation`).
+
+        Args:
+            torque_limit: Peak motor torques in [N·m], a positive scalar or shape ``(nu,)``.
+            speed_limit: Motor speed limits in [rad/s], a positive scalar or shape ``(nu,)``.
+        """
+        self.motor_torque_limit = (
+            None
+            if torque_limit is None
+            else per_joint("torque_limit", torque_limit, self.nu, positive=True)
+        )
+        self.motor_speed_limit = (
+            None
+            if speed_limit is None
+            else per_joint("speed_limit", speed_limit, self.nu, positive=True)
+        )
 
     # -- state --------------------------------------------------------------------------
     def check_state(self, x: ArrayLike, name: str = "x") -> FloatArray:

@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, per_joint, positive_scalar
+from .._validation import FloatArray, positive_scalar
 from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
@@ -25,6 +25,7 @@ from .contact import contact_force, external_torque_function
 from .integrators import Integrator, Plant, integrator_from
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .result import SimulationResult
+from .saturation import saturation_from
 from .sensors import sensor_model
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
@@ -45,7 +46,7 @@ def simulate(
     *,
     method: str | Integrator = "rk4",
     sensors: Iterable[str] | SensorModel = ("theta", "dtheta"),
-    torque_limit: ArrayLike | None = None,
+    torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
     on_range_violation: str = "error",
     progress: bool | Callable[[float, float], None] = False,
@@ -72,7 +73,11 @@ def simulate(
             :class:`~elastic_pin.simulation.integrators.Adaptive`.
         sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
             ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
-        torque_limit: Motor torque saturation in [N·m], scalar or ``(nu,)``.
+        torque_limit: Motor saturation (:mod:`~elastic_pin.simulation.saturation`): ``None``
+            for none, a torque in [N·m] (scalar or ``(nu,)``), ``"robot"`` for the robot's
+            ``motor_torque_limit`` and ``motor_speed_limit`` (at its speed limit a motor gets
+            no torque that would speed it up), or ``"urdf"`` for the URDF effort limits (one
+            motor per joint).
         divergence_limit: A state entry beyond this magnitude counts as divergence.
         on_range_violation: ``"error"`` or ``"warn"`` when a transmission leaves its working
             range.
@@ -115,11 +120,7 @@ def simulate(
             "shorter pieces, or sample the controller less often"
         )
     sense = sensor_model(robot, sensors)
-    limit = (
-        None
-        if torque_limit is None
-        else per_joint("torque_limit", torque_limit, robot.nu, positive=True)
-    )
+    saturate = saturation_from(robot, torque_limit)
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
     report = _progress(progress)
@@ -148,8 +149,8 @@ def simulate(
                 warned = True
         # With no controller nothing reads the measurement: skip building it.
         u = u_zero if controller is None else _command(controller, t, sense(t, x), robot.nu)
-        if limit is not None:
-            u = np.clip(u, -limit, limit)
+        if saturate is not None:
+            u = saturate(u, x)
         xs[k] = x
         us[k] = u
         if envs:
