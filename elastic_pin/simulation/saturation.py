@@ -12,10 +12,10 @@ applied to every command at its sample, before the zero-order hold:
   coupling (the URDF gives joint torques; an unlimited continuous joint stays unlimited).
 
 The speed limit is a sampled model of a drive whose voltage is exhausted: a motor whose speed
-|θ̇ᵢ| is at or beyond its limit ωᵢ at a sample gets no torque in the direction of its motion
+``|θ̇ᵢ|`` is at or beyond its limit ωᵢ at a sample gets no torque in the direction of its motion
 (uᵢθ̇ᵢ > 0 becomes uᵢ = 0); torque against the motion, braking, passes. The torque is held
 over the sample, so a motor can overshoot its limit by at most one sample of acceleration,
-dt·|θ̈| (the springs and the load may also drive it faster; the drive does not).
+``dt·|θ̈|`` (the springs and the load may also drive it faster; the drive does not).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ class Saturation:
     """The motor limits a run applies to each command.
 
     Attributes:
-        torque: Largest |uᵢ| in [N·m], shape ``(nu,)`` (``inf`` for none).
+        torque: Largest ``|uᵢ|`` in [N·m], shape ``(nu,)`` (``inf`` for none).
         speed: Motor speed limits in [rad/s], shape ``(nu,)``, or ``None`` for none.
         velocity_index: Where the motor velocities θ̇ sit in the state, in the order of u.
         source: What the limits came from (``"robot"``, ``"urdf"`` or ``"argument"``).
