@@ -13,6 +13,7 @@ simulator. Typical use::
 
 from typing import TYPE_CHECKING as _TYPE_CHECKING
 
+from ._version import __version__
 from .arm import Arm, ToolKinematics, example_robot_data_dir, load_arm, robot_names
 from .environment import ElasticWall, Environment
 from .errors import (
@@ -23,6 +24,7 @@ from .errors import (
     MissingDependency,
     ParameterFileError,
     SimulationDiverged,
+    SimulationInterrupted,
     SingularDecoupling,
     UnknownFrame,
     UnknownRobot,
@@ -41,7 +43,14 @@ from .models import (
 )
 from .robot_schema import validate_robot_file
 from .robots import RobotSpec, load_robot, robot_spec
-from .simulation import RK4, Adaptive, SimulationResult, simulate
+from .simulation import (
+    RK4,
+    Adaptive,
+    SimulationResult,
+    continue_simulation,
+    load_result,
+    simulate,
+)
 from .transmissions import (
     CustomSpring,
     ExponentialSpring,
@@ -52,8 +61,6 @@ from .transmissions import (
     WorkingRange,
 )
 from .urdf_source import MeshReference, URDFSource, read_urdf
-
-__version__ = "0.1.0"
 
 __all__ = [
     "RK4",
@@ -81,6 +88,7 @@ __all__ = [
     "QuadraticSpring",
     "RobotSpec",
     "SimulationDiverged",
+    "SimulationInterrupted",
     "SimulationResult",
     "SingularDecoupling",
     "SinhSpring",
@@ -94,8 +102,10 @@ __all__ = [
     "WorkingRange",
     "WorkingRangeError",
     "__version__",
+    "continue_simulation",
     "example_robot_data_dir",
     "load_arm",
+    "load_result",
     "load_robot",
     "read_urdf",
     "robot_names",

@@ -7,6 +7,8 @@ working in user code. Messages name the argument (or the state) and the offendin
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = [
     "ControllerError",
     "ElasticPinError",
@@ -15,6 +17,7 @@ __all__ = [
     "MissingDependency",
     "ParameterFileError",
     "SimulationDiverged",
+    "SimulationInterrupted",
     "SingularDecoupling",
     "URDFError",
     "UnknownFrame",
@@ -24,7 +27,16 @@ __all__ = [
 
 
 class ElasticPinError(Exception):
-    """Base class of every error raised by elastic-pin."""
+    """Base class of every error raised by elastic-pin.
+
+    Attributes:
+        result: For an error raised by :func:`~elastic_pin.simulation.simulate` once the run
+            had started, the :class:`~elastic_pin.simulation.SimulationResult` up to the last
+            completed sample (``success`` false, ``message`` saying what stopped the run and
+            when); ``None`` for every other error.
+    """
+
+    result: Any = None
 
 
 class InvalidArgument(ElasticPinError, ValueError):
@@ -74,7 +86,9 @@ class SingularDecoupling(ElasticPinError, ArithmeticError):
 
 
 class ControllerError(ElasticPinError, RuntimeError):
-    """A controller returned torques of the wrong shape or non-finite values."""
+    """A controller (or sensor model) raised, or returned torques of the wrong shape or
+    non-finite values; the message gives the time. An exception raised inside the controller
+    is chained as ``__cause__``."""
 
 
 class SimulationDiverged(ElasticPinError, RuntimeError):
@@ -89,6 +103,23 @@ class SimulationDiverged(ElasticPinError, RuntimeError):
         super().__init__(message)
         self.time = time
         self.state = state
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """A simulation stopped by Ctrl-C (``KeyboardInterrupt``), with what it had computed.
+
+    A subclass of :class:`KeyboardInterrupt` only, not of :class:`Exception` (nor of
+    :class:`ElasticPinError`): ``except Exception`` does not swallow it, and an interrupted
+    script still stops unless it asks for this error by name.
+
+    Attributes:
+        result: The :class:`~elastic_pin.simulation.SimulationResult` up to the last completed
+            sample (``success`` false).
+    """
+
+    def __init__(self, message: str, result: Any = None) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 class MissingDependency(ElasticPinError, ImportError):

@@ -5,7 +5,9 @@ holds the elastic parameters (joint stiffness, reflected rotor inertia, damping,
 coupling; or an antagonistic joint's transmission elements and pulleys) with a one-line reason
 for each value, the tool frame and a start configuration, in the versioned format of
 :mod:`elastic_pin.robot_schema`. :func:`robot_spec` reads and checks a file;
-:func:`load_robot` builds the model it describes. A path to a user's JSON file works too.
+:func:`load_robot` builds the model it describes. A path to a user's JSON file works too. A
+loaded robot remembers its :class:`RobotSpec` (``robot.spec``), so that a saved simulation
+result can rebuild it (:func:`~elastic_pin.simulation.storage.load_result`).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from .errors import InvalidArgument, ParameterFileError, UnknownFrame, UnknownRo
 from .models.antagonistic import AntagonisticRobot
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
-from .robot_schema import check_joint_names, read_robot_file
+from .robot_schema import check_joint_names, read_robot_file, validate_robot_file
 from .transmissions import element_from_spec
 
 __all__ = ["RobotSpec", "load_robot", "robot_spec"]
@@ -57,6 +59,46 @@ class RobotSpec:
     start_stiffness: FloatArray | None = None
     source: Path | None = None
 
+    @classmethod
+    def from_parameters(cls, data: dict[str, Any], source: str | Path) -> RobotSpec:
+        """The spec of a parsed parameter file, checked against its schema.
+
+        Args:
+            data: The parsed JSON (as :attr:`raw` holds it, or as read from a file).
+            source: The file it came from (or stands for): a relative ``"urdf"`` is relative
+                to its folder; used in the messages.
+
+        Raises:
+            ParameterFileError: ``data`` does not follow its schema, or its URDF does not
+                exist.
+        """
+        source = Path(source)
+        validate_robot_file(data, source)
+        raw = dict(data)
+        # Relative URDF paths are relative to the parameter file, as for the bundled robots.
+        urdf = (source.parent / raw["urdf"]).resolve()
+        if not urdf.is_file():
+            raise ParameterFileError(
+                f"parameter file {source}: `urdf` names no file (looked for {urdf}), "
+                f"got {raw['urdf']!r}",
+                source=str(source),
+                key="urdf",
+                value=raw["urdf"],
+            )
+        raw["urdf"] = str(urdf)
+        stiffness = raw.get("start_stiffness")
+        return cls(
+            name=raw["name"],
+            description=raw.get("description", ""),
+            urdf=urdf,
+            tool_frame=raw["tool_frame"],
+            kind=raw["kind"],
+            start_configuration=np.array(raw["start_configuration"], dtype=float),
+            raw=raw,
+            start_stiffness=None if stiffness is None else np.array(stiffness, dtype=float),
+            source=source,
+        )
+
 
 def _parameter_file(name_or_path: str | Path) -> Path:
     name = str(name_or_path)
@@ -83,48 +125,33 @@ def robot_spec(name_or_path: str | Path) -> RobotSpec:
             the message names the file, the key and the value.
     """
     source = _parameter_file(name_or_path)
-    raw = dict(read_robot_file(source))
-    # Relative URDF paths are relative to the parameter file, as for the bundled robots.
-    urdf = (source.parent / raw["urdf"]).resolve()
-    if not urdf.is_file():
-        raise ParameterFileError(
-            f"parameter file {source}: `urdf` names no file (looked for {urdf}), "
-            f"got {raw['urdf']!r}",
-            source=str(source),
-            key="urdf",
-            value=raw["urdf"],
-        )
-    raw["urdf"] = str(urdf)
-    stiffness = raw.get("start_stiffness")
-    return RobotSpec(
-        name=raw["name"],
-        description=raw.get("description", ""),
-        urdf=urdf,
-        tool_frame=raw["tool_frame"],
-        kind=raw["kind"],
-        start_configuration=np.array(raw["start_configuration"], dtype=float),
-        raw=raw,
-        start_stiffness=None if stiffness is None else np.array(stiffness, dtype=float),
-        source=source,
-    )
+    return RobotSpec.from_parameters(read_robot_file(source), source)
 
 
-def load_robot(name_or_path: str | Path) -> ActuatedRobot:
+def load_robot(name_or_path: str | Path | RobotSpec) -> ActuatedRobot:
     """A bundled robot (see :func:`robot_names`) with its shipped parameters.
 
     The parameter file is checked against its schema before anything is built, and its joint
-    entries against the URDF's moving joints.
+    entries against the URDF's moving joints. The robot keeps the spec it was built from as
+    ``robot.spec``.
 
     Args:
-        name_or_path: Bundled name such as ``"two_link"`` or ``"dexter"``, or the path of a
-            parameter JSON file in the same format (``docs/parameter_files.md``).
+        name_or_path: Bundled name such as ``"two_link"`` or ``"dexter"``, the path of a
+            parameter JSON file in the same format (``docs/parameter_files.md``), or a
+            :class:`RobotSpec` already read.
 
     Raises:
         UnknownRobot: Neither a bundled name nor an existing ``.json`` file.
         ParameterFileError: The file does not follow its schema, its tool frame is not in the
             URDF, its joints are not the URDF's, or the model rejects its parameters.
     """
-    spec = robot_spec(name_or_path)
+    spec = name_or_path if isinstance(name_or_path, RobotSpec) else robot_spec(name_or_path)
+    robot = _build(spec)
+    robot.spec = spec
+    return robot
+
+
+def _build(spec: RobotSpec) -> ActuatedRobot:
     source = str(spec.source)
     try:
         arm = load_arm(spec.urdf, tool_frame=spec.tool_frame)

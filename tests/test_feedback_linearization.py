@@ -261,8 +261,12 @@ def test_singular_decoupling_stops_the_law_and_the_simulation() -> None:
     q = np.array([0.3, -0.2])
     x_soft = soft.state(q, None, -0.04 * q / 0.02, None, 0.04 * q / 0.02)  # ε_α = ε_β = 0
     law = control.FeedbackLinearization(soft, q, [30.0, 35.0])
-    with pytest.raises(ep.SingularDecoupling, match=r"S = 0 N·m/rad"):
+    # In a run the law's error arrives as a ControllerError at the sample's time, chained.
+    with pytest.raises(
+        ep.ControllerError, match=r"SingularDecoupling at t = 0 s.*S = 0 N·m/rad"
+    ) as err:
         ep.simulate(soft, law, x_soft, 0.01, 1e-3, sensors=("theta", "dtheta", "q", "dq"))
+    assert isinstance(err.value.__cause__, ep.SingularDecoupling)
 
 
 def test_argument_errors() -> None:
@@ -288,8 +292,9 @@ def test_argument_errors() -> None:
     x = robot.rest_state([0.3, 0.5], [20.0, 10.0])
     with pytest.raises(ep.InvalidArgument, match="lacks \\['q', 'dq'\\]"):
         law(0.0, robot.measure(x))
-    with pytest.raises(ep.InvalidArgument, match="sensors="):
+    with pytest.raises(ep.ControllerError, match="sensors=") as err:
         ep.simulate(robot, law, x, 0.01, 1e-3)
+    assert isinstance(err.value.__cause__, ep.InvalidArgument)
 
 
 def test_palli_demo_runs_headless(tmp_path) -> None:

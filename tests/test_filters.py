@@ -207,8 +207,9 @@ def test_sensors_after_reset_repeat_the_run_exactly(vsa) -> None:
 
     sensors = control.FilteredSensors(vsa, DT, 200.0, noise=1e-5, seed=1)
     first = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors)
-    with pytest.raises(ep.InvalidArgument, match="reset"):
+    with pytest.raises(ep.ControllerError, match="reset") as err:
         ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors, reset=False)
+    assert isinstance(err.value.__cause__, ep.InvalidArgument)
     sensors.reset()
     second = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors, reset=False)
     third = ep.simulate(vsa, pd, x0, 0.05, DT, sensors=sensors)  # simulate resets

@@ -19,7 +19,7 @@ import elastic_pin as ep
 # analysis (which takes control laws through a protocol of its own) never imports the
 # controllers, and nothing in the core imports the presentation.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("foundation", ("elastic_pin.errors", "elastic_pin._validation")),
+    ("foundation", ("elastic_pin.errors", "elastic_pin._validation", "elastic_pin._version")),
     ("arm", ("elastic_pin.urdf_source", "elastic_pin.arm", "elastic_pin.environment")),
     ("transmissions", ("elastic_pin.transmissions",)),
     (

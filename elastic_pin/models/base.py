@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +28,9 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_vector
 from ..arm import Arm
 from ..errors import InvalidArgument
+
+if TYPE_CHECKING:
+    from ..robots import RobotSpec
 
 __all__ = ["ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
 
@@ -152,6 +155,9 @@ class ActuatedRobot(ABC):
     motor_inertia: FloatArray
     #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
     variable_stiffness: ClassVar[bool] = False
+    #: The parameter file the robot was built from, as read (set by ``load_robot``), or
+    #: ``None`` for a robot built in code; a saved simulation result rebuilds the robot from it.
+    spec: RobotSpec | None = None
 
     def _attach(
         self, arm: Arm, name: str | None, blocks: tuple[str, ...], motors: tuple[str, ...]

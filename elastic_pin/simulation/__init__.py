@@ -3,14 +3,18 @@
 :func:`simulate` samples a controller with zero-order hold and advances the plant between
 samples with an integrator chosen by an option object (:class:`RK4`, :class:`Adaptive`); it
 returns a :class:`SimulationResult`. Controllers and sensor pipelines follow the
-:class:`Controller` and :class:`SensorModel` protocols (a call and a ``reset()``).
+:class:`Controller` and :class:`SensorModel` protocols (a call and a ``reset()``). A result is
+saved with ``result.save(path)`` and read back by :func:`load_result`; a run is continued by
+:func:`continue_simulation` (or ``simulate(..., t0=..., reset=False)``).
 """
 
+from .continuation import continue_simulation
 from .integrators import RK4, Adaptive, Integrator, Plant
 from .protocols import Controller, SensorModel
 from .result import SimulationResult
 from .sensors import IdealSensors
 from .simulator import simulate
+from .storage import load_result
 
 __all__ = [
     "RK4",
@@ -21,5 +25,7 @@ __all__ = [
     "Plant",
     "SensorModel",
     "SimulationResult",
+    "continue_simulation",
+    "load_result",
     "simulate",
 ]

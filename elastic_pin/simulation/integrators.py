@@ -64,10 +64,15 @@ class RK4:
             steps per period of the stiffest mode; RK4 is stable up to 2.83, and 1.1 halves the
             cost on Dexter for a ~1e-5 rad deviation after 1 s (see ``benchmarks/``).
         max_step: Optional further upper bound on the step in [s].
+        step: A fixed step bound in [s] that replaces the one from ``step_ratio`` (the plant
+            at the initial state is then not consulted); the step used is
+            dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here, so
+            that ``method=result.integrator`` continues a run with the very same step.
     """
 
     step_ratio: float = 0.5
     max_step: float | None = None
+    step: float | None = None
 
     name = "rk4"
 
@@ -75,11 +80,16 @@ class RK4:
         positive_scalar("step_ratio", self.step_ratio)
         if self.max_step is not None:
             positive_scalar("max_step", self.max_step)
+        if self.step is not None:
+            positive_scalar("step", self.step)
 
     def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
         """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
-        omega = robot.highest_frequency(x0)
-        h_max = self.step_ratio / omega if omega > 0 else dt
+        if self.step is not None:
+            h_max = self.step
+        else:
+            omega = robot.highest_frequency(x0)
+            h_max = self.step_ratio / omega if omega > 0 else dt
         if self.max_step is not None:
             h_max = min(h_max, self.max_step)
         return max(1, math.ceil(dt / h_max - 1e-9))

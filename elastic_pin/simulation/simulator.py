@@ -5,7 +5,10 @@ The controller is sampled every ``dt_control`` and its torque held constant in b
 ẋ = f(x, u, h) is advanced by an integrator (:mod:`~elastic_pin.simulation.integrators`). The
 controller sees only a :class:`~elastic_pin.models.base.Measurement` (by default the motor
 positions and velocities). An environment adds the tool force h (Zollo eq. 40) and is recorded
-like a load cell. Controllers and sensor pipelines are reset at the start of every run.
+like a load cell. Controllers and sensor pipelines are reset at the start of every run, unless
+the run continues another (``t0``, ``reset=False``). A run that fails after it started keeps
+what it computed: the error carries the record up to the last completed sample as ``.result``
+(:mod:`~elastic_pin.simulation.records`).
 """
 
 from __future__ import annotations
@@ -13,17 +16,19 @@ from __future__ import annotations
 import sys
 import warnings
 from collections.abc import Callable, Iterable
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, per_joint, positive_scalar
+from .._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar
 from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
-from .integrators import Integrator, Plant, integrator_from
+from .integrators import RK4, Integrator, Plant, integrator_from
 from .protocols import Controller, SensorModel, reset_if_stateful
+from .records import attach_partial, sample_times
 from .result import SimulationResult
 from .sensors import sensor_model
 
@@ -50,6 +55,7 @@ def simulate(
     on_range_violation: str = "error",
     progress: bool | Callable[[float, float], None] = False,
     reset: bool = True,
+    t0: float = 0.0,
     step_ratio: float | None = None,
     max_step: float | None = None,
     rtol: float | None = None,
@@ -62,8 +68,9 @@ def simulate(
         controller: ``controller(t, measurement) -> u`` with u of shape ``(nu,)`` in [N·m]
             (a :class:`~elastic_pin.simulation.protocols.Controller`, or a plain function), or
             ``None`` for zero torque.
-        x0: Initial state, shape ``(nx,)``.
-        t_final: Duration in [s].
+        x0: Initial state, shape ``(nx,)``, at time ``t0``.
+        t_final: End time in [s] (the duration when ``t0`` is 0); ``t_final − t0`` must be a
+            whole number of periods ``dt_control``.
         dt_control: Sampling period of the controller in [s].
         environment: An :class:`~elastic_pin.environment.Environment` (or several) pushing on
             the tool.
@@ -79,6 +86,14 @@ def simulate(
         progress: Print progress to stderr (``True``) or call ``progress(t, t_final)``.
         reset: Call ``reset()`` of the controller and the sensor model before the first
             sample (``False`` continues their state from an earlier run).
+        t0: Start time in [s], finite and non-negative: the controller, its references and
+            filters are sampled at t0 + k·dt_control (bit for bit the instants of one long
+            run when ``t0`` is a sample time of it). To continue a run exactly, use
+            :func:`~elastic_pin.simulation.continuation.continue_simulation`, or pass
+            ``x0=result.x[-1], t0=result.time[-1], reset=False, method=result.integrator``
+            (the integrator with the step the first run chose; the step is otherwise chosen
+            anew from the plant at ``x0``). The controller is then sampled again at ``t0``,
+            which ``continue_simulation`` avoids by holding the earlier run's last command.
         step_ratio: Shorthand for ``method=RK4(step_ratio=...)``.
         max_step: Shorthand for ``method=RK4(max_step=...)`` [s].
         rtol: Shorthand for ``method=Adaptive(rtol=...)``.
@@ -86,14 +101,24 @@ def simulate(
 
     Raises:
         SimulationDiverged: The state became non-finite or ran away (time and state given).
-        ControllerError: The controller returned a wrong shape or non-finite torques.
+        ControllerError: The controller or the sensor model raised (chained as
+            ``__cause__``), or the controller returned a wrong shape or non-finite torques.
         WorkingRangeError: A transmission left its working range (``on_range_violation``).
+        SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``, not an ``Exception``).
+
+        Every error raised once the run has started carries ``.result``, the
+        :class:`SimulationResult` up to the last completed sample (``success`` false,
+        ``message`` saying what happened and when); so does any other exception raised in
+        the loop (e.g. by a user-defined spring), with a note saying so.
     """
     if not isinstance(robot, ActuatedRobot):
         raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
     x = robot.check_state(x0, "x0")
     t_final = positive_scalar("t_final", t_final)
     dt = positive_scalar("dt_control", dt_control)
+    t0 = nonnegative_scalar("t0", t0)
+    if not t_final > t0:
+        raise InvalidArgument(f"`t_final` {t_final:g} must be after `t0` {t0:g}")
     integrator = integrator_from(
         method, step_ratio=step_ratio, max_step=max_step, rtol=rtol, atol=atol
     )
@@ -102,11 +127,10 @@ def simulate(
             f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
         )
     limit_state = positive_scalar("divergence_limit", divergence_limit)
-    n_samples = round(t_final / dt)
-    if n_samples < 1 or abs(n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise InvalidArgument(
-            f"`t_final` {t_final} must be a positive multiple of `dt_control` {dt}"
-        )
+    n_samples = round((t_final - t0) / dt)
+    if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
+        what = "a positive multiple of" if t0 == 0.0 else f"`t0` {t0} plus a positive multiple of"
+        raise InvalidArgument(f"`t_final` {t_final} must be {what} `dt_control` {dt}")
     record = (n_samples + 1) * (robot.nx + robot.nu + 3) * 8
     if record > MAX_RECORD_BYTES:
         raise InvalidArgument(
@@ -128,63 +152,94 @@ def simulate(
         reset_if_stateful(controller)
         reset_if_stateful(sense)
 
-    times: FloatArray = dt * np.arange(n_samples + 1, dtype=float)
+    times: FloatArray = sample_times(t0, dt, n_samples)
+    clock = times.tolist()
     xs = np.empty((n_samples + 1, robot.nx))
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
+    ran_with = replace(integrator, step=step) if isinstance(integrator, RK4) else integrator
+
+    def _record(success: bool, message: str) -> SimulationResult:
+        return SimulationResult(
+            robot=robot,
+            time=times,
+            x=xs,
+            u=us,
+            contact_force=forces,
+            method=integrator.name,
+            step=step,
+            success=success,
+            message=message,
+            dt_control=dt,
+            integrator=ran_with,
+        )
+
     u_zero = np.zeros(robot.nu)
     w_zero = robot.input_term(u_zero)
     warned = False
 
-    for k in range(n_samples + 1):
-        t = k * dt  # == times[k]
-        violation = robot.working_range_violation(x)
-        if violation is not None:
-            message = f"at t = {t:.6g} s: {violation}"
-            if on_range_violation == "error":
-                raise WorkingRangeError(message)
-            if not warned:
-                warnings.warn(message, RuntimeWarning, stacklevel=2)
-                warned = True
-        # With no controller nothing reads the measurement: skip building it.
-        u = u_zero if controller is None else _command(controller, t, sense(t, x), robot.nu)
-        if limit is not None:
-            u = np.clip(u, -limit, limit)
-        xs[k] = x
-        us[k] = u
-        if envs:
-            forces[k] = contact_force(robot, envs, x)
-        if k == n_samples:
-            break
-        w = w_zero if u is u_zero else robot.input_term(u)
-        x = advance(x, w, t)
-        # One reduction: NaN fails the comparison, inf exceeds any limit.
-        if not float(np.abs(x).max()) <= limit_state:
-            raise SimulationDiverged(
-                f"simulation diverged at t = {t + dt:.6g} s: state "
-                f"{np.array2string(x, precision=4)} (limit {limit_state:g}); check gains, "
-                "torque limits or the step",
-                time=t + dt,
-                state=x,
-            )
-        if report is not None:
-            report(t + dt, t_final)
+    k = done = 0  # done: samples recorded, kept in the error's `.result` if the run fails
+    try:
+        for k in range(n_samples + 1):
+            t = clock[k]
+            violation = robot.working_range_violation(x)
+            if violation is not None:
+                message = f"at t = {t:.6g} s: {violation}"
+                if on_range_violation == "error":
+                    raise WorkingRangeError(message)
+                if not warned:
+                    warnings.warn(message, RuntimeWarning, stacklevel=2)
+                    warned = True
+            # With no controller nothing reads the measurement: skip building it.
+            u = u_zero if controller is None else _command(controller, sense, t, x, robot.nu)
+            if limit is not None:
+                u = np.clip(u, -limit, limit)
+            xs[k] = x
+            us[k] = u
+            if envs:
+                forces[k] = contact_force(robot, envs, x)
+            done = k + 1
+            if k == n_samples:
+                break
+            w = w_zero if u is u_zero else robot.input_term(u)
+            x = advance(x, w, t)
+            # One reduction: NaN fails the comparison, inf exceeds any limit.
+            if not float(np.abs(x).max()) <= limit_state:
+                raise SimulationDiverged(
+                    f"simulation diverged at t = {clock[k + 1]:.6g} s: state "
+                    f"{np.array2string(x, precision=4)} (limit {limit_state:g}); check gains, "
+                    "torque limits or the step",
+                    time=clock[k + 1],
+                    state=x,
+                )
+            if report is not None:
+                report(clock[k + 1], t_final)
+    except (Exception, KeyboardInterrupt) as exc:
+        stopped = attach_partial(exc, _record(False, ""), done, clock[k])
+        if stopped is exc:
+            raise
+        raise stopped from exc
 
-    return SimulationResult(
-        robot=robot,
-        time=times,
-        x=xs,
-        u=us,
-        contact_force=forces,
-        method=integrator.name,
-        step=step,
-        success=True,
-        message=f"reached t_final = {t_final:g} s ({n_samples} samples)",
-    )
+    return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
 
 
-def _command(controller: ControlLaw, t: float, m: Measurement, nu: int) -> FloatArray:
-    raw = controller(t, m)
+def _command(
+    controller: ControlLaw, sense: SensorModel, t: float, x: FloatArray, nu: int
+) -> FloatArray:
+    # What the controller or its sensors raise is a controller error at this instant; the
+    # original stays attached as the cause.
+    try:
+        m = sense(t, x)
+    except Exception as exc:
+        raise ControllerError(
+            f"the sensor model raised {type(exc).__name__} at t = {t:.6g} s: {exc}"
+        ) from exc
+    try:
+        raw = controller(t, m)
+    except Exception as exc:
+        raise ControllerError(
+            f"the controller raised {type(exc).__name__} at t = {t:.6g} s: {exc}"
+        ) from exc
     if np.iscomplexobj(raw):
         raise ControllerError(
             f"controller returned complex torques {np.asarray(raw)} at t = {t:.6g} s"

@@ -1,0 +1,360 @@
+"""A robot as a saved simulation result records it: its parameters, and how to rebuild it.
+
+:func:`describe_robot` writes down what defines a robot's dynamics as JSON values: the arm's
+inertial fingerprint (joint names and types, body inertias, joint placements, limits, gravity,
+tool frame) and the model constants (elastic joints: stiffness K, rotor inertia B, damping,
+coupling C; antagonistic joints: the transmission element's law and constants, pulley radii,
+inertia, damping). Floats are written by ``repr`` (exact round trip), non-finite ones as the
+strings ``"inf"``, ``"-inf"``, ``"nan"``. It also records the robot's origin: a bundled name, a
+parameter file (its whole parsed content, so the robot can be rebuilt after the file moved), or
+the URDF and constructor arguments of a robot built in code. :func:`rebuild_robot` builds the
+robot again from that record and :func:`check_robot` proves that a robot has exactly the
+recorded parameters.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..arm import Arm, load_arm, robot_names
+from ..errors import ElasticPinError, InvalidArgument
+from ..models.antagonistic import AntagonisticRobot
+from ..models.base import ActuatedRobot
+from ..models.elastic_joint import ElasticJointRobot
+from ..robots import RobotSpec, load_robot, robot_spec
+from ..transmissions import TransmissionElement
+from ..transmissions.jointwise import JointwiseElement
+from ..transmissions.laws import BUILTIN_LAWS
+
+__all__ = ["RobotRecord", "check_robot", "describe_robot", "from_json", "rebuild_robot", "to_json"]
+
+_LAWS: dict[str, type[TransmissionElement]] = {cls.law: cls for cls in BUILTIN_LAWS}
+
+
+def to_json(value: Any) -> Any:
+    """``value`` as JSON data: arrays as nested lists, non-finite floats as strings."""
+    if isinstance(value, np.ndarray):
+        return to_json(value.tolist())
+    if isinstance(value, dict):
+        return {str(k): to_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_json(v) for v in value]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        f = float(value)
+        return f if math.isfinite(f) else str(f)  # "inf", "-inf", "nan"
+    if value is None or isinstance(value, str):
+        return value
+    raise InvalidArgument(f"cannot store a {type(value).__name__} as JSON: {value!r}")
+
+
+def from_json(value: Any) -> Any:
+    """A number (or nested list of numbers) written by :func:`to_json` as floats."""
+    if isinstance(value, list):
+        return [from_json(v) for v in value]
+    if value in ("inf", "-inf", "nan"):
+        return float(value)
+    return value
+
+
+@dataclass(frozen=True)
+class RobotRecord:
+    """What a saved result records about its robot.
+
+    Attributes:
+        kind: The model class, e.g. ``"ElasticJointRobot"``.
+        name: The robot's name.
+        parameters: Its arm fingerprint and model constants as JSON data; ``None`` when this
+            release cannot write them down (see ``unsupported``).
+        origin: How it was made, as JSON data. Its ``"how"`` is ``"bundled"`` (with
+            ``"name"``), ``"parameter_file"`` (``"path"`` and the parsed ``"content"``),
+            ``"urdf"`` (the arm's file, tool frame, kept joints and package folders) or
+            ``"code"`` (an arm built from a bare ``pin.Model``).
+        unsupported: Why the robot cannot be rebuilt from the record (empty when it can).
+    """
+
+    kind: str
+    name: str
+    parameters: dict[str, Any] | None
+    origin: dict[str, Any]
+    unsupported: str = ""
+
+    def as_json(self) -> dict[str, Any]:
+        """The record as JSON data."""
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "parameters": self.parameters,
+            "origin": self.origin,
+            "unsupported": self.unsupported,
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> RobotRecord:
+        """The record from :meth:`as_json`'s data."""
+        return cls(
+            kind=data["kind"],
+            name=data["name"],
+            parameters=data["parameters"],
+            origin=data["origin"],
+            unsupported=data.get("unsupported", ""),
+        )
+
+
+class _NotDescribable(Exception):
+    pass
+
+
+def _arm_fingerprint(arm: Arm) -> dict[str, Any]:
+    model = arm.model
+    joints = range(1, model.njoints)
+    return to_json(
+        {
+            "joint_names": list(arm.joint_names),
+            "joint_types": [model.joints[i].shortname() for i in joints],
+            "tool_frame": arm.tool_frame,
+            "tool_placement": model.frames[arm.tool_frame_id].placement.homogeneous,
+            "gravity": model.gravity.linear,
+            "inertias": [
+                [
+                    float(model.inertias[i].mass),
+                    *model.inertias[i].lever,
+                    *model.inertias[i].inertia.ravel(),
+                ]
+                for i in joints
+            ],
+            "placements": [model.jointPlacements[i].homogeneous for i in joints],
+            "lower_limits": model.lowerPositionLimit,
+            "upper_limits": model.upperPositionLimit,
+            "velocity_limits": model.velocityLimit,
+            "effort_limits": model.effortLimit,
+        }
+    )
+
+
+def _element(e: TransmissionElement) -> dict[str, Any]:
+    if type(e) is JointwiseElement:
+        return {"law": "jointwise", "elements": [_element(el) for el in e.elements]}
+    if type(e) not in BUILTIN_LAWS:
+        raise _NotDescribable(
+            f"its transmission element {e!r} is a {type(e).__name__}, not one of the built-in "
+            f"laws {sorted(_LAWS)} whose constants a record can hold"
+        )
+    lo, hi = e.working_range
+    return to_json({"law": e.law, "constants": dict(e.parameters()), "working_range": [lo, hi]})
+
+
+def _element_from(data: dict[str, Any]) -> TransmissionElement:
+    if data["law"] == "jointwise":
+        return JointwiseElement([_element_from(d) for d in data["elements"]])
+    constants = {k: np.array(from_json(v), dtype=float) for k, v in data["constants"].items()}
+    lo, hi = (np.array(from_json(b), dtype=float) for b in data["working_range"])
+    return _LAWS[data["law"]](**constants, working_range=(lo, hi))
+
+
+def _constants(robot: ActuatedRobot) -> dict[str, Any]:
+    if type(robot) is ElasticJointRobot:
+        return to_json(
+            {
+                "stiffness": robot.joint_stiffness,
+                "motor_inertia": robot.motor_inertia,
+                "motor_damping": robot.motor_damping,
+                "link_damping": robot.link_damping,
+                "coupling": robot.coupling,
+            }
+        )
+    if type(robot) is AntagonisticRobot:
+        return {
+            "spring": _element(robot.spring),
+            **to_json(
+                {
+                    "motor_radius": robot.motor_radius,
+                    "joint_radius": robot.joint_radius,
+                    "motor_inertia": robot.motor_inertia,
+                    "motor_damping": robot.motor_damping,
+                    "link_damping": robot.link_damping,
+                }
+            ),
+        }
+    raise _NotDescribable(
+        f"it is a {type(robot).__name__}, whose constants this release cannot write down "
+        "(only ElasticJointRobot and AntagonisticRobot)"
+    )
+
+
+def _bundled_name(spec: RobotSpec) -> str | None:
+    if spec.source is None or spec.source.stem not in robot_names():
+        return None
+    shipped = robot_spec(spec.source.stem).source
+    same = shipped is not None and shipped.resolve() == spec.source.resolve()
+    return spec.source.stem if same else None
+
+
+def _origin(robot: ActuatedRobot) -> dict[str, Any]:
+    spec = robot.spec
+    if spec is not None:
+        bundled = _bundled_name(spec)
+        if bundled is not None:
+            return {"how": "bundled", "name": bundled, "content": spec.raw}
+        return {"how": "parameter_file", "path": str(spec.source), "content": spec.raw}
+    arm = robot.arm
+    if arm.urdf_path is None:
+        return {"how": "code"}
+    return {
+        "how": "urdf",
+        "urdf": str(Path(arm.urdf_path).resolve()),
+        "arm_name": arm.name,
+        "tool_frame": arm.tool_frame,
+        "joints": None if arm.kept_joints is None else list(arm.kept_joints),
+        "package_dirs": [str(d) for d in arm.package_dirs],
+    }
+
+
+def describe_robot(robot: ActuatedRobot) -> RobotRecord:
+    """The record of ``robot``: its parameters and where it came from."""
+    try:
+        parameters: dict[str, Any] | None = {
+            "arm": _arm_fingerprint(robot.arm),
+            **_constants(robot),
+        }
+        unsupported = ""
+    except _NotDescribable as exc:
+        parameters, unsupported = None, f"the robot cannot be written down: {exc}"
+    origin = _origin(robot)
+    if not unsupported and origin["how"] == "code":
+        unsupported = "its arm was built in code from a pin.Model, not loaded from a URDF file"
+    return RobotRecord(type(robot).__name__, robot.name, parameters, origin, unsupported)
+
+
+def _differences(a: Any, b: Any, path: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            where = f"{path}.{key}" if path else key
+            if key not in a or key not in b:
+                out.append(f"`{where}` is in only one of them")
+            else:
+                out.extend(_differences(a[key], b[key], where))
+        return out
+    return [] if a == b else [f"`{path}` is {_short(b)}, recorded {_short(a)}"]
+
+
+def _short(value: Any) -> str:
+    text = json.dumps(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def check_robot(robot: ActuatedRobot, record: RobotRecord) -> None:
+    """Check that ``robot`` has exactly the parameters in ``record``.
+
+    Raises:
+        InvalidArgument: Another model class, or parameters that differ (each named).
+    """
+    if type(robot).__name__ != record.kind:
+        raise InvalidArgument(
+            f"`robot` is a {type(robot).__name__}, the result was simulated with a {record.kind}"
+        )
+    if record.parameters is None:
+        return  # nothing recorded to compare with (the class and the sizes are checked)
+    mine = describe_robot(robot).parameters
+    diff = _differences(record.parameters, json.loads(json.dumps(mine)))
+    if diff:
+        raise InvalidArgument(
+            f"`robot` {robot.name!r} differs from the robot the result was simulated with: "
+            + "; ".join(diff[:5])
+            + (f" (and {len(diff) - 5} more)" if len(diff) > 5 else "")
+        )
+
+
+def _from_code_record(record: RobotRecord) -> ActuatedRobot:
+    origin, p = record.origin, record.parameters
+    assert p is not None
+    arm = load_arm(
+        origin["urdf"],
+        tool_frame=origin["tool_frame"],
+        joints=origin["joints"],
+        package_dirs=origin["package_dirs"],
+    )
+    arm.name = origin["arm_name"]
+    if record.kind == "ElasticJointRobot":
+        coupling = p["coupling"]
+        return ElasticJointRobot(
+            arm,
+            stiffness=from_json(p["stiffness"]),
+            motor_inertia=from_json(p["motor_inertia"]),
+            motor_damping=from_json(p["motor_damping"]),
+            link_damping=from_json(p["link_damping"]),
+            coupling=None if coupling is None else from_json(coupling),
+            name=record.name,
+        )
+    return AntagonisticRobot(
+        arm,
+        spring=_element_from(p["spring"]),
+        motor_radius=from_json(p["motor_radius"]),
+        joint_radius=from_json(p["joint_radius"]),
+        motor_inertia=from_json(p["motor_inertia"]),
+        motor_damping=from_json(p["motor_damping"]),
+        link_damping=from_json(p["link_damping"]),
+        name=record.name,
+    )
+
+
+def rebuild_robot(record: RobotRecord, where: str) -> ActuatedRobot:
+    """Build the recorded robot again and check it against the record.
+
+    A bundled robot is rebuilt from the recorded content of its parameter file with the
+    installed URDF; a robot from a parameter file, from the recorded content (the file may
+    have moved; its URDF must still be where the file named it); a robot built in code, from
+    its URDF and the recorded constants.
+
+    Args:
+        record: The record.
+        where: The saved file, for the messages.
+
+    Raises:
+        InvalidArgument: The robot cannot be rebuilt (the message says why, and that
+            ``load_result(path, robot=...)`` loads the record with a robot the caller builds),
+            or the rebuilt robot's parameters differ from the recorded ones.
+    """
+    how = "`load_result(path, robot=...)` with the robot built as before"
+    if record.unsupported:
+        raise InvalidArgument(
+            f"{where}: cannot rebuild robot {record.name!r}: {record.unsupported}; load it with "
+            f"{how} (its recorded parameters are checked where they exist), or read the arrays "
+            "with numpy.load"
+        )
+    origin = record.origin
+    try:
+        if origin["how"] in ("bundled", "parameter_file"):
+            content = dict(origin["content"])
+            if origin["how"] == "bundled":
+                source = robot_spec(origin["name"]).source
+                assert source is not None
+                content["urdf"] = Path(content["urdf"]).name
+            else:
+                source = Path(origin["path"])
+            robot = load_robot(RobotSpec.from_parameters(content, source))
+        else:
+            robot = _from_code_record(record)
+    except ElasticPinError as exc:
+        raise InvalidArgument(
+            f"{where}: cannot rebuild robot {record.name!r} ({origin['how']}): {exc}; load it "
+            f"with {how}"
+        ) from exc
+    try:
+        check_robot(robot, record)
+    except InvalidArgument as exc:
+        raise InvalidArgument(
+            f"{where}: the robot rebuilt from the record is not the one simulated ({exc}); its "
+            f"files changed since: load it with {how}"
+        ) from exc
+    return robot
