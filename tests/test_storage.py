@@ -1,0 +1,219 @@
+"""Saving and loading simulation results: every array back bit for bit, the robot rebuilt and
+checked, no pickle anywhere in the file."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import elastic_pin as ep
+
+
+def short_run(robot: ep.ActuatedRobot, x0: np.ndarray, **kwargs) -> ep.SimulationResult:
+    def wiggle(t: float, m: ep.Measurement) -> np.ndarray:
+        return np.full(robot.nu, 0.5 * np.sin(7.0 * t))
+
+    return ep.simulate(robot, wiggle, x0, 0.05, **kwargs)
+
+
+def start(name: str) -> tuple[ep.ActuatedRobot, np.ndarray]:
+    robot = ep.load_robot(name)
+    spec = ep.robot_spec(name)
+    if spec.start_stiffness is not None:
+        return robot, robot.rest_state(spec.start_configuration, spec.start_stiffness)
+    return robot, robot.rest_state(spec.start_configuration)
+
+
+def assert_same_record(a: ep.SimulationResult, b: ep.SimulationResult) -> None:
+    for name in ("time", "x", "u", "contact_force"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and np.array_equal(x, y), name
+    for name in ("method", "success", "message", "dt_control", "integrator"):
+        assert getattr(a, name) == getattr(b, name), name
+    assert a.step == b.step or (np.isnan(a.step) and np.isnan(b.step))
+
+
+def assert_no_pickle(path: Path) -> None:
+    with np.load(path, allow_pickle=False) as archive:
+        for name in archive.files:
+            value = archive[name]
+            if isinstance(value, np.ndarray):
+                assert not value.dtype.hasobject, name
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+        assert "metadata.json" in names and all(
+            n.endswith(".npy") or n == "metadata.json" for n in names
+        )
+
+
+@pytest.mark.parametrize("name", ["two_link", "dexter", "two_link_vsa"])
+def test_bundled_robot_results_round_trip(name: str, tmp_path: Path) -> None:
+    robot, x0 = start(name)
+    # two_link's tool starts at x = 0.82 m, 2 cm into this wall: the force record is not zero.
+    wall = ep.ElasticWall(point=[0.8, 0.0, 0.0], normal=[-1.0, 0.0, 0.0], stiffness=1e3)
+    res = short_run(robot, x0, environment=wall if name == "two_link" else None)
+    assert (np.abs(res.contact_force).max() > 10.0) == (name == "two_link")
+    path = res.save(tmp_path / "run")
+    assert path == tmp_path / "run.npz"
+    assert_no_pickle(path)
+    back = ep.load_result(path)
+    assert_same_record(res, back)
+    assert back.robot is not robot and back.robot.name == name
+    assert type(back.robot) is type(robot) and back.robot.spec is not None
+    # The rebuilt robot is the same plant: same dynamics at the last state and input.
+    assert np.array_equal(
+        back.robot.dynamics(res.x[-1], res.u[-1]), robot.dynamics(res.x[-1], res.u[-1])
+    )
+
+
+def test_metadata_says_what_was_run(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0, method=ep.Adaptive(rtol=1e-8))
+    path = res.save(tmp_path / "adaptive.npz")
+    with zipfile.ZipFile(path) as archive:
+        meta = json.loads(archive.read("metadata.json"))
+    assert meta["elastic_pin_version"] == ep.__version__
+    assert meta["pinocchio_version"] == pin.__version__
+    assert meta["integrator"] == {"name": "adaptive", "rtol": 1e-8, "atol": 1e-12}
+    assert meta["fields"]["method"] == "adaptive" and meta["fields"]["step"] == "nan"
+    assert meta["dt"] == 1e-3 and meta["t0"] == 0.0 and meta["samples"] == 51
+    assert meta["robot"]["origin"]["how"] == "bundled"
+    assert meta["robot"]["parameters"]["stiffness"] == [500.0, 300.0]
+    assert set(meta["arrays"]) == {"time", "x", "u", "contact_force"}
+    back = ep.load_result(path)
+    assert np.isnan(back.step) and back.integrator == ep.Adaptive(rtol=1e-8)
+
+
+def test_parameter_file_robot_is_rebuilt_after_the_file_moved(tmp_path: Path) -> None:
+    """The record holds the parsed file: moved or deleted, the robot comes back; its URDF
+    stays where the file named it."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    data = json.loads(Path(ep.robot_spec("two_link").source).read_text())
+    data["name"] = "my_arm"
+    data["joints"][0]["stiffness"] = 750.0
+    data["urdf"] = str(ep.robot_spec("two_link").urdf)
+    (folder / "my_arm.json").write_text(json.dumps(data))
+    robot = ep.load_robot(folder / "my_arm.json")
+    res = short_run(robot, robot.rest_state([0.3, 0.5]))
+    path = res.save(tmp_path / "mine.npz")
+    shutil.rmtree(folder)
+    back = ep.load_result(path)
+    assert_same_record(res, back)
+    assert back.robot.name == "my_arm"
+    assert isinstance(back.robot, ep.ElasticJointRobot)
+    assert back.robot.joint_stiffness.tolist() == [750.0, 300.0]
+
+
+def test_hand_built_robots_are_rebuilt_from_their_urdf_and_constants(tmp_path: Path) -> None:
+    arm = ep.load_arm("two_link")
+    sea = ep.ElasticJointRobot(
+        arm, stiffness=[400.0, 0.1 + 0.2], motor_inertia=0.05, coupling=[[1.0, 0.0], [0.5, 1.0]]
+    )
+    vsa = ep.AntagonisticRobot(
+        ep.load_arm("two_link"),
+        spring=[ep.ExponentialSpring(k=1500.0, b=9.0), ep.SinhSpring(k=50.0, a=40.0)],
+        motor_radius=0.02,
+        joint_radius=0.04,
+        motor_inertia=[0.02, 0.03, 0.02, 0.03],
+    )
+    x_vsa = vsa.rest_state([0.3, 0.5], [20.0, 10.0])
+    for robot, x0 in ((sea, sea.rest_state([0.3, 0.5])), (vsa, x_vsa)):
+        res = short_run(robot, x0)
+        back = ep.load_result(res.save(tmp_path / f"{robot.name}.npz"))
+        assert_same_record(res, back)
+        assert back.robot.spec is None
+        dx = back.robot.dynamics(res.x[-1], res.u[-1])
+        assert np.array_equal(dx, robot.dynamics(res.x[-1], res.u[-1]))
+
+
+def test_a_robot_that_cannot_be_rebuilt_says_why_and_loads_with_robot(tmp_path: Path) -> None:
+    arm = ep.load_arm("two_link")
+    bare = ep.Arm(arm.model.copy(), tool_frame="tool", name="bare")  # a pin.Model, no URDF
+    robot = ep.ElasticJointRobot(bare, stiffness=500.0, motor_inertia=0.1)
+    res = short_run(robot, robot.rest_state([0.3, 0.5]))
+    path = res.save(tmp_path / "bare.npz")
+    with pytest.raises(ep.InvalidArgument, match=r"built in code from a pin.Model.*robot=") as err:
+        ep.load_result(path)
+    assert "numpy.load" in str(err.value)
+    back = ep.load_result(path, robot=robot)
+    assert_same_record(res, back)
+    other = ep.ElasticJointRobot(bare, stiffness=[500.0, 501.0], motor_inertia=0.1)
+    with pytest.raises(ep.InvalidArgument, match=r"`stiffness` is \[500.0, 501.0\], recorded"):
+        ep.load_result(path, robot=other)
+    with pytest.raises(ep.InvalidArgument, match="AntagonisticRobot"):
+        ep.load_result(path, robot=ep.load_robot("two_link_vsa"))
+
+
+def test_a_user_defined_spring_law_cannot_be_rebuilt(tmp_path: Path) -> None:
+    k, b = 2000.0, 10.0
+    law = ep.CustomSpring(
+        lambda e: k * (np.exp(b * e) - 1.0),
+        lambda e: k * b * np.exp(b * e),
+        lambda e: k * b**2 * np.exp(b * e),
+        lambda e: k * b**3 * np.exp(b * e),
+        working_range=(-np.inf, 0.0),
+    )
+    robot = ep.AntagonisticRobot(
+        ep.load_arm("two_link"), law, motor_radius=0.02, joint_radius=0.04, motor_inertia=0.026
+    )
+    res = short_run(robot, robot.rest_state([0.3, 0.5], [20.0, 10.0]))
+    path = res.save(tmp_path / "custom.npz")
+    with pytest.raises(ep.InvalidArgument, match=r"is a CustomSpring, not one of the built-in"):
+        ep.load_result(path)
+    assert_same_record(res, ep.load_result(path, robot=robot))
+
+
+def test_a_changed_urdf_is_noticed(tmp_path: Path) -> None:
+    """A hand-built robot's URDF edited after saving (a heavier link) is not silently used."""
+    urdf = tmp_path / "arm.urdf"
+    shutil.copy(ep.robot_spec("two_link").urdf, urdf)
+    robot = ep.ElasticJointRobot(ep.load_arm(urdf, "tool"), stiffness=500.0, motor_inertia=0.1)
+    path = short_run(robot, robot.rest_state([0.3, 0.5])).save(tmp_path / "run.npz")
+    text = urdf.read_text()
+    assert text.count('<mass value="1.0"/>') == 1
+    urdf.write_text(text.replace('<mass value="1.0"/>', '<mass value="1.5"/>'))
+    with pytest.raises(ep.InvalidArgument, match=r"not the one simulated.*arm.inertias"):
+        ep.load_result(path)
+
+
+def test_bad_files_are_named(tmp_path: Path) -> None:
+    plain = tmp_path / "plain.npz"
+    np.savez(plain, x=np.zeros(3))
+    with pytest.raises(ep.InvalidArgument, match="not a saved elastic-pin result"):
+        ep.load_result(plain)
+    with pytest.raises(ep.InvalidArgument, match="not a saved elastic-pin result"):
+        ep.load_result(tmp_path / "missing.npz")
+    robot, x0 = start("two_link")
+    path = short_run(robot, x0).save(tmp_path / "run.npz")
+    with zipfile.ZipFile(path) as archive:
+        meta = json.loads(archive.read("metadata.json"))
+        members = {n: archive.read(n) for n in archive.namelist() if n != "metadata.json"}
+    meta["format_version"] = 99
+    with zipfile.ZipFile(tmp_path / "future.npz", "w") as archive:
+        for name, blob in members.items():
+            archive.writestr(name, blob)
+        archive.writestr("metadata.json", json.dumps(meta))
+    with pytest.raises(ep.InvalidArgument, match="format version 99"):
+        ep.load_result(tmp_path / "future.npz")
+
+
+def test_a_partial_result_saves_and_loads(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+
+    def failing(t: float, m: ep.Measurement) -> np.ndarray:
+        if t >= 0.02:
+            raise RuntimeError("sensor cable")
+        return np.zeros(2)
+
+    with pytest.raises(ep.ControllerError) as err:
+        ep.simulate(robot, failing, x0, 0.05)
+    back = ep.load_result(err.value.result.save(tmp_path / "partial.npz"))
+    assert_same_record(err.value.result, back)
+    assert back.success is False and len(back.time) == 20
