@@ -37,7 +37,7 @@ def compliance_setup() -> tuple[ep.ActuatedRobot, control.CartesianCompliance, o
     assert isinstance(robot, ep.ElasticJointRobot)
     q0 = ep.robot_spec("two_link").start_configuration
     p0 = robot.arm.tool_pose(q0)[[0, 2]]
-    path = control.QuinticLine(p0, p0 + [-0.1, 0.1], duration=1.5, t_start=0.2)
+    path = control.QuinticLine(p0, p0 + np.array([-0.1, 0.1]), duration=1.5, t_start=0.2)
     law = control.CartesianCompliance(
         robot, path, 400.0, 4.0, gravity="static", t_end=2.0, q_guess=q0
     )
@@ -101,7 +101,7 @@ def test_two_link_vsa_continued_with_simulate_t0_equals_one_long_run() -> None:
 def test_an_integrating_controller_is_not_sampled_twice_at_the_joint() -> None:
     robot = ep.load_robot("two_link")
     x0 = robot.rest_state(ep.robot_spec("two_link").start_configuration)
-    target = x0[4:6] + [0.2, -0.1]
+    target = x0[4:6] + np.array([0.2, -0.1])
 
     def law() -> Integrating:
         return Integrating(target, 200.0, 400.0, 5.0)
@@ -157,7 +157,7 @@ def test_t0_is_checked_and_names_its_arguments() -> None:
             ep.simulate(robot, None, x0, 1.0, t0=bad)  # type: ignore[arg-type]
     with pytest.raises(ep.InvalidArgument, match=r"`t_final` 1 must be after `t0` 2"):
         ep.simulate(robot, None, x0, 1.0, t0=2.0)
-    with pytest.raises(ep.InvalidArgument, match="`t0` 0.5 plus a positive multiple"):
+    with pytest.raises(ep.InvalidArgument, match=r"`t0` 0\.5 plus a positive multiple"):
         ep.simulate(robot, None, x0, 1.0005001, t0=0.5)
     res = ep.simulate(robot, None, x0, 0.8, 0.1, t0=0.5)
     assert np.array_equal(res.time, 0.1 * np.arange(5.0, 9.0))  # a long run's instants k·dt
@@ -191,7 +191,7 @@ def test_joining_checks_that_records_follow_each_other() -> None:
     with pytest.raises(ep.InvalidArgument, match="does not start from the last state"):
         ep.SimulationResult.concatenate([a, moved])
     coarse = ep.simulate(robot, None, a.x[-1], 0.02, 2e-3, t0=0.01)
-    with pytest.raises(ep.InvalidArgument, match="samples every 0.002 s"):
+    with pytest.raises(ep.InvalidArgument, match=r"samples every 0\.002 s"):
         ep.SimulationResult.concatenate([a, coarse])
     with pytest.raises(ep.InvalidArgument, match=r"\['reset', 't0'\] are fixed"):
         ep.continue_simulation(a, None, 0.02, t0=0.0, reset=True)

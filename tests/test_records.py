@@ -83,7 +83,7 @@ def test_ctrl_c_raises_simulation_interrupted_which_except_exception_does_not_ca
     with pytest.raises(ep.SimulationInterrupted) as err:
         try:
             ep.simulate(robot, Push(robot.nu, 0.5, KeyboardInterrupt()), x0, 1.0)
-        except Exception:  # noqa: BLE001 - the point: this must not catch Ctrl-C
+        except Exception:  # the point: this must not catch Ctrl-C
             swallowed = True
     assert not swallowed
     assert isinstance(err.value, KeyboardInterrupt) and not isinstance(err.value, Exception)

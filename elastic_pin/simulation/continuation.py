@@ -128,4 +128,5 @@ def continue_simulation(
                 else replace(result, success=False, message=partial.message)
             )
         raise
-    return concatenate([result, more])
+    whole = concatenate([result, more])
+    return replace(whole, message=f"{more.message}, continued from t = {more.time[0]:.6g} s")

@@ -16,6 +16,7 @@ import dataclasses
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,9 @@ def truncated(result: SimulationResult, n_samples: int, message: str) -> Simulat
         n_samples: How many samples were completed.
         message: How the run ended, for ``result.message``.
     """
-    cut = {name: np.array(getattr(result, name)[:n_samples]) for name in per_sample_fields(result)}
+    cut: dict[str, Any] = {
+        name: np.array(getattr(result, name)[:n_samples]) for name in per_sample_fields(result)
+    }
     return dataclasses.replace(result, success=False, message=message, **cut)
 
 
@@ -141,7 +144,7 @@ def concatenate(results: Sequence[SimulationResult]) -> SimulationResult:
                 f"{prev.dt_control:g} s"
             )
     last = records[-1]
-    joined = {}
+    joined: dict[str, Any] = {}
     for f in dataclasses.fields(first):
         value = getattr(first, f.name)
         if not isinstance(value, np.ndarray):

@@ -63,6 +63,14 @@ def simulate(
 ) -> SimulationResult:
     """Simulate ``robot`` under a sampled controller.
 
+    Nothing computed is lost: every error raised once the run has started carries
+    ``.result``, the :class:`SimulationResult` up to the last completed sample (``success``
+    false, ``message`` saying what happened and when), and so does any other exception raised
+    in the loop (e.g. by a user-defined spring law), with a note saying so. Save a record with
+    ``result.save(path)``, read it back with
+    :func:`~elastic_pin.simulation.storage.load_result`, and continue it with
+    :func:`~elastic_pin.simulation.continuation.continue_simulation` (see ``t0``).
+
     Args:
         robot: The plant.
         controller: ``controller(t, measurement) -> u`` with u of shape ``(nu,)`` in [N·m]
@@ -105,11 +113,6 @@ def simulate(
             ``__cause__``), or the controller returned a wrong shape or non-finite torques.
         WorkingRangeError: A transmission left its working range (``on_range_violation``).
         SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``, not an ``Exception``).
-
-        Every error raised once the run has started carries ``.result``, the
-        :class:`SimulationResult` up to the last completed sample (``success`` false,
-        ``message`` saying what happened and when); so does any other exception raised in
-        the loop (e.g. by a user-defined spring), with a note saying so.
     """
     if not isinstance(robot, ActuatedRobot):
         raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
