@@ -183,6 +183,17 @@ def test_a_changed_urdf_is_noticed(tmp_path: Path) -> None:
         ep.load_result(path)
 
 
+def test_object_arrays_are_refused_not_pickled(tmp_path: Path) -> None:
+    import dataclasses
+
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    odd = dataclasses.replace(res, u=np.array([object()] * len(res.time), dtype=object))
+    with pytest.raises(ep.InvalidArgument, match=r"`result.u` is an object array"):
+        odd.save(tmp_path / "odd.npz")
+    assert not (tmp_path / "odd.npz").exists() and list(tmp_path.iterdir()) == []
+
+
 def test_bad_files_are_named(tmp_path: Path) -> None:
     plain = tmp_path / "plain.npz"
     np.savez(plain, x=np.zeros(3))
