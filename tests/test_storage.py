@@ -228,3 +228,20 @@ def test_a_partial_result_saves_and_loads(tmp_path: Path) -> None:
     back = ep.load_result(err.value.result.save(tmp_path / "partial.npz"))
     assert_same_record(err.value.result, back)
     assert back.success is False and len(back.time) == 20
+
+
+def test_motor_limits_are_recorded_and_rebuilt(tmp_path: Path) -> None:
+    arm = ep.load_arm("two_link")
+    robot = ep.ElasticJointRobot(arm, stiffness=[800.0, 500.0], motor_inertia=[0.02, 0.015])
+    robot.set_motor_limits([3.0, 2.0], [9.0, 8.0])
+    result = ep.simulate(robot, None, robot.rest_state([0.3, 0.5]), 0.01)
+    result.save(tmp_path / "limits.npz")
+    loaded = ep.load_result(tmp_path / "limits.npz").robot
+    np.testing.assert_array_equal(loaded.motor_torque_limit, [3.0, 2.0])
+    np.testing.assert_array_equal(loaded.motor_speed_limit, [9.0, 8.0])
+    # A bundled robot whose limits were changed after loading is not silently rebuilt as shipped.
+    bundled = ep.load_robot("two_link")
+    bundled.set_motor_limits(5.0, None)
+    ep.simulate(bundled, None, bundled.rest_state([0.3, 0.5]), 0.01).save(tmp_path / "b.npz")
+    with pytest.raises(ep.InvalidArgument, match="motor_torque_limit"):
+        ep.load_result(tmp_path / "b.npz")

@@ -162,6 +162,29 @@ def _element_from(data: dict[str, Any]) -> TransmissionElement:
 
 
 def _constants(robot: ActuatedRobot) -> dict[str, Any]:
+    return {**_model_constants(robot), **_drive_constants(robot)}
+
+
+def _drive_constants(robot: ActuatedRobot) -> dict[str, Any]:
+    """What every robot kind carries beside its model: the motors' limits."""
+    return to_json(
+        {
+            "motor_torque_limit": robot.motor_torque_limit,
+            "motor_speed_limit": robot.motor_speed_limit,
+        }
+    )
+
+
+def _set_drive_constants(robot: ActuatedRobot, p: dict[str, Any]) -> ActuatedRobot:
+    def optional(key: str) -> Any:
+        value = p.get(key)
+        return None if value is None else from_json(value)
+
+    robot.set_motor_limits(optional("motor_torque_limit"), optional("motor_speed_limit"))
+    return robot
+
+
+def _model_constants(robot: ActuatedRobot) -> dict[str, Any]:
     if type(robot) is ElasticJointRobot:
         return to_json(
             {
@@ -287,7 +310,7 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
     arm.name = origin["arm_name"]
     if record.kind == "ElasticJointRobot":
         coupling = p["coupling"]
-        return ElasticJointRobot(
+        robot: ActuatedRobot = ElasticJointRobot(
             arm,
             stiffness=from_json(p["stiffness"]),
             motor_inertia=from_json(p["motor_inertia"]),
@@ -296,7 +319,8 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
             coupling=None if coupling is None else from_json(coupling),
             name=record.name,
         )
-    return AntagonisticRobot(
+        return _set_drive_constants(robot, p)
+    robot = AntagonisticRobot(
         arm,
         spring=_element_from(p["spring"]),
         motor_radius=from_json(p["motor_radius"]),
@@ -306,6 +330,7 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
         link_damping=from_json(p["link_damping"]),
         name=record.name,
     )
+    return _set_drive_constants(robot, p)
 
 
 def rebuild_robot(record: RobotRecord, where: str) -> ActuatedRobot:
