@@ -3,10 +3,12 @@
 Each bundled robot is ``urdf/<name>.urdf`` with ``urdf/<name>.json`` beside it. The JSON file
 holds the elastic parameters (joint stiffness, reflected rotor inertia, damping, optional
 coupling; or an antagonistic joint's transmission elements and pulleys; optional dry friction of
-joints and motors) with a one-line reason
-for each value, the tool frame and a start configuration, in the versioned format of
-:mod:`elastic_pin.robot_schema`. :func:`robot_spec` reads and checks a file;
-:func:`load_robot` builds the model it describes. A path to a user's JSON file works too.
+joints and motors; optionally the motors' peak torque and speed, set with
+``robot.set_motor_limits``) with a one-line reason for each value, the tool frame and a start
+configuration, in the versioned format of :mod:`elastic_pin.robot_schema`. :func:`robot_spec`
+reads and checks a file; :func:`load_robot` builds the model it describes. A path to a user's
+JSON file works too. A loaded robot remembers its :class:`RobotSpec` (``robot.spec``), so that a
+saved simulation result can rebuild it (:func:`~elastic_pin.simulation.storage.load_result`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from .models.antagonistic import AntagonisticRobot
 from .models.base import ActuatedRobot
 from .models.elastic_joint import ElasticJointRobot
 from .models.friction import Friction
-from .robot_schema import check_joint_names, read_robot_file
+from .robot_schema import check_joint_names, read_robot_file, validate_robot_file
 from .transmissions import element_from_spec
 
 __all__ = ["RobotSpec", "load_robot", "robot_spec"]
@@ -59,6 +61,46 @@ class RobotSpec:
     start_stiffness: FloatArray | None = None
     source: Path | None = None
 
+    @classmethod
+    def from_parameters(cls, data: dict[str, Any], source: str | Path) -> RobotSpec:
+        """The spec of a parsed parameter file, checked against its schema.
+
+        Args:
+            data: The parsed JSON (as :attr:`raw` holds it, or as read from a file).
+            source: The file it came from (or stands for): a relative ``"urdf"`` is relative
+                to its folder; used in the messages.
+
+        Raises:
+            ParameterFileError: ``data`` does not follow its schema, or its URDF does not
+                exist.
+        """
+        source = Path(source)
+        validate_robot_file(data, source)
+        raw = dict(data)
+        # Relative URDF paths are relative to the parameter file, as for the bundled robots.
+        urdf = (source.parent / raw["urdf"]).resolve()
+        if not urdf.is_file():
+            raise ParameterFileError(
+                f"parameter file {source}: `urdf` names no file (looked for {urdf}), "
+                f"got {raw['urdf']!r}",
+                source=str(source),
+                key="urdf",
+                value=raw["urdf"],
+            )
+        raw["urdf"] = str(urdf)
+        stiffness = raw.get("start_stiffness")
+        return cls(
+            name=raw["name"],
+            description=raw.get("description", ""),
+            urdf=urdf,
+            tool_frame=raw["tool_frame"],
+            kind=raw["kind"],
+            start_configuration=np.array(raw["start_configuration"], dtype=float),
+            raw=raw,
+            start_stiffness=None if stiffness is None else np.array(stiffness, dtype=float),
+            source=source,
+        )
+
 
 def _parameter_file(name_or_path: str | Path) -> Path:
     name = str(name_or_path)
@@ -85,48 +127,33 @@ def robot_spec(name_or_path: str | Path) -> RobotSpec:
             the message names the file, the key and the value.
     """
     source = _parameter_file(name_or_path)
-    raw = dict(read_robot_file(source))
-    # Relative URDF paths are relative to the parameter file, as for the bundled robots.
-    urdf = (source.parent / raw["urdf"]).resolve()
-    if not urdf.is_file():
-        raise ParameterFileError(
-            f"parameter file {source}: `urdf` names no file (looked for {urdf}), "
-            f"got {raw['urdf']!r}",
-            source=str(source),
-            key="urdf",
-            value=raw["urdf"],
-        )
-    raw["urdf"] = str(urdf)
-    stiffness = raw.get("start_stiffness")
-    return RobotSpec(
-        name=raw["name"],
-        description=raw.get("description", ""),
-        urdf=urdf,
-        tool_frame=raw["tool_frame"],
-        kind=raw["kind"],
-        start_configuration=np.array(raw["start_configuration"], dtype=float),
-        raw=raw,
-        start_stiffness=None if stiffness is None else np.array(stiffness, dtype=float),
-        source=source,
-    )
+    return RobotSpec.from_parameters(read_robot_file(source), source)
 
 
-def load_robot(name_or_path: str | Path) -> ActuatedRobot:
+def load_robot(name_or_path: str | Path | RobotSpec) -> ActuatedRobot:
     """A bundled robot (see :func:`robot_names`) with its shipped parameters.
 
     The parameter file is checked against its schema before anything is built, and its joint
-    entries against the URDF's moving joints.
+    entries against the URDF's moving joints. The robot keeps the spec it was built from as
+    ``robot.spec``.
 
     Args:
-        name_or_path: Bundled name such as ``"two_link"`` or ``"dexter"``, or the path of a
-            parameter JSON file in the same format (``docs/parameter_files.md``).
+        name_or_path: Bundled name such as ``"two_link"`` or ``"dexter"``, the path of a
+            parameter JSON file in the same format (``docs/parameter_files.md``), or a
+            :class:`RobotSpec` already read.
 
     Raises:
         UnknownRobot: Neither a bundled name nor an existing ``.json`` file.
         ParameterFileError: The file does not follow its schema, its tool frame is not in the
             URDF, its joints are not the URDF's, or the model rejects its parameters.
     """
-    spec = robot_spec(name_or_path)
+    spec = name_or_path if isinstance(name_or_path, RobotSpec) else robot_spec(name_or_path)
+    robot = _build(spec)
+    robot.spec = spec
+    return robot
+
+
+def _build(spec: RobotSpec) -> ActuatedRobot:
     source = str(spec.source)
     try:
         arm = load_arm(spec.urdf, tool_frame=spec.tool_frame)
@@ -141,9 +168,15 @@ def load_robot(name_or_path: str | Path) -> ActuatedRobot:
     arm.name = spec.name
     check_joint_names(spec.raw, source, arm.joint_names)
     try:
+        robot: ActuatedRobot
         if spec.kind == "antagonistic":
-            return _antagonistic(spec, arm)
-        return _elastic_joint(spec, arm)
+            robot = _antagonistic(spec, arm)
+        else:
+            robot = _elastic_joint(spec, arm)
+        robot.set_motor_limits(
+            _motor_values(spec, "motor_torque_limit"), _motor_values(spec, "motor_speed_limit")
+        )
+        return robot
     except InvalidArgument as exc:
         # What the schema cannot see (an invertible coupling) the model's constructor checks;
         # its message names the argument, which is the file's key of that name.
@@ -159,6 +192,21 @@ def load_robot(name_or_path: str | Path) -> ActuatedRobot:
 
 def _per_joint(spec: RobotSpec, key: str) -> FloatArray:
     return np.array([float(j[key]) for j in spec.raw["joints"]])
+
+
+def _per_motor(spec: RobotSpec, key: str) -> FloatArray:
+    """An antagonistic joint's per-motor key (one number for both, or ``[α, β]``) in the order
+    of u: every α motor, then every β motor."""
+    joints = spec.raw["joints"]
+    pairs = np.array([np.broadcast_to(np.asarray(j[key], dtype=float), (2,)) for j in joints])
+    return np.concatenate((pairs[:, 0], pairs[:, 1]))
+
+
+def _motor_values(spec: RobotSpec, key: str) -> FloatArray | None:
+    """An optional motor key (the schema has it for every joint or for none), ``(nu,)``."""
+    if key not in spec.raw["joints"][0]:
+        return None
+    return _per_motor(spec, key) if spec.kind == "antagonistic" else _per_joint(spec, key)
 
 
 _FRICTION_FIELDS = ("coulomb", "static", "stribeck_velocity", "viscous")
@@ -204,19 +252,13 @@ def _antagonistic(spec: RobotSpec, arm: Arm) -> AntagonisticRobot:
     ``joint_friction``, ``motor_friction`` (its constants per motor like ``motor_damping``)."""
     joints = spec.raw["joints"]
     springs = [element_from_spec(j["spring"], f"joints[{i}].spring") for i, j in enumerate(joints)]
-
-    def per_motor(key: str) -> FloatArray:
-        # State order: every α motor, then every β motor.
-        pairs = np.array([np.broadcast_to(np.asarray(j[key], dtype=float), (2,)) for j in joints])
-        return np.concatenate((pairs[:, 0], pairs[:, 1]))
-
     return AntagonisticRobot(
         arm,
         spring=springs,
         motor_radius=_per_joint(spec, "motor_radius"),
         joint_radius=_per_joint(spec, "joint_radius"),
-        motor_inertia=per_motor("motor_inertia"),
-        motor_damping=per_motor("motor_damping"),
+        motor_inertia=_per_motor(spec, "motor_inertia"),
+        motor_damping=_per_motor(spec, "motor_damping"),
         link_damping=_per_joint(spec, "link_damping"),
         name=spec.name,
         joint_friction=_friction(spec, "joint_friction"),
