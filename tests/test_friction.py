@@ -429,3 +429,65 @@ def test_parameter_file_friction_is_checked(edit, message: str) -> None:
     edit(data["joints"][0])
     with pytest.raises(ep.ParameterFileError, match=message):
         ep.validate_robot_file(data, "f.json")
+
+
+def test_saved_results_record_and_rebuild_the_friction(tmp_path: Path) -> None:
+    base = ep.load_robot("two_link_vsa")
+    assert isinstance(base, ep.AntagonisticRobot)
+    sea = ep.ElasticJointRobot(
+        ep.load_arm("two_link"),
+        [500.0, 300.0],
+        0.05,
+        joint_friction=ep.Friction([1.0, 0.5], [1.5, 0.6], stribeck_velocity=0.02),
+    )
+    vsa = ep.AntagonisticRobot(
+        ep.load_arm("two_link"),
+        base.spring,
+        0.02,
+        0.04,
+        0.026,
+        motor_friction=ep.Friction(45.0, [50.0, 50.0, 48.0, 48.0], viscous=0.01),
+    )
+    runs = (
+        (sea, sea.state([0.3, 0.5], [1.0, 0.0])),
+        (vsa, vsa.state([0.3, 0.5], [1.0, -1.0], stiffness=[20.0, 10.0])),
+    )
+    for robot, x0 in runs:
+        res = ep.simulate(robot, None, x0, t_final=0.05)
+        back = ep.load_result(res.save(tmp_path / f"{type(robot).__name__}.npz")).robot
+        for name in ("joint_friction", "motor_friction"):
+            mine, theirs = getattr(robot, name), getattr(back, name)
+            assert (mine is None) == (theirs is None), name
+            if mine is not None:
+                for field in ("coulomb", "static", "stribeck_velocity", "viscous"):
+                    assert np.array_equal(getattr(mine, field), getattr(theirs, field))
+        again = ep.simulate(back, None, x0, t_final=0.05)
+        assert np.array_equal(again.x, res.x)
+    # A robot with other friction is refused as the one the result was simulated with.
+    rough = ep.ElasticJointRobot(
+        sea.arm, [500.0, 300.0], 0.05, joint_friction=ep.Friction([1.0, 0.5], [1.6, 0.6])
+    )
+    res = ep.simulate(sea, None, runs[0][1], t_final=0.01)
+    res.save(tmp_path / "sea.npz")
+    with pytest.raises(ep.InvalidArgument, match="joint_friction"):
+        ep.load_result(tmp_path / "sea.npz", robot=rough)
+
+
+def test_a_continued_friction_run_is_the_long_run_bit_for_bit(tmp_path: Path) -> None:
+    """The modes are taken again from the state at the joint, and the fine steps of the
+    Stribeck band from the state at each coarse step: nothing depends on where a run began."""
+    from elastic_pin.simulation.continuation import continue_simulation
+
+    arm = one_link(tmp_path, horizontal=True)
+    robot = ep.ElasticJointRobot(
+        arm,
+        50.0,
+        0.01,
+        joint_friction=ep.Friction(0.4, 0.6, stribeck_velocity=0.001),
+        motor_friction=ep.Friction(100.0),
+    )
+    x0 = robot.state([0.1], [0.0], [0.0], [0.0])
+    whole = ep.simulate(robot, None, x0, t_final=0.8)
+    for joint in (0.2, 0.385):  # during a swing, and within a ms of a reversal
+        first = ep.simulate(robot, None, x0, t_final=joint)
+        assert np.array_equal(continue_simulation(first, None, 0.8).x, whole.x)

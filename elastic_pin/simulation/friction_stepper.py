@@ -5,9 +5,10 @@ With :class:`~elastic_pin.simulation.integrators.RK4` the step comes from the pl
 frequency at x0 (as without friction) and from the viscous friction b_v over the inertia (the
 inertia of joint j is 1/(M⁻¹)_jj at x0); near zero velocity the Stribeck term's slope
 √(2/e)(F_s − F_c)/v_s over the inertia (a negative damping) can be far steeper, so a fine step
-resolving it is used while any slipping coordinate with such a slope moves slower than 3v_s
-(where the slope has fallen below 1e-3 of its peak), and a coarse step that ends there or
-changes a mode is taken again in fine steps. Stuck or fast coordinates keep the coarse step.
+resolving it (from the inertias at the state) is used while any slipping coordinate with a
+Stribeck term moves slower than 3v_s (where the slope has fallen below 1e-3 of its peak), and a
+coarse step that ends there or changes such a coordinate's mode is taken again in fine steps.
+Stuck or fast coordinates keep the coarse step.
 With :class:`~elastic_pin.simulation.integrators.Adaptive` each control period is one DOP853
 segment with the mode changes located the same way.
 """
@@ -24,6 +25,7 @@ from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray
 from ..errors import SimulationDiverged
+from ..models.base import ActuatedRobot
 from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
 from .stick_slip import StickSlip
 
@@ -70,9 +72,10 @@ class FrictionSteps(NamedTuple):
 
     Attributes:
         coarse: Steps per period away from zero velocity (the plant and the viscous friction).
-        fine: Steps per period in the Stribeck band (also its slope), ``>= coarse``.
-        stribeck: Per tracked coordinate (as :class:`StickSlip` orders them), whether its
-            Stribeck slope needs the fine step.
+        fine: Steps per period in the Stribeck band at the initial state, ``>= coarse`` (the
+            count is taken again from the state at each coarse step that needs it).
+        stribeck: Per tracked coordinate (as :class:`StickSlip` orders them), whether it has a
+            Stribeck term (F_s > F_c), whose band may need fine steps.
     """
 
     coarse: int
@@ -80,44 +83,71 @@ class FrictionSteps(NamedTuple):
     stribeck: NDArray[np.bool_]
 
 
+class _Rates:
+    """The friction's rates [1/s] at a state: the laws' slopes over the inertias."""
+
+    def __init__(self, robot: ActuatedRobot, model: StickSlip) -> None:
+        self.robot = robot
+        jf, mf = robot.joint_friction, robot.motor_friction
+        zero_j, zero_m = np.zeros(robot.n), np.zeros(robot.nu)
+        self.viscous_j = zero_j if jf is None else jf.viscous
+        self.viscous_m = zero_m if mf is None else mf.viscous
+        slope_j = zero_j if jf is None else jf.rate_bound() - jf.viscous
+        slope_m = zero_m if mf is None else mf.rate_bound() - mf.viscous
+        self.jt, self.mt = model.joint_tracked, model.motor_tracked
+        self.slope_j, self.slope_m = slope_j[self.jt], slope_m[self.mt]
+        self.inv_m = 1.0 / np.asarray(robot.motor_inertia, dtype=float)
+        self.stribeck = np.concatenate((self.slope_j, self.slope_m)) > 0.0
+
+    def at(self, x: FloatArray) -> tuple[float, float]:
+        """The largest viscous and Stribeck rates at ``x`` (joint inertias 1/(M⁻¹)_jj)."""
+        n = self.robot.n
+        inv_j = np.diag(np.linalg.inv(self.robot.arm.mass_matrix(x[:n])))
+        viscous = max(
+            float(np.max(self.viscous_j * inv_j, initial=0.0)),
+            float(np.max(self.viscous_m * self.inv_m, initial=0.0)),
+        )
+        stribeck = max(
+            float(np.max(self.slope_j * inv_j[self.jt], initial=0.0)),
+            float(np.max(self.slope_m * self.inv_m[self.mt], initial=0.0)),
+        )
+        return viscous, stribeck
+
+
+def _count(integrator: RK4, span: float, omega: float) -> int:
+    """Equal steps over ``span`` [s] with h ω ≤ step_ratio (and h ≤ max_step)."""
+    h_max = integrator.step_ratio / omega if omega > 0.0 else span
+    if integrator.max_step is not None:
+        h_max = min(h_max, integrator.max_step)
+    return max(1, math.ceil(span / h_max - 1e-9))
+
+
 def friction_steps(integrator: RK4, plant: Plant, model: StickSlip) -> FrictionSteps:
-    """The coarse and fine step counts per period for ``step_ratio``: h ω ≤ step_ratio with ω
-    the plant's highest frequency and the friction rates over the inertias."""
+    """The coarse and (at x0) fine step counts per period for ``step_ratio``: h ω ≤ step_ratio
+    with ω the plant's highest frequency and the friction rates over the inertias.
+
+    A fixed ``integrator.step`` (a continued run) is the coarse step as it is.
+    """
     robot, x0, dt, _ = plant
-    n = robot.n
-    jf, mf = robot.joint_friction, robot.motor_friction
-    inv_j = np.diag(np.linalg.inv(robot.arm.mass_matrix(x0[:n])))
-    inv_m = 1.0 / np.asarray(robot.motor_inertia, dtype=float)
-    viscous = [0.0]
-    stribeck = np.zeros(0)
-    for f, inv, tracked in ((jf, inv_j, model.joint_tracked), (mf, inv_m, model.motor_tracked)):
-        if f is None:
-            continue
-        viscous.append(float(np.max(f.viscous * inv)))
-        slope = (f.rate_bound() - f.viscous) * inv
-        stribeck = np.concatenate((stribeck, slope[tracked]))
-
-    def count(omega: float) -> int:
-        h_max = integrator.step_ratio / omega if omega > 0.0 else dt
-        if integrator.max_step is not None:
-            h_max = min(h_max, integrator.max_step)
-        return max(1, math.ceil(dt / h_max - 1e-9))
-
+    rates = _Rates(robot, model)
+    viscous, stribeck = rates.at(x0)
     # The plant's own step, whatever enters its choice (stiffest mode, contacts, stops).
     _, h_plant = integrator.stepper(plant)
-    plant_steps = max(1, round(dt / h_plant))
-    coarse = max(plant_steps, count(max(viscous)))
-    fine = max(coarse, count(float(np.max(stribeck, initial=0.0)) + max(viscous)))
-    h_coarse = dt / coarse
-    return FrictionSteps(coarse, fine, stribeck * h_coarse > integrator.step_ratio)
+    coarse = max(1, round(dt / h_plant))
+    if getattr(integrator, "step", None) is None:
+        coarse = max(coarse, _count(integrator, dt, viscous))
+    fine = coarse * _count(integrator, dt / coarse, viscous + stribeck)
+    return FrictionSteps(coarse, fine, rates.stribeck)
 
 
 def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, float, StickSlip]:
     """The stick-slip stepper over one control period, its step size h [s], and its model.
 
-    With :class:`~elastic_pin.simulation.integrators.RK4` each period is made of RK4 steps,
-    coarse or fine (:func:`friction_steps`; h is the coarse one), events located inside each;
-    with
+    With :class:`~elastic_pin.simulation.integrators.RK4` each period is made of coarse RK4
+    steps (:func:`friction_steps`; h is the coarse one), each split into equal fine ones where
+    a coordinate with a Stribeck term slips slower than 3 v_s (the split taken from the state
+    at the coarse step's start, so that a run continued from a sample repeats it exactly);
+    events are located inside each. With
     :class:`~elastic_pin.simulation.integrators.Adaptive` each period is one DOP853 segment
     (step ``nan``), events located the same way.
     """
@@ -133,7 +163,8 @@ def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, flo
         return adaptive_step, float("nan"), model
     integrate = _rk4_partial(model)
     steps = friction_steps(integrator, plant, model)
-    h_coarse, h_fine = dt / steps.coarse, dt / steps.fine
+    rates = _Rates(plant.robot, model)
+    h_coarse = dt / steps.coarse
     band = STRIBECK_BAND * model.stribeck_velocity
     watched = steps.stribeck
     labels = {model.labels[i] for i in np.flatnonzero(watched)}
@@ -143,33 +174,44 @@ def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, flo
         v = np.abs(x[tracked_velocity])
         return bool(np.any(watched & (model.direction != 0.0) & (v < band)))
 
-    def fixed_step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
-        model.sync(x, w, t)
-        for i in range(steps.coarse):
-            x = model.step(x, w, t + i * h_coarse, h_coarse, integrate)
+    def split(x: FloatArray, w: FloatArray, t: float, h: float) -> FloatArray:
+        k = _count(integrator, h, sum(rates.at(x)))
+        for j in range(k):
+            x = model.step(x, w, t + j * h / k, h / k, integrate)
         return x
 
-    def banded_step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+    def step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         model.sync(x, w, t)
-        elapsed = 0.0
-        while dt - elapsed > 1e-9 * h_fine:
+        for i in range(steps.coarse):
+            t_i = t + i * h_coarse
             if in_band(x):
-                h = min(h_fine, dt - elapsed)
-                x = model.step(x, w, t + elapsed, h, integrate)
-                elapsed += h
+                x = split(x, w, t_i, h_coarse)
                 continue
-            h = min(h_coarse, dt - elapsed)
             saved = model.checkpoint()
-            x_try = model.step(x, w, t + elapsed, h, integrate)
+            x_try = model.step(x, w, t_i, h_coarse, integrate)
             new = model.events[saved[1] :]
             if in_band(x_try) or any(e.coordinate in labels for e in new):
                 model.restore(saved)
-                k = math.ceil(h / h_fine - 1e-9)
-                for j in range(k):
-                    x = model.step(x, w, t + elapsed + j * h / k, h / k, integrate)
+                x = split(x, w, t_i, h_coarse)
             else:
                 x = x_try
-            elapsed += h
         return x
 
-    return (fixed_step if steps.fine == steps.coarse else banded_step), h_coarse, model
+    if not watched.any():
+        return _plain(model, integrate, steps.coarse, h_coarse), h_coarse, model
+    return step, h_coarse, model
+
+
+def _plain(
+    model: StickSlip,
+    integrate: Callable[[FloatArray, FloatArray, float], FloatArray],
+    substeps: int,
+    h: float,
+) -> Stepper:
+    def step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        model.sync(x, w, t)
+        for i in range(substeps):
+            x = model.step(x, w, t + i * h, h, integrate)
+        return x
+
+    return step

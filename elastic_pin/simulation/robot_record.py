@@ -4,8 +4,9 @@
 inertial fingerprint (joint names and types, body inertias, joint placements, limits, gravity,
 tool frame) and the model constants (elastic joints: stiffness K, rotor inertia B, damping,
 coupling C; antagonistic joints: the transmission element's law and constants, pulley radii,
-inertia, damping). Floats are written by ``repr`` (exact round trip), non-finite ones as the
-strings ``"inf"``, ``"-inf"``, ``"nan"``. It also records the robot's origin: a bundled name, a
+inertia, damping; for both the motor limits and the joint and motor friction). Floats are
+written by ``repr`` (exact round trip), non-finite ones as the strings ``"inf"``, ``"-inf"``,
+``"nan"``. It also records the robot's origin: a bundled name, a
 parameter file (its whole parsed content, so the robot can be rebuilt after the file moved), or
 the URDF and constructor arguments of a robot built in code. :func:`rebuild_robot` builds the
 robot again from that record and :func:`check_robot` proves that a robot has exactly the
@@ -27,6 +28,7 @@ from ..errors import ElasticPinError, InvalidArgument
 from ..models.antagonistic import AntagonisticRobot
 from ..models.base import ActuatedRobot
 from ..models.elastic_joint import ElasticJointRobot
+from ..models.friction import Friction
 from ..robots import RobotSpec, load_robot, robot_spec
 from ..transmissions import TransmissionElement
 from ..transmissions.jointwise import JointwiseElement
@@ -166,13 +168,28 @@ def _constants(robot: ActuatedRobot) -> dict[str, Any]:
 
 
 def _drive_constants(robot: ActuatedRobot) -> dict[str, Any]:
-    """What every robot kind carries beside its model: the motors' limits."""
+    """What every robot kind carries beside its model: the motors' limits, the friction."""
     return to_json(
         {
             "motor_torque_limit": robot.motor_torque_limit,
             "motor_speed_limit": robot.motor_speed_limit,
+            "joint_friction": _friction_constants(robot.joint_friction),
+            "motor_friction": _friction_constants(robot.motor_friction),
         }
     )
+
+
+_FRICTION_FIELDS = ("coulomb", "static", "stribeck_velocity", "viscous")
+
+
+def _friction_constants(friction: Friction | None) -> dict[str, Any] | None:
+    return None if friction is None else {k: getattr(friction, k) for k in _FRICTION_FIELDS}
+
+
+def _friction_from(data: dict[str, Any] | None) -> Friction | None:
+    if data is None:
+        return None
+    return Friction(**{k: np.array(from_json(data[k]), dtype=float) for k in _FRICTION_FIELDS})
 
 
 def _set_drive_constants(robot: ActuatedRobot, p: dict[str, Any]) -> ActuatedRobot:
@@ -318,6 +335,8 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
             link_damping=from_json(p["link_damping"]),
             coupling=None if coupling is None else from_json(coupling),
             name=record.name,
+            joint_friction=_friction_from(p.get("joint_friction")),
+            motor_friction=_friction_from(p.get("motor_friction")),
         )
         return _set_drive_constants(robot, p)
     robot = AntagonisticRobot(
@@ -329,6 +348,8 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
         motor_damping=from_json(p["motor_damping"]),
         link_damping=from_json(p["link_damping"]),
         name=record.name,
+        joint_friction=_friction_from(p.get("joint_friction")),
+        motor_friction=_friction_from(p.get("motor_friction")),
     )
     return _set_drive_constants(robot, p)
 
