@@ -52,7 +52,7 @@ SNAPSHOT_TIME = 6.0
 README_FIGURE = "errors_online_vs_constant"
 README_EXTRA_FIGURES = ("contact_force", "stability_scan")
 TASK = (0, 1, 2, 3, 4, 5)
-#: Simulations the demo runs: six laws, two wall impacts, and two laws per scanned length.
+#: Simulations the demo runs (six laws, two wall impacts, and two laws per scanned length).
 RUNS = 8 + 2 * len(SCAN)
 
 
