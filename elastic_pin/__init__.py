@@ -13,6 +13,7 @@ simulator. Typical use::
 
 from typing import TYPE_CHECKING as _TYPE_CHECKING
 
+from ._version import __version__
 from .arm import Arm, ToolKinematics, example_robot_data_dir, load_arm, robot_names
 from .environment import ElasticWall, Environment
 from .errors import (
@@ -24,6 +25,7 @@ from .errors import (
     MissingDependency,
     ParameterFileError,
     SimulationDiverged,
+    SimulationInterrupted,
     SingularDecoupling,
     StepLimitError,
     UnknownFrame,
@@ -37,6 +39,7 @@ from .models import (
     AntagonisticState,
     ElasticJointRobot,
     ElasticJointState,
+    Friction,
     Linearization,
     Measurement,
     StateLayout,
@@ -49,6 +52,8 @@ from .simulation import (
     JointLimitContact,
     JointStops,
     SimulationResult,
+    continue_simulation,
+    load_result,
     simulate,
 )
 from .transmissions import (
@@ -61,8 +66,6 @@ from .transmissions import (
     WorkingRange,
 )
 from .urdf_source import MeshReference, URDFSource, read_urdf
-
-__version__ = "0.1.0"
 
 __all__ = [
     "RK4",
@@ -79,6 +82,7 @@ __all__ = [
     "ElasticWall",
     "Environment",
     "ExponentialSpring",
+    "Friction",
     "InvalidArgument",
     "JointLimitContact",
     "JointLimitError",
@@ -93,6 +97,7 @@ __all__ = [
     "QuadraticSpring",
     "RobotSpec",
     "SimulationDiverged",
+    "SimulationInterrupted",
     "SimulationResult",
     "SingularDecoupling",
     "SinhSpring",
@@ -107,8 +112,10 @@ __all__ = [
     "WorkingRange",
     "WorkingRangeError",
     "__version__",
+    "continue_simulation",
     "example_robot_data_dir",
     "load_arm",
+    "load_result",
     "load_robot",
     "read_urdf",
     "robot_names",

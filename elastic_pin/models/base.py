@@ -19,15 +19,19 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector
+from .._validation import FloatArray, as_vector, per_joint
 from ..arm import Arm
 from ..errors import InvalidArgument
+from .friction import Friction, friction_for
+
+if TYPE_CHECKING:
+    from ..robots import RobotSpec
 
 __all__ = ["ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
 
@@ -150,8 +154,15 @@ class ActuatedRobot(ABC):
     #: Number of motors, the size of the input u (``layout.nu``).
     nu: int
     motor_inertia: FloatArray
+    #: Dry friction of the joint bearings on q, shape ``(n,)`` constants, or ``None``.
+    joint_friction: Friction | None = None
+    #: Dry friction of the motors, ``(nu,)`` constants in the order of u, or ``None``.
+    motor_friction: Friction | None = None
     #: Whether :meth:`stiffness` depends on the state (antagonistic joints) or is constant.
     variable_stiffness: ClassVar[bool] = False
+    #: The parameter file the robot was built from, as read (set by ``load_robot``), or
+    #: ``None`` for a robot built in code; a saved simulation result rebuilds the robot from it.
+    spec: RobotSpec | None = None
 
     def _attach(
         self, arm: Arm, name: str | None, blocks: tuple[str, ...], motors: tuple[str, ...]
@@ -166,10 +177,57 @@ class ActuatedRobot(ABC):
         self.nx = self.layout.nx
         self.nu = self.layout.nu
 
+    def _attach_friction(
+        self,
+        joint_friction: Friction | None,
+        motor_friction: Friction | None,
+        *,
+        motor_pairs: int | None = None,
+    ) -> None:
+        """Set ``joint_friction`` and ``motor_friction``, broadcast to the joints and motors.
+
+        Friction is not part of :meth:`dynamics` or :meth:`linearize` (the smooth model): the
+        simulator applies it (:mod:`elastic_pin.simulation.stick_slip`).
+        """
+        self.joint_friction = friction_for("joint_friction", joint_friction, self.arm.nv)
+        self.motor_friction = friction_for(
+            "motor_friction", motor_friction, self.nu, pairs=motor_pairs
+        )
+
     @property
     def n(self) -> int:
         """Number of joints."""
         return self.arm.nv
+
+    # -- motor limits (applied by simulate(..., torque_limit="robot")) -------------------
+    #: Peak torque of each motor in [N·m], shape ``(nu,)`` in the order of u, or ``None``.
+    motor_torque_limit: FloatArray | None = None
+    #: Speed limit of each motor in [rad/s], shape ``(nu,)`` in the order of u, or ``None``.
+    motor_speed_limit: FloatArray | None = None
+
+    def set_motor_limits(
+        self, torque_limit: ArrayLike | None = None, speed_limit: ArrayLike | None = None
+    ) -> None:
+        """Set the motors' torque and speed limits (``None`` clears one).
+
+        :func:`~elastic_pin.robots.load_robot` sets them from the parameter file's
+        ``motor_torque_limit`` and ``motor_speed_limit``; ``simulate(..., torque_limit="robot")``
+        applies them (:mod:`~elastic_pin.simulation.saturation`).
+
+        Args:
+            torque_limit: Peak motor torques in [N·m], a positive scalar or shape ``(nu,)``.
+            speed_limit: Motor speed limits in [rad/s], a positive scalar or shape ``(nu,)``.
+        """
+        self.motor_torque_limit = (
+            None
+            if torque_limit is None
+            else per_joint("torque_limit", torque_limit, self.nu, positive=True)
+        )
+        self.motor_speed_limit = (
+            None
+            if speed_limit is None
+            else per_joint("speed_limit", speed_limit, self.nu, positive=True)
+        )
 
     # -- state --------------------------------------------------------------------------
     def check_state(self, x: ArrayLike, name: str = "x") -> FloatArray:
@@ -271,6 +329,9 @@ class ActuatedRobot(ABC):
     ) -> FloatArray:
         """State derivative ẋ = f(x, u, h), shape ``(nx,)``.
 
+        The smooth model: viscous damping is in it, dry friction (``joint_friction``,
+        ``motor_friction``) only in the simulator (:mod:`elastic_pin.simulation.stick_slip`).
+
         Args:
             x: State, shape ``(nx,)``.
             u: Motor torques in [N·m], shape ``(nu,)``; ``None`` for zero.
@@ -307,7 +368,10 @@ class ActuatedRobot(ABC):
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """Analytic Jacobians of :meth:`dynamics` at ``(x, u)`` (no external wrench).
 
-        The smooth model: the simulator's joint stops and contacts are not part of it.
+        Like :meth:`dynamics` the linearization is friction-free: viscous damping
+        (``link_damping``, ``motor_damping``) is in the model, dry friction
+        (``joint_friction``, ``motor_friction``) only in the simulator; so are the simulator's
+        joint stops and contacts.
         """
 
     def linearization(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:

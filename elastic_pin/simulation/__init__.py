@@ -5,15 +5,19 @@ samples with an integrator chosen by an option object (:class:`RK4`, :class:`Ada
 returns a :class:`SimulationResult`. The arm's position limits act as hard stops
 (:class:`JointStops`), and the step is refined where a stop or a contact acts. Controllers
 and sensor pipelines follow the :class:`Controller` and :class:`SensorModel` protocols (a
-call and a ``reset()``).
+call and a ``reset()``). A result is saved with ``result.save(path)`` and read back by
+:func:`load_result`; a run is continued by :func:`continue_simulation` (or
+``simulate(..., t0=..., reset=False)``).
 """
 
+from .continuation import continue_simulation
 from .integrators import RK4, Adaptive, Integrator, Plant
 from .protocols import Controller, SensorModel
 from .result import SimulationResult
 from .sensors import IdealSensors
 from .simulator import simulate
 from .stops import JointLimitContact, JointStops
+from .storage import load_result
 
 __all__ = [
     "RK4",
@@ -26,5 +30,7 @@ __all__ = [
     "Plant",
     "SensorModel",
     "SimulationResult",
+    "continue_simulation",
+    "load_result",
     "simulate",
 ]

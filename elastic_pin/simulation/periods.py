@@ -29,13 +29,14 @@ from scipy.integrate import solve_ivp
 from .._validation import FloatArray
 from ..environment import Environment
 from ..errors import SimulationDiverged
+from ..models.base import ActuatedRobot
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
 from .events import HybridPass
 from .integrators import RK4, Adaptive, Plant, fused_rk4
 from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
 
-__all__ = ["PeriodStepper", "StepRecord", "period_stepper"]
+__all__ = ["PeriodStepper", "StepRecord", "period_stepper", "sample_record"]
 
 #: While a contact lasts, the refined step is recomputed every this many control periods.
 REFRESH = 10
@@ -336,21 +337,35 @@ class PeriodStepper:
         return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
 
     # -- records ----------------------------------------------------------------------------
-    def record(self, xs: FloatArray, forces: FloatArray) -> StepRecord:
-        """The per-sample records of the run, from the samples and the refined periods."""
-        n = self.n
-        pen = sample_penetration(self.robot, xs[:, :n])
+    def record(self, xs: FloatArray, forces: FloatArray, done: int | None = None) -> StepRecord:
+        """The per-sample records of the run, from the first ``done`` samples (all by
+        default; the rest is zero) and the refined periods."""
+        base = sample_record(self.robot, xs, forces, done)
+        pen, peak = base.joint_limit_penetration, base.peak_contact_force
+        last = len(pen) if done is None else done
         for k, p in self._pen.items():
-            if k < len(pen):
+            if k < last:
                 pen[k] = np.where(np.abs(p) > np.abs(pen[k]), p, pen[k])
-        at = np.sign(pen).astype(np.int8)
-        magnitude = np.linalg.norm(forces, axis=1)
-        peak = magnitude.copy()
-        peak[1:] = np.maximum(magnitude[1:], magnitude[:-1])
         for k, v in self._peak.items():
-            if k < len(peak):
+            if k < last:
                 peak[k] = max(peak[k], v)
+        at = np.sign(pen).astype(np.int8)
         return StepRecord(at, pen, peak, min(self.min_step, self.step))
+
+
+def sample_record(
+    robot: ActuatedRobot, xs: FloatArray, forces: FloatArray, done: int | None = None
+) -> StepRecord:
+    """The records of the first ``done`` samples (all by default) from the samples alone:
+    penetration of the sampled q, and the larger force magnitude of each period's two ends."""
+    last = len(xs) if done is None else done
+    pen = np.zeros((len(xs), robot.n))
+    pen[:last] = sample_penetration(robot, xs[:last, : robot.n])
+    magnitude = np.zeros(len(xs))
+    magnitude[:last] = np.linalg.norm(forces[:last], axis=1)
+    peak = magnitude.copy()
+    peak[1:] = np.maximum(magnitude[1:], magnitude[:-1])
+    return StepRecord(np.sign(pen).astype(np.int8), pen, peak, float("nan"))
 
 
 def period_stepper(

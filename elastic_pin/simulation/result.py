@@ -4,18 +4,23 @@ Modelled on python-control's ``TimeResponseData``: the sample times, states, inp
 forces as arrays, the names of the state and input entries (from the robot's
 :class:`~elastic_pin.models.base.StateLayout`), whether the run reached its end, and derived
 signals (q, θ, the tool pose of Zollo eq. 5, the energy) computed from the states on demand.
+A record can be saved and loaded (:mod:`~elastic_pin.simulation.storage`, npz arrays and JSON
+metadata) and joined with its continuation (:mod:`~elastic_pin.simulation.records`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
 from .._validation import FloatArray
 from ..models.base import ActuatedRobot
+from .integrators import Integrator
 from .stops import JointLimitContact, joint_limit_contacts, sample_penetration
 
 __all__ = ["SimulationResult"]
@@ -37,6 +42,10 @@ class SimulationResult:
             ``min_step``).
         success: Whether the run reached ``t_final``.
         message: How the run ended.
+        dt_control: Sampling period of the controller in [s] (``nan`` when not known).
+        integrator: The integrator option object the run used, with the step it chose
+            pinned (an :class:`~elastic_pin.simulation.integrators.RK4` with ``step`` set),
+            so that ``method=result.integrator`` continues the run with the same step.
         at_joint_limit: +1 where a joint was beyond its upper limit, −1 beyond its lower
             limit, at the sample or at an integration node of the control period ending there,
             else 0, shape ``(N, n)`` (int8); default from the sampled q.
@@ -47,6 +56,12 @@ class SimulationResult:
             (a contact shorter than a period is not lost); default from the samples.
         min_step: The smallest integration step used in [s] (``nan`` for the adaptive
             method, ``step`` when no period was refined).
+
+    Every array field holds one entry per sample along its first axis, unless its dataclass
+    field is declared with ``metadata={"per_sample": False}``; cutting a record after a failure
+    (:func:`~elastic_pin.simulation.records.truncated`), joining a continuation
+    (:meth:`concatenate`) and saving (:meth:`save`) treat every array field so, whatever fields
+    a later version adds.
     """
 
     robot: ActuatedRobot
@@ -58,6 +73,8 @@ class SimulationResult:
     step: float
     success: bool = True
     message: str = ""
+    dt_control: float = math.nan
+    integrator: Integrator | None = None
     at_joint_limit: np.ndarray | None = None
     joint_limit_penetration: FloatArray | None = None
     peak_contact_force: FloatArray | None = None
@@ -78,6 +95,37 @@ class SimulationResult:
             object.__setattr__(self, "peak_contact_force", peak)
         if math.isnan(self.min_step) and not math.isnan(self.step):
             object.__setattr__(self, "min_step", self.step)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the record to one ``.npz`` file: every array, and JSON metadata (the robot
+        and its parameters, the integrator, versions) as its member ``metadata.json``; no
+        pickle. :func:`~elastic_pin.simulation.storage.load_result` reads it back.
+
+        Args:
+            path: The file; ``.npz`` is appended when it has another suffix.
+
+        Returns:
+            The path written.
+        """
+        from .storage import save_result
+
+        return save_result(self, path)
+
+    @classmethod
+    def concatenate(cls, results: Sequence[SimulationResult]) -> SimulationResult:
+        """Join a run and its continuations into one record (the sample each continuation
+        starts with, a repeat of the previous record's last one, is dropped).
+
+        Each record must start where the previous one ended (same time, same state), with the
+        same robot and sampling period; ``method``, ``step``, ``integrator``, ``success`` and
+        ``message`` are the last record's.
+
+        Raises:
+            InvalidArgument: The records do not follow each other.
+        """
+        from .records import concatenate
+
+        return concatenate(results)
 
     @property
     def state_labels(self) -> tuple[str, ...]:
@@ -125,9 +173,9 @@ class SimulationResult:
     def tool_pose(self) -> FloatArray:
         """Tool pose ``[p, rpy]`` at each sample, shape ``(N, 6)``."""
         arm = self.robot.arm
-        return np.array([arm.tool_pose(q) for q in self.q])
+        return np.array([arm.tool_pose(q) for q in self.q]).reshape(len(self.time), 6)
 
     @cached_property
     def energy(self) -> FloatArray:
         """Total energy at each sample in [J], shape ``(N,)``."""
-        return np.array([self.robot.energy(x) for x in self.x])
+        return np.array([self.robot.energy(x) for x in self.x], dtype=float)

@@ -27,6 +27,7 @@ stop leaves it with 0.14 of its impact speed (0.30 at ζ = 0.5).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -50,6 +51,7 @@ __all__ = [
     "limit_violation_error",
     "sample_penetration",
     "smallest_effective_inertia",
+    "stop_torque_function",
 ]
 
 #: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
@@ -223,6 +225,31 @@ class StopTorques:
         signed = self.penetration(q)
         i = int(np.argmax(np.abs(signed)))
         raise limit_violation_error(self.names[i], q[i], self.lower[i], self.upper[i], t)
+
+
+def stop_torque_function(
+    robot: ActuatedRobot,
+    x0: FloatArray,
+    joint_limits: object,
+    external: Callable[[FloatArray], FloatArray | None] | None,
+) -> Callable[[FloatArray], FloatArray | None] | None:
+    """``external`` plus the stop torques of ``joint_limits`` (``"stop"`` or a
+    :class:`JointStops`; the other modes add none), for a stepper that takes external joint
+    torques at every node as they are (the friction stepper)."""
+    mode, options = joint_limit_options(joint_limits)
+    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+    if mode != "stop" or not (np.isfinite(lo) | np.isfinite(hi)).any():
+        return external
+    stops = StopTorques(robot, x0, options, robot.highest_frequency(x0))
+
+    def torque(x: FloatArray) -> FloatArray | None:
+        stop = stops.torque(x)
+        contact = None if external is None else external(x)
+        if stop is None:
+            return contact
+        return stop[0] if contact is None else stop[0] + contact
+
+    return torque
 
 
 def limit_violation_error(
