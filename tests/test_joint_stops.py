@@ -40,29 +40,29 @@ def test_pendulum_rests_at_the_limit_plus_the_static_penetration(limited_arm) ->
     robot = pendulum(limited_arm, motor_damping=0.5, link_damping=0.5)
     x0 = robot.state([0.0], [0.0], [0.0], [0.0])
     res = ep.simulate(robot, None, x0, 4.0)
-    stops = StopTorques(robot, x0, ep.JointStops(), robot.highest_frequency(x0))
+    stops = StopTorques(robot, x0, ep.JointStops())
     k = stops.stiffness[0]
     delta = 0.0
     for _ in range(20):  # fixed point, contracting by G_TORQUE/k ≈ 2e-4 per iteration
         delta = G_TORQUE * np.cos(-0.5 - delta) / k
-    assert 1e-5 < delta < 1e-3  # a hard stop, but a visible penetration to test against
+    assert 1e-4 < delta < 1e-2  # a hard stop, but a visible penetration to test against
     assert np.max(np.abs(res.dq[-10:])) < 1e-7  # at rest
     assert res.q[-1, 0] == pytest.approx(-0.5 - delta, abs=1e-4 * delta)
     assert res.at_joint_limit[-1, 0] == -1
     assert res.joint_limit_penetration[-1, 0] == pytest.approx(-delta, rel=1e-4)
     last = res.joint_limit_contacts[-1]
     assert (last.joint, last.side, last.end) == ("joint1", "lower", 4.0)
-    # The default stiffness is the documented one: 1/(M⁻¹)_ii ω_s², ω_s = 5 ω_max.
+    # The default stiffness is the documented one: 25 times the joint's spring (50 N·m/rad),
+    # damped critically on the link's inertia (constant for one link).
     m_eff = 1.0 / np.linalg.inv(limited_arm.mass_matrix([0.0]))[0, 0]
-    omega = max(5.0 * robot.highest_frequency(x0), ep.simulation.stops.MIN_STOP_FREQUENCY)
-    assert k == pytest.approx(m_eff * omega**2, rel=1e-12)
+    assert k == 25.0 * 50.0
     assert stops.damping[0] == pytest.approx(2.0 * np.sqrt(k * m_eff), rel=1e-12)
 
 
 def test_stop_pushes_and_never_pulls(limited_arm) -> None:
     robot = pendulum(limited_arm)
     x0 = robot.state([0.0], [0.0], [0.0], [0.0])
-    stops = StopTorques(robot, x0, ep.JointStops(stiffness=1e3, damping_ratio=1.0), 40.0)
+    stops = StopTorques(robot, x0, ep.JointStops(stiffness=1e3, damping_ratio=1.0))
     k, d = 1e3, stops.damping[0]
     assert stops.torque(robot.state([0.49], [5.0], [0.0], [0.0])) is None  # inside
     tau, pen = stops.torque(robot.state([0.51], [0.1], [0.0], [0.0]))
@@ -200,7 +200,7 @@ def test_bad_joint_limits_are_named(limited_arm, value, message) -> None:
     [
         ({"stiffness": -1.0}, "`stiffness` must be a positive number, got -1.0"),
         ({"damping_ratio": float("nan")}, "`damping_ratio` must be a non-negative number"),
-        ({"frequency_ratio": 0.0}, "`frequency_ratio` must be a positive number, got 0.0"),
+        ({"stiffness_ratio": 0.0}, "`stiffness_ratio` must be a positive number, got 0.0"),
     ],
 )
 def test_joint_stops_options_are_checked(kwargs, message) -> None:
@@ -262,3 +262,17 @@ def test_error_mode_refuses_a_start_beyond_a_limit(limited_arm) -> None:
         ep.simulate(
             robot, None, robot.state([0.6], [0.0], [0.6], [0.0]), 0.1, joint_limits="error"
         )
+
+
+def test_a_run_continued_on_its_stop_repeats_the_long_run(limited_arm) -> None:
+    """The stops and the refined steps are functions of the robot and of each period's start,
+    so a run continued mid-contact (or before or after one) equals the long run bit for bit."""
+    robot = pendulum(limited_arm, motor_damping=0.2, link_damping=0.05)
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    full = ep.simulate(robot, None, x0, 1.0)
+    for split in (0.25, 0.3, 0.6):  # before, during and after contacts with the lower stop
+        first = ep.simulate(robot, None, x0, split)
+        whole = ep.continue_simulation(first, None, 1.0)
+        assert np.array_equal(whole.x, full.x)
+        assert np.array_equal(whole.at_joint_limit, full.at_joint_limit)
+    assert full.at_joint_limit[250:300].any()  # the 0.3 s split is inside a contact

@@ -9,10 +9,10 @@ h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²), and with each onset and 
 its step (:mod:`~elastic_pin.simulation.events`). A stop torque or a contact force is exactly
 zero at a node outside the limits and out of contact, so a period in which none acts is the
 free-motion step bit for bit; far from limits and walls a run pays only the check of the
-period's nodes (two reductions when every joint is limited). While a refined period ends
-engaged, the next one is refined at once. The adaptive method (DOP853) integrates stops and
-contact in its right-hand side; a period in which they act, at a step point or on a grid of
-its dense output, is redone with ``max_step`` at the contact step.
+period's nodes (two reductions when every joint is limited). A refined period is a function
+of its start alone (so a continued run repeats the long one). The adaptive method (DOP853)
+integrates stops and contact in its right-hand side; a period in which they act, at a step
+point or on a grid of its dense output, is redone with ``max_step`` at the contact step.
 Each refined period leaves its largest stop penetration and contact force peak for the
 result (:class:`StepRecord`).
 """
@@ -38,8 +38,6 @@ from .stops import JointStops, StopTorques, joint_limit_options, sample_penetrat
 
 __all__ = ["PeriodStepper", "StepRecord", "period_stepper", "sample_record"]
 
-#: While a contact lasts, the refined step is recomputed every this many control periods.
-REFRESH = 10
 #: ``x_next = advance(x, w, t)`` over one control period.
 Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
 
@@ -92,23 +90,28 @@ class PeriodStepper:
         self._peak: dict[int, float] = {}
         # Time and force magnitude of the sample before the end of the last refined period.
         self._tail = (0.0, 0.0)
-        self._fine = False  # the last period was refined and ended engaged
-        self._mask = np.zeros(n, dtype=bool)
-        self._substeps_fine = 0  # steps per refined period, 0 when to be computed
+        self._mask = np.zeros(n, dtype=bool)  # the joints whose stops set the refined step
         self._fused: Callable[[FloatArray, FloatArray], FloatArray] | None = None
         lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
         limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
-        wanted = (limited and mode == "stop") or bool(envs)
-        self.omega = robot.highest_frequency(x0) if wanted else 0.0
         checker = None
         if limited and mode != "ignore":
-            checker = StopTorques(robot, x0, options, self.omega)
+            checker = StopTorques(robot, x0, options)
         self.stops = checker if mode == "stop" else None
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
         self._hybrid = HybridPass(robot, self.stops, envs)
         self._check = checker if mode == "error" else None
         self.min_step = math.inf
         base, self.step = integrator.stepper(plant)
+        # The plant's part of the refined step: for RK4 the frequency its free step resolves,
+        # step_ratio/h (a continued run, whose step is pinned, gets the same), else ω_max(x₀).
+        wanted = (limited and mode == "stop") or bool(envs)
+        if not wanted:
+            self.omega = 0.0
+        elif isinstance(integrator, RK4):
+            self.omega = integrator.step_ratio / self.step
+        else:
+            self.omega = robot.highest_frequency(x0)
         if isinstance(integrator, Adaptive):
             self._adaptive = integrator
             self.step = self.min_step = float("nan")
@@ -172,18 +175,16 @@ class PeriodStepper:
 
     def _guarded(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         self._period += 1
-        if not self._fine:
-            self._hit[0] = False
-            x_next = self._coarse(x, w, t)
-            stops = self.stops
-            if not self._hit[0] and (stops is None or not stops.engaged(self._nodes)):
-                return x_next
-            if stops is not None:
-                nodes = self._nodes
-                self._mask = np.asarray(
-                    ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
-                )
-            self._substeps_fine = 0
+        self._hit[0] = False
+        x_next = self._coarse(x, w, t)
+        stops = self.stops
+        if not self._hit[0] and (stops is None or not stops.engaged(self._nodes)):
+            return x_next
+        if stops is not None:
+            nodes = self._nodes
+            self._mask = np.asarray(
+                ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
+            )
         return self._refine(x, w, t)
 
     def _fast_guard(
@@ -203,8 +204,6 @@ class PeriodStepper:
 
         def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             self._period += 1
-            if self._fine:
-                return refine(x, w, t)
             x_next = fused(x, w)
             if every:
                 s = nodes if scale is None else multiply(nodes, scale, out=scaled)
@@ -213,7 +212,6 @@ class PeriodStepper:
             if not engaged(nodes):
                 return x_next
             self._mask = np.asarray(((nodes > upper) | (nodes < lower)).any(axis=(0, 1)))
-            self._substeps_fine = 0
             return refine(x, w, t)
 
         return advance
@@ -240,24 +238,20 @@ class PeriodStepper:
         return math.sqrt(omega2)
 
     def _refine(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        # Everything here is a function of the period's start (state, input, the free pass's
+        # nodes): the modes are taken from the state and the step from the frequency there, so
+        # that a run continued from a sample (continue_simulation) repeats the long run.
         rk4 = self._rk4
         contact = bool(self.envs)
-        fresh = not self._fine  # modes from the state, unless carried from the last period
         while True:
-            # The fast mode's frequency changes with the configuration, slowly during one
-            # contact: it is computed at the onset and every REFRESH periods in contact.
-            if self._substeps_fine == 0 or self._period % REFRESH == 0:
-                omega = self._frequency(x, contact)
-                self._substeps_fine = _substeps(
-                    self.dt, omega, rk4.step_ratio, rk4.max_step, rk4.max_substeps, t, self._cause
-                )
-            m = self._substeps_fine
-            x_next, times, forces, pen, touched, last = self._hybrid.run(x, w, self.dt, m, fresh)
+            omega = self._frequency(x, contact)
+            m = _substeps(
+                self.dt, omega, rk4.step_ratio, rk4.max_step, rk4.max_substeps, t, self._cause
+            )
+            x_next, times, forces, pen, touched, last = self._hybrid.run(x, w, self.dt, m, True)
             if self.stops is None or not (touched & ~self._mask).any():
                 break
             self._mask |= touched  # a stop engaged that the step did not account for
-            self._substeps_fine = 0
-            fresh = True
         h = self.dt / m
         self.min_step = min(self.min_step, h)
         k = self._period
@@ -270,11 +264,8 @@ class PeriodStepper:
         if peak > 0.0:
             self._peak[k] = peak
         self._tail = (float(times[-2]), float(forces[-2])) if forces.size > 1 else (0.0, 0.0)
-        self._fine = last
         if not last:
             self._tail = (0.0, 0.0)
-            self._mask[:] = False
-            self._substeps_fine = 0
         return x_next
 
     def _cause(self) -> str:

@@ -8,21 +8,21 @@ torque τ rests at the limit plus the static penetration τ/k_i. The stops act o
 positions q only and only in the simulator: the smooth model that ``linearize``, the feedback
 linearization and the equilibrium analysis use has no stops.
 
-Default parameters (:class:`JointStops`): the stop of joint i is a spring-damper on the joint's
-effective inertia 1/(M⁻¹(q))_ii (the link inertia the stop decelerates), tuned to the natural
-frequency ω_s = ``frequency_ratio``·ω_max (ω_max the plant's highest natural frequency at x₀, at
-least 100 rad/s) and the damping ratio ζ: k_i = m_i ω_s², d_i = 2ζ sqrt(k_i m_i), with m_i the
-smallest effective inertia found at q₀ and at 64 configurations drawn within the limits (fixed
-seed). The effective inertia of a wrist joint changes by an order of magnitude over the
-workspace (15 times on Dexter's joint 5); taking the smallest makes ω_s and ζ upper bounds
-wherever the contact happens, so that the step they ask for holds everywhere (the stop is then
-softer where the joint is heavier, by the same ratio). With the default ratio 5 a stop is
-about 25 times stiffer than the plant's stiffest spring on that inertia, so a link pressed in
-by its transmission stops within about 4 % of the spring's deflection past the limit (on
-Dexter driven into its limits by the eq. 6 law, within 3e-5 rad), while the fixed-step
-integrator needs about 5 times more steps, only in the control periods in which a stop is
-engaged. ζ = 1 (critically damped) ends an impact with little rebound: a link alone on its
-stop leaves it with 0.14 of its impact speed (0.30 at ζ = 0.5).
+Default parameters (:class:`JointStops`): the stop of joint i is ``stiffness_ratio`` = 25 times
+as stiff as the joint's transmission, k_i = 25 S_i (S = ``robot.stiffness(x0)``, the constant K
+of elastic joints), at least m_i·(100 rad/s)², so that a link pressed in by its transmission
+stops within 1/26 ≈ 4 % of the spring's deflection past the limit (on Dexter driven into its
+limits by the eq. 6 law, within 8e-5 rad), and d_i = 2ζ sqrt(k_i m_i) with ζ = 1 (critically
+damped: a link alone on its stop leaves it with 0.14 of its impact speed, 0.30 at ζ = 0.5).
+m_i is the joint's effective inertia 1/(M⁻¹(q))_ii (the link inertia the stop decelerates),
+the smallest found at the neutral configuration and 64 configurations drawn within the
+limits (fixed seed): the effective inertia of a wrist joint changes by an order of magnitude
+over the workspace (15 times on Dexter's joint 5), and the smallest makes ζ an upper bound
+wherever the contact happens. The stop's frequency sqrt(k_i/m_i) = 5 sqrt(S_i/m_i) is then
+about 5 times the joint's own spring mode, and the fixed-step integrator takes about 5 times
+more steps, only in the control periods in which a stop is engaged. All of it is a property
+of the robot (not of the initial state, for elastic joints), so a continued run has the same
+stops.
 """
 
 from __future__ import annotations
@@ -56,7 +56,8 @@ __all__ = [
 
 #: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
 JOINT_LIMIT_MODES = ("stop", "error", "ignore")
-#: Lowest default natural frequency of a stop in [rad/s] (for plants with very soft springs).
+#: Lowest default natural frequency of a stop on its joint's inertia in [rad/s] (a floor for
+#: very soft transmissions).
 MIN_STOP_FREQUENCY = 100.0
 
 
@@ -66,19 +67,20 @@ class JointStops:
 
     Attributes:
         stiffness: Stop stiffness k in [N·m/rad] (or [N/m] for prismatic joints), a scalar or
-            one value per joint ``(n,)``; ``None`` chooses k_i = m_i ω_s² (module docstring).
+            one value per joint ``(n,)``; ``None`` chooses k_i = ``stiffness_ratio``·S_i
+            (module docstring).
         damping_ratio: ζ of each stop on its joint's effective inertia, scalar or ``(n,)``,
             non-negative; d_i = 2ζ_i sqrt(k_i m_i).
-        frequency_ratio: ω_s/ω_max of the default stiffness (unused when ``stiffness`` is
-            given); positive.
+        stiffness_ratio: k_i/S_i of the default stiffness, S_i the joint's transmission
+            stiffness (unused when ``stiffness`` is given); positive.
     """
 
     stiffness: float | ArrayLike | None = None
     damping_ratio: float | ArrayLike = 1.0
-    frequency_ratio: float = 5.0
+    stiffness_ratio: float = 25.0
 
     def __post_init__(self) -> None:
-        positive_scalar("frequency_ratio", self.frequency_ratio)
+        positive_scalar("stiffness_ratio", self.stiffness_ratio)
         if self.stiffness is not None and np.ndim(self.stiffness) == 0:
             positive_scalar("stiffness", self.stiffness)
         if np.ndim(self.damping_ratio) == 0:
@@ -97,15 +99,18 @@ def joint_limit_options(joint_limits: object) -> tuple[str, JointStops]:
     )
 
 
-#: Configurations drawn (besides q₀) to find the smallest effective inertia of each joint.
+#: Configurations drawn (besides the neutral one) to find each joint's smallest effective
+#: inertia.
 INERTIA_SAMPLES = 64
 
 
-def smallest_effective_inertia(arm: Arm, q0: FloatArray) -> FloatArray:
-    """The smallest 1/(M⁻¹(q))_ii of each joint over q₀ and :data:`INERTIA_SAMPLES`
-    configurations drawn uniformly within the limits (fixed seed), shape ``(n,)``."""
+def smallest_effective_inertia(arm: Arm) -> FloatArray:
+    """The smallest 1/(M⁻¹(q))_ii of each joint over the neutral configuration and
+    :data:`INERTIA_SAMPLES` configurations drawn uniformly within the limits (fixed seed), shape
+    ``(n,)``: a property of the arm alone."""
     rng = np.random.default_rng(0)
-    configurations = [q0] + [arm.random_configuration(rng) for _ in range(INERTIA_SAMPLES)]
+    neutral = np.clip(np.zeros(arm.nv), arm.lower_limits, arm.upper_limits)
+    configurations = [neutral] + [arm.random_configuration(rng) for _ in range(INERTIA_SAMPLES)]
     largest = np.max([np.diag(np.linalg.inv(arm.mass_matrix(q))) for q in configurations], axis=0)
     return 1.0 / largest
 
@@ -115,9 +120,9 @@ class StopTorques:
 
     Args:
         robot: The plant.
-        x0: Initial state (the effective inertias are taken at its configuration).
+        x0: Initial state (the transmission stiffness of the default is taken there; constant
+            for elastic joints).
         options: The stop options.
-        plant_frequency: ω_max of the plant at ``x0`` in [rad/s] (for the default stiffness).
 
     Attributes:
         joints: Indices of the joints with at least one finite limit, shape ``(m,)``.
@@ -127,9 +132,7 @@ class StopTorques:
         damping: d of each joint's stops (0 where there is none), shape ``(n,)``.
     """
 
-    def __init__(
-        self, robot: ActuatedRobot, x0: FloatArray, options: JointStops, plant_frequency: float
-    ) -> None:
+    def __init__(self, robot: ActuatedRobot, x0: FloatArray, options: JointStops) -> None:
         arm = robot.arm
         n = self.n = robot.n
         self.names = arm.joint_names
@@ -139,10 +142,10 @@ class StopTorques:
         self.lower = np.where(np.isfinite(lo), lo, -np.inf)
         self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self._arm = arm
-        m_eff = smallest_effective_inertia(arm, x0[:n])
+        m_eff = smallest_effective_inertia(arm)
         if options.stiffness is None:
-            omega = max(options.frequency_ratio * plant_frequency, MIN_STOP_FREQUENCY)
-            k = m_eff * omega**2
+            spring = np.abs(np.asarray(robot.stiffness(x0), dtype=float))
+            k = np.maximum(options.stiffness_ratio * spring, m_eff * MIN_STOP_FREQUENCY**2)
         else:
             k = per_joint("stiffness", options.stiffness, n, positive=True)
         zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)
@@ -240,7 +243,7 @@ def stop_torque_function(
     lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
     if mode != "stop" or not (np.isfinite(lo) | np.isfinite(hi)).any():
         return external
-    stops = StopTorques(robot, x0, options, robot.highest_frequency(x0))
+    stops = StopTorques(robot, x0, options)
 
     def torque(x: FloatArray) -> FloatArray | None:
         stop = stops.torque(x)
