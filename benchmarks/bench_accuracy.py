@@ -40,13 +40,31 @@ def sea_two_link() -> tuple[ep.ElasticJointRobot, np.ndarray]:
 def measure() -> list[dict[str, object]]:
     """One row per method: step [s], position error [rad], relative energy drift, wall time."""
     robot, x0 = sea_two_link()
-    reference = ep.simulate(robot, None, x0, 2.0, method="adaptive", rtol=1e-13, atol=1e-14)
+    # The free swing passes the joint limits (±π): the table is the integrator's accuracy on
+    # the smooth, conservative model, without the stops (which would dissipate energy).
+    reference = ep.simulate(
+        robot,
+        None,
+        x0,
+        2.0,
+        method="adaptive",
+        rtol=1e-13,
+        atol=1e-14,
+        joint_limits="ignore",
+    )
     e0 = robot.energy(x0)
     elastic0 = robot.elastic_potential(x0)
     rows = []
     for label, options in METHODS:
         start = time.perf_counter()
-        result = ep.simulate(robot, None, x0, 2.0, **options)  # type: ignore[arg-type]
+        result = ep.simulate(
+            robot,
+            None,
+            x0,
+            2.0,
+            joint_limits="ignore",
+            **options,  # type: ignore[arg-type]
+        )
         wall = time.perf_counter() - start
         rows.append(
             {

@@ -44,11 +44,29 @@ def test_the_readme_accuracy_table_is_current() -> None:
     robot = ep.ElasticJointRobot(arm, stiffness=[800.0, 500.0], motor_inertia=[0.02, 0.015])
     q0 = ep.robot_spec("two_link").start_configuration
     x0 = robot.state(q0, theta=q0 + 0.1)
-    reference = ep.simulate(robot, None, x0, 2.0, method="adaptive", rtol=1e-13, atol=1e-14)
+    # The free swing passes the joint limits (±π): the table is the integrator's accuracy on
+    # the smooth, conservative model, without the stops (which would dissipate energy).
+    reference = ep.simulate(
+        robot,
+        None,
+        x0,
+        2.0,
+        method="adaptive",
+        rtol=1e-13,
+        atol=1e-14,
+        joint_limits="ignore",
+    )
     e0, elastic0 = robot.energy(x0), robot.elastic_potential(x0)
     assert elastic0 == pytest.approx(6.5, rel=1e-3)
     for label, options in ROWS.items():
-        result = ep.simulate(robot, None, x0, 2.0, **options)  # type: ignore[arg-type]
+        result = ep.simulate(
+            robot,
+            None,
+            x0,
+            2.0,
+            joint_limits="ignore",
+            **options,  # type: ignore[arg-type]
+        )
         error = float(np.abs(result.q - reference.q).max())
         drift = float(np.abs(result.energy - e0).max() / elastic0)
         assert error == pytest.approx(printed[label][0], rel=0.06), label
