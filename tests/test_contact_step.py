@@ -88,7 +88,7 @@ def test_default_peak_force_within_one_percent_of_the_adaptive_reference(
 @pytest.mark.parametrize(("stiffness", "damping"), [(1e4, 50.0), (1e6, 500.0), (1e8, 5e3)])
 def test_damped_wall_peak_force_within_one_percent(falling, stiffness, damping) -> None:
     """With damping (ζ ≈ 0.25) the force jumps to D_e·v at the onset: the onset is located
-    within the step and its sample enters the peak (measured 1.6e-4, 3.2e-3, 2.5e-3; 1.9e-2 at
+    within the step and its sample enters the peak (measured 6e-6, 2.2e-3, 2.5e-3; 1.9e-2 at
     1e6 N/m with the step boundaries alone)."""
     robot, x0 = falling
     wall = ep.ElasticWall(*FLOOR, stiffness, damping)
