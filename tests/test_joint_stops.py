@@ -276,3 +276,36 @@ def test_a_run_continued_on_its_stop_repeats_the_long_run(limited_arm) -> None:
         assert np.array_equal(whole.x, full.x)
         assert np.array_equal(whole.at_joint_limit, full.at_joint_limit)
     assert full.at_joint_limit[250:300].any()  # the 0.3 s split is inside a contact
+
+
+def test_stops_with_friction_refine_the_step_and_converge() -> None:
+    """A joint with dry friction driven into a stiff stop (1e6 N·m/rad, ω ≈ 5800 rad/s, far
+    beyond the 1 ms free step): the stick-slip stepper refines its steps while the stop acts.
+    The onset is not located inside a step, so near the impact the error falls at first order
+    (not fourth); without the refinement the step stayed at 1 ms whatever step_ratio said."""
+    arm = ep.load_arm("two_link")
+    robot = ep.ElasticJointRobot(
+        arm,
+        stiffness=[500.0, 300.0],
+        motor_inertia=[0.142, 0.034],
+        joint_friction=ep.Friction(coulomb=[2.0, 1.0], static=[3.0, 1.5], stribeck_velocity=0.05),
+        motor_friction=ep.Friction(coulomb=0.5),
+    )
+    q0 = np.array([0.3, 2.8])
+    law = control.JointPD(robot, np.array([0.3, 3.6]), K_P=150.0, K_D=8.0)
+    x0 = robot.rest_state(q0)
+    stops = ep.JointStops(stiffness=1e6)
+    reference = ep.simulate(robot, law, x0, 0.3, method="adaptive", joint_limits=stops)
+    errors, final = [], []
+    for ratio in (0.5, 0.125, 0.03125):
+        run = ep.simulate(robot, law, x0, 0.3, step_ratio=ratio, joint_limits=stops)
+        assert run.joint_limit_contacts and run.joint_limit_contacts[0].joint == "joint2"
+        errors.append(float(np.abs(run.q - reference.q).max()))
+        final.append(float(np.abs(run.q[-1] - reference.q[-1]).max()))
+    # Measured 1.0e-2, 2.7e-3, 7.4e-4 rad near the impact; 4.2e-4, 1.9e-4, 1.6e-5 at the end
+    # (without the refinement: 1.2e-2 and 5.3e-3 at the default and at 0.125 alike).
+    assert errors[0] < 2e-2 and final[0] < 1e-3
+    assert errors[1] < errors[0] / 3 and errors[2] < errors[1] / 3
+    assert final[2] < final[0] / 10
+    # The link rests on the stop.
+    assert arm.upper_limits[1] < reference.q[-1, 1] < arm.upper_limits[1] + 1e-3

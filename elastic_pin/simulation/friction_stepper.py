@@ -140,14 +140,22 @@ def friction_steps(integrator: RK4, plant: Plant, model: StickSlip) -> FrictionS
     return FrictionSteps(coarse, fine, rates.stribeck)
 
 
-def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, float, StickSlip]:
+def friction_stepper(
+    integrator: Integrator,
+    plant: Plant,
+    stiff_rate: Callable[[FloatArray], float] | None = None,
+) -> tuple[Stepper, float, StickSlip]:
     """The stick-slip stepper over one control period, its step size h [s], and its model.
 
     With :class:`~elastic_pin.simulation.integrators.RK4` each period is made of coarse RK4
     steps (:func:`friction_steps`; h is the coarse one), each split into equal fine ones where
     a coordinate with a Stribeck term slips slower than 3 v_s (the split taken from the state
     at the coarse step's start, so that a run continued from a sample repeats it exactly);
-    events are located inside each. With
+    events are located inside each. ``stiff_rate(x)`` [rad/s] is the frequency of what
+    ``plant.external`` adds at a state beyond the plant (engaged joint stops, a wall in contact;
+    0 when nothing acts): a coarse step that starts or ends where it is non-zero is taken again
+    in steps with h·√(ω_coarse² + ω_stiff²) ≤ step_ratio (ω_coarse = step_ratio/h_coarse).
+    With
     :class:`~elastic_pin.simulation.integrators.Adaptive` each period is one DOP853 segment
     (step ``nan``), events located the same way.
     """
@@ -174,8 +182,15 @@ def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, flo
         v = np.abs(x[tracked_velocity])
         return bool(np.any(watched & (model.direction != 0.0) & (v < band)))
 
-    def split(x: FloatArray, w: FloatArray, t: float, h: float) -> FloatArray:
+    omega_coarse = integrator.step_ratio / h_coarse
+
+    def stiff(x: FloatArray) -> float:
+        return 0.0 if stiff_rate is None else stiff_rate(x)
+
+    def split(x: FloatArray, w: FloatArray, t: float, h: float, extra: float = 0.0) -> FloatArray:
         k = _count(integrator, h, sum(rates.at(x)))
+        if extra > 0.0:
+            k = max(k, _count(integrator, h, math.hypot(omega_coarse, extra)))
         for j in range(k):
             x = model.step(x, w, t + j * h / k, h / k, integrate)
         return x
@@ -184,20 +199,26 @@ def friction_stepper(integrator: Integrator, plant: Plant) -> tuple[Stepper, flo
         model.sync(x, w, t)
         for i in range(steps.coarse):
             t_i = t + i * h_coarse
-            if in_band(x):
-                x = split(x, w, t_i, h_coarse)
+            extra = stiff(x)
+            if extra > 0.0 or (watched.any() and in_band(x)):
+                x = split(x, w, t_i, h_coarse, extra)
                 continue
             saved = model.checkpoint()
             x_try = model.step(x, w, t_i, h_coarse, integrate)
             new = model.events[saved[1] :]
-            if in_band(x_try) or any(e.coordinate in labels for e in new):
+            extra = stiff(x_try)
+            if (
+                extra > 0.0
+                or (watched.any() and in_band(x_try))
+                or any(e.coordinate in labels for e in new)
+            ):
                 model.restore(saved)
-                x = split(x, w, t_i, h_coarse)
+                x = split(x, w, t_i, h_coarse, extra)
             else:
                 x = x_try
         return x
 
-    if not watched.any():
+    if not watched.any() and stiff_rate is None:
         return _plain(model, integrate, steps.coarse, h_coarse), h_coarse, model
     return step, h_coarse, model
 

@@ -13,6 +13,7 @@ what it computed: the error carries the record up to the last completed sample a
 
 from __future__ import annotations
 
+import math
 import sys
 import warnings
 from collections.abc import Callable, Iterable
@@ -26,6 +27,7 @@ from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
+from .contact_step import contact_frequency
 from .friction_stepper import friction_stepper
 from .integrators import RK4, Integrator, Plant, integrator_from
 from .periods import period_stepper, sample_record
@@ -35,7 +37,7 @@ from .result import SimulationResult
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stick_slip import has_friction
-from .stops import JointStops, stop_torque_function
+from .stops import JointStops, stop_frequency_function, stop_torque_function
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 
@@ -176,9 +178,14 @@ def simulate(
     plant = Plant(robot, x, dt, external)
     stepping = None
     if friction and has_friction(robot):
-        # The stops act on the stick-slip stepper as external joint torques, at its own step.
+        # The stops act on the stick-slip stepper as external joint torques; while a stop or a
+        # wall acts, its steps are refined from their frequency.
         with_stops = stop_torque_function(robot, x, joint_limits, external)
-        advance, step, _ = friction_stepper(integrator, plant._replace(external=with_stops))
+        advance, step, _ = friction_stepper(
+            integrator,
+            plant._replace(external=with_stops),
+            _stiff_rate(robot, x, joint_limits, envs, external),
+        )
     else:
         stepping = period_stepper(integrator, plant, envs, joint_limits)
         advance, step = stepping.advance, stepping.step
@@ -260,6 +267,29 @@ def simulate(
         raise stopped from exc
 
     return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
+
+
+def _stiff_rate(
+    robot: ActuatedRobot,
+    x0: FloatArray,
+    joint_limits: object,
+    envs: list[Environment],
+    external: Callable[[FloatArray], FloatArray | None] | None,
+) -> Callable[[FloatArray], float] | None:
+    """The frequency [rad/s] of the engaged stops and walls in contact at a state (0 when
+    nothing acts), or ``None`` when there are neither stops nor environments."""
+    stops = stop_frequency_function(robot, x0, joint_limits)
+    if stops is None and external is None:
+        return None
+    n = robot.n
+
+    def rate(x: FloatArray) -> float:
+        omega = 0.0 if stops is None else stops(x)
+        if external is not None and external(x) is not None:
+            omega = math.hypot(omega, contact_frequency(robot, envs, x[:n]))
+        return omega
+
+    return rate
 
 
 def _command(

@@ -255,6 +255,28 @@ def stop_torque_function(
     return torque
 
 
+def stop_frequency_function(
+    robot: ActuatedRobot, x0: FloatArray, joint_limits: object
+) -> Callable[[FloatArray], float] | None:
+    """``rate(x)``: the highest frequency in [rad/s] of the stops engaged at state ``x`` (0 when
+    none is), for a stepper that refines its step while a stop acts (the friction stepper);
+    ``None`` when ``joint_limits`` adds no stops."""
+    mode, options = joint_limit_options(joint_limits)
+    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+    if mode != "stop" or not (np.isfinite(lo) | np.isfinite(hi)).any():
+        return None
+    stops = StopTorques(robot, x0, options)
+    n = robot.n
+
+    def rate(x: FloatArray) -> float:
+        q = x[:n]
+        if not stops.engaged(q):
+            return 0.0
+        return stops.frequency(q, stops.penetration(q) != 0.0)
+
+    return rate
+
+
 def limit_violation_error(
     joint: str, position: float, lower: float, upper: float, t: float
 ) -> JointLimitError:
