@@ -199,6 +199,9 @@ def stability_scan(
                 final = {"position_m": float(pos[-1]), "orientation_rad": float(ori[-1])}
             row[gravity] = {
                 "final_error": final,
+                "joints_at_limit": sorted(
+                    {c.joint for c in run.result.joint_limit_contacts} if run.result else set()
+                ),
                 "max_real_eigenvalue": float(eig.real.max()),
                 "diverged_at": run.diverged_at,
             }
@@ -223,15 +226,30 @@ def summary(data: dict[str, Any]) -> dict[str, Any]:
         pos, ori = pose_errors(run)
         force = np.linalg.norm(run.result.contact_force, axis=1)
         out["runs"][name] = {
+            "joint_limit_contacts": _stop_contacts(run.result),
             "label": run.label,
             "final_position_error_mm": 1e3 * float(pos[-1]),
             "final_orientation_error_mrad": 1e3 * float(ori[-1]),
             "max_position_error_mm": 1e3 * float(pos.max()),
-            "peak_contact_force_N": float(force.max()),
+            "peak_contact_force_N": float(run.result.peak_contact_force.max()),
             "final_contact_force_N": float(force[-1]),
             "max_motor_torque_Nm": float(np.abs(run.result.u).max()),
         }
     return out
+
+
+def _stop_contacts(result: ep.SimulationResult) -> list[dict[str, Any]]:
+    """The stretches a joint spent at a position limit (its hard stop), for the summary."""
+    return [
+        {
+            "joint": c.joint,
+            "side": c.side,
+            "start_s": c.start,
+            "end_s": c.end,
+            "max_penetration_rad": c.max_penetration,
+        }
+        for c in result.joint_limit_contacts
+    ]
 
 
 def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
@@ -346,6 +364,12 @@ def write_outputs(data: dict[str, Any], out_dir: Path) -> list[Path]:
                 f"peak force {row['peak_contact_force_N']:6.2f} N",
                 file=sys.stderr,
             )
+            first: dict[str, float] = {}
+            for c in row["joint_limit_contacts"]:
+                first.setdefault(c["joint"], c["start_s"])
+            if first:
+                at = ", ".join(f"{joint} from {t:.2f} s" for joint, t in first.items())
+                print(f"  {'':14s} at a joint limit: {at}", file=sys.stderr)
         else:
             print(f"  {name:14s} diverged at {row['diverged_at_s']:.2f} s", file=sys.stderr)
     return paths
