@@ -3,6 +3,8 @@ references and filters; t0 in simulate; joining records."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -195,3 +197,31 @@ def test_joining_checks_that_records_follow_each_other() -> None:
         ep.SimulationResult.concatenate([a, coarse])
     with pytest.raises(ep.InvalidArgument, match=r"\['reset', 't0'\] are fixed"):
         ep.continue_simulation(a, None, 0.02, t0=0.0, reset=True)
+
+
+def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> None:
+    """The default stop stiffness is 25 × the transmission's stiffness at the initial state,
+    which moves with the state of an antagonistic joint: the result keeps the stops it used
+    (stiffness pinned), continue_simulation and a saved record reuse them, so a continued run
+    has the first run's stops, not those of its own start."""
+    from elastic_pin.simulation.stops import StopTorques
+
+    robot = ep.load_robot("two_link_vsa")
+    assert isinstance(robot, ep.AntagonisticRobot)
+    q0 = np.array([0.3, 0.5])
+    x0 = robot.rest_state(q0, [30.0, 15.0])
+    first = ep.simulate(robot, None, x0, 0.01)
+    pinned = first.joint_limits
+    assert isinstance(pinned, ep.JointStops)
+    k0 = StopTorques(robot, x0, ep.JointStops()).stiffness
+    np.testing.assert_array_equal(StopTorques(robot, x0, pinned).stiffness, k0)
+    softer = robot.rest_state(q0, [10.0, 8.0])  # a later state with a softer joint
+    assert not np.allclose(StopTorques(robot, softer, ep.JointStops()).stiffness, k0)
+    np.testing.assert_array_equal(StopTorques(robot, softer, pinned).stiffness, k0)
+    whole = ep.continue_simulation(first, None, 0.02)
+    assert whole.joint_limits == pinned
+    first.save(tmp_path / "first.npz")
+    loaded = ep.load_result(tmp_path / "first.npz").joint_limits
+    assert isinstance(loaded, ep.JointStops)
+    np.testing.assert_array_equal(loaded.stiffness, pinned.stiffness)
+    assert ep.simulate(robot, None, x0, 0.01, joint_limits="ignore").joint_limits == "ignore"

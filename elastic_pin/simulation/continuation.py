@@ -77,7 +77,8 @@ def continue_simulation(
         environment: As for :func:`~elastic_pin.simulation.simulator.simulate` (it is not
             recorded in the result: give the earlier run's again).
         **options: Further keywords of ``simulate`` (``sensors``, ``torque_limit``, ...; give the
-            earlier run's again); ``method`` defaults to ``result.integrator``.
+            earlier run's again); ``method`` defaults to ``result.integrator`` and
+            ``joint_limits`` to ``result.joint_limits`` (the stops with their stiffness pinned).
 
     Raises:
         InvalidArgument: ``result`` has no sample or no recorded period, or an option fixed by
@@ -99,6 +100,8 @@ def continue_simulation(
     robot = result.robot
     if "method" not in options and result.integrator is not None:
         options["method"] = result.integrator
+    if "joint_limits" not in options and result.joint_limits is not None:
+        options["joint_limits"] = result.joint_limits
     held: _HeldFirst | None = None
     if controller is not None:
         u_last: FloatArray = np.array(result.u[-1])

@@ -21,7 +21,7 @@ import numpy as np
 from .._validation import FloatArray
 from ..models.base import ActuatedRobot
 from .integrators import Integrator
-from .stops import JointLimitContact, joint_limit_contacts, sample_penetration
+from .stops import JointLimitContact, JointStops, joint_limit_contacts, sample_penetration
 
 __all__ = ["SimulationResult"]
 
@@ -56,6 +56,10 @@ class SimulationResult:
             (a contact shorter than a period is not lost); default from the samples.
         min_step: The smallest integration step used in [s] (``nan`` for the adaptive
             method, ``step`` when no period was refined).
+        joint_limits: What the joint limits did in the run (``"error"``, ``"ignore"``, or the
+            :class:`~elastic_pin.simulation.stops.JointStops` with the stop stiffness it used
+            pinned); ``simulate(..., joint_limits=result.joint_limits)`` continues with the
+            same stops.
 
     Every array field holds one entry per sample along its first axis, unless its dataclass
     field is declared with ``metadata={"per_sample": False}``; cutting a record after a failure
@@ -79,6 +83,7 @@ class SimulationResult:
     joint_limit_penetration: FloatArray | None = None
     peak_contact_force: FloatArray | None = None
     min_step: float = math.nan
+    joint_limits: str | JointStops | None = None
 
     def __post_init__(self) -> None:
         # Records built from the samples alone when the simulator gives none (plain arrays, so

@@ -37,7 +37,12 @@ from .result import SimulationResult
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stick_slip import has_friction
-from .stops import JointStops, stop_frequency_function, stop_torque_function
+from .stops import (
+    JointStops,
+    pinned_joint_limits,
+    stop_frequency_function,
+    stop_torque_function,
+)
 
 __all__ = ["MAX_RECORD_BYTES", "simulate"]
 
@@ -199,6 +204,7 @@ def simulate(
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
     ran_with = replace(integrator, step=step) if isinstance(integrator, RK4) else integrator
+    stops_used = pinned_joint_limits(robot, x, joint_limits)
 
     def _record(success: bool, message: str) -> SimulationResult:
         return SimulationResult(
@@ -213,6 +219,7 @@ def simulate(
             message=message,
             dt_control=dt,
             integrator=ran_with,
+            joint_limits=stops_used,
             **(
                 sample_record(robot, xs, forces, done)
                 if stepping is None

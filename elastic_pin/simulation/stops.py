@@ -46,9 +46,11 @@ __all__ = [
     "JointLimitContact",
     "JointStops",
     "StopTorques",
+    "default_stop_stiffness",
     "joint_limit_contacts",
     "joint_limit_options",
     "limit_violation_error",
+    "pinned_joint_limits",
     "sample_penetration",
     "smallest_effective_inertia",
     "stop_torque_function",
@@ -85,6 +87,32 @@ class JointStops:
             positive_scalar("stiffness", self.stiffness)
         if np.ndim(self.damping_ratio) == 0:
             nonnegative_scalar("damping_ratio", self.damping_ratio)
+
+
+def pinned_joint_limits(
+    robot: ActuatedRobot, x0: FloatArray, joint_limits: object
+) -> str | JointStops:
+    """``joint_limits`` as a run used it, with the stop stiffness the default chose pinned.
+
+    The default stiffness follows the transmission's stiffness at the run's initial state
+    (state-dependent for antagonistic joints): a run continued from a later state must reuse
+    the first run's value to repeat it, as ``method=result.integrator`` reuses its step.
+    """
+    mode, options = joint_limit_options(joint_limits)
+    if mode != "stop" or options.stiffness is not None:
+        return joint_limits if isinstance(joint_limits, str) else options
+    return JointStops(
+        stiffness=default_stop_stiffness(robot, x0, options.stiffness_ratio),
+        damping_ratio=options.damping_ratio,
+        stiffness_ratio=options.stiffness_ratio,
+    )
+
+
+def default_stop_stiffness(robot: ActuatedRobot, x0: FloatArray, ratio: float) -> FloatArray:
+    """k_i = ``ratio``·S_i(x0), at least m_i·(100 rad/s)² (module docstring), shape ``(n,)``."""
+    spring = np.abs(np.asarray(robot.stiffness(x0), dtype=float))
+    m_eff = smallest_effective_inertia(robot.arm)
+    return np.asarray(np.maximum(ratio * spring, m_eff * MIN_STOP_FREQUENCY**2))
 
 
 def joint_limit_options(joint_limits: object) -> tuple[str, JointStops]:
@@ -144,8 +172,7 @@ class StopTorques:
         self._arm = arm
         m_eff = smallest_effective_inertia(arm)
         if options.stiffness is None:
-            spring = np.abs(np.asarray(robot.stiffness(x0), dtype=float))
-            k = np.maximum(options.stiffness_ratio * spring, m_eff * MIN_STOP_FREQUENCY**2)
+            k = default_stop_stiffness(robot, x0, options.stiffness_ratio)
         else:
             k = per_joint("stiffness", options.stiffness, n, positive=True)
         zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)

@@ -40,6 +40,7 @@ from .robot_record import (
     rebuild_robot,
     to_json,
 )
+from .stops import JointStops
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "METADATA", "load_result", "read_metadata", "save_result"]
 
@@ -51,7 +52,8 @@ FORMAT_VERSION = 1
 METADATA = "metadata.json"
 
 _INTEGRATORS: dict[str, type[RK4] | type[Adaptive]] = {"rk4": RK4, "adaptive": Adaptive}
-_SPECIAL = ("robot", "integrator")  # fields stored in their own metadata entries
+# Fields stored in their own metadata entries.
+_SPECIAL = ("robot", "integrator", "joint_limits")
 
 
 def _npz_path(path: str | os.PathLike[str]) -> Path:
@@ -70,6 +72,19 @@ def _integrator_from(data: dict[str, Any] | None) -> Integrator | None:
         return None
     fields = {k: from_json(v) for k, v in data.items() if k != "name"}
     return _INTEGRATORS[data["name"]](**fields)
+
+
+def _joint_limits_json(joint_limits: str | JointStops | None) -> Any:
+    if joint_limits is None or isinstance(joint_limits, str):
+        return joint_limits
+    return {"stops": to_json(dataclasses.asdict(joint_limits))}
+
+
+def _joint_limits_from(data: Any) -> str | JointStops | None:
+    if data is None or isinstance(data, str):
+        return data
+    fields = {k: from_json(v) for k, v in data["stops"].items()}
+    return JointStops(**fields)
 
 
 def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
@@ -114,6 +129,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
         "saved": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": describe_robot(result.robot).as_json(),
         "integrator": _integrator_json(result.integrator),
+        "joint_limits": _joint_limits_json(result.joint_limits),
         "t0": to_json(time[0]) if len(time) else None,
         "dt": to_json(result.dt_control),
         "samples": len(time),
@@ -205,7 +221,10 @@ def load_result(
         is_float = isinstance(wanted, str) and wanted.split(" ")[0] == "float"
         values[name] = float(from_json(value)) if is_float and value is not None else value
     result = SimulationResult(
-        robot=robot, integrator=_integrator_from(metadata["integrator"]), **values
+        robot=robot,
+        integrator=_integrator_from(metadata["integrator"]),
+        joint_limits=_joint_limits_from(metadata.get("joint_limits")),
+        **values,
     )
     if result.x.shape[1:] != (robot.nx,) or result.u.shape[1:] != (robot.nu,):
         raise InvalidArgument(
