@@ -27,6 +27,7 @@ stops.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -132,10 +133,23 @@ def joint_limit_options(joint_limits: object) -> tuple[str, JointStops]:
 INERTIA_SAMPLES = 64
 
 
+#: Each arm's smallest effective inertias, computed once (65 mass matrices and inverses, a
+#: few milliseconds: as much as a short run of a small arm).
+_INERTIA_CACHE: weakref.WeakKeyDictionary[Arm, FloatArray] = weakref.WeakKeyDictionary()
+
+
 def smallest_effective_inertia(arm: Arm) -> FloatArray:
     """The smallest 1/(M⁻¹(q))_ii of each joint over the neutral configuration and
     :data:`INERTIA_SAMPLES` configurations drawn uniformly within the limits (fixed seed), shape
-    ``(n,)``: a property of the arm alone."""
+    ``(n,)``: a property of the arm alone, computed once per arm (read-only)."""
+    cached = _INERTIA_CACHE.get(arm)
+    if cached is None:
+        cached = _INERTIA_CACHE[arm] = _smallest_effective_inertia(arm)
+        cached.setflags(write=False)
+    return cached
+
+
+def _smallest_effective_inertia(arm: Arm) -> FloatArray:
     rng = np.random.default_rng(0)
     neutral = np.clip(np.zeros(arm.nv), arm.lower_limits, arm.upper_limits)
     configurations = [neutral] + [arm.random_configuration(rng) for _ in range(INERTIA_SAMPLES)]
