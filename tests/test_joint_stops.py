@@ -309,3 +309,27 @@ def test_stops_with_friction_refine_the_step_and_converge() -> None:
     assert final[2] < final[0] / 10
     # The link rests on the stop.
     assert arm.upper_limits[1] < reference.q[-1, 1] < arm.upper_limits[1] + 1e-3
+
+
+def test_joint_limits_error_mode_holds_with_friction() -> None:
+    """With dry friction the stick-slip stepper runs; ``joint_limits="error"`` still raises at
+    the first sample past a limit, naming the joint, with the record up to it."""
+    arm = ep.load_arm("two_link")
+    robot = ep.ElasticJointRobot(
+        arm,
+        stiffness=[500.0, 300.0],
+        motor_inertia=[0.142, 0.034],
+        joint_friction=ep.Friction(coulomb=[2.0, 1.0]),
+    )
+    law = control.JointPD(robot, np.array([0.3, 3.6]), K_P=150.0, K_D=8.0)
+    x0 = robot.rest_state(np.array([0.3, 2.8]))
+    with pytest.raises(ep.JointLimitError, match="joint2") as info:
+        ep.simulate(robot, law, x0, 0.3, joint_limits="error")
+    partial = info.value.result
+    assert partial is not None and not partial.success
+    assert np.all(partial.q[:, 1] <= arm.upper_limits[1])
+    ignored = ep.simulate(robot, law, x0, 0.3, joint_limits="ignore")
+    first_beyond = int(np.argmax(ignored.q[:, 1] > arm.upper_limits[1]))
+    assert len(partial.time) == first_beyond  # every sample before the first one beyond
+    with pytest.raises(ep.JointLimitError, match="joint2"):  # already beyond at t = 0
+        ep.simulate(robot, law, robot.rest_state(np.array([0.3, 3.2])), 0.1, joint_limits="error")

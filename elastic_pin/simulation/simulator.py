@@ -39,6 +39,8 @@ from .sensors import sensor_model
 from .stick_slip import has_friction
 from .stops import (
     JointStops,
+    StopTorques,
+    joint_limit_options,
     pinned_joint_limits,
     stop_frequency_function,
     stop_torque_function,
@@ -191,6 +193,7 @@ def simulate(
             plant._replace(external=with_stops),
             _stiff_rate(robot, x, joint_limits, envs, external),
         )
+        advance = _limit_checked(robot, x, t0, dt, joint_limits, advance)
     else:
         stepping = period_stepper(integrator, plant, envs, joint_limits)
         advance, step = stepping.advance, stepping.step
@@ -274,6 +277,32 @@ def simulate(
         raise stopped from exc
 
     return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
+
+
+def _limit_checked(
+    robot: ActuatedRobot,
+    x0: FloatArray,
+    t0: float,
+    dt: float,
+    joint_limits: object,
+    advance: Callable[[FloatArray, FloatArray, float], FloatArray],
+) -> Callable[[FloatArray, FloatArray, float], FloatArray]:
+    """``advance`` that raises :class:`~elastic_pin.errors.JointLimitError` at the first sample
+    beyond a limit when ``joint_limits="error"`` (the friction stepper's samples; the period
+    stepper checks its own nodes); ``advance`` itself for the other modes."""
+    mode, options = joint_limit_options(joint_limits)
+    if mode != "error":
+        return advance
+    checker = StopTorques(robot, x0, options)
+    n = robot.n
+    checker.check(x0[:n], t0)
+
+    def checked(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        x_next = advance(x, w, t)
+        checker.check(x_next[:n], t + dt)
+        return x_next
+
+    return checked
 
 
 def _stiff_rate(
