@@ -225,3 +225,13 @@ def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> Non
     assert isinstance(loaded, ep.JointStops)
     np.testing.assert_array_equal(loaded.stiffness, pinned.stiffness)
     assert ep.simulate(robot, None, x0, 0.01, joint_limits="ignore").joint_limits == "ignore"
+
+
+def test_progress_of_a_continued_run_reports_tenths_of_its_own_span(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state([0.3, 0.5])
+    ep.simulate(robot, None, x0, 10.1, t0=10.0, progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split()[1] for line in lines] == [f"{10 + k / 100:.3f}" for k in range(1, 11)]

@@ -179,7 +179,7 @@ def simulate(
     saturate = saturation_from(robot, torque_limit)
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
-    report = _progress(progress)
+    report = _progress(progress, t0)
     if not isinstance(friction, bool):
         raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
     plant = Plant(robot, x, dt, external)
@@ -365,7 +365,7 @@ def _command(
 
 
 def _progress(
-    progress: bool | Callable[[float, float], None],
+    progress: bool | Callable[[float, float], None], t0: float = 0.0
 ) -> Callable[[float, float], None] | None:
     if callable(progress):
         return progress
@@ -373,17 +373,19 @@ def _progress(
         return None
     state = {"next": 0.1}
     # On a terminal one line is rewritten in place; redirected, every report is a line of its
-    # own (carriage returns would run the reports together in a log file).
+    # own (carriage returns would run the reports together in a log file). A continued run
+    # (t0 > 0) reports tenths of its own span.
     terminal = sys.stderr.isatty()
 
     def report(t: float, t_final: float) -> None:
-        if t >= state["next"] * t_final - 1e-12:
+        if t - t0 >= state["next"] * (t_final - t0) - 1e-12:
             line = f"  simulated {t:7.3f} / {t_final:.3f} s"
             if terminal:
                 end = "\n" if t >= t_final - 1e-12 else ""
                 print("\r" + line, end=end, file=sys.stderr, flush=True)
             else:
                 print(line, file=sys.stderr, flush=True)
-            state["next"] += 0.1
+            while state["next"] * (t_final - t0) <= t - t0 + 1e-12:
+                state["next"] += 0.1
 
     return report
