@@ -3,8 +3,12 @@
 - :func:`gravity_lipschitz`: the constant α of property P3, ‖∂g/∂q‖ ≤ α (eq. 3), both as a
   sampled estimate and as a certified upper bound computed from the kinematic chain and the
   masses (:mod:`.gravity_bound`);
-- :func:`uniqueness_margin`: λ_min(K̄) − α with K̄ of eq. 15 at (q_d, θ_d); positive means the
-  closed-loop equilibrium is unique (eqs. 16-17, 31-33; :mod:`.uniqueness`);
+- :func:`uniqueness_margin`: λ_min(K̄) − α with K̄ of eq. 15 at (q_d, θ_d); positive proves the
+  equilibrium unique in all joint space for the joint-space laws, only isolated (locally
+  unique) for a Cartesian law (eqs. 14-17, 31-33; :mod:`.uniqueness`);
+- sharper conditions (:mod:`.conditions`): :func:`joint_space_margin` (Tomei's law with θ
+  eliminated), :func:`box_gravity_bound` (α over a box), :func:`null_space_stiffness` (the
+  self-motion of a redundant task), :func:`lyapunov_hessian` (V positive definite, eq. 21);
 - :func:`find_equilibria`: multi-start solution of the equilibrium equations (8)-(9) / (27)-(28)
   in a box of joint space, with residuals and local stability of each solution, and
   :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
@@ -17,24 +21,48 @@ Every analysis uses the smooth, friction-free model: viscous damping is in it, d
 (``joint_friction``, ``motor_friction``) only in the simulator.
 """
 
+from .conditions import (
+    JointSpaceMargin,
+    NullSpaceStiffness,
+    is_joint_space_law,
+    joint_space_margin,
+    null_space_stiffness,
+)
 from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria
-from .gravity_bound import GravityBound, certified_gravity_bound, gravity_lipschitz
+from .gravity_bound import (
+    BoxGravityBound,
+    GravityBound,
+    box_gravity_bound,
+    certified_gravity_bound,
+    gravity_hessian_rate_bounds,
+    gravity_lipschitz,
+)
 from .laws import GRAVITY_MODES, RegulationLaw, as_regulation_law
-from .lyapunov_function import lyapunov, shaping_potential
+from .lyapunov_function import LyapunovHessian, lyapunov, lyapunov_hessian, shaping_potential
 from .uniqueness import UniquenessMargin, uniqueness_margin
 
 __all__ = [
     "GRAVITY_MODES",
+    "BoxGravityBound",
     "Equilibrium",
     "GravityBound",
+    "JointSpaceMargin",
+    "LyapunovHessian",
+    "NullSpaceStiffness",
     "RegulationLaw",
     "UniquenessMargin",
     "as_regulation_law",
+    "box_gravity_bound",
     "certified_gravity_bound",
     "closed_loop_eigenvalues",
     "find_equilibria",
+    "gravity_hessian_rate_bounds",
     "gravity_lipschitz",
+    "is_joint_space_law",
+    "joint_space_margin",
     "lyapunov",
+    "lyapunov_hessian",
+    "null_space_stiffness",
     "shaping_potential",
     "uniqueness_margin",
 ]
