@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import two_link_compliance
-from scipy.optimize import brentq
+from scipy.optimize import brentq, root
 
 import elastic_pin as ep
 from elastic_pin import analysis, control
@@ -101,3 +101,63 @@ def test_number_of_starts_is_checked(starts: object) -> None:
             upper=[np.pi, 3.0],
             starts=starts,  # type: ignore[arg-type]
         )
+
+
+def _brute_force_equilibria(law: control.CartesianCompliance, per_axis: int) -> list[np.ndarray]:
+    """Newton (scipy hybr) from every point of a per_axis² grid in [−π, π]², roots deduplicated:
+    independent of find_equilibria's random starts."""
+    robot = law.robot
+    zero = np.zeros(2)
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        theta = robot.rest_motor_position(q)
+        u = np.asarray(law(0.0, ep.Measurement(theta=theta, dtheta=zero)))
+        return u - robot.rest_torque(q)
+
+    grid = np.linspace(-np.pi, np.pi, per_axis, endpoint=False) + np.pi / per_axis
+    roots: list[np.ndarray] = []
+    for a in grid:
+        for b in grid:
+            sol = root(residual, [a, b], method="hybr", tol=1e-13)
+            q = (np.asarray(sol.x) + np.pi) % (2 * np.pi) - np.pi
+            if np.max(np.abs(residual(q))) < 1e-9 and not any(
+                np.max(np.abs(q - p)) < 1e-6 for p in roots
+            ):
+                roots.append(q)
+    return roots
+
+
+def test_positive_margin_of_the_cartesian_law_is_only_local() -> None:
+    """Margin +108 on two_link with the Cartesian law, yet six equilibria in [−π, π]², two of
+    them stable: q_d and the other elbow branch (uniqueness_margin's docstring).
+
+    The brute-force grid search stands in for a certified search (analysis.certify_equilibria,
+    written separately); find_equilibria must find the same six."""
+    law = two_link_compliance("constant")
+    margin = analysis.uniqueness_margin(law.robot, law)
+    assert margin.margin == pytest.approx(108.12, abs=0.01)
+    assert margin.scope == "local"
+    roots = _brute_force_equilibria(law, 40)
+    assert len(roots) == 6
+    stable = []
+    for q in roots:
+        eig = analysis.closed_loop_eigenvalues(law.robot, law, law.robot.rest_state(q))
+        if eig.real.max() < 0:
+            stable.append(q)
+    assert len(stable) == 2
+    assert any(np.allclose(q, law.q_d, atol=1e-9) for q in stable)
+    other = next(q for q in stable if not np.allclose(q, law.q_d, atol=1e-9))
+    assert other[1] < 0 < law.q_d[1]  # the other elbow branch
+    eqs = analysis.find_equilibria(law.robot, law, starts=200)
+    assert len(eqs) == 6
+    for q in roots:
+        assert any(np.max(np.abs(e.q - q)) < 1e-8 for e in eqs)
+
+
+def test_positive_margin_of_a_joint_space_law_is_global() -> None:
+    law = two_link_compliance("constant")
+    pd = control.JointPD(law.robot, q_d=law.q_d, K_P=300.0, K_D=5.0, gravity="online")
+    margin = analysis.uniqueness_margin(pd.robot, pd)
+    assert margin.scope == "global" and margin.margin > 0
+    eqs = analysis.find_equilibria(pd.robot, pd, lower=[-6.0, -6.0], upper=[6.0, 6.0], starts=60)
+    assert len(eqs) == 1 and np.allclose(eqs[0].q, pd.q_d, atol=1e-9)

@@ -28,7 +28,12 @@ from .conditions import (
     joint_space_margin,
     null_space_stiffness,
 )
-from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria
+from .equilibria import (
+    Equilibrium,
+    EquilibriumSearch,
+    closed_loop_eigenvalues,
+    find_equilibria,
+)
 from .gravity_bound import (
     BoxGravityBound,
     GravityBound,
@@ -45,6 +50,7 @@ __all__ = [
     "GRAVITY_MODES",
     "BoxGravityBound",
     "Equilibrium",
+    "EquilibriumSearch",
     "GravityBound",
     "JointSpaceMargin",
     "LyapunovHessian",

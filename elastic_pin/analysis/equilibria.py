@@ -15,6 +15,7 @@ past a joint limit is reported as it is.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,7 +29,7 @@ from ..models.base import Measurement
 from ..models.elastic_joint import ElasticJointRobot
 from .laws import RegulationLaw, as_regulation_law
 
-__all__ = ["Equilibrium", "closed_loop_eigenvalues", "find_equilibria"]
+__all__ = ["Equilibrium", "EquilibriumSearch", "closed_loop_eigenvalues", "find_equilibria"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class Equilibrium:
         residual: Max-norm of the equilibrium equations at (q, θ) in [N·m].
         eigenvalues: Of the closed loop linearized there, shape ``(4n,)``.
         stable: All eigenvalues have negative real part.
+        hits: How many starts of the search converged to it.
     """
 
     q: FloatArray
@@ -48,6 +50,26 @@ class Equilibrium:
     residual: float
     eigenvalues: np.ndarray
     stable: bool
+    hits: int = 1
+
+
+class EquilibriumSearch(list[Equilibrium]):
+    """The equilibria :func:`find_equilibria` found in its box (a list), and its coverage.
+
+    Attributes:
+        starts: Starting points tried (all repeats).
+        late: Roots first reached in the last ``late_fraction`` of the starts of a repeat; more
+            than zero means the search has probably not found every root.
+        outside: Roots the solver reached outside the box (after wrapping the periodic joints
+            into it), reported rather than dropped.
+        repeats_agree: Whether the repeats (independent sets of starts) found the same roots,
+            ``None`` for one repeat.
+    """
+
+    starts: int
+    late: int
+    outside: list[Equilibrium]
+    repeats_agree: bool | None
 
 
 def find_equilibria(
@@ -60,13 +82,27 @@ def find_equilibria(
     tol: float = 1e-9,
     distinct: float = 1e-6,
     rng: np.random.Generator | None = None,
-) -> list[Equilibrium]:
-    """All closed-loop equilibria found in the box ``lower ≤ q ≤ upper``.
+    repeats: int = 1,
+    late_fraction: float = 0.2,
+) -> EquilibriumSearch:
+    """All closed-loop equilibria found in the box ``lower ≤ q ≤ upper``, with the coverage.
 
     At rest the link equation gives Cθ = q + K⁻¹g(q) (eqs. 8 / 27); substituting it in the
     motor equation leaves n equations in q: u(θ(q)) − Cᵀg(q) = 0 (eqs. 9 / 28), solved from
     ``starts`` random points in the box plus q_d. Stability is read from the eigenvalues of
     the closed loop linearized at each solution (the law's Jacobian by central differences).
+    A multi-start search proves nothing; it reports how well it covered the box:
+
+    - each root's ``hits``, the number of starts that reached it;
+    - a :class:`RuntimeWarning` (and ``late > 0``) when roots are still first reached in the
+      last ``late_fraction`` of the starts;
+    - revolute joints without finite limits (continuous joints) are periodic: a root reached
+      outside the box is shifted by multiples of 2π into it and kept when it is still a root
+      there (a task-space law is 2π-periodic in such a joint, a joint-space law is not); the
+      others outside the box are listed in ``outside``, not silently dropped;
+    - with ``repeats`` > 1, independent sets of ``starts`` starts (each its own generator
+      spawned from ``rng``) are run, their roots merged, and a :class:`RuntimeWarning` is
+      raised when the sets disagree (``repeats_agree``).
 
     Args:
         robot: The robot.
@@ -74,13 +110,16 @@ def find_equilibria(
             evaluated at its ``t_end``, where its target is constant.
         lower: Box lower corner in [rad], ``(n,)``; default the joint limits (clipped to ±π).
         upper: Box upper corner.
-        starts: Number of random starting points.
+        starts: Number of random starting points per repeat.
         tol: Residual below which a root counts, in [N·m].
         distinct: Two solutions closer than this (max-norm, [rad]) are the same.
         rng: Random generator (default seeded).
+        repeats: Independent sets of starts whose roots are compared.
+        late_fraction: Last part of each set of starts in which a new root raises the warning.
 
     Returns:
-        The distinct equilibria, sorted by distance from q_d.
+        The distinct equilibria in the box, sorted by distance from q_d (an
+        :class:`EquilibriumSearch`, a list with the coverage attributes).
     """
     law = as_regulation_law(controller)
     n = robot.n
@@ -89,36 +128,121 @@ def find_equilibria(
     hi = np.minimum(arm.upper_limits, np.pi) if upper is None else as_vector("upper", upper, n)
     if np.any(lo >= hi):
         raise InvalidArgument(f"`lower` {lo} must be below `upper` {hi}")
+    nstarts = count("starts", starts)
+    nrepeats = count("repeats", repeats)
+    if nrepeats < 1:
+        raise InvalidArgument(f"`repeats` must be at least 1, got {repeats}")
+    late_fraction = float(late_fraction)
+    if not 0.0 <= late_fraction <= 1.0:
+        raise InvalidArgument(f"`late_fraction` must be in [0, 1], got {late_fraction}")
     rng = np.random.default_rng(1) if rng is None else rng
     t = float(law.t_end)
     zero = np.zeros(n)
+    periodic = _periodic_joints(robot)
 
     def residual(q: FloatArray) -> FloatArray:
         theta = robot.rest_motor_position(q)
         u = np.asarray(law(t, Measurement(theta=theta, dtheta=zero)), dtype=float)
         return u - robot.rest_torque(q)
 
-    found: list[Equilibrium] = []
-    guesses = [law.q_d] + [rng.uniform(lo, hi) for _ in range(count("starts", starts))]
-    for q0 in guesses:
+    def into_box(q: FloatArray) -> FloatArray:
+        # Shift periodic joints by multiples of 2π towards the box (the smallest shift that
+        # puts them at or above lo); the caller checks the box and the residual.
+        shifted = q.copy()
+        k = np.ceil((lo - q) / (2 * np.pi))
+        shifted[periodic] = q[periodic] + 2 * np.pi * k[periodic]
+        return shifted
+
+    def inside(q: FloatArray) -> bool:
+        return bool(np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12))
+
+    def solve(q0: FloatArray) -> tuple[FloatArray, bool] | None:
         sol = root(residual, q0, method="hybr", tol=1e-14)
         q = np.asarray(sol.x, dtype=float)
-        if not np.all(np.isfinite(q)) or np.any(q < lo - 1e-12) or np.any(q > hi + 1e-12):
-            continue
-        r = float(np.max(np.abs(residual(q))))
-        if r > tol:
-            continue
-        if any(np.max(np.abs(e.q - q)) < distinct for e in found):
-            continue
+        if not np.all(np.isfinite(q)) or float(np.max(np.abs(residual(q)))) > tol:
+            return None
+        if inside(q):
+            return q, True
+        wrapped = into_box(q)
+        if inside(wrapped) and float(np.max(np.abs(residual(wrapped)))) <= tol:
+            return wrapped, True
+        return q, False
+
+    roots: list[list[FloatArray | int]] = []  # [q, hits] inside the box
+    outside_q: list[FloatArray] = []
+    per_repeat: list[list[FloatArray]] = []
+    late = 0
+    first_late = int(np.floor((1.0 - late_fraction) * nstarts))
+    generators = [rng] if nrepeats == 1 else rng.spawn(nrepeats)
+    for gen in generators:
+        mine: list[FloatArray] = []
+        guesses = [law.q_d] + [gen.uniform(lo, hi) for _ in range(nstarts)]
+        for index, q0 in enumerate(guesses):
+            found = solve(np.asarray(q0, dtype=float))
+            if found is None:
+                continue
+            q, ok = found
+            if not ok:
+                if not any(np.max(np.abs(p - q)) < distinct for p in outside_q):
+                    outside_q.append(q)
+                continue
+            if not any(np.max(np.abs(p - q)) < distinct for p in mine):
+                mine.append(q)
+                if index > first_late and index > 0:
+                    late += 1
+            for entry in roots:
+                if np.max(np.abs(entry[0] - q)) < distinct:  # type: ignore[operator]
+                    entry[1] = int(entry[1]) + 1  # type: ignore[call-overload]
+                    break
+            else:
+                roots.append([q, 1])
+        per_repeat.append(mine)
+
+    def make(q: FloatArray, hits: int) -> Equilibrium:
         theta = robot.rest_motor_position(q)
         eig = closed_loop_eigenvalues(robot, law, robot.state(q, zero, theta, zero), t)
-        found.append(
-            Equilibrium(
-                q=q, theta=theta, residual=r, eigenvalues=eig, stable=bool(np.max(eig.real) < 0.0)
+        r = float(np.max(np.abs(residual(q))))
+        stable = bool(np.max(eig.real) < 0.0)
+        return Equilibrium(q=q, theta=theta, residual=r, eigenvalues=eig, stable=stable, hits=hits)
+
+    result = EquilibriumSearch(make(np.asarray(q), int(h)) for q, h in roots)  # type: ignore[arg-type]
+    result.sort(key=lambda e: float(np.linalg.norm(e.q - law.q_d)))
+    result.starts = nrepeats * (nstarts + 1)
+    result.late = late
+    result.outside = [make(q, 0) for q in outside_q]
+    result.repeats_agree = None
+    if nrepeats > 1:
+        counts = [len(m) for m in per_repeat]
+        result.repeats_agree = all(len(m) == len(result) for m in per_repeat)
+        if not result.repeats_agree:
+            warnings.warn(
+                f"find_equilibria: the {nrepeats} sets of {nstarts} starts found different "
+                f"roots ({counts} of {len(result)} in all): the search is incomplete, "
+                "raise `starts`",
+                RuntimeWarning,
+                stacklevel=2,
             )
+    if late:
+        warnings.warn(
+            f"find_equilibria: {late} root(s) were first reached in the last "
+            f"{late_fraction:.0%} of the starts: the search has probably missed roots, "
+            "raise `starts`",
+            RuntimeWarning,
+            stacklevel=2,
         )
-    found.sort(key=lambda e: float(np.linalg.norm(e.q - law.q_d)))
-    return found
+    return result
+
+
+def _periodic_joints(robot: ElasticJointRobot) -> np.ndarray:
+    """Mask of the revolute joints without finite limits (continuous joints), ``(n,)``."""
+    arm = robot.arm
+    model = arm.model
+    revolute = np.zeros(robot.n, dtype=bool)
+    for i in range(1, model.njoints):
+        if model.joints[i].shortname().startswith("JointModelR"):
+            revolute[model.idx_vs[i]] = True
+    unlimited = ~np.isfinite(arm.lower_limits) | ~np.isfinite(arm.upper_limits)
+    return np.asarray(revolute & unlimited)
 
 
 def closed_loop_eigenvalues(
