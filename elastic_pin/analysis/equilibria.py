@@ -168,7 +168,8 @@ def find_equilibria(
             return wrapped, True
         return q, False
 
-    roots: list[list[FloatArray | int]] = []  # [q, hits] inside the box
+    roots: list[FloatArray] = []  # inside the box, and the starts that reached each
+    hits: list[int] = []
     outside_q: list[FloatArray] = []
     per_repeat: list[list[FloatArray]] = []
     late = 0
@@ -188,14 +189,15 @@ def find_equilibria(
                 continue
             if not any(np.max(np.abs(p - q)) < distinct for p in mine):
                 mine.append(q)
-                if index > first_late and index > 0:
+                if index > first_late:
                     late += 1
-            for entry in roots:
-                if np.max(np.abs(entry[0] - q)) < distinct:  # type: ignore[operator]
-                    entry[1] = int(entry[1]) + 1  # type: ignore[call-overload]
+            for k, p in enumerate(roots):
+                if np.max(np.abs(p - q)) < distinct:
+                    hits[k] += 1
                     break
             else:
-                roots.append([q, 1])
+                roots.append(q)
+                hits.append(1)
         per_repeat.append(mine)
 
     def make(q: FloatArray, hits: int) -> Equilibrium:
@@ -205,7 +207,7 @@ def find_equilibria(
         stable = bool(np.max(eig.real) < 0.0)
         return Equilibrium(q=q, theta=theta, residual=r, eigenvalues=eig, stable=stable, hits=hits)
 
-    result = EquilibriumSearch(make(np.asarray(q), int(h)) for q, h in roots)  # type: ignore[arg-type]
+    result = EquilibriumSearch(make(q, h) for q, h in zip(roots, hits, strict=True))
     result.sort(key=lambda e: float(np.linalg.norm(e.q - law.q_d)))
     result.starts = nrepeats * (nstarts + 1)
     result.late = late
