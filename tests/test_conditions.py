@@ -144,7 +144,15 @@ def test_locking_the_trunk_removes_the_predicted_instability(dexter_q_d: np.ndar
         robot, arm6.tool_pose(q_d), [120] * 3 + [12] * 3, KD[2:], q_d=q_d, gravity="constant"
     )
     assert analysis.null_space_stiffness(robot, law).prediction == "no self-motion"
-    assert analysis.lyapunov_hessian(law).positive_definite
+    assert analysis.lyapunov_hessian(law).min_eigenvalue == pytest.approx(0.674, abs=1e-3)
+    # Eq. 16 is far from proving it (λ_min(K̄) = 1.20): α = 51.4 over all joint space, 9.1 over
+    # the box q_d ± 0.05 rad, a margin larger on the box but still negative.
+    whole = analysis.uniqueness_margin(robot, law)
+    box = analysis.box_gravity_bound(arm6, q_d - 0.05, q_d + 0.05, max_cells=256, samples=50)
+    on_box = analysis.uniqueness_margin(robot, law, alpha=box.certified)
+    assert whole.lambda_min == pytest.approx(1.205, abs=1e-3)
+    assert whole.margin == pytest.approx(-50.19, abs=0.01)
+    assert on_box.margin == pytest.approx(-7.92, abs=0.01)
     eig = analysis.closed_loop_eigenvalues(robot, law, robot.rest_state(q_d))
     assert eig.real.max() == pytest.approx(-0.462, abs=0.01)
 

@@ -16,7 +16,7 @@ past a joint limit is reported as it is.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,10 +66,20 @@ class EquilibriumSearch(list[Equilibrium]):
             ``None`` for one repeat.
     """
 
-    starts: int
-    late: int
-    outside: list[Equilibrium]
-    repeats_agree: bool | None
+    def __init__(
+        self,
+        equilibria: Iterable[Equilibrium] = (),
+        *,
+        starts: int = 0,
+        late: int = 0,
+        outside: Iterable[Equilibrium] = (),
+        repeats_agree: bool | None = None,
+    ) -> None:
+        super().__init__(equilibria)
+        self.starts = starts
+        self.late = late
+        self.outside: list[Equilibrium] = list(outside)
+        self.repeats_agree = repeats_agree
 
 
 def find_equilibria(
@@ -207,23 +217,26 @@ def find_equilibria(
         stable = bool(np.max(eig.real) < 0.0)
         return Equilibrium(q=q, theta=theta, residual=r, eigenvalues=eig, stable=stable, hits=hits)
 
-    result = EquilibriumSearch(make(q, h) for q, h in zip(roots, hits, strict=True))
-    result.sort(key=lambda e: float(np.linalg.norm(e.q - law.q_d)))
-    result.starts = nrepeats * (nstarts + 1)
-    result.late = late
-    result.outside = [make(q, 0) for q in outside_q]
-    result.repeats_agree = None
-    if nrepeats > 1:
-        counts = [len(m) for m in per_repeat]
-        result.repeats_agree = all(len(m) == len(result) for m in per_repeat)
-        if not result.repeats_agree:
-            warnings.warn(
-                f"find_equilibria: the {nrepeats} sets of {nstarts} starts found different "
-                f"roots ({counts} of {len(result)} in all): the search is incomplete, "
-                "raise `starts`",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+    counts = [len(m) for m in per_repeat]
+    result = EquilibriumSearch(
+        sorted(
+            (make(q, h) for q, h in zip(roots, hits, strict=True)),
+            key=lambda e: float(np.linalg.norm(e.q - law.q_d)),
+        ),
+        starts=nrepeats * (nstarts + 1),
+        late=late,
+        outside=[make(q, 0) for q in outside_q],
+        # Each repeat's roots are among the merged ones: equal counts mean equal sets.
+        repeats_agree=None if nrepeats == 1 else all(c == len(roots) for c in counts),
+    )
+    if nrepeats > 1 and not result.repeats_agree:
+        warnings.warn(
+            f"find_equilibria: the {nrepeats} sets of {nstarts} starts found different "
+            f"roots ({counts} of {len(result)} in all): the search is incomplete, "
+            "raise `starts`",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     if late:
         warnings.warn(
             f"find_equilibria: {late} root(s) were first reached in the last "
