@@ -8,6 +8,10 @@
 - :func:`find_equilibria`: multi-start solution of the equilibrium equations (8)-(9) / (27)-(28)
   in a box of joint space, with residuals and local stability of each solution, and
   :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
+- :func:`certify_equilibria` and :func:`assert_unique_equilibrium`: a branch and bound with the
+  Krawczyk operator on interval enclosures of g(q) and ∂g/∂q that proves, box by box, where the
+  equilibria of the joint-space law are, how many there are, and what it could not decide
+  (:mod:`.certify`, :mod:`.intervals`, :mod:`.gravity_enclosure`);
 - :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
   loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov_function`).
 
@@ -17,6 +21,12 @@ Every analysis uses the smooth, friction-free model: viscous damping is in it, d
 (``joint_friction``, ``motor_friction``) only in the simulator.
 """
 
+from .certify import (
+    CertifiedEquilibria,
+    CertifiedRoot,
+    assert_unique_equilibrium,
+    certify_equilibria,
+)
 from .equilibria import Equilibrium, closed_loop_eigenvalues, find_equilibria
 from .gravity_bound import GravityBound, certified_gravity_bound, gravity_lipschitz
 from .laws import GRAVITY_MODES, RegulationLaw, as_regulation_law
@@ -25,12 +35,16 @@ from .uniqueness import UniquenessMargin, uniqueness_margin
 
 __all__ = [
     "GRAVITY_MODES",
+    "CertifiedEquilibria",
+    "CertifiedRoot",
     "Equilibrium",
     "GravityBound",
     "RegulationLaw",
     "UniquenessMargin",
     "as_regulation_law",
+    "assert_unique_equilibrium",
     "certified_gravity_bound",
+    "certify_equilibria",
     "closed_loop_eigenvalues",
     "find_equilibria",
     "gravity_lipschitz",

@@ -89,7 +89,7 @@ class Interval:
         return np.asarray(self.hi - self.lo, dtype=float)
 
     def __getitem__(self, index: object) -> Interval:
-        return Interval(self.lo[index], self.hi[index])  # type: ignore[index]
+        return Interval(self.lo[index], self.hi[index])  # type: ignore[call-overload]
 
     def contains(self, x: ArrayLike) -> np.ndarray:
         """Entrywise lo ≤ x ≤ hi."""
