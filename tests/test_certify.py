@@ -8,9 +8,10 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import analysis, control
-from elastic_pin.analysis.equilibrium_residual import JointLawResidual
+from elastic_pin.analysis.equilibrium_residual import JointLawResidual, law_residual
 from elastic_pin.analysis.gravity_enclosure import GravityEnclosure
 from elastic_pin.analysis.intervals import Interval, matmul, matvec
+from elastic_pin.analysis.tool_enclosure import ToolEnclosure
 from elastic_pin.errors import InvalidArgument
 
 BOX = ([-np.pi, -np.pi], [np.pi, np.pi])
@@ -146,11 +147,83 @@ def test_a_spent_budget_is_reported_undecided(two_link: ep.ElasticJointRobot) ->
         analysis.assert_unique_equilibrium(two_link, law, *BOX, max_boxes=5)
 
 
-def test_laws_outside_the_joint_space_family_are_refused(two_link: ep.ElasticJointRobot) -> None:
+@pytest.mark.parametrize("name", ["two_link", "ur5"])
+def test_tool_enclosures_contain_pinocchio(name: str) -> None:
+    arm = ep.load_arm(name) if name == "ur5" else ep.load_robot(name).arm
+    enclosure = ToolEnclosure(arm.model, arm.tool_frame_id)
+    rng = np.random.default_rng(8)
+    n = enclosure.n
+    centres = rng.uniform(-3.0, 3.0, (20, n))
+    box = Interval(centres - 5e-3, centres + 5e-3)
+    x, J, axes = enclosure.tool(box)
+    f_point = rng.normal(size=3)
+    f = Interval.point(np.tile(f_point, (20, 1)))
+    H = enclosure.curvature(f, J, axes)
+    h = 1e-6
+    for i in range(20):
+        q = rng.uniform(box.lo[i], box.hi[i])
+        xq, Jq = arm.tool_placement(q).translation, arm.geometric_jacobian(q)[:3]
+        # Pinocchio's rounding on ~1 m, ~1 m/rad values: 1e-12 is far above it.
+        assert np.all((x.lo[i] - 1e-12 <= xq) & (xq <= x.hi[i] + 1e-12))
+        assert np.all((J.lo[i] - 1e-12 <= Jq) & (Jq <= J.hi[i] + 1e-12))
+        # Σ f_i ∂²x_i/∂q² by central differences of fᵀJ: error ~h² + 1e-16/h ≈ 1e-10.
+        dJ = [
+            arm.geometric_jacobian(q + h * e) - arm.geometric_jacobian(q - h * e)
+            for e in np.eye(n)
+        ]
+        Hq = np.column_stack([f_point @ d[:3] / (2 * h) for d in dJ])
+        assert np.all((H.lo[i] - 1e-8 <= Hq) & (Hq <= H.hi[i] + 1e-8))
+    assert x.width.max() < 0.03 and H.width.max() < 0.2
+
+
+@pytest.mark.parametrize("gravity", ["constant", "online"])
+def test_cartesian_residual_enclosure_matches_the_law(
+    two_link: ep.ElasticJointRobot, gravity: str
+) -> None:
+    pose = two_link.arm.tool_pose(Q_D)[[0, 2]]
+    law = control.CartesianCompliance(two_link, pose, 3000.0, 2.0, q_d=Q_D, gravity=gravity)
+    res = law_residual(two_link, law)
+    assert np.max(np.abs(res.value(Q_D))) < 1e-9
+    h = 1e-6
+    for q in np.random.default_rng(4).uniform(-np.pi, np.pi, (4, 2)):
+        F, dF = res.enclose(Interval.point(q[None, :]))
+        assert dF is not None
+        # The law's float value (Pinocchio, ~1e-13 N·m rounding) inside the enclosure.
+        value = res.value(q)
+        assert np.all((F.lo[0] - 1e-10 <= value) & (value <= F.hi[0] + 1e-10))
+        fd = np.column_stack(
+            [(res.value(q + h * e) - res.value(q - h * e)) / (2 * h) for e in np.eye(2)]
+        )
+        # Central differences of F (~3000 N·m/rad): truncation ~h² |F'''| and rounding 1e-13/h.
+        scale = float(np.abs(fd).max())
+        assert np.allclose(dF.mid[0], fd, rtol=0, atol=1e-7 * scale)
+        assert np.max(dF.width) < 1e-9 * scale
+
+
+def test_cartesian_law_with_a_positive_margin_has_six_equilibria(
+    two_link: ep.ElasticJointRobot,
+) -> None:
+    # Issue 12: a positive uniqueness_margin (eq. 16) and yet six equilibria in [−π, π]², two
+    # of them stable (q_d and the other elbow branch); all six proven, the rest excluded.
+    pose = two_link.arm.tool_pose(Q_D)[[0, 2]]
+    law = control.CartesianCompliance(two_link, pose, 3000.0, 2.0, q_d=Q_D, gravity="online")
+    assert analysis.uniqueness_margin(two_link, law).margin > 0.0
+    result = analysis.certify_equilibria(two_link, law, *BOX)
+    assert result.complete and not result.unique
+    assert len(result.roots) == 6
+    assert sum(r.stable for r in result.roots) == 2
+    assert np.all((result.roots[0].lower <= Q_D) & (result.roots[0].upper >= Q_D))
+    found = analysis.find_equilibria(two_link, law, *BOX, starts=100)
+    for eq in found:
+        assert sum(bool(np.all((r.lower <= eq.q) & (eq.q <= r.upper))) for r in result.roots) == 1
+    assert result.seconds < 10.0
+
+
+def test_laws_outside_the_certified_family_are_refused(two_link: ep.ElasticJointRobot) -> None:
     static = control.JointPD(two_link, Q_D, 30.0, 5.0, gravity="static")
     with pytest.raises(InvalidArgument, match="`controller`"):
         analysis.certify_equilibria(two_link, static, *BOX)
-    pose = two_link.arm.tool_pose(Q_D)[[0, 2]]
-    cartesian = control.CartesianCompliance(two_link, pose, 500.0, 2.0, q_d=Q_D)
-    with pytest.raises(InvalidArgument, match="joint-space"):
-        analysis.certify_equilibria(two_link, cartesian, *BOX)
+    pose = two_link.arm.tool_pose(Q_D)[[0, 4]]
+    with_angle = control.CartesianCompliance(two_link, pose, 100.0, 2.0, q_d=Q_D, task=(0, 4))
+    with pytest.raises(InvalidArgument, match="position components"):
+        analysis.certify_equilibria(two_link, with_angle, *BOX)

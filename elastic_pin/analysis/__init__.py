@@ -9,9 +9,10 @@
   in a box of joint space, with residuals and local stability of each solution, and
   :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
 - :func:`certify_equilibria` and :func:`assert_unique_equilibrium`: a branch and bound with the
-  Krawczyk operator on interval enclosures of g(q) and ∂g/∂q that proves, box by box, where the
-  equilibria of the joint-space law are, how many there are, and what it could not decide
-  (:mod:`.certify`, :mod:`.intervals`, :mod:`.gravity_enclosure`);
+  Krawczyk operator on interval enclosures of g(q), ∂g/∂q and the tool kinematics that proves,
+  box by box, where the equilibria of the joint-space and Cartesian (position) laws are, how
+  many there are, and what it could not decide (:mod:`.certify`, :mod:`.intervals`,
+  :mod:`.gravity_enclosure`, :mod:`.tool_enclosure`);
 - :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
   loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov_function`).
 

@@ -2,10 +2,11 @@
 operator on interval enclosures of the equilibrium equations F(q) = 0.
 
 The unknowns are the link positions q (θ eliminated by the rest relation Cθ = q + K⁻¹g(q),
-Zollo et al. 2005 eqs. 8-9; F in :mod:`.equilibrium_residual`). A box X is *excluded* (no
-equilibrium in it) when 0 ∉ F(X) for the interval enclosure F(X), or 0 ∉ F(c) + F'(X)(X − c)
-(mean-value form, c the midpoint), or the Krawczyk image misses X. It holds *exactly one*
-equilibrium when the Krawczyk operator
+Zollo et al. 2005 eqs. 8-9; F in :mod:`.equilibrium_residual`, for the joint-space law and
+the Cartesian law on tool position components, with constant or on-line gravity). A box X is
+*excluded* (no equilibrium in it) when 0 ∉ F(X) for the interval enclosure F(X), or
+0 ∉ F(c) + F'(X)(X − c) (mean-value form, c the midpoint), or the Krawczyk image misses X.
+It holds *exactly one* equilibrium when the Krawczyk operator
 
     K(X) = c − Y F(c) + (I − Y F'(X))(X − c),    Y ≈ mid(F'(X))⁻¹,
 
@@ -35,7 +36,7 @@ from .._validation import FloatArray, as_vector, count, positive_scalar
 from ..errors import InvalidArgument
 from ..models.elastic_joint import ElasticJointRobot
 from .equilibria import closed_loop_eigenvalues
-from .equilibrium_residual import JointLawResidual
+from .equilibrium_residual import CartesianLawResidual, JointLawResidual, law_residual
 from .intervals import Interval, matmul, matvec
 from .laws import RegulationLaw, as_regulation_law
 
@@ -45,6 +46,8 @@ __all__ = [
     "assert_unique_equilibrium",
     "certify_equilibria",
 ]
+
+_Residual = JointLawResidual | CartesianLawResidual
 
 # Proven boxes with the enclosures of their roots (lower, upper corners of each).
 _Proven = list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]]
@@ -101,7 +104,7 @@ class CertifiedEquilibria:
         return len(self.undecided_lower) == 0
 
 
-def _krawczyk(res: JointLawResidual, X: Interval) -> tuple[np.ndarray, np.ndarray, Interval]:
+def _krawczyk(res: _Residual, X: Interval) -> tuple[np.ndarray, np.ndarray, Interval]:
     """Per box: (excluded, unique, K(X)) for boxes ``(B, n)``."""
     n = res.n
     c = X.mid
@@ -129,7 +132,7 @@ def _krawczyk(res: JointLawResidual, X: Interval) -> tuple[np.ndarray, np.ndarra
     return np.asarray(excluded), np.asarray(unique), K
 
 
-def _newton(res: JointLawResidual, q0: FloatArray, iters: int = 30) -> FloatArray | None:
+def _newton(res: _Residual, q0: FloatArray, iters: int = 30) -> FloatArray | None:
     q = q0.copy()
     for _ in range(iters):
         F = res.value(q)
@@ -160,8 +163,9 @@ def certify_equilibria(
 
     Args:
         robot: The elastic-joint robot (a tree of revolute joints).
-        controller: A joint-space :class:`~elastic_pin.analysis.RegulationLaw` (e.g.
-            ``control.JointPD``) with constant or on-line gravity compensation.
+        controller: A :class:`~elastic_pin.analysis.RegulationLaw` with constant or on-line
+            gravity compensation: joint-space (``control.JointPD``) or Cartesian on tool
+            position components (``control.CartesianCompliance`` without angle components).
         lower: Box lower corner in [rad], ``(n,)``.
         upper: Box upper corner in [rad], ``(n,)``.
         max_boxes: Budget of boxes examined; what remains is reported undecided.
@@ -173,7 +177,7 @@ def certify_equilibria(
     """
     start = time.perf_counter()
     law = as_regulation_law(controller)
-    res = JointLawResidual(robot, law)
+    res = law_residual(robot, law)
     n = robot.n
     lo = as_vector("lower", lower, n)
     hi = as_vector("upper", upper, n)
@@ -250,7 +254,7 @@ def certify_equilibria(
 
 
 def _tighten(
-    res: JointLawResidual, lo: FloatArray, hi: FloatArray, steps: int = 40
+    res: _Residual, lo: FloatArray, hi: FloatArray, steps: int = 40
 ) -> tuple[FloatArray, FloatArray]:
     """Narrow a root's enclosure by X ← K(X) ∩ X (every root in X lies in K(X))."""
     for _ in range(steps):
@@ -274,7 +278,7 @@ def _overlaps_any(
 
 
 def _inflate(
-    res: JointLawResidual,
+    res: _Residual,
     lo: FloatArray,
     hi: FloatArray,
     proven: _Proven,
@@ -302,7 +306,7 @@ def _inflate(
 def _root(
     robot: ElasticJointRobot,
     law: RegulationLaw,
-    res: JointLawResidual,
+    res: _Residual,
     enc_lo: FloatArray,
     enc_hi: FloatArray,
     lo: FloatArray,
@@ -336,7 +340,8 @@ def assert_unique_equilibrium(
 
     Args:
         robot: The elastic-joint robot.
-        controller: A joint-space :class:`~elastic_pin.analysis.RegulationLaw`.
+        controller: A :class:`~elastic_pin.analysis.RegulationLaw` (as
+            :func:`certify_equilibria` takes it).
         lower: Box lower corner in [rad], ``(n,)``.
         upper: Box upper corner in [rad], ``(n,)``.
         **options: Passed to :func:`certify_equilibria` (``max_boxes``, ``min_width``).

@@ -27,12 +27,14 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..errors import InvalidArgument
+from ..models.base import Measurement
 from ..models.elastic_joint import ElasticJointRobot
 from .gravity_enclosure import GravityEnclosure
 from .intervals import Interval, matmul, matvec
 from .laws import RegulationLaw
+from .tool_enclosure import ToolEnclosure
 
-__all__ = ["JointLawResidual"]
+__all__ = ["CartesianLawResidual", "JointLawResidual", "law_residual"]
 
 
 class JointLawResidual:
@@ -130,3 +132,137 @@ class JointLawResidual:
         D = Interval.point(np.eye(self.n)) + kcol * G
         dF = -matmul(KP, D) - G if Gt is None else matmul(Gt - KP, D) - G
         return F, dF
+
+
+def _is_joint_law(robot: ElasticJointRobot, law: RegulationLaw) -> bool:
+    n = robot.n
+    t = float(law.t_end)
+    q_d = np.asarray(law.q_d, dtype=float)
+    _, J = law.task_error(t, q_d)
+    if np.shape(J) != (n, n) or not np.array_equal(J, np.eye(n)):
+        return False
+    probe = q_d + 0.1 * np.arange(1, n + 1)
+    e_probe, _ = law.task_error(t, probe)
+    return bool(np.allclose(e_probe, q_d - probe, rtol=0.0, atol=1e-12))
+
+
+def law_residual(
+    robot: ElasticJointRobot, law: RegulationLaw
+) -> JointLawResidual | CartesianLawResidual:
+    """The residual F(q) of ``law``: :class:`JointLawResidual` for a joint-space law,
+    :class:`CartesianLawResidual` for a Cartesian law on tool position components.
+
+    Raises:
+        InvalidArgument: A law of neither kind, or a gravity mode other than constant and
+            on-line.
+    """
+    if _is_joint_law(robot, law):
+        return JointLawResidual(robot, law)
+    return CartesianLawResidual(robot, law)
+
+
+class CartesianLawResidual:
+    """F(q) and ∂F/∂q of the Cartesian law on tool position components, over boxes.
+
+    For u = Cᵀ(Jᵀ(θ̃)K_P(x_d − x(θ̃)) − K_D θ̇_j + g_c) (Zollo eqs. 6, 26; x the task's
+    position components of the tool, J their rows of the world-aligned Jacobian) at rest,
+
+        F(q) = J(θ̃)ᵀK_P(x_d − x(θ̃)) + g_c − g(q),    θ̃ = q + K⁻¹(g(q) − g(q_d)),
+        ∂F/∂q = (H_f(θ̃) − J(θ̃)ᵀK_P J(θ̃) [+ G(θ̃) on-line]) D(q) − G(q),
+
+    with H_f = Σ_i f_i ∂²x_i/∂q² for f = K_P(x_d − x) (:mod:`.tool_enclosure`) and D = I + K⁻¹G.
+    The task rows and x_d are read through the protocol: the rows of the law's task Jacobian
+    are matched to those of the tool's position Jacobian at q_d, and x_d = x(q_d) + e(q_d)
+    (equal to the law's target up to one rounding). Orientation components (roll-pitch-yaw
+    angles, with their wrapping) are not covered.
+
+    Args:
+        robot: The elastic-joint robot.
+        law: A Cartesian :class:`~elastic_pin.analysis.RegulationLaw` (constant or on-line).
+
+    Attributes:
+        n: Number of joints.
+        mode: The gravity mode.
+
+    Raises:
+        InvalidArgument: Task rows other than tool positions, or the ``"static"`` mode.
+    """
+
+    def __init__(self, robot: ElasticJointRobot, law: RegulationLaw) -> None:
+        n = robot.n
+        self.n = n
+        self._robot = robot
+        self._law = law
+        self._t = float(law.t_end)
+        arm = robot.arm
+        q_d = np.asarray(law.q_d, dtype=float)
+        e, J = law.task_error(self._t, q_d)
+        Jg = arm.geometric_jacobian(q_d)
+        rows: list[int] = []
+        for row in np.atleast_2d(J):
+            match = [i for i in range(3) if np.allclose(row, Jg[i], rtol=0.0, atol=1e-12)]
+            if not match or np.allclose(row, 0.0):
+                raise InvalidArgument(
+                    "`controller` must be a joint-space law or a Cartesian law on tool "
+                    f"position components for certify_equilibria, got a task Jacobian row {row}"
+                )
+            rows.append(match[0])
+        if law.gravity not in ("constant", "online"):
+            raise InvalidArgument(
+                "`controller` must use gravity 'constant' or 'online' for certify_equilibria, "
+                f"got {law.gravity!r}"
+            )
+        self.mode = law.gravity
+        self._rows = rows
+        S = np.zeros((len(rows), 3))
+        S[np.arange(len(rows)), rows] = 1.0
+        self._S = S
+        self._x_d = np.asarray(arm.tool_placement(q_d).translation, dtype=float)[rows] + e
+        self._K_P = np.asarray(law.K_P, dtype=float)
+        self._kinv = 1.0 / np.asarray(robot.joint_stiffness, dtype=float)
+        self._g_d = np.asarray(law.g_d, dtype=float)
+        self._enclosure = ToolEnclosure(arm.model, arm.tool_frame_id)
+        self._Cinv_T = (
+            None if robot.coupling is None else np.linalg.inv(np.asarray(robot.coupling).T)
+        )
+
+    def value(self, q: FloatArray) -> FloatArray:
+        """F(q) in [N·m] (float) from the law itself: C⁻ᵀ(u(θ(q)) − Cᵀg(q))."""
+        zero = np.zeros(self.n)
+        theta = self._robot.rest_motor_position(q)
+        u = np.asarray(self._law(self._t, Measurement(theta=theta, dtheta=zero)), dtype=float)
+        r = u - self._robot.rest_torque(q)
+        return r if self._Cinv_T is None else np.asarray(self._Cinv_T @ r, dtype=float)
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """∂F/∂q by central differences (h = 1e-7; for Newton steps only, not for proofs)."""
+        h = 1e-7
+        cols = [(self.value(q + h * e) - self.value(q - h * e)) / (2 * h) for e in np.eye(self.n)]
+        return np.column_stack(cols)
+
+    def enclose(self, box: Interval, *, jacobian: bool = True) -> tuple[Interval, Interval | None]:
+        """Enclosures of F ``(B, n)`` and (if ``jacobian``) ∂F/∂q ``(B, n, n)`` over boxes."""
+        enc = self._enclosure
+        g, G = enc(box)
+        tt = box + Interval.point(self._kinv) * (g - self._g_d)
+        x, J3, axes = enc.tool(tt)
+        S = Interval.point(self._S)
+        Jt = matmul(S, J3)  # (B, m, n)
+        err = Interval.point(self._x_d) - matvec(S, x)
+        f = matvec(Interval.point(self._K_P), err)  # (B, m)
+        JtT = Interval(np.swapaxes(Jt.lo, -1, -2), np.swapaxes(Jt.hi, -1, -2))
+        F = matvec(JtT, f) - g
+        Gt = None
+        if self.mode == "constant":
+            F = F + self._g_d
+        else:
+            gt, Gt = enc(tt)
+            F = F + gt
+        if not jacobian:
+            return F, None
+        f3 = matvec(Interval(S.lo.T, S.hi.T), f)
+        inner = enc.curvature(f3, J3, axes) - matmul(JtT, matmul(Interval.point(self._K_P), Jt))
+        if Gt is not None:
+            inner = inner + Gt
+        D = Interval.point(np.eye(self.n)) + Interval.point(self._kinv[:, None]) * G
+        return F, matmul(inner, D) - G
