@@ -227,3 +227,11 @@ def test_laws_outside_the_certified_family_are_refused(two_link: ep.ElasticJoint
     with_angle = control.CartesianCompliance(two_link, pose, 100.0, 2.0, q_d=Q_D, task=(0, 4))
     with pytest.raises(InvalidArgument, match="position components"):
         analysis.certify_equilibria(two_link, with_angle, *BOX)
+
+
+def test_a_root_outside_the_box_is_not_counted(two_link: ep.ElasticJointRobot) -> None:
+    # K_P = 2 has a second equilibrium near (−0.196, 0.128), 0.02 rad outside this box: the
+    # boxes along the edge are proven free of it and q_d = (0.3, 0.5) is the only one inside.
+    law = control.JointPD(two_link, Q_D, 2.0, 5.0, gravity="constant")
+    result = analysis.assert_unique_equilibrium(two_link, law, [-0.176, 0.0], [np.pi, np.pi])
+    assert np.all((result.roots[0].lower <= Q_D) & (result.roots[0].upper >= Q_D))

@@ -79,7 +79,8 @@ class CertifiedEquilibria:
     """What :func:`certify_equilibria` proved about the equilibria in a box.
 
     Attributes:
-        unique: Exactly one equilibrium proven and the rest of the box proven free of any.
+        unique: Exactly one equilibrium proven, enclosed inside the box, and the rest of the box
+            proven free of any.
         roots: The proven equilibria, each with its enclosure, sorted by distance from q_d.
         undecided_lower: Lower corners of the boxes left undecided [rad], ``(k, n)``.
         undecided_upper: Upper corners, ``(k, n)``.
@@ -236,13 +237,17 @@ def certify_equilibria(
     u_lo = np.array(undecided_lo).reshape(-1, n)
     u_hi = np.array(undecided_hi).reshape(-1, n)
     fraction = min(1.0, float(np.sum(np.prod(u_hi - u_lo, axis=-1)) / np.prod(hi - lo)))
+    tight = [_tighten(res, enc_lo, enc_hi) for _, _, enc_lo, enc_hi in proven]
+    # An ε-inflated box may reach past the searched box: a root enclosed wholly outside it is
+    # not one of its equilibria.
     roots = [
-        _root(robot, law, res, *_tighten(res, enc_lo, enc_hi), lo, hi)
-        for _, _, enc_lo, enc_hi in proven
+        _root(robot, law, res, a, b, lo, hi)
+        for a, b in tight
+        if np.all(a <= hi) and np.all(b >= lo)
     ]
     roots.sort(key=lambda r: float(np.linalg.norm(r.q - law.q_d)))
     return CertifiedEquilibria(
-        unique=len(roots) == 1 and len(u_lo) == 0,
+        unique=len(roots) == 1 and not roots[0].on_boundary and len(u_lo) == 0,
         roots=tuple(roots),
         undecided_lower=u_lo,
         undecided_upper=u_hi,
