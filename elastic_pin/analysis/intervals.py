@@ -8,13 +8,14 @@ each operation keeps the exact result inside. ``sin`` and ``cos`` are bounded fr
 the ends of the argument interval and the extrema ±1 at the points kπ/2 inside it (found with a
 slack, so that an extremum near an end is included rather than missed), then widened by
 4·10⁻¹⁶ (a few ulps of any value in [−1, 1]; libm's sin/cos are accurate to < 1 ulp for the
-moderate arguments here). Matrix products use the midpoint-radius form with an explicit bound
-of the floating-point error of the midpoint product, γ = 2(k + 3)u·|A||B| (u = 2⁻⁵³, k the inner
-dimension), which exceeds Higham's γ_k. The model's constants (masses, levers, placements, axes)
-are taken as the exact values of the model they are stored in. The arithmetic is the library's
-own rather than python-flint's ball arithmetic or codac: it adds no dependency, and it runs on
-numpy arrays holding thousands of boxes at once, while arb balls are scalar Python objects
-(one interpreter call per operation and box), far too slow for a branch and bound over boxes.
+moderate arguments here). Matrix products use the midpoint-radius form with an explicit
+bound of the floating-point error of the midpoint product, γ·abs(A)·abs(B) with
+γ = 2(k + 3)u (u = 2⁻⁵³, k the inner dimension), which exceeds Higham's γ_k. The model's
+constants (masses, levers, placements, axes) are taken as the exact values of the model they
+are stored in. The arithmetic is the library's own rather than python-flint's ball arithmetic
+or codac: it adds no dependency, and it runs on numpy arrays holding thousands of boxes at
+once, while arb balls are scalar Python objects (one interpreter call per operation and box),
+far too slow for a branch and bound over boxes.
 """
 
 from __future__ import annotations
@@ -167,7 +168,8 @@ def _trig(x: Interval, f: np.ufunc, peak: float) -> Interval:
 def matvec(A: Interval, v: Interval) -> Interval:
     """Enclosure of A v for interval matrices ``(..., m, k)`` and vectors ``(..., k)``.
 
-    Midpoint-radius: A v ⊆ A_m v_m ± (|A_m| v_r + A_r(|v_m| + v_r) + γ|A_m||v_m| + η), with
+    Midpoint-radius: A v ⊆ A_m v_m ± r with
+    r = abs(A_m) v_r + A_r (abs(v_m) + v_r) + γ abs(A_m) abs(v_m) + η,
     γ = 2(k + 3)u bounding the rounding of every product and sum (each radius term itself
     computed in floating point and inflated by (1 + γ)) and η the underflow allowance.
     """
