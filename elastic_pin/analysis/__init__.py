@@ -12,6 +12,11 @@
 - :func:`find_equilibria`: multi-start solution of the equilibrium equations (8)-(9) / (27)-(28)
   in a box of joint space, with residuals and local stability of each solution, and
   :func:`closed_loop_eigenvalues` of the linearized closed loop (:mod:`.equilibria`);
+- :func:`certify_equilibria` and :func:`assert_unique_equilibrium`: a branch and bound with the
+  Krawczyk operator on interval enclosures of g(q), ∂g/∂q and the tool kinematics that proves,
+  box by box, where the equilibria of the joint-space and Cartesian (position) laws are, how
+  many there are, and what it could not decide (:mod:`.certify`, :mod:`.intervals`,
+  :mod:`.gravity_enclosure`, :mod:`.tool_enclosure`);
 - :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
   loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov_function`).
 
@@ -21,6 +26,12 @@ Every analysis uses the smooth, friction-free model: viscous damping is in it, d
 (``joint_friction``, ``motor_friction``) only in the simulator.
 """
 
+from .certify import (
+    CertifiedEquilibria,
+    CertifiedRoot,
+    assert_unique_equilibrium,
+    certify_equilibria,
+)
 from .conditions import (
     JointSpaceMargin,
     NullSpaceStiffness,
@@ -49,6 +60,8 @@ from .uniqueness import UniquenessMargin, uniqueness_margin
 __all__ = [
     "GRAVITY_MODES",
     "BoxGravityBound",
+    "CertifiedEquilibria",
+    "CertifiedRoot",
     "Equilibrium",
     "EquilibriumSearch",
     "GravityBound",
@@ -58,8 +71,10 @@ __all__ = [
     "RegulationLaw",
     "UniquenessMargin",
     "as_regulation_law",
+    "assert_unique_equilibrium",
     "box_gravity_bound",
     "certified_gravity_bound",
+    "certify_equilibria",
     "closed_loop_eigenvalues",
     "find_equilibria",
     "gravity_hessian_rate_bounds",
