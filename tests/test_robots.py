@@ -39,7 +39,7 @@ def write(tmp_path: Path, name: str, data: dict[str, Any]) -> Path:
 
 
 # -- the bundled files -----------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["two_link", "dexter", "two_link_vsa"])
+@pytest.mark.parametrize("name", ["two_link", "dexter", "dexter_cable", "two_link_vsa"])
 def test_every_bundled_file_follows_schema_1(name: str) -> None:
     assert name in ep.robot_names()
     data = bundled(name)
@@ -51,7 +51,7 @@ def test_every_bundled_file_follows_schema_1(name: str) -> None:
 
 
 def test_bundled_robot_names() -> None:
-    assert set(ep.robot_names()) == {"two_link", "dexter", "two_link_vsa"}
+    assert set(ep.robot_names()) == {"two_link", "dexter", "dexter_cable", "two_link_vsa"}
     with pytest.raises(ep.UnknownRobot, match="no_such_robot"):
         ep.load_robot("no_such_robot")
 
