@@ -74,9 +74,10 @@ def test_trunk_gearbox_friction_dominates() -> None:
     static = np.broadcast_to(friction.static, (8,))
     coulomb = np.broadcast_to(friction.coulomb, (8,))
     assert np.all(static >= coulomb)
-    # Trunk gearbox: 4 N m Coulomb, 5.5 N m breakaway (~13 % of the 31.5 N m continuous torque
-    # lost at no load); the cable joints' gearheads at most 0.39 N m.
-    assert np.array_equal(static[:2], [5.5, 5.5]) and static[2:].max() <= 0.39
+    # Trunk motor and gearbox at no load: 2 N m Coulomb (6 % of the 31.5 N m continuous
+    # torque), 2.8 N m breakaway; the cable joints' gearheads at most 0.39 N m.
+    assert np.array_equal(coulomb[:2], [2.0, 2.0]) and np.array_equal(static[:2], [2.8, 2.8])
+    assert static[2:].max() <= 0.39
 
 
 def test_constant_compensation_self_motion_is_unstable_on_the_smooth_model() -> None:
