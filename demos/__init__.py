@@ -12,8 +12,11 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
 - ``VIEWER_OPTIONS`` (keyword arguments of :class:`elastic_pin.viz.Viewer`),
   ``SNAPSHOT_TIME`` [s] and ``README_FIGURE`` (a figure's file stem), used by
   ``docs/make_images.py`` for the README pictures;
+- optionally ``ROBOTS``, the bundled robots it can run on (a tuple of names, the first the
+  default): ``--robot NAME`` picks one and reaches ``run(..., robot=NAME)``; a demo without
+  ``ROBOTS`` takes no ``--robot`` (and its ``run`` no ``robot`` keyword);
 - a ``__main__`` entry, ``raise SystemExit(script_main(NAME))``, so
-  ``python demos/NAME.py [--out DIR] [--duration S] [--viewer]`` works too.
+  ``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]`` works too.
 
 The options and the way a demo is run from a command line (:func:`add_run_options`,
 :func:`execute`, :func:`check_duration`) and the progress report of a demo's runs
@@ -45,6 +48,7 @@ __all__ = [
     "Progress",
     "add_run_options",
     "check_duration",
+    "check_robot",
     "execute",
     "get",
     "names",
@@ -72,11 +76,29 @@ class Demo:
         """Import the demo's module."""
         return importlib.import_module(f"{__name__}.{self.module}")
 
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """The robots the demo can run on (its module's ``ROBOTS``, the first the default);
+        empty when it takes no ``--robot``."""
+        return tuple(getattr(self.load(), "ROBOTS", ()))
+
     def run(
-        self, out_dir: Path, duration: float | None = None, viewer: bool = False
+        self,
+        out_dir: Path,
+        duration: float | None = None,
+        viewer: bool = False,
+        robot: str | None = None,
     ) -> list[Path]:
-        """Run the demo (see the module's ``run``)."""
-        paths: list[Path] = self.load().run(Path(out_dir), duration=duration, viewer=viewer)
+        """Run the demo (see the module's ``run``); ``robot`` is passed on only when given.
+
+        Raises:
+            InvalidArgument: ``robot`` is not one of :attr:`robots` (the message lists them).
+        """
+        check_robot(self.name, robot)
+        extra: dict[str, Any] = {} if robot is None else {"robot": robot}
+        paths: list[Path] = self.load().run(
+            Path(out_dir), duration=duration, viewer=viewer, **extra
+        )
         return paths
 
 
@@ -258,8 +280,16 @@ def _duration(text: str) -> float:
     return value
 
 
-def add_run_options(parser: argparse.ArgumentParser) -> None:
-    """Add ``--out``, ``--duration`` and ``--viewer`` to ``parser``."""
+def add_run_options(parser: argparse.ArgumentParser, robots: Sequence[str] | None = None) -> None:
+    """Add ``--out``, ``--duration``, ``--viewer`` and ``--robot`` to ``parser``.
+
+    Args:
+        parser: The parser to extend.
+        robots: The demo's ``ROBOTS`` when it is known (a script): ``--robot`` then offers
+            them as choices, and is left out when there are none. ``None`` (the
+            ``elastic-pin demo`` command, before the name is parsed) adds a free ``--robot``
+            that :func:`check_robot` checks against the demo.
+    """
     parser.add_argument(
         "--out", type=Path, default=None, help="output folder (default: ./out/NAME)"
     )
@@ -275,6 +305,38 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also serve the replay in a live Meshcat viewer (127.0.0.1) until Ctrl-C",
     )
+    if robots is None:
+        parser.add_argument(
+            "--robot",
+            default=None,
+            metavar="NAME",
+            help="bundled robot, for demos that offer a choice (default: the demo's own)",
+        )
+    elif robots:
+        parser.add_argument(
+            "--robot",
+            default=None,
+            choices=list(robots),
+            help=f"bundled robot to run on (default: {robots[0]})",
+        )
+
+
+def check_robot(name: str, robot: str | None) -> None:
+    """Check a ``--robot`` for demo ``name`` before anything runs.
+
+    Raises:
+        InvalidArgument: The demo takes no ``--robot``, or ``robot`` is not one of its
+            ``ROBOTS`` (the message names ``--robot``, the value and the choices).
+    """
+    if robot is None:
+        return
+    robots = get(name).robots
+    if not robots:
+        raise InvalidArgument(f"`--robot` {robot!r}: the demo {name} runs on one robot only")
+    if robot not in robots:
+        raise InvalidArgument(
+            f"`--robot` {robot!r} is not a robot of {name}; choose from {list(robots)}"
+        )
 
 
 def check_duration(name: str, duration: float | None) -> None:
@@ -325,8 +387,16 @@ def writable_folder(name: str, folder: Path) -> None:
         raise InvalidArgument(f"`{name}` {str(folder)!r} cannot be written: {exc}") from exc
 
 
-def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -> int:
+def execute(
+    name: str,
+    out: Path | None,
+    duration: float | None,
+    viewer: bool,
+    robot: str | None = None,
+) -> int:
     """Run demo ``name``, print the written paths on stdout; with ``viewer`` serve until Ctrl-C.
+
+    ``robot`` (``--robot``) picks one of the demo's ``ROBOTS``; ``None`` is its default.
 
     Returns:
         The exit status: 0, or 1 after printing an elastic-pin error on stderr.
@@ -336,8 +406,9 @@ def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -
         out_dir = out if out is not None else Path("out") / name
         # Both before minutes of simulation, not after.
         check_duration(name, duration)
+        check_robot(name, robot)
         writable_folder("--out", out_dir)
-        paths = demo.run(out_dir, duration=duration, viewer=viewer)
+        paths = demo.run(out_dir, duration=duration, viewer=viewer, robot=robot)
     except ElasticPinError as exc:
         print(f"elastic-pin: error: {exc}", file=sys.stderr)
         return 1
@@ -355,10 +426,11 @@ def execute(name: str, out: Path | None, duration: float | None, viewer: bool) -
 
 
 def script_main(name: str, argv: Sequence[str] | None = None) -> int:
-    """``python demos/NAME.py [--out DIR] [--duration S] [--viewer]``."""
+    """``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]``."""
+    demo = get(name)
     parser = argparse.ArgumentParser(
-        prog=f"{name}.py", description=f"Run the demo {name}: {get(name).description}."
+        prog=f"{name}.py", description=f"Run the demo {name}: {demo.description}."
     )
-    add_run_options(parser)
+    add_run_options(parser, robots=demo.robots)
     args = parser.parse_args(argv)
-    return execute(name, args.out, args.duration, args.viewer)
+    return execute(name, args.out, args.duration, args.viewer, getattr(args, "robot", None))

@@ -1,17 +1,23 @@
-"""Zollo et al. 2005, §5, on the bundled Dexter-like arm: compliance control from motor sensors.
+"""Zollo et al. 2005, §5, on the bundled Dexter arm: compliance control from motor sensors.
 
+By default the arm is ``dexter_cable``, Dexter as the paper built it (the cable coupling N_p
+of the elbow and wrist joints, gearbox friction on the trunk joints 1-2, motor torque limits,
+joint stops); ``--robot dexter`` runs the uncoupled, frictionless model without saturation.
 The tool moves along a 10 s straight line with a quintic time law from x₀ (tool at
 [0.65, 0.45, 0.0] m) to x_d = [0.75, −0.06, 0.35] m, RPY [0, −π/4, 0]; q_d = q_d(T) comes from
 pseudo-inverse inverse kinematics along the line, started at the robot's configuration. The
-laws are eq. 26 (on-line gravity compensation at θ̃, K_P = diag{330,330,330,12,12,12}) and
-eq. 6 (constant compensation g(q_d), K_P = diag{120,120,120,12,12,12}), both with
+laws are eq. 26 (on-line gravity compensation at θ̃, K_P = diag{330,330,330,12,12,12}, the
+paper's Fig. 5) and eq. 6 (constant compensation g(q_d), K_P = diag{120,120,120,12,12,12},
+upward: Fig. 6; the reverse, downward move: Fig. 4), both with
 K_D = diag{10,10,9,3,2.5,2,0.1,0.1}, plus the lower gain {200,200,200,6,6,6} (Fig. 7), the
-reverse (downward) move (Figs. 4, 6), the variant compensating gravity at the static link
-estimate q̄(θ), an impact against an elastic wall for two K_P (Fig. 8), and a scan of the move's
-length that shows where the constant compensation loses stability. The figures, an HTML replay
-and ``summary.json`` with the measured steady errors and peak forces go to ``out_dir``.
+variant compensating gravity at the static link estimate q̄(θ), a vertical impact on a load
+cell (a horizontal elastic surface hit moving down along z from x_d) for the two K_P (Fig. 8),
+and a scan of the move's length with the smooth model's closed-loop eigenvalues at the goal
+(the constant compensation's self-motion is unstable there; friction on the trunk may hold it).
+The figures, an HTML replay and ``summary.json`` with the measured steady errors and peak
+forces go to ``out_dir``.
 
-Run: ``elastic-pin demo zollo_dexter`` or ``python demos/zollo_dexter.py``.
+Run: ``elastic-pin demo zollo_dexter [--robot dexter]`` or ``python demos/zollo_dexter.py``.
 """
 
 from __future__ import annotations
@@ -40,14 +46,24 @@ KP_ONLINE = [330.0] * 3 + [12.0] * 3
 KP_CONSTANT = [120.0] * 3 + [12.0] * 3
 KP_LOW = [200.0] * 3 + [6.0] * 3
 KD = [10.0, 10.0, 9.0, 3.0, 2.5, 2.0, 0.1, 0.1]
-#: Where the wall of the impact test stands, as a fraction of the move (facing back along it;
-#: a padded load cell).
+#: Where the load cell of the impact test stands (a horizontal surface, normal +z, padded), as
+#: a fraction of the vertical move down from x_d.
 WALL_FRACTION = 0.6
+#: Length of the vertical move down from x_d onto the load cell [m] (Fig. 8).
+DROP = 0.2
 WALL_STIFFNESS = 5e3  # [N/m]
 WALL_DAMPING = 20.0  # [N·s/m]
 #: Fractions of the move scanned for the stability of the constant compensation.
 SCAN = (0.02, 0.1, 0.3, 1.0)
 VIEWER_OPTIONS: dict[str, Any] = {"deflection_scale": 20.0}
+#: The robots ``--robot`` offers, the default first: the arm as the paper built it (cable
+#: coupling, gearbox friction on the trunk, motor torque limits) and the uncoupled,
+#: frictionless model the benchmarks use.
+ROBOTS = ("dexter_cable", "dexter")
+#: The ``torque_limit`` of ``ep.simulate`` per robot: the motors of ``dexter_cable`` saturate at
+#: their peak torques (§5 gives saturation as the reason for the lower K_P of eq. 6);
+#: ``dexter`` runs unsaturated as before.
+TORQUE_LIMIT: dict[str, str | None] = {"dexter_cable": "robot", "dexter": None}
 SNAPSHOT_TIME = 6.0
 README_FIGURE = "errors_online_vs_constant"
 README_EXTRA_FIGURES = ("contact_force", "stability_scan")
@@ -92,6 +108,7 @@ def run_law(
     label: str,
     progress: Progress,
     environment: ep.Environment | None = None,
+    torque_limit: str | None = None,
 ) -> Run:
     """Simulate one law from rest at q_start; a diverging run is recorded, not raised."""
     path, q_d = plan(robot, q_start, x_goal)
@@ -107,6 +124,7 @@ def run_law(
             t_final=steps * DT,
             dt_control=DT,
             environment=environment,
+            torque_limit=torque_limit,
             progress=progress.run(label),
         )
     except ep.SimulationDiverged as exc:
@@ -126,45 +144,50 @@ def pose_errors(run: Run) -> tuple[np.ndarray, np.ndarray]:
     return np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1)
 
 
-def simulate(duration: float | None = None) -> dict[str, Any]:
-    """All the runs of the demo, by label, plus the stability scan."""
+def simulate(duration: float | None = None, robot: str = ROBOTS[0]) -> dict[str, Any]:
+    """All the runs of the demo on bundled ``robot`` (one of ``ROBOTS``), by label, plus the
+    stability scan."""
     t_final = DURATION if duration is None else duration
-    robot = ep.load_robot("dexter")
-    assert isinstance(robot, ep.ElasticJointRobot)
-    q0 = ep.robot_spec("dexter").start_configuration
-    x0 = robot.arm.tool_pose(q0)
-    _, q_goal = plan(robot, q0, X_D)
+    arm = ep.load_robot(robot)
+    assert isinstance(arm, ep.ElasticJointRobot)
+    limit = TORQUE_LIMIT[robot]
+    q0 = ep.robot_spec(robot).start_configuration
+    x0 = arm.arm.tool_pose(q0)
+    _, q_goal = plan(arm, q0, X_D)
     progress = Progress(RUNS)
     laws = {
-        "online": (q0, X_D, "online", KP_ONLINE, "eq. 26, upward move"),
-        "constant": (q0, X_D, "constant", KP_CONSTANT, "eq. 6, upward"),
+        "online": (q0, X_D, "online", KP_ONLINE, "eq. 26, upward move (Fig. 5)"),
+        "constant": (q0, X_D, "constant", KP_CONSTANT, "eq. 6, upward move (Fig. 6)"),
         "online_down": (q_goal, x0, "online", KP_ONLINE, "eq. 26, downward move"),
-        "constant_down": (q_goal, x0, "constant", KP_CONSTANT, "eq. 6, downward move"),
-        "online_low": (q0, X_D, "online", KP_LOW, "eq. 26, lower K_P"),
+        "constant_down": (q_goal, x0, "constant", KP_CONSTANT, "eq. 6, downward move (Fig. 4)"),
+        "online_low": (q0, X_D, "online", KP_LOW, "eq. 26, lower K_P (Fig. 7)"),
         "static": (q0, X_D, "static", KP_ONLINE, "g(q̄(θ)), upward"),
     }
     runs = {
-        name: run_law(robot, start, goal, gravity, KP, t_final, label, progress)
+        name: run_law(arm, start, goal, gravity, KP, t_final, label, progress, torque_limit=limit)
         for name, (start, goal, gravity, KP, label) in laws.items()
     }
-    # Fig. 8: the same move against a wall standing in the way.
-    p_wall = x0[:3] + WALL_FRACTION * (X_D[:3] - x0[:3])
-    normal = (x0[:3] - X_D[:3]) / np.linalg.norm(x0[:3] - X_D[:3])
-    wall = ep.ElasticWall(p_wall, normal, WALL_STIFFNESS, WALL_DAMPING)
+    # Fig. 8: a vertical move down from x_d onto a horizontal surface (the load cell on an
+    # obstacle), hit along z as in the paper.
+    drop = X_D.copy()
+    drop[2] -= DROP
+    p_wall = X_D[:3] + WALL_FRACTION * (drop[:3] - X_D[:3])
+    wall = ep.ElasticWall(p_wall, [0.0, 0.0, 1.0], WALL_STIFFNESS, WALL_DAMPING)
     for name, KP in (("wall_high", KP_ONLINE), ("wall_low", KP_LOW)):
         runs[name] = run_law(
-            robot,
-            q0,
-            X_D,
+            arm,
+            q_goal,
+            drop,
             "online",
             KP,
             t_final,
-            f"eq. 26 against a wall, K_P = {KP[0]:g}",
+            f"eq. 26 down onto a load cell, K_P = {KP[0]:g} (Fig. 8)",
             progress,
             environment=wall,
+            torque_limit=limit,
         )
-    scan = stability_scan(robot, q0, x0, t_final, progress)
-    return {"robot": robot, "runs": runs, "wall": wall, "scan": scan}
+    scan = stability_scan(arm, q0, x0, t_final, progress, limit)
+    return {"robot": arm, "name": robot, "runs": runs, "wall": wall, "scan": scan}
 
 
 def stability_scan(
@@ -173,8 +196,13 @@ def stability_scan(
     x0: np.ndarray,
     t_final: float,
     progress: Progress,
+    torque_limit: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Final errors and the linearized closed loop at (q_d, θ_d) for moves of several lengths."""
+    """Final errors and the linearized closed loop at (q_d, θ_d) for moves of several lengths.
+
+    The eigenvalues are those of the smooth model (no friction, no stops, no saturation); the
+    runs have all three when the robot does.
+    """
     rows = []
     for fraction in SCAN:
         goal = x0 + fraction * (X_D - x0)
@@ -189,6 +217,7 @@ def stability_scan(
                 t_final,
                 f"scan {fraction:.0%} of the move, {gravity}",
                 progress,
+                torque_limit=torque_limit,
             )
             eig = analysis.closed_loop_eigenvalues(
                 robot, _regulator(run.law), robot.rest_state(run.law.q_d)
@@ -204,9 +233,17 @@ def stability_scan(
                 ),
                 "max_real_eigenvalue": float(eig.real.max()),
                 "diverged_at": run.diverged_at,
+                "self_motion_rad": _self_motion(run),
             }
         rows.append(row)
     return rows
+
+
+def _self_motion(run: Run) -> float | None:
+    """How far the links end from q_d, ‖q(t_end) − q_d‖ [rad] (the self-motion of eq. 6)."""
+    if run.result is None:
+        return None
+    return float(np.linalg.norm(run.result.q[-1] - run.law.q_d))
 
 
 def _regulator(law: control.CartesianCompliance) -> control.CartesianCompliance:
@@ -218,7 +255,7 @@ def _regulator(law: control.CartesianCompliance) -> control.CartesianCompliance:
 
 def summary(data: dict[str, Any]) -> dict[str, Any]:
     """The numbers the README quotes: steady errors, peak and steady contact forces."""
-    out: dict[str, Any] = {"runs": {}, "scan": data["scan"]}
+    out: dict[str, Any] = {"robot": data["name"], "runs": {}, "scan": data["scan"]}
     for name, run in data["runs"].items():
         if run.result is None:
             out["runs"][name] = {"diverged_at_s": run.diverged_at}
@@ -256,6 +293,7 @@ def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
     from elastic_pin import plots
 
     runs: dict[str, Run] = data["runs"]
+    robot_name = data["name"]
 
     def errors_figure(name: str, labels: list[tuple[str, str]], title: str) -> Path:
         from matplotlib.figure import Figure
@@ -284,25 +322,31 @@ def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
         errors_figure(
             "errors_online_vs_constant",
             [
-                ("online", "on-line g(θ̃), K_P = 330/12 (eq. 26)"),
-                ("constant", "constant g(q_d), K_P = 120/12 (eq. 6)"),
+                ("online", "on-line g(θ̃), K_P = 330/12 (eq. 26, Fig. 5)"),
+                ("constant", "constant g(q_d), K_P = 120/12 (eq. 6, Fig. 6)"),
             ],
-            "Zollo Figs. 4-5: upward move on Dexter",
+            f"Zollo Figs. 5 (eq. 26) and 6 (eq. 6): upward move on {robot_name}",
         ),
         errors_figure(
             "errors_downward",
-            [("online_down", "on-line, downward"), ("constant_down", "constant, downward")],
-            "Zollo Figs. 4, 6: downward move (reverse path)",
+            [
+                ("constant_down", "constant g(q_d), K_P = 120/12 (eq. 6, Fig. 4)"),
+                ("online_down", "on-line g(θ̃), K_P = 330/12 (eq. 26)"),
+            ],
+            f"Zollo Fig. 4: downward move (the reverse path) on {robot_name}",
         ),
         errors_figure(
             "errors_lower_gain",
-            [("online", "on-line, K_P = 330/12"), ("online_low", "on-line, K_P = 200/6")],
-            "Zollo Fig. 7: lower proportional gains",
+            [
+                ("online", "on-line, K_P = 330/12 (Fig. 5)"),
+                ("online_low", "on-line, K_P = 200/6 (Fig. 7)"),
+            ],
+            f"Zollo Figs. 5 and 7: lower proportional gains on {robot_name}",
         ),
         errors_figure(
             "errors_static_estimate",
             [("online", "g(θ̃), eq. 26"), ("static", "g(q̄(θ)), static link estimate")],
-            "Gravity at θ̃ against gravity at the static link estimate q̄(θ)",
+            f"Gravity at θ̃ against the static link estimate q̄(θ) on {robot_name} (not in Zollo)",
         ),
     ]
     from matplotlib.figure import Figure
@@ -312,14 +356,14 @@ def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
     for key in ("wall_high", "wall_low"):
         run = runs[key]
         if run.result is not None:
-            ax.plot(
-                run.result.time, np.linalg.norm(run.result.contact_force, axis=1), label=run.label
-            )
+            ax.plot(run.result.time, run.result.contact_force[:, 2], label=run.label)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("contact force [N]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.suptitle("Zollo Fig. 8: impact against an elastic wall (load cell)")
+    ax.set_ylabel("contact force along z [N]")
+    fig.suptitle(
+        f"Zollo Fig. 8: vertical impact on a load cell, on-line law, two K_P ({robot_name})"
+    )
     paths.append(plots.save_figure(fig, out_dir / "contact_force.png"))
 
     fig = Figure(figsize=(7.5, 3.2), layout="constrained")
@@ -335,7 +379,9 @@ def _figures(data: dict[str, Any], out_dir: Path) -> list[Path]:
     ax.set_ylabel("max Re λ at (q_d, θ_d) [1/s]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    fig.suptitle("Stability of the closed loop at the goal (> 0: unstable)")
+    fig.suptitle(
+        f"Smooth-model stability at the goal on {robot_name} (> 0: unstable; not in the paper)"
+    )
     paths.append(plots.save_figure(fig, out_dir / "stability_scan.png"))
     return paths
 
@@ -375,9 +421,15 @@ def write_outputs(data: dict[str, Any], out_dir: Path) -> list[Path]:
     return paths
 
 
-def run(out_dir: Path, duration: float | None = None, viewer: bool = False) -> list[Path]:
-    """Simulate, write figures, replay and numbers to ``out_dir``; ``viewer`` serves it live."""
-    data = simulate(duration)
+def run(
+    out_dir: Path,
+    duration: float | None = None,
+    viewer: bool = False,
+    robot: str = ROBOTS[0],
+) -> list[Path]:
+    """Simulate on ``robot`` (one of ``ROBOTS``), write figures, replay and numbers to
+    ``out_dir``; ``viewer`` serves it live."""
+    data = simulate(duration, robot)
     paths = write_outputs(data, out_dir)
     online = data["runs"]["online"]
     if viewer and online.result is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import re
 import subprocess
 import sys
@@ -141,6 +142,58 @@ def test_zollo_dexter_demo_headless(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert {"errors_online_vs_constant.png", "contact_force.png", "stability_scan.png"} <= names
     assert (out_dir / "summary.json").stat().st_size > 0
     assert "final error" in captured.err
+    assert json.loads((out_dir / "summary.json").read_text())["robot"] == "dexter_cable"
+
+
+def test_robot_option_reaches_the_demo(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """``--robot`` is checked against the demo's ``ROBOTS`` and passed to its ``run``; a demo
+    that declares none gets no ``robot`` keyword."""
+    assert demos.get("zollo_dexter").robots == ("dexter_cable", "dexter")
+    assert demos.get("passive_two_link").robots == ()
+    calls: list[dict[str, object]] = []
+    module = demos.get("zollo_dexter").load()
+    monkeypatch.setattr(module, "run", lambda out_dir, **kw: calls.append(kw) or [])
+    out = str(tmp_path / "o")
+    assert cli.main(["demo", "zollo_dexter", "--robot", "dexter", "--out", out]) == 0
+    assert cli.main(["demo", "zollo_dexter", "--out", out]) == 0
+    assert calls == [
+        {"duration": None, "viewer": False, "robot": "dexter"},
+        {"duration": None, "viewer": False},
+    ]
+    assert demos.script_main("zollo_dexter", ["--robot", "dexter", "--out", out]) == 0
+    assert calls[-1]["robot"] == "dexter"
+    with pytest.raises(SystemExit):  # the script's parser offers the choices
+        demos.script_main("zollo_dexter", ["--robot", "two_link"])
+    assert "invalid choice: 'two_link'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # a script of a demo without ROBOTS has no --robot
+        demos.script_main("passive_two_link", ["--robot", "dexter"])
+    capsys.readouterr()
+    assert len(calls) == 3
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["zollo_dexter", "--robot", "two_link"], r"`--robot` 'two_link' is not a robot of "),
+        (["passive_two_link", "--robot", "dexter"], "runs on one robot only"),
+    ],
+)
+def test_bad_robot_is_refused_before_anything_runs(
+    argv: list[str],
+    match: str,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    ran = []
+    monkeypatch.setattr(demos.Demo, "run", lambda self, *a, **k: ran.append(self.name) or [])
+    assert cli.main(["demo", *argv]) == 1
+    err = capsys.readouterr().err
+    assert re.search(match, err), err
+    assert ran == []
+    with pytest.raises(ep.InvalidArgument, match=match):
+        demos.check_robot(argv[0], argv[2])
 
 
 class _Stream(io.StringIO):
