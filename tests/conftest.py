@@ -15,7 +15,7 @@ import elastic_pin as ep
 from elastic_pin import control
 
 DATA = Path(__file__).parent / "data"
-BUNDLED_ELASTIC = ("two_link", "dexter")
+BUNDLED_ELASTIC = ("two_link", "dexter", "dexter_cable")
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -132,7 +132,8 @@ def test_coupling_conserves_power(robot, rng) -> None:
 
 
 def test_identity_coupling_is_the_uncoupled_model(robot, rng) -> None:
-    plain = undamped(robot)
+    # Uncoupled, also for a bundled robot that has a coupling (dexter_cable).
+    plain = ep.ElasticJointRobot(robot.arm, robot.joint_stiffness, robot.motor_inertia)
     identity = undamped(robot, coupling=np.eye(robot.n))
     for _ in range(3):
         x = random_state(robot, rng)
