@@ -1,7 +1,7 @@
 """The bundled ``dexter_cable``: Dexter of Zollo et al. 2005 §5 with cable coupling and friction.
 
 It shares ``dexter``'s URDF and parameters but for the coupling C = N_p⁻¹ of the elbow and wrist
-cables, the gearbox friction of the trunk and the small gearhead friction of the cable joints;
+cables and the gearbox friction of the trunk (the cable joints have none);
 ``dexter`` itself stays uncoupled and frictionless (the benchmarks use it).
 """
 
@@ -67,7 +67,7 @@ def test_rest_state_and_gravity_torques_go_through_the_coupling() -> None:
     assert np.abs(cable.dynamics(x_c, u)).max() < 1e-9
 
 
-def test_trunk_gearbox_friction_dominates() -> None:
+def test_friction_is_the_trunk_gearbox_s() -> None:
     cable, _ = robots()
     friction = cable.motor_friction
     assert friction is not None
@@ -75,9 +75,9 @@ def test_trunk_gearbox_friction_dominates() -> None:
     coulomb = np.broadcast_to(friction.coulomb, (8,))
     assert np.all(static >= coulomb)
     # Trunk motor and gearbox at no load: 2 N m Coulomb (6 % of the 31.5 N m continuous
-    # torque), 2.8 N m breakaway; the cable joints' gearheads at most 0.39 N m.
+    # torque), 2.8 N m breakaway; none on the cable joints (eq. 26 reaches its goal).
     assert np.array_equal(coulomb[:2], [2.0, 2.0]) and np.array_equal(static[:2], [2.8, 2.8])
-    assert static[2:].max() <= 0.39
+    assert not static[2:].any() and not coulomb[2:].any()
 
 
 def test_constant_compensation_self_motion_is_unstable_on_the_smooth_model() -> None:
