@@ -223,10 +223,19 @@ def test_laws_outside_the_certified_family_are_refused(two_link: ep.ElasticJoint
     static = control.JointPD(two_link, Q_D, 30.0, 5.0, gravity="static")
     with pytest.raises(InvalidArgument, match="`controller`"):
         analysis.certify_equilibria(two_link, static, *BOX)
-    pose = two_link.arm.tool_pose(Q_D)[[0, 4]]
-    with_angle = control.CartesianCompliance(two_link, pose, 100.0, 2.0, q_d=Q_D, task=(0, 4))
+    # A task row that is neither a tool position nor a roll-pitch-yaw angle row.
+    law = control.CartesianCompliance(two_link, two_link.arm.tool_pose(Q_D)[[0, 2]], 100.0, 2.0)
+    law.task_error = lambda t, q: (np.zeros(2), np.ones((2, 2)))  # type: ignore[method-assign]
     with pytest.raises(InvalidArgument, match="position components"):
-        analysis.certify_equilibria(two_link, with_angle, *BOX)
+        analysis.certify_equilibria(two_link, law, *BOX)
+
+
+def test_two_link_with_an_angle_row_is_certified(two_link: ep.ElasticJointRobot) -> None:
+    # x and pitch (formerly refused): the angle row E⁻¹J_ω is enclosed like the position rows.
+    pose = two_link.arm.tool_pose(Q_D)[[0, 4]]
+    law = control.CartesianCompliance(two_link, pose, 100.0, 2.0, q_d=Q_D, task=(0, 4))
+    result = analysis.assert_unique_equilibrium(two_link, law, Q_D - 0.3, Q_D + 0.3)
+    assert np.all((result.roots[0].lower <= Q_D) & (result.roots[0].upper >= Q_D))
 
 
 def test_a_root_outside_the_box_is_not_counted(two_link: ep.ElasticJointRobot) -> None:

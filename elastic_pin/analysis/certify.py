@@ -3,7 +3,9 @@ operator on interval enclosures of the equilibrium equations F(q) = 0.
 
 The unknowns are the link positions q (θ eliminated by the rest relation Cθ = q + K⁻¹g(q),
 Zollo et al. 2005 eqs. 8-9; F in :mod:`.equilibrium_residual`, for the joint-space law and
-the Cartesian law on tool position components, with constant or on-line gravity). A box X is
+the Cartesian law on tool position and roll-pitch-yaw components, with constant or on-line
+gravity; boxes near the RPY singularity or the ±π wrap of the angles are left undecided,
+:mod:`.pose_residual`). A box X is
 *excluded* (no equilibrium in it) when 0 ∉ F(X) for the interval enclosure F(X), or
 0 ∉ F(c) + F'(X)(X − c) (mean-value form, c the midpoint), or the Krawczyk image misses X.
 It holds *exactly one* equilibrium when the Krawczyk operator
@@ -112,10 +114,22 @@ def _krawczyk(res: _Residual, X: Interval) -> tuple[np.ndarray, np.ndarray, Inte
     F_X, dF = res.enclose(X)
     assert dF is not None
     F_c, _ = res.enclose(Interval.point(c), jacobian=False)
+    # Boxes the residual does not enclose (±∞: near the RPY singularity or wrap) stay undecided.
+    smooth = np.asarray(
+        np.isfinite(dF.lo).all(axis=(-1, -2))
+        & np.isfinite(dF.hi).all(axis=(-1, -2))
+        & np.isfinite(F_c.lo).all(axis=-1)
+        & np.isfinite(F_c.hi).all(axis=-1)
+    )
+    if not smooth.all():
+        s2, s3 = smooth[:, None], smooth[:, None, None]
+        F_X = Interval(np.where(s2, F_X.lo, -1.0), np.where(s2, F_X.hi, 1.0))
+        F_c = Interval(np.where(s2, F_c.lo, 0.0), np.where(s2, F_c.hi, 0.0))
+        dF = Interval(np.where(s3, dF.lo, 0.0), np.where(s3, dF.hi, 0.0))
     M = dF.mid
     with np.errstate(all="ignore"):
         cond = np.linalg.cond(M)
-    bad = ~np.isfinite(cond) | (cond > 1e12)
+    bad = ~np.isfinite(cond) | (cond > 1e12) | ~smooth
     Y = np.linalg.inv(np.where(bad[:, None, None], np.eye(n), M))
     Y[bad] = 0.0
     Yi = Interval.point(Y)
@@ -124,7 +138,7 @@ def _krawczyk(res: _Residual, X: Interval) -> tuple[np.ndarray, np.ndarray, Inte
         Interval.point(np.eye(n)) - matmul(Yi, dF), d
     )
     mean_value = F_c + matvec(dF, d)
-    excluded = (
+    excluded = smooth & (
         (~F_X.contains_zero()).any(axis=-1)
         | (~mean_value.contains_zero()).any(axis=-1)
         | (~K.intersects(X)).any(axis=-1)
@@ -166,7 +180,8 @@ def certify_equilibria(
         robot: The elastic-joint robot (a tree of revolute joints).
         controller: A :class:`~elastic_pin.analysis.RegulationLaw` with constant or on-line
             gravity compensation: joint-space (``control.JointPD``) or Cartesian on tool
-            position components (``control.CartesianCompliance`` without angle components).
+            position and roll-pitch-yaw components (``control.CartesianCompliance``; boxes
+            whose enclosure may reach |pitch| = π/2 or the ±π wrap stay undecided).
         lower: Box lower corner in [rad], ``(n,)``.
         upper: Box upper corner in [rad], ``(n,)``.
         max_boxes: Budget of boxes examined; what remains is reported undecided.

@@ -32,6 +32,7 @@ from ..models.elastic_joint import ElasticJointRobot
 from .gravity_enclosure import GravityEnclosure
 from .intervals import Interval, matmul, matvec
 from .laws import RegulationLaw
+from .pose_residual import PoseRows
 from .tool_enclosure import ToolEnclosure
 
 __all__ = ["CartesianLawResidual", "JointLawResidual", "law_residual"]
@@ -150,7 +151,7 @@ def law_residual(
     robot: ElasticJointRobot, law: RegulationLaw
 ) -> JointLawResidual | CartesianLawResidual:
     """The residual F(q) of ``law``: :class:`JointLawResidual` for a joint-space law,
-    :class:`CartesianLawResidual` for a Cartesian law on tool position components.
+    :class:`CartesianLawResidual` for a Cartesian law on tool position and angle components.
 
     Raises:
         InvalidArgument: A law of neither kind, or a gravity mode other than constant and
@@ -161,8 +162,8 @@ def law_residual(
     return CartesianLawResidual(robot, law)
 
 
-class CartesianLawResidual:
-    """F(q) and ∂F/∂q of the Cartesian law on tool position components, over boxes.
+class CartesianLawResidual(PoseRows):
+    """F(q) and ∂F/∂q of the Cartesian law on tool position (and angle) components, over boxes.
 
     For u = Cᵀ(Jᵀ(θ̃)K_P(x_d − x(θ̃)) − K_D θ̇_j + g_c) (Zollo eqs. 6, 26; x the task's
     position components of the tool, J their rows of the world-aligned Jacobian) at rest,
@@ -174,7 +175,8 @@ class CartesianLawResidual:
     The task rows and x_d are read through the protocol: the rows of the law's task Jacobian
     are matched to those of the tool's position Jacobian at q_d, and x_d = x(q_d) + e(q_d)
     (equal to the law's target up to one rounding). Orientation components (roll-pitch-yaw
-    angles, with their wrapping) are not covered.
+    angles) are covered by :mod:`.pose_residual` (the task Jacobian's angle rows E⁻¹J_ω); boxes
+    near the RPY singularity or the ±π wrap are not enclosed (left undecided).
 
     Args:
         robot: The elastic-joint robot.
@@ -198,13 +200,18 @@ class CartesianLawResidual:
         q_d = np.asarray(law.q_d, dtype=float)
         e, J = law.task_error(self._t, q_d)
         Jg = arm.geometric_jacobian(q_d)
+        Ja: FloatArray | None = None
         rows: list[int] = []
         for row in np.atleast_2d(J):
             match = [i for i in range(3) if np.allclose(row, Jg[i], rtol=0.0, atol=1e-12)]
+            if not match and not np.allclose(row, 0.0):
+                Ja = arm.analytic_jacobian(q_d) if Ja is None else Ja
+                match = [i for i in range(3, 6) if np.allclose(row, Ja[i], rtol=0.0, atol=1e-12)]
             if not match or np.allclose(row, 0.0):
                 raise InvalidArgument(
                     "`controller` must be a joint-space law or a Cartesian law on tool "
-                    f"position components for certify_equilibria, got a task Jacobian row {row}"
+                    "position components or roll-pitch-yaw angles for certify_equilibria, got "
+                    f"a task Jacobian row {row}"
                 )
             rows.append(match[0])
         if law.gravity not in ("constant", "online"):
@@ -214,10 +221,12 @@ class CartesianLawResidual:
             )
         self.mode = law.gravity
         self._rows = rows
-        S = np.zeros((len(rows), 3))
+        self._angles = any(i >= 3 for i in rows)
+        S = np.zeros((len(rows), 6 if self._angles else 3))
         S[np.arange(len(rows)), rows] = 1.0
         self._S = S
-        self._x_d = np.asarray(arm.tool_placement(q_d).translation, dtype=float)[rows] + e
+        pose = arm.tool_pose(q_d) if self._angles else arm.tool_placement(q_d).translation
+        self._x_d = np.asarray(pose, dtype=float)[rows] + e
         self._K_P = np.asarray(law.K_P, dtype=float)
         self._kinv = 1.0 / np.asarray(robot.joint_stiffness, dtype=float)
         self._g_d = np.asarray(law.g_d, dtype=float)
@@ -245,6 +254,8 @@ class CartesianLawResidual:
         enc = self._enclosure
         g, G = enc(box)
         tt = box + Interval.point(self._kinv) * (g - self._g_d)
+        if self._angles:
+            return self._enclose_pose(box, g, G, tt, jacobian)
         x, J3, axes = enc.tool(tt)
         S = Interval.point(self._S)
         Jt = matmul(S, J3)  # (B, m, n)

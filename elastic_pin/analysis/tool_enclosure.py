@@ -39,6 +39,7 @@ class ToolEnclosure(GravityEnclosure):
         frame = model.frames[frame_id]
         self._tool_joint = int(frame.parentJoint) - 1
         self._tool_point = Interval.point(np.array(frame.placement.translation, dtype=float))
+        self._tool_rotation = np.array(frame.placement.rotation, dtype=float)
         self._chain = self._ancestors[self._tool_joint] if self._tool_joint >= 0 else []
 
     def _up(self, b: int, v: Interval, cs: list[tuple[Interval, Interval]]) -> Interval:
@@ -78,4 +79,27 @@ class ToolEnclosure(GravityEnclosure):
                 value = dot(f, cross(axes[a], Jb))
                 entries[a][b] = value
                 entries[b][a] = value
+        return stack([stack(row, axis=-1) for row in entries], axis=-2)
+
+    def rotation(self, box: Interval) -> Interval:
+        """The tool's rotation matrix in the world frame ``(B, 3, 3)`` over the boxes ``(B, n)``
+        (its columns, the tool axes, rotated up the chain)."""
+        batch = box.shape[0]
+        cos, sin = box.cos(), box.sin()
+        cs = [(cos[:, j], sin[:, j]) for j in range(self.n)]
+        columns = []
+        for k in range(3):
+            v = Interval.point(np.tile(self._tool_rotation[:, k], (batch, 1)))
+            columns.append(v if self._tool_joint < 0 else self._up(self._tool_joint, v, cs))
+        return stack(columns, axis=-1)
+
+    def angular_curvature(self, w: Interval, axes: list[Interval]) -> Interval:
+        """∂(J_ωᵀw)/∂q at fixed world vector w ``(B, 3)``: entry (a, b) is (ω_b × ω_a)·w for b
+        an ancestor of a (∂ω_a/∂q_b = ω_b × ω_a), 0 otherwise; ``(B, n, n)``."""
+        n = self.n
+        zero = Interval.point(np.zeros(w.shape[0]))
+        entries = [[zero] * n for _ in range(n)]
+        for a in self._chain:
+            for b in self._ancestors[a][:-1]:
+                entries[a][b] = dot(w, cross(axes[b], axes[a]))
         return stack([stack(row, axis=-1) for row in entries], axis=-2)
