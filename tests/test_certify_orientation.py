@@ -131,8 +131,9 @@ def test_ur5_six_d_law_is_proven_unique_near_its_target() -> None:
 
 
 def test_ur5_over_a_wider_box_reports_its_undecided_volume() -> None:
-    # Over ±0.1 rad the budget is spent (20,000 boxes leave ~15 % undecided, 9 s): the result
-    # says so and claims no proof.
+    # Over ±0.1 rad the proof takes 131,000 boxes (60-80 s; 20,000 boxes leave 15 % of the
+    # volume undecided, 60,000 leave 2.6 %): with 1,500 boxes the result says undecided and
+    # claims no proof.
     robot = _ur5()
     law = _law(robot, UR5_Q_D, "constant")
     result = analysis.certify_equilibria(robot, law, UR5_Q_D - 0.1, UR5_Q_D + 0.1, max_boxes=1500)

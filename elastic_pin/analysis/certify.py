@@ -181,7 +181,7 @@ def certify_equilibria(
         controller: A :class:`~elastic_pin.analysis.RegulationLaw` with constant or on-line
             gravity compensation: joint-space (``control.JointPD``) or Cartesian on tool
             position and roll-pitch-yaw components (``control.CartesianCompliance``; boxes
-            whose enclosure may reach |pitch| = π/2 or the ±π wrap stay undecided).
+            whose enclosure may reach pitch = ±π/2 or the ±π wrap stay undecided).
         lower: Box lower corner in [rad], ``(n,)``.
         upper: Box upper corner in [rad], ``(n,)``.
         max_boxes: Budget of boxes examined; what remains is reported undecided.

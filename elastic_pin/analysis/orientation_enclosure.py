@@ -13,7 +13,7 @@ is the hull of its values at the four corners (the angle is continuous on the bo
 extremes over a convex set away from the origin are at vertices); asin is monotone. Both are
 widened by 10⁻¹⁴ rad (many ulps of π; libm's atan2/asin are within a few ulps). A box is
 marked *not smooth* where the enclosure meets the branch cut of roll or yaw (the ±π wrap),
-where |p| may come within 0.01 rad of π/2 (the RPY singularity, and Pinocchio's special case
+where the pitch may come within 0.01 rad of π/2 (the RPY singularity, and Pinocchio's special case
 within 0.001 rad of it), or where an angle error may leave (−π, π) (the law's wrap); there the
 residual is not enclosed and the branch and bound leaves the box undecided.
 """
@@ -62,8 +62,8 @@ def _reciprocal_positive(x: Interval) -> Interval:
 
 
 def rate_map(rpy: Interval) -> tuple[Interval, Interval, Interval]:
-    """E⁻¹, ∂E⁻¹/∂p and ∂E⁻¹/∂y, each ``(B, 3, 3)``, over angle enclosures ``(B, 3)`` with
-    |p| < π/2 (module docstring); elsewhere the entries may be infinite."""
+    """E⁻¹, ∂E⁻¹/∂p and ∂E⁻¹/∂y, each ``(B, 3, 3)``, over angle enclosures ``(B, 3)`` with a
+    pitch inside (−π/2, π/2) (module docstring); elsewhere the entries may be infinite."""
     with np.errstate(all="ignore"):
         return _rate_map(rpy)
 

@@ -15,7 +15,7 @@ and, differentiating at θ̃ (∂ω_a/∂q_b = ω_b × ω_a for b an ancestor of
 with H_f the position curvature of :mod:`.tool_enclosure` for f_p, C_ω(w)_{ab} = (ω_b × ω_a)·w,
 M_k = (∂E⁻¹/∂k)ᵀ f_o, J_t = S J_A and D = I + K⁻¹G(q). The angle error is the law's wrapped
 one; within (−π, π) the wrap is the identity. Boxes whose enclosure may touch the RPY
-singularity (|p| within 0.01 rad of π/2), the ±π wrap of roll or yaw, or an angle error
+singularity (a pitch within 0.01 rad of ±π/2), the ±π wrap of roll or yaw, or an angle error
 outside (−π, π) are not enclosed: their F and ∂F/∂q are (−∞, ∞), which the branch and bound
 reads as undecided (:mod:`.orientation_enclosure`).
 """
