@@ -146,7 +146,9 @@ def test_ur5_over_a_wider_box_reports_its_undecided_volume() -> None:
 
 
 def test_dexter_six_d_task_is_undecided_not_proven() -> None:
-    # 8 joints, 6 task rows: a two-dimensional self-motion. No proof is claimed.
+    # 8 joints, 6 task rows: a two-dimensional self-motion. ∂F/∂q at q_d has singular values
+    # 6.8e3 … 2.8 and then 1.8e-3, 6.9e-4 N·m/rad (condition 1e7): Krawczyk fails even on
+    # a ±1e-5 rad box, so the honest answer is undecided. No proof is claimed.
     robot = _dexter()
     law = _law(robot, DEXTER_Q_D, "online")
     res = law_residual(robot, law)
