@@ -78,21 +78,8 @@ def certified_gravity_bound(arm: Arm) -> float:
     """The certified α ≥ ‖∂g/∂q‖₂ for every configuration, in [N·m/rad] (see
     :func:`gravity_lipschitz` for the derivation)."""
     model = arm.model
-    n = model.njoints - 1  # joint ids 1..n, one coordinate each (checked by Arm)
-    g0 = float(np.linalg.norm(model.gravity.linear))
-    parents = list(model.parents)
-    prismatic = [False] + [
-        model.joints[i].shortname().startswith("JointModelP") for i in range(1, n + 1)
-    ]
-    travel = [0.0] + [
-        max(
-            abs(float(model.lowerPositionLimit[model.idx_qs[i]])),
-            abs(float(model.upperPositionLimit[model.idx_qs[i]])),
-        )
-        if prismatic[i]
-        else 0.0
-        for i in range(1, n + 1)
-    ]
+    # Joint ids 1..n, one coordinate each (checked by Arm).
+    n, g0, parents, prismatic, travel = _chain_data(arm)
 
     def ancestors(k: int) -> list[int]:
         chain = []
