@@ -43,18 +43,21 @@ from .models import (
     Linearization,
     Measurement,
     StateLayout,
+    robot_variants,
 )
 from .robot_schema import validate_robot_file
 from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import (
     RK4,
     Adaptive,
+    BatchResult,
     JointLimitContact,
     JointStops,
     SimulationResult,
     continue_simulation,
     load_result,
     simulate,
+    simulate_batch,
 )
 from .transmissions import (
     CustomSpring,
@@ -74,6 +77,7 @@ __all__ = [
     "AntagonisticRobot",
     "AntagonisticState",
     "Arm",
+    "BatchResult",
     "ControllerError",
     "CustomSpring",
     "ElasticJointRobot",
@@ -120,7 +124,9 @@ __all__ = [
     "read_urdf",
     "robot_names",
     "robot_spec",
+    "robot_variants",
     "simulate",
+    "simulate_batch",
     "validate_robot_file",
 ]
 

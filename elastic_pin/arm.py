@@ -408,7 +408,14 @@ class Arm:
     def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Link accelerations M⁻¹(τ − S q̇ − g) in [rad/s²] (articulated-body algorithm)."""
         return np.array(
-            pin.aba(self.model, self.data, self._q(q), self._q(dq, "dq"), self._q(tau, "tau"))
+            pin.aba(
+                self.model,
+                self.data,
+                self._q(q),
+                self._q(dq, "dq"),
+                self._q(tau, "tau"),
+                pin.Convention.WORLD,
+            )
         )
 
     def inverse_dynamics(self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike) -> FloatArray:

@@ -56,19 +56,28 @@ def test_ramp_slope_and_lag(method: str, order: int) -> None:
 
 
 def _continuous(f: control.StateVariableFilter, u, t_end: float) -> np.ndarray:
-    """The continuous filter's states at the samples for the input function u(t)."""
-    times = DT * np.arange(round(t_end / DT) + 1)
-    sol = solve_ivp(
-        lambda t, xi: f.A @ xi + f.B * u(t),
-        (0.0, t_end),
-        np.zeros(f.order),
-        t_eval=times,
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-14,
-        max_step=DT / 4,
-    )
-    return sol.y
+    """The continuous filter's states at the samples for the input u(k, t) of sample interval k.
+
+    Integrated one sample interval at a time, so that the solver never steps across the
+    input's jumps (ZOH) or kinks (FOH); a single solve across them fails its step-size
+    control at these tolerances on scipy 1.17.
+    """
+    steps = round(t_end / DT)
+    xi = np.zeros(f.order)
+    out = [xi]
+    for k in range(steps):
+        sol = solve_ivp(
+            lambda t, z, k=k: f.A @ z + f.B * u(k, t),
+            (k * DT, (k + 1) * DT),
+            xi,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-14,
+        )
+        assert sol.success, sol.message
+        xi = sol.y[:, -1]
+        out.append(xi)
+    return np.array(out).T
 
 
 @pytest.mark.parametrize("method", ["zoh", "foh"])
@@ -78,12 +87,12 @@ def test_zoh_and_foh_are_exact_for_their_hold(method: str) -> None:
     f = control.StateVariableFilter(1, DT, 300.0, order=3, method=method)
     samples = np.sin(17.0 * DT * np.arange(201))
 
-    def held(t: float) -> float:
-        k = min(int(np.floor(t / DT + 1e-9)), 200)
+    def held(k: int, t: float) -> float:
+        del t
         return samples[k]
 
-    def linear(t: float) -> float:
-        return float(np.interp(t, DT * np.arange(201), samples))
+    def linear(k: int, t: float) -> float:
+        return samples[k] + (t / DT - k) * (samples[k + 1] - samples[k])
 
     ref = _continuous(f, held if method == "zoh" else linear, 0.2)
     f.reset([0.0])

@@ -246,4 +246,6 @@ def test_two_stage_pass_equals_inverse_and_forward(arm: ep.Arm) -> None:
     assert np.allclose(prep.mass_matrix @ sn + c4, full.ddtau, rtol=0, atol=1e-12 * scale)
     data = arm.model.createData()
     tau = rng.uniform(-1.0, 1.0, arm.nv)
-    assert np.array_equal(ho.acceleration(q, v, tau), pin.aba(arm.model, data, q, v, tau))
+    # The library calls ABA in the WORLD convention, the one of pin.abaInParallel (batches).
+    world = pin.Convention.WORLD
+    assert np.array_equal(ho.acceleration(q, v, tau), pin.aba(arm.model, data, q, v, tau, world))

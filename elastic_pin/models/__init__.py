@@ -13,6 +13,7 @@ from .antagonistic import (
 from .base import ActuatedRobot, Linearization, Measurement, StateLayout
 from .elastic_joint import ElasticJointRobot, ElasticJointState
 from .friction import Friction
+from .variants import robot_variants
 
 __all__ = [
     "ActuatedRobot",
@@ -30,4 +31,5 @@ __all__ = [
     "StateLayout",
     "StiffnessDerivatives",
     "StiffnessRange",
+    "robot_variants",
 ]

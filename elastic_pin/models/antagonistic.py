@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, float_array, per_joint, short_repr
@@ -30,6 +31,8 @@ from .antagonistic_fused import fused_terms
 from .antagonistic_presets import AntagonisticPresets, MotorPositions, StiffnessRange
 from .base import ActuatedRobot, Linearization
 from .friction import Friction
+
+_WORLD = pin.Convention.WORLD
 
 __all__ = [
     "AntagonisticRobot",
@@ -373,7 +376,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         tau = dx[n : 2 * n]
         if wrench is not None:
             tau = tau + self.external_torque(x[:n], wrench)
-        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
+        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau, _WORLD)
         return dx
 
     def state_derivative(
@@ -390,7 +393,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         tau = dx[n : 2 * n]
         if tau_ext is not None:
             tau = tau + tau_ext
-        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau)
+        dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau, _WORLD)
         return dx
 
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:

@@ -34,11 +34,19 @@ class FusedTerms(NamedTuple):
         rhs: Buffers and bound products of ``state_derivative``.
         dynamics: Buffers and bound products of ``dynamics`` (the input enters the same
             product, and one extra row sums the work vector: a finiteness check for free).
+        E_in: The deflection map with the kernel's input scale, ``s_in·E``, ``(2n, 6n)``.
+        H: ẋ before ABA as ``H [x; h(E_in x); 1]``, shape ``(6n, 8n + 1)`` (a batch of runs
+            evaluates it for many states at once, :mod:`~elastic_pin.simulation.batch_free`).
+        func: The kernel's core h as ``func(z, out)`` on deflections laid out ``(..., 2, n)``,
+            or ``None`` when h ≡ 0.
     """
 
     E: FloatArray
     rhs: tuple[Any, ...]
     dynamics: tuple[Any, ...]
+    E_in: FloatArray
+    H: FloatArray
+    func: Any
 
 
 def fused_terms(robot: AntagonisticRobot) -> FusedTerms:
@@ -116,4 +124,7 @@ def fused_terms(robot: AntagonisticRobot) -> FusedTerms:
             model,
             data,
         ),
+        E_in=E_in,
+        H=H,
+        func=func,
     )

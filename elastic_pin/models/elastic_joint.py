@@ -27,6 +27,7 @@ from .friction import Friction
 __all__ = ["ElasticJointRobot", "ElasticJointState"]
 
 _aba = pin.aba
+_WORLD = pin.Convention.WORLD
 
 
 class ElasticJointState(NamedTuple):
@@ -170,7 +171,7 @@ class ElasticJointRobot(ActuatedRobot):
         dx += w
         if tau_ext is not None:
             dx[v] += tau_ext
-        dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v])
+        dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v], _WORLD)
         return dx
 
     def linear_part(self) -> FloatArray:

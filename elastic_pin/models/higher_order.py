@@ -321,7 +321,7 @@ class HigherOrderDynamics:
 
         ``q``, ``dq`` and the torques ``tau`` [N·m] are float64 ``(n,)`` arrays (not checked).
         """
-        return np.array(pin.aba(self._model, self._data, q, dq, tau))
+        return np.array(pin.aba(self._model, self._data, q, dq, tau, pin.Convention.WORLD))
 
     def prepare(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> PreparedPass:
         """First stage at (q, q̇, q̈): kinematics, τ, M, c₃ and the body inertias (copies).

@@ -132,7 +132,7 @@ class AntagonisticOutputDynamics:
 
     # -- evaluation ------------------------------------------------------------------------------
     def _solve_M(self, q: FloatArray, b: FloatArray) -> FloatArray:
-        return np.array(pin.aba(self._model0, self._data0, q, self._zero, b))
+        return np.array(pin.aba(self._model0, self._data0, q, self._zero, b, pin.Convention.WORLD))
 
     def evaluate(self, x: ArrayLike, *, check: bool = True) -> OutputEvaluation:
         """Everything state x gives, in one pass: the hot path of a controller's step.

@@ -2,14 +2,18 @@
 
 :func:`simulate` samples a controller with zero-order hold and advances the plant between
 samples with an integrator chosen by an option object (:class:`RK4`, :class:`Adaptive`); it
-returns a :class:`SimulationResult`. The arm's position limits act as hard stops
-(:class:`JointStops`), and the step is refined where a stop or a contact acts. Controllers
+returns a :class:`SimulationResult`; :func:`simulate_batch` advances many runs together
+with parallel Pinocchio calls and returns a :class:`BatchResult`. The arm's position limits
+act as hard stops (:class:`JointStops`), and the step is refined where a stop or a contact
+acts. Controllers
 and sensor pipelines follow the :class:`Controller` and :class:`SensorModel` protocols (a
 call and a ``reset()``). A result is saved with ``result.save(path)`` and read back by
 :func:`load_result`; a run is continued by :func:`continue_simulation` (or
 ``simulate(..., t0=..., reset=False)``).
 """
 
+from .batch import default_threads, simulate_batch
+from .batch_result import BatchResult
 from .continuation import continue_simulation
 from .integrators import RK4, Adaptive, Integrator, Plant
 from .protocols import Controller, SensorModel
@@ -22,6 +26,7 @@ from .storage import load_result
 __all__ = [
     "RK4",
     "Adaptive",
+    "BatchResult",
     "Controller",
     "IdealSensors",
     "Integrator",
@@ -31,6 +36,8 @@ __all__ = [
     "SensorModel",
     "SimulationResult",
     "continue_simulation",
+    "default_threads",
     "load_result",
     "simulate",
+    "simulate_batch",
 ]

@@ -230,7 +230,7 @@ class HybridPass:
                 tau = loads(g_q, g_v)[0]
                 if tau is not None:
                     np.add(g_tau, tau, out=g_tau)
-                a[:] = aba(model, data, g_q, g_v, g_tau)
+                a[:] = aba(model, data, g_q, g_v, g_tau, pin.Convention.WORLD)
             return end @ z
 
         return step

@@ -301,7 +301,7 @@ def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> F
     dz = 2 * nx + 4 * n
     stage_maps, end = fused_maps(robot, L, h)
     model, data = robot.arm.model, robot.arm.data
-    aba = pin.aba
+    aba, world = pin.aba, pin.Convention.WORLD
     z = np.zeros(dz)
     z_x, z_w = z[:nx], z[nx : 2 * nx]
     nodes = np.zeros((substeps, 4, 3 * n))
@@ -321,7 +321,7 @@ def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> F
         for stages in plan:
             for G, a, g, g_q, g_v, g_tau in stages:
                 matmul(G, z, out=g)
-                copyto(a, aba(model, data, g_q, g_v, g_tau))
+                copyto(a, aba(model, data, g_q, g_v, g_tau, world))
             matmul(end, z, out=x_end)
             copyto(z_x, x_end)
         return x_end.copy()

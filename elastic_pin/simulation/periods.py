@@ -36,7 +36,13 @@ from .events import HybridPass
 from .integrators import RK4, Adaptive, Plant, fused_rk4
 from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
 
-__all__ = ["PeriodStepper", "StepRecord", "period_stepper", "sample_record"]
+__all__ = [
+    "PeriodStepper",
+    "StepRecord",
+    "complete_period",
+    "period_stepper",
+    "sample_record",
+]
 
 #: ``x_next = advance(x, w, t)`` over one control period.
 Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
@@ -216,6 +222,12 @@ class PeriodStepper:
 
         return advance
 
+    @property
+    def batchable(self) -> bool:
+        """Whether another stepper may compute this run's free-motion passes
+        (:func:`complete_period`): RK4, not the adaptive method."""
+        return not math.isnan(self.step)
+
     def _checked(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         check = self._check
         assert check is not None
@@ -365,3 +377,39 @@ def period_stepper(
     """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
     mode, options = joint_limit_options(joint_limits)
     return PeriodStepper(integrator, plant, envs, options if mode == "stop" else mode)
+
+
+def complete_period(
+    stepper: PeriodStepper,
+    period: int,
+    x: FloatArray,
+    w: FloatArray,
+    t: float,
+    x_free: FloatArray,
+    nodes: FloatArray,
+    contact: bool,
+) -> FloatArray:
+    """Finish control period number ``period`` (1 for the first) of ``stepper``'s run, whose
+    free-motion pass from ``x`` at ``t`` was computed elsewhere (a batch of runs,
+    :mod:`~elastic_pin.simulation.batch`): the pass ended at ``x_free``, its RK4 nodes had the
+    link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether one of
+    them touched an environment. The period is redone when a stop or a contact acts, exactly
+    as ``stepper.advance`` would, and ``joint_limits="error"`` is checked.
+
+    Returns:
+        The state at the end of the period.
+    """
+    stepper._period = period
+    stops = stepper.stops
+    if contact or (stops is not None and stops.engaged(nodes)):
+        if stops is not None:
+            stepper._mask = np.asarray(
+                ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
+            )
+        x_free = stepper._refine(x, w, t)
+    check = stepper._check
+    if check is not None:
+        if period == 1:
+            check.check(x[: stepper.n], t)
+        check.check(x_free[: stepper.n], t + stepper.dt)
+    return x_free

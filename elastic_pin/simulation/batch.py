@@ -1,0 +1,221 @@
+"""Many runs advanced together: ``simulate_batch``.
+
+B members, each a run that :func:`~elastic_pin.simulation.simulate` could make (its own initial
+state, and its own robot constants where given: stiffness, rotor inertia, damping,
+transmission constants, on one arm), are sampled at the same instants. At every sample the
+controller is called once for the batch (a batched controller) or once per member; between
+samples the free-motion RK4 pass of every member is computed together
+(:mod:`~elastic_pin.simulation.batch_free`: one ``pin.abaInParallel`` per right-hand side), and
+then each member whose nodes reach a joint stop or an environment redoes the period on its
+own, exactly as its single run does (:func:`~elastic_pin.simulation.periods.complete_period`).
+Members with dry friction, and every member under the adaptive method, are advanced by their
+own steppers, one after the other. A member that diverges or meets an error
+stops (its status and message say how, its rows after the last completed sample are NaN) and
+the others go on. Threads: ``threads`` (default: the ``ELASTIC_PIN_THREADS`` environment
+variable, else the machine's cores) is the number of threads of the parallel Pinocchio calls;
+:func:`~elastic_pin.sweeps.sweep` sets ``ELASTIC_PIN_THREADS=1`` in its workers, so that
+workers × threads does not exceed the cores.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import count, nonnegative_scalar, positive_scalar
+from ..environment import Environment, as_environments
+from ..errors import InvalidArgument, SimulationInterrupted
+from ..models.base import ActuatedRobot
+from .batch_members import (
+    BatchSensors,
+    as_members,
+    batch_robots,
+    input_terms,
+    member_steppers,
+)
+from .batch_result import BatchResult
+from .batch_run import BatchRun
+from .contact import contact_force
+from .integrators import integrator_from
+from .protocols import SensorModel, reset_if_stateful
+from .records import sample_times
+from .saturation import saturation_from
+from .simulator import MAX_RECORD_BYTES, ControlLaw, _limit_checked, _stiff_rate
+from .stops import JointStops
+
+__all__ = ["default_threads", "simulate_batch"]
+
+
+def default_threads() -> int:
+    """Threads of a batch's parallel Pinocchio calls: ``ELASTIC_PIN_THREADS`` when set (a
+    positive integer), else the machine's cores."""
+    value = os.environ.get("ELASTIC_PIN_THREADS")
+    if value is None:
+        return os.cpu_count() or 1
+    try:
+        threads = int(value)
+    except ValueError:
+        threads = 0
+    if threads < 1:
+        raise InvalidArgument(f"ELASTIC_PIN_THREADS must be a positive integer, got {value!r}")
+    return threads
+
+
+def simulate_batch(
+    robot: ActuatedRobot | Sequence[ActuatedRobot],
+    controller: ControlLaw | Sequence[ControlLaw] | None,
+    x0: ArrayLike,
+    t_final: float,
+    dt_control: float = 1e-3,
+    environment: Environment | Iterable[Environment] | None = None,
+    *,
+    method: Any = "rk4",
+    sensors: Iterable[str] | SensorModel | Sequence[SensorModel] = ("theta", "dtheta"),
+    torque_limit: ArrayLike | str | None = None,
+    divergence_limit: float = 1e6,
+    on_range_violation: str = "error",
+    progress: bool | Any = False,
+    reset: bool = True,
+    t0: float = 0.0,
+    friction: bool = True,
+    joint_limits: str | JointStops = "stop",
+    threads: int | None = None,
+) -> BatchResult:
+    """Simulate B runs together; member i is the run ``simulate`` makes of its input.
+
+    With a fixed-step method every member equals ``simulate`` on the same robot, controller
+    and initial state to round-off (tested to 1e-12). The arguments are those of
+    :func:`~elastic_pin.simulation.simulate`, with a leading member axis:
+
+    Args:
+        robot: One robot for every member, or a sequence of B robots on one arm (the same
+            Pinocchio model) whose drive constants may differ, e.g. from
+            :func:`~elastic_pin.models.variants.robot_variants`.
+        controller: A batched controller (``batched = True``: ``controller(t, m)`` with
+            measurement arrays of shape ``(B, ·)`` returns ``(B, nu)`` torques, e.g.
+            :class:`~elastic_pin.control.ControllerBatch`), a sequence of B controllers, one
+            ordinary controller (each member gets its own copy, so that no state is shared),
+            or ``None`` for zero torque.
+        x0: Initial states, shape ``(B, nx)``.
+        t_final: End time in [s]; ``t_final − t0`` a whole number of periods.
+        dt_control: Sampling period of the controller in [s].
+        environment: Environments pushing on every member's tool.
+        method: As for ``simulate``: ``"rk4"``, ``"adaptive"`` or an option object; the batch
+            computes the free-motion passes of fixed-step members.
+        sensors: Names of ideal sensors (read for the batch at once), one sensor model (each
+            member gets a copy), or a sequence of B.
+        torque_limit: As for ``simulate`` (applied member by member).
+        divergence_limit: A state entry beyond this magnitude stops the member.
+        on_range_violation: ``"error"`` (stops the member) or ``"warn"``.
+        progress: Print progress to stderr (``True``) or call ``progress(t, t_final)``.
+        reset: Reset the controllers and sensor models before the first sample.
+        t0: Start time in [s].
+        friction: Apply the robots' dry friction (those members step on their own).
+        joint_limits: As for ``simulate``.
+        threads: Threads of the parallel Pinocchio calls (default :func:`default_threads`).
+
+    Returns:
+        The :class:`~elastic_pin.simulation.batch_result.BatchResult`; ``result[i]`` is
+        member i's :class:`~elastic_pin.simulation.SimulationResult`.
+
+    Raises:
+        InvalidArgument: Bad shapes or options (before anything runs).
+        SimulationInterrupted: Ctrl-C, with the batch so far as ``.result``.
+    """
+    xs0 = np.asarray(x0, dtype=float) if not isinstance(x0, np.ndarray) else x0
+    if xs0.ndim != 2:
+        raise InvalidArgument(f"`x0` must have shape (B, nx), got shape {np.shape(x0)}")
+    size = xs0.shape[0]
+    count("x0 rows", size, minimum=1)
+    robots = batch_robots(robot, size)
+    xs = np.array(
+        [r.check_state(x, f"x0[{i}]") for i, (r, x) in enumerate(zip(robots, xs0, strict=True))]
+    )
+    first = robots[0]
+    t_final = positive_scalar("t_final", t_final)
+    dt = positive_scalar("dt_control", dt_control)
+    t0 = nonnegative_scalar("t0", t0)
+    if not t_final > t0:
+        raise InvalidArgument(f"`t_final` {t_final:g} must be after `t0` {t0:g}")
+    n_samples = round((t_final - t0) / dt)
+    if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise InvalidArgument(f"`t_final` {t_final} must be `t0` plus a multiple of `dt` {dt}")
+    record = size * (n_samples + 1) * (first.nx + first.nu + 4 + 2 * first.n) * 8
+    if record > MAX_RECORD_BYTES:
+        raise InvalidArgument(
+            f"{size} members over {n_samples + 1} samples record {record / 2**30:.1f} GiB "
+            f"(limit {MAX_RECORD_BYTES / 2**30:.0f} GiB): run fewer members or shorter pieces"
+        )
+    if on_range_violation not in ("error", "warn"):
+        raise InvalidArgument(
+            f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
+        )
+    if not isinstance(friction, bool):
+        raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
+    limit_state = positive_scalar("divergence_limit", divergence_limit)
+    threads = default_threads() if threads is None else count("threads", threads, minimum=1)
+    integrator = integrator_from(method)
+    envs = as_environments(environment)
+    sense = BatchSensors(robots, sensors)
+    controllers = None if controller is None else as_members(controller, size, "controller")
+    saturations = [saturation_from(r, torque_limit) for r in robots]
+    steppers = member_steppers(
+        robots, xs, dt, integrator, envs, joint_limits, friction, _stiff_rate, _limit_checked, t0
+    )
+    from .simulator import _progress
+
+    report = _progress(progress, t0)
+    run = BatchRun(robots, steppers, envs, dt, threads, limit_state, on_range_violation)
+    if reset:
+        for c in [controller] if controllers is None else controllers:
+            reset_if_stateful(c)
+        sense.reset()
+
+    times = sample_times(t0, dt, n_samples)
+    clock = times.tolist()
+    X = np.full((size, n_samples + 1, first.nx), np.nan)
+    U = np.full((size, n_samples + 1, first.nu), np.nan)
+    F = np.zeros((size, n_samples + 1, 3))
+    to_w = input_terms(robots)
+    x = xs.copy()
+    k = 0
+    try:
+        for k in range(n_samples + 1):
+            t = clock[k]
+            run.check_range(t, x)
+            u = run.commands(controller, controllers, sense, t, x)
+            for i in np.flatnonzero(run.active):
+                if saturations[i] is not None:
+                    u[i] = saturations[i](u[i], x[i])  # type: ignore[misc]
+            live = run.active
+            X[live, k] = x[live]
+            U[live, k] = u[live]
+            if envs:
+                for i in np.flatnonzero(live):
+                    F[i, k] = contact_force(robots[i], envs, x[i])
+            run.samples[live] = k + 1
+            if k == n_samples or not live.any():
+                break
+            x = run.advance(x, to_w(u), t, clock[k + 1])
+            if report is not None:
+                report(clock[k + 1], t_final)
+    except KeyboardInterrupt as exc:
+        for i in np.flatnonzero(run.active):
+            run.stop(i, "interrupted", f"interrupted (KeyboardInterrupt) at t = {clock[k]:.6g} s")
+        partial = run.result(times, X, U, F, integrator.name, n_samples + 1, "")
+        raise SimulationInterrupted(
+            f"batch interrupted at t = {clock[k]:.6g} s", result=partial
+        ) from exc
+    return run.result(
+        times,
+        X,
+        U,
+        F,
+        integrator.name,
+        n_samples + 1,
+        f"reached t_final = {t_final:g} s ({n_samples} samples)",
+    )

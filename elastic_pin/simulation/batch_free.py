@@ -1,0 +1,221 @@
+"""Free-motion passes of many runs at once, with one parallel ABA call per right-hand side.
+
+A batch of runs (:func:`~elastic_pin.simulation.batch.simulate_batch`) advances every member
+over one control period with the free-motion step of its own run (the RK4 step its
+:class:`~elastic_pin.simulation.periods.PeriodStepper` chose), and only then lets each member
+redo the period where a stop or a contact acts. For elastic-joint members (ẋ = L x + w with
+q̈ from ABA, Spong's model) each RK4 stage is a fixed linear map of z = [x, w, a_1..a_4]
+(:func:`~elastic_pin.simulation.integrators.fused_maps`): members that share a robot and a step
+share the maps, so that a stage costs one matrix product per group and one
+``pin.abaInParallel`` over every member still stepping (members with more substeps per period
+come first, so those still stepping are a prefix). For antagonistic members (Palli eqs. 1-3,
+37-42) the right-hand side ẋ = H [x; h(E_in x); 1] + w before ABA
+(:mod:`~elastic_pin.models.antagonistic_fused`) is evaluated for a group in two matrix products
+and one ufunc call, and the RK4 arithmetic is that of the single run. The link positions of
+every node are kept for the joint-stop check, and for contact the node velocities too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import FloatArray
+from ..models.antagonistic import AntagonisticRobot
+from ..models.antagonistic_fused import fused_terms
+from ..models.base import ActuatedRobot
+from .integrators import fused_maps
+
+__all__ = ["FreePass", "FreeStep"]
+
+#: Groups above this count are advanced with stacked per-member maps (one batched product)
+#: instead of one matrix product per group.
+_STACK_ABOVE = 8
+#: Fewest states per thread of one parallel ABA call.
+_ROWS_PER_THREAD = 32
+
+
+class FreeStep(NamedTuple):
+    """The free-motion pass of a batch over one control period.
+
+    Attributes:
+        x: The states at the end of the period, shape ``(B, nx)`` (a buffer, overwritten by
+            the next pass).
+        q_nodes: Link positions at every RK4 node, ``(B, S, 4, n)`` with S the largest
+            number of substeps; member i's nodes are ``q_nodes[i, :substeps[i]]``.
+        v_nodes: Link velocities at the nodes, like ``q_nodes`` (kept only when the batch
+            has an environment, else ``None``).
+    """
+
+    x: FloatArray
+    q_nodes: FloatArray
+    v_nodes: FloatArray | None
+
+
+class FreePass:
+    """The free-motion stepper of a batch of runs on one arm.
+
+    Args:
+        robots: The members' robots (one arm: the same Pinocchio model).
+        steps: Each member's free-motion RK4 step h [s].
+        dt: The control period [s] (a whole number of steps for every member).
+        threads: Threads of the parallel ABA calls.
+        keep_velocities: Keep the link velocities at the nodes (for contact checks).
+
+    Attributes:
+        substeps: Steps per period of each member, shape ``(B,)``.
+    """
+
+    def __init__(
+        self,
+        robots: Sequence[ActuatedRobot],
+        steps: Sequence[float],
+        dt: float,
+        threads: int,
+        keep_velocities: bool = False,
+    ) -> None:
+        first = robots[0]
+        self.n, self.nx = n, nx = first.n, first.nx
+        self.size = size = len(robots)
+        self.threads = threads
+        self.pool = pin.ModelPool(first.arm.model, threads)
+        self.substeps = np.array([round(dt / h) for h in steps], dtype=int)
+        self.antagonistic = isinstance(first, AntagonisticRobot)
+        # Members in descending substeps, then by group: those still stepping are a prefix.
+        keys: dict[tuple[int, int], int] = {}
+        group_of = np.empty(size, dtype=int)
+        for i, (robot, s) in enumerate(zip(robots, self.substeps, strict=True)):
+            group_of[i] = keys.setdefault((id(robot), int(s)), len(keys))
+        order = np.lexsort((group_of, -self.substeps))
+        self.order = order
+        self.inverse = np.argsort(order)
+        sorted_groups = group_of[order]
+        bounds = np.flatnonzero(np.diff(sorted_groups)) + 1
+        starts = np.concatenate(([0], bounds))
+        ends = np.concatenate((bounds, [size]))
+        self.blocks = [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
+        member = [int(order[a]) for a, _ in self.blocks]
+        self.block_substeps = [int(self.substeps[i]) for i in member]
+        s_sorted = self.substeps[order]
+        self.s_max = int(s_sorted[0])
+        # Rows still stepping at each substep.
+        self.active = [int((s_sorted > s).sum()) for s in range(self.s_max)]
+        self.h = np.array([steps[i] for i in order])[:, None]
+        self.q_nodes = np.zeros((size, self.s_max, 4, n))
+        self.v_nodes = np.zeros((size, self.s_max, 4, n)) if keep_velocities else None
+        self._acc = np.zeros((n, size), order="F")
+        self._x_end = np.empty((size, nx))
+        self._out = np.empty((size, nx))
+        if self.antagonistic:
+            self._terms = [fused_terms(robots[i]) for i in member]  # type: ignore[arg-type]
+            return
+        self.dz = dz = 2 * nx + 4 * n
+        maps = [
+            fused_maps(robots[i], robots[i].linear_part(), steps[i])  # type: ignore[arg-type]
+            for i in member
+        ]
+        self._stage_t = [[np.ascontiguousarray(G.T) for G in st] for st, _ in maps]
+        self._end_t = [np.ascontiguousarray(end.T) for _, end in maps]
+        self._stacked = len(self.blocks) > _STACK_ABOVE
+        if self._stacked:
+            per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
+            self._stage_s = [
+                np.ascontiguousarray(np.stack([maps[g][0][i] for g in per_row])) for i in range(4)
+            ]
+            self._end_s = np.ascontiguousarray(np.stack([maps[g][1] for g in per_row]))
+        self._z = np.zeros((size, dz))
+        self._arg = np.empty((size, 3 * n))
+
+    def run(self, x: FloatArray, w: FloatArray) -> FreeStep:
+        """One control period of free motion of every member from ``x`` under the input
+        terms ``w`` (both ``(B, nx)``, in member order)."""
+        xs, ws = x[self.order], w[self.order]
+        out = self._rhs_pass(xs, ws) if self.antagonistic else self._fused_pass(xs, ws)
+        inv = self.inverse
+        np.take(out, inv, axis=0, out=self._out)
+        v_nodes = None if self.v_nodes is None else self.v_nodes[inv]
+        return FreeStep(self._out, self.q_nodes[inv], v_nodes)
+
+    def _aba(self, rows: int, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        acc = self._acc[:, :rows]
+        # Below _ROWS_PER_THREAD states a thread, waking another one costs more than it saves.
+        threads = min(self.threads, max(1, rows // _ROWS_PER_THREAD))
+        pin.abaInParallel(threads, self.pool, q.T, v.T, tau.T, acc)
+        return acc.T
+
+    # -- elastic joints: the fused stages ---------------------------------------------------
+    def _fused_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
+        n, nx = self.n, self.nx
+        z, arg, x_end = self._z, self._arg, self._x_end
+        z[:, :nx] = xs
+        z[:, nx : 2 * nx] = ws
+        q_nodes, v_nodes = self.q_nodes, self.v_nodes
+        for s in range(self.s_max):
+            rows = self.active[s]
+            for i in range(4):
+                if self._stacked:
+                    np.matmul(self._stage_s[i][:rows], z[:rows, :, None], out=arg[:rows, :, None])
+                else:
+                    for g, (a, b) in enumerate(self.blocks):
+                        if self.block_substeps[g] > s:
+                            np.matmul(z[a:b], self._stage_t[g][i], out=arg[a:b])
+                a_i = self._aba(rows, arg[:rows, :n], arg[:rows, n : 2 * n], arg[:rows, 2 * n :])
+                z[:rows, 2 * nx + i * n : 2 * nx + (i + 1) * n] = a_i
+                q_nodes[:rows, s, i] = arg[:rows, :n]
+                if v_nodes is not None:
+                    v_nodes[:rows, s, i] = arg[:rows, n : 2 * n]
+            if self._stacked:
+                np.matmul(self._end_s[:rows], z[:rows, :, None], out=x_end[:rows, :, None])
+            else:
+                for g, (a, b) in enumerate(self.blocks):
+                    if self.block_substeps[g] > s:
+                        np.matmul(z[a:b], self._end_t[g], out=x_end[a:b])
+            z[:rows, :nx] = x_end[:rows]
+        return z[:, :nx]
+
+    # -- antagonistic joints: RK4 on the fused right-hand side ------------------------------
+    def _rhs(self, rows: int, x: FloatArray, w: FloatArray) -> FloatArray:
+        n = self.n
+        dx = np.empty((rows, self.nx))
+        for g, (a, b) in enumerate(self.blocks):
+            if a >= rows:
+                break
+            b = min(b, rows)
+            terms = self._terms[g]
+            y = np.zeros((b - a, 8 * n + 1))
+            y[:, : 6 * n] = x[a:b]
+            y[:, 8 * n] = 1.0
+            if terms.func is not None:
+                z = x[a:b] @ terms.E_in.T
+                terms.func(z.reshape(b - a, 2, n), y[:, 6 * n : 8 * n].reshape(b - a, 2, n))
+            np.matmul(y, terms.H.T, out=dx[a:b])
+        dx += w[:rows]
+        dx[:, n : 2 * n] = self._aba(rows, x[:, :n], x[:, n : 2 * n], dx[:, n : 2 * n])
+        return dx
+
+    def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
+        n = self.n
+        x = xs.copy()
+        q_nodes, v_nodes = self.q_nodes, self.v_nodes
+        for s in range(self.s_max):
+            rows = self.active[s]
+            xr, wr, h = x[:rows], ws[:rows], self.h[:rows]
+            half, sixth = 0.5 * h, h / 6.0
+            stages = [xr]
+            k1 = self._rhs(rows, xr, wr)
+            x2 = xr + half * k1
+            k2 = self._rhs(rows, x2, wr)
+            x3 = xr + half * k2
+            k3 = self._rhs(rows, x3, wr)
+            x4 = xr + h * k3
+            k4 = self._rhs(rows, x4, wr)
+            stages += [x2, x3, x4]
+            for i, xi in enumerate(stages):
+                q_nodes[:rows, s, i] = xi[:, :n]
+                if v_nodes is not None:
+                    v_nodes[:rows, s, i] = xi[:, n : 2 * n]
+            x[:rows] = xr + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        return x

@@ -1,0 +1,248 @@
+"""The members of a batch of runs: their robots, steppers, controllers and measurements.
+
+Each member of :func:`~elastic_pin.simulation.batch.simulate_batch` gets the stepper that
+``simulate`` would build for it (:class:`~elastic_pin.simulation.periods.PeriodStepper`, or the
+stick-slip stepper of :mod:`~elastic_pin.simulation.friction_stepper` for a robot with dry
+friction), so that its refined periods, its records and its errors are those of the single
+run. Controllers come in three forms: a batched controller (``batched = True``, one call per
+sample with (B, ·) measurements, :class:`~elastic_pin.simulation.protocols.BatchController`),
+a sequence of B controllers (one per member), or one ordinary controller, which each member
+gets a copy of (so that no filter or warm start is shared between members). The same holds for
+sensor models; named ideal sensors are read for the whole batch at once.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..environment import Environment
+from ..errors import InvalidArgument
+from ..models.base import ActuatedRobot, Measurement
+from ..models.elastic_joint import ElasticJointRobot
+from .contact import external_torque_function
+from .friction_stepper import friction_stepper
+from .integrators import RK4, Integrator, Plant
+from .periods import PeriodStepper, period_stepper, sample_record
+from .protocols import SensorModel
+from .sensors import IdealSensors, sensor_model
+from .stick_slip import has_friction
+from .stops import JointStops, pinned_joint_limits, stop_torque_function
+
+__all__ = [
+    "BatchSensors",
+    "MemberStepper",
+    "as_members",
+    "batch_robots",
+    "input_terms",
+    "is_batched",
+    "member_steppers",
+]
+
+Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
+
+
+class MemberStepper(NamedTuple):
+    """How one member advances, and what it leaves for its result.
+
+    Attributes:
+        periods: Its period stepper, or ``None`` for the stick-slip stepper.
+        advance: ``x_next = advance(x, w, t)`` over one period (the member's own loop, used
+            when the batch does not compute its free-motion pass).
+        step: Its free-motion step [s] (``nan`` for the adaptive method).
+        integrator: The option object with the step pinned (``result.integrator``).
+        joint_limits: The stops it used, pinned (``result.joint_limits``).
+        in_batch: Whether the batch computes its free-motion passes.
+    """
+
+    periods: PeriodStepper | None
+    advance: Advance
+    step: float
+    integrator: Integrator
+    joint_limits: object
+    in_batch: bool
+
+    def record(self, robot: ActuatedRobot, xs: FloatArray, forces: FloatArray, done: int) -> Any:
+        """The member's records (:class:`~elastic_pin.simulation.periods.StepRecord`)."""
+        if self.periods is None:
+            return sample_record(robot, xs, forces, done)
+        return self.periods.record(xs, forces, done)
+
+
+def batch_robots(robot: ActuatedRobot | Sequence[ActuatedRobot], size: int) -> list[ActuatedRobot]:
+    """``robot`` for every one of ``size`` members: one robot shared, or one per member (all
+    of one kind on one arm, the same Pinocchio model)."""
+    if isinstance(robot, ActuatedRobot):
+        return [robot] * size
+    robots = list(robot) if isinstance(robot, Sequence) else []
+    if not robots or not all(isinstance(r, ActuatedRobot) for r in robots):
+        raise InvalidArgument(
+            "`robot` must be an elastic-pin robot or a sequence of them, one per member, got "
+            f"{type(robot).__name__}"
+        )
+    if len(robots) != size:
+        raise InvalidArgument(f"`robot` holds {len(robots)} robots for {size} members in `x0`")
+    first = robots[0]
+    for i, r in enumerate(robots):
+        if type(r) is not type(first) or not r.arm.model == first.arm.model:
+            raise InvalidArgument(
+                f"`robot[{i}]` ({r.name}) is not a {type(first).__name__} on the arm of "
+                f"`robot[0]` ({first.name}): a batch shares one Pinocchio model (its link "
+                "inertias and geometry); the drive's constants may differ per member"
+            )
+    return robots
+
+
+def member_steppers(
+    robots: list[ActuatedRobot],
+    xs: FloatArray,
+    dt: float,
+    integrator: Integrator,
+    envs: list[Environment],
+    joint_limits: str | JointStops,
+    friction: bool,
+    stiff_rate: Callable[..., Any],
+    limit_checked: Callable[..., Advance],
+    t0: float,
+) -> list[MemberStepper]:
+    """Each member's stepper, built as ``simulate`` builds it for that member's run."""
+    from dataclasses import replace
+
+    out = []
+    externals: dict[int, Any] = {}
+    for robot, x in zip(robots, xs, strict=True):
+        if id(robot) not in externals:
+            externals[id(robot)] = external_torque_function(robot, envs)
+        external = externals[id(robot)]
+        plant = Plant(robot, x, dt, external)
+        if friction and has_friction(robot):
+            with_stops = stop_torque_function(robot, x, joint_limits, external)
+            advance, step, _ = friction_stepper(
+                integrator,
+                plant._replace(external=with_stops),
+                stiff_rate(robot, x, joint_limits, envs, external),
+            )
+            advance = limit_checked(robot, x, t0, dt, joint_limits, advance)
+            periods = None
+        else:
+            periods = period_stepper(integrator, plant, envs, joint_limits)
+            advance, step = periods.advance, periods.step
+        ran_with = replace(integrator, step=step) if isinstance(integrator, RK4) else integrator
+        in_batch = periods is not None and periods.batchable
+        stops = pinned_joint_limits(robot, x, joint_limits)
+        out.append(MemberStepper(periods, advance, step, ran_with, stops, in_batch))
+    return out
+
+
+def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArray]:
+    """``W = terms(U)``: every member's ``robot.input_term(u)`` at once, ``(B, nu) -> (B, nx)``,
+    with the arithmetic of the single call (u·(1/B) for elastic joints, u/B otherwise)."""
+    first = robots[0]
+    cols = np.asarray(first.layout.motor_velocities)
+    inertia = np.array([r.motor_inertia for r in robots])
+    elastic = isinstance(first, ElasticJointRobot)
+    factor = 1.0 / inertia if elastic else inertia
+    w = np.zeros((len(robots), first.nx))
+
+    def terms(u: FloatArray) -> FloatArray:
+        w[:, cols] = u * factor if elastic else u / factor
+        return w
+
+    return terms
+
+
+def is_batched(obj: object) -> bool:
+    """Whether ``obj`` declares itself batched (``batched = True``): called once per sample
+    with the measurements of all members."""
+    return getattr(obj, "batched", False) is True
+
+
+def as_members(obj: Any, size: int, what: str) -> list[Any] | None:
+    """``obj`` as one object per member: a batched object → ``None`` (called once for all),
+    a sequence of ``size`` → itself, one object → ``size`` copies (``copy.deepcopy``)."""
+    if is_batched(obj):
+        return None
+    if isinstance(obj, Sequence) and not isinstance(obj, str):
+        items = list(obj)
+        if len(items) != size:
+            raise InvalidArgument(f"`{what}` holds {len(items)} entries for {size} members")
+        return items
+    if not callable(obj):
+        raise InvalidArgument(f"`{what}` must be callable, got {type(obj).__name__}")
+    try:
+        first = copy.deepcopy(obj)
+        return [first] + [copy.deepcopy(obj) for _ in range(size - 1)]
+    except Exception as exc:
+        raise InvalidArgument(
+            f"`{what}` {obj!r} cannot be copied for every member ({type(exc).__name__}: "
+            f"{exc}); give a sequence of {size}, one per member, or a batched {what}"
+        ) from exc
+
+
+class BatchSensors:
+    """The measurements of a batch: named ideal sensors read from the (B, nx) states at once,
+    or one sensor model per member.
+
+    Args:
+        robots: The members' robots.
+        sensors: Names (see :class:`~elastic_pin.simulation.sensors.IdealSensors`), one
+            sensor model (each member gets a copy), or one per member.
+    """
+
+    def __init__(
+        self, robots: list[ActuatedRobot], sensors: Iterable[str] | SensorModel | Sequence[Any]
+    ) -> None:
+        first = robots[0]
+        size = len(robots)
+        self.models: list[SensorModel] | None = None
+        if callable(sensors) or (
+            isinstance(sensors, Sequence) and sensors and callable(next(iter(sensors)))
+        ):
+            members = as_members(sensors, size, "sensors")
+            if members is None:
+                raise InvalidArgument("`sensors` of a batch cannot be a batched model")
+            self.models = [sensor_model(r, s) for r, s in zip(robots, members, strict=True)]
+            return
+        ideal = IdealSensors(first, sensors)
+        index = np.arange(first.nx, dtype=float)
+        theta, dtheta = first.motor_state(index)
+        self._theta = theta.astype(int)
+        self._dtheta = dtheta.astype(int) if "dtheta" in ideal.names else None
+        n = first.n
+        self._q = np.arange(n) if "q" in ideal.names else None
+        self._dq = np.arange(n, 2 * n) if "dq" in ideal.names else None
+
+    def per_member(self, i: int, t: float, x: FloatArray) -> Measurement:
+        """Member ``i``'s measurement of its state ``x``."""
+        if self.models is not None:
+            return self.models[i](t, x)
+        return self._read(x)
+
+    def batch(self, t: float, xs: FloatArray) -> Measurement:
+        """The measurements of all members' states ``xs`` ``(B, nx)``, arrays ``(B, ·)``."""
+        if self.models is None:
+            return self._read(xs)
+        readings = [s(t, x) for s, x in zip(self.models, xs, strict=True)]
+        fields = [[getattr(m, f) for m in readings] for f in ("theta", "dtheta", "q", "dq")]
+        theta, dtheta, q, dq = (None if v[0] is None else np.array(v) for v in fields)
+        assert theta is not None
+        return Measurement(theta, dtheta, q, dq)
+
+    def _read(self, x: FloatArray) -> Measurement:
+        return Measurement(
+            theta=x[..., self._theta],
+            dtheta=None if self._dtheta is None else x[..., self._dtheta],
+            q=None if self._q is None else x[..., self._q],
+            dq=None if self._dq is None else x[..., self._dq],
+        )
+
+    def reset(self) -> None:
+        """Reset every member's sensor model."""
+        from .protocols import reset_if_stateful
+
+        for s in self.models or ():
+            reset_if_stateful(s)

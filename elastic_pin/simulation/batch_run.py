@@ -1,0 +1,329 @@
+"""The state of a batch of runs while it runs: who is running, and how each member ended.
+
+:class:`BatchRun` holds what :func:`~elastic_pin.simulation.batch.simulate_batch` keeps between
+samples: the members still running, their completed samples, statuses and messages, and the
+free-motion pass of the members the batch advances together
+(:class:`~elastic_pin.simulation.batch_free.FreePass`). Per period it advances every running
+member, lets the members whose RK4 nodes reach a joint stop or an environment redo the period
+(:func:`~elastic_pin.simulation.periods.complete_period`), checks divergence, and stops a
+member whose step, controller or transmission fails, leaving the others running; at the end it
+builds the :class:`~elastic_pin.simulation.batch_result.BatchResult`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..environment import Environment
+from ..errors import ElasticPinError, InvalidArgument, SimulationDiverged
+from ..models.base import ActuatedRobot
+from .batch_free import FreePass
+from .batch_members import BatchSensors
+from .batch_result import BatchResult, member_result, stacked
+from .contact import external_torque_function
+from .periods import complete_period
+from .result import SimulationResult
+from .simulator import _command
+
+__all__ = ["BatchRun", "MemberReader"]
+
+
+class BatchRun:
+    """The state of a batch run: who is still running, and how each member ended.
+
+    Args:
+        robots: The members' robots.
+        steppers: Their steppers (:func:`~elastic_pin.simulation.batch_members.member_steppers`).
+        envs: The environments.
+        dt: The control period [s].
+        threads: Threads of the parallel ABA calls.
+        limit_state: A state entry beyond this magnitude stops the member (divergence).
+        on_range_violation: ``"error"`` or ``"warn"``.
+    """
+
+    def __init__(
+        self,
+        robots: list[ActuatedRobot],
+        steppers: list[Any],
+        envs: list[Environment],
+        dt: float,
+        threads: int,
+        limit_state: float,
+        on_range_violation: str,
+    ) -> None:
+        size = len(robots)
+        self.robots, self.steppers, self.envs, self.dt = robots, steppers, envs, dt
+        self.threads, self.limit, self.on_range = threads, limit_state, on_range_violation
+        self.active = np.ones(size, dtype=bool)
+        self.samples = np.zeros(size, dtype=int)
+        self.status = np.array(["ok"] * size, dtype=object)
+        self.message = np.array([""] * size, dtype=object)
+        self.period = 0
+        self.warned = False
+        self.ranged = (
+            type(robots[0]).working_range_violation is not ActuatedRobot.working_range_violation
+        )
+        self.in_batch = np.array([s.in_batch for s in steppers])
+        idx = np.flatnonzero(self.in_batch)
+        self.batch_idx = idx
+        self.free = (
+            FreePass(
+                [robots[i] for i in idx],
+                [steppers[i].step for i in idx],
+                dt,
+                threads,
+                keep_velocities=bool(envs),
+            )
+            if idx.size
+            else None
+        )
+        periods = [steppers[i].periods for i in idx]
+        stops = [p.stops for p in periods]
+        self.has_stops = np.array([s is not None for s in stops])
+        first = next((s for s in stops if s is not None), None)
+        self.upper = None if first is None else first.upper
+        self.lower = None if first is None else first.lower
+        self.checked = np.array([p._check is not None for p in periods])
+        self.own_loop = np.flatnonzero(~self.in_batch)
+        made: dict[int, Any] = {}
+        for r in robots:
+            if id(r) not in made:
+                made[id(r)] = external_torque_function(r, envs) if envs else None
+        self._externals = [made[id(r)] for r in robots]
+
+    def stop(self, i: int | np.integer, status: str, message: str) -> None:
+        """Stop member ``i`` with ``status`` and ``message``."""
+        if self.active[i]:
+            self.active[i] = False
+            self.status[i] = status
+            self.message[i] = message
+
+    def fail(self, i: int | np.integer, exc: BaseException) -> None:
+        """Stop member ``i`` for the library error ``exc``."""
+        status = "diverged" if isinstance(exc, SimulationDiverged) else "error"
+        self.stop(i, status, f"{type(exc).__name__}: {exc}")
+
+    def check_range(self, t: float, x: FloatArray) -> None:
+        """Stop (or warn about) the members whose transmissions left their working range."""
+        if not self.ranged:
+            return
+        for i in np.flatnonzero(self.active):
+            violation = self.robots[i].working_range_violation(x[i])
+            if violation is None:
+                continue
+            message = f"at t = {t:.6g} s: {violation}"
+            if self.on_range == "error":
+                self.stop(i, "error", f"WorkingRangeError: {message}")
+            elif not self.warned:
+                warnings.warn(f"member {i}: {message}", RuntimeWarning, stacklevel=3)
+                self.warned = True
+
+    def commands(
+        self,
+        controller: Any,
+        controllers: list[Any] | None,
+        sense: BatchSensors,
+        t: float,
+        x: FloatArray,
+    ) -> FloatArray:
+        """Every member's torques at ``t`` ``(B, nu)``; a member whose controller fails stops."""
+        size, nu = x.shape[0], self.robots[0].nu
+        if controller is None:
+            return np.zeros((size, nu))
+        if controllers is not None:
+            u = np.zeros((size, nu))
+            for i in np.flatnonzero(self.active):
+                try:
+                    u[i] = _command(controllers[i], MemberReader(sense, i), t, x[i], nu)
+                except ElasticPinError as exc:
+                    self.fail(i, exc)
+            return u
+        try:
+            raw = controller(t, sense.batch(t, x))
+            u = np.array(raw, dtype=float)
+        except Exception as exc:
+            members = getattr(controller, "members", None)
+            if members is not None and len(members) == size:
+                return self.commands(controller, list(members), sense, t, x)
+            for i in np.flatnonzero(self.active):
+                self.stop(
+                    i,
+                    "error",
+                    f"ControllerError: the batched controller raised "
+                    f"{type(exc).__name__} at t = {t:.6g} s: {exc}",
+                )
+            return np.zeros((size, nu))
+        if u.shape != (size, nu):
+            raise InvalidArgument(
+                f"the batched controller returned shape {u.shape} at t = {t:.6g} s, "
+                f"expected ({size}, {nu})"
+            )
+        bad = ~np.isfinite(u).all(axis=1) & self.active
+        for i in np.flatnonzero(bad):
+            self.stop(
+                i,
+                "error",
+                f"ControllerError: controller returned non-finite torques {u[i]} at t = {t:.6g} s",
+            )
+        return u
+
+    def advance(self, x: FloatArray, w: FloatArray, t: float, t_next: float) -> FloatArray:
+        """All running members over one period from ``x`` at ``t``; returns the new states
+        (stopped members keep their last state)."""
+        self.period += 1
+        x_next = x.copy()
+        if self.free is not None:
+            self._batch_period(x, w, t, x_next)
+        for i in self.own_loop:
+            if self.active[i]:
+                try:
+                    x_next[i] = self.steppers[i].advance(x[i], w[i], t)
+                except ElasticPinError as exc:
+                    self.fail(i, exc)
+        runaway = ~(np.abs(x_next).max(axis=1) <= self.limit) & self.active
+        for i in np.flatnonzero(runaway):
+            self.stop(
+                i,
+                "diverged",
+                f"SimulationDiverged: simulation diverged at t = {t_next:.6g} s: state "
+                f"{np.array2string(x_next[i], precision=4)} (limit {self.limit:g})",
+            )
+        keep = ~self.active
+        x_next[keep] = x[keep]
+        return x_next
+
+    def _batch_period(self, x: FloatArray, w: FloatArray, t: float, x_next: FloatArray) -> None:
+        idx = self.batch_idx
+        free = self.free
+        assert free is not None
+        step = free.run(x[idx], w[idx])
+        x_next[idx] = step.x
+        flagged = self.checked.copy()
+        if self.upper is not None and self.lower is not None:
+            q = step.q_nodes
+            over = ((q > self.upper) | (q < self.lower)).any(axis=(2, 3))
+            valid = np.arange(free.s_max)[None, :] < free.substeps[:, None]
+            flagged |= (over & valid).any(axis=1) & self.has_stops
+        contact = np.zeros(idx.size, dtype=bool)
+        if self.envs:
+            contact = self._contact(step, idx)
+            flagged |= contact
+        for j in np.flatnonzero(flagged):
+            i = idx[j]
+            if not self.active[i]:
+                continue
+            s = int(free.substeps[j])
+            periods = self.steppers[i].periods
+            try:
+                x_next[i] = complete_period(
+                    periods,
+                    self.period,
+                    x[i],
+                    w[i],
+                    t,
+                    step.x[j].copy(),
+                    step.q_nodes[j, :s],
+                    bool(contact[j]),
+                )
+            except ElasticPinError as exc:
+                self.fail(i, exc)
+
+    def _contact(self, step: Any, idx: np.ndarray) -> np.ndarray:
+        free = self.free
+        assert free is not None and step.v_nodes is not None
+        n, nx = self.robots[0].n, self.robots[0].nx
+        out = np.zeros(idx.size, dtype=bool)
+        node = np.zeros(nx)
+        for j, i in enumerate(idx):
+            if not self.active[i]:
+                continue
+            external = self._externals[i]
+            assert external is not None
+            for s in range(int(free.substeps[j])):
+                for stage in range(4):
+                    node[:n] = step.q_nodes[j, s, stage]
+                    node[n : 2 * n] = step.v_nodes[j, s, stage]
+                    if external(node) is not None:
+                        out[j] = True
+                        break
+                if out[j]:
+                    break
+        return out
+
+    def result(
+        self,
+        times: FloatArray,
+        X: FloatArray,
+        U: FloatArray,
+        F: FloatArray,
+        method: str,
+        n_samples: int,
+        finished: str,
+    ) -> BatchResult:
+        """The batch's record (members still running count as finished)."""
+        members: list[SimulationResult] = []
+        for i, (robot, st) in enumerate(zip(self.robots, self.steppers, strict=True)):
+            done = int(self.samples[i])
+            X[i, done:] = np.nan
+            U[i, done:] = np.nan
+            steps = st.record(robot, X[i], F[i], done)
+            ok = self.status[i] == "ok"
+            if ok:
+                self.message[i] = finished
+            record = SimulationResult(
+                robot=robot,
+                time=times,
+                x=X[i],
+                u=U[i],
+                contact_force=F[i],
+                method=method,
+                step=st.step,
+                success=ok,
+                message=str(self.message[i]),
+                dt_control=self.dt,
+                integrator=st.integrator,
+                joint_limits=st.joint_limits,
+                **steps._asdict(),
+            )
+            members.append(member_result(record, done, n_samples, ok, str(self.message[i])))
+        return BatchResult(
+            robots=tuple(self.robots),
+            time=times,
+            x=X,
+            u=U,
+            contact_force=F,
+            at_joint_limit=stacked(members, "at_joint_limit", n_samples, 0),
+            joint_limit_penetration=stacked(
+                members, "joint_limit_penetration", n_samples, math.nan
+            ),
+            peak_contact_force=stacked(members, "peak_contact_force", n_samples, math.nan),
+            status=np.array(self.status, dtype=str),
+            message=np.array(self.message, dtype=str),
+            samples=self.samples.copy(),
+            members=tuple(members),
+            dt_control=self.dt,
+            threads=self.threads,
+        )
+
+
+class MemberReader:
+    """Member ``i``'s view of the batch sensors, as a single run's sensor model.
+
+    Args:
+        sense: The batch's sensors.
+        i: The member.
+    """
+
+    def __init__(self, sense: BatchSensors, i: int | np.integer) -> None:
+        self.sense, self.i = sense, i
+
+    def __call__(self, t: float, x: FloatArray) -> Any:
+        return self.sense.per_member(int(self.i), t, x)
+
+    def reset(self) -> None:
+        """Nothing here: the batch resets the sensor models once."""
