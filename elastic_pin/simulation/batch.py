@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from threadpoolctl import threadpool_limits
 
 from .._validation import count, nonnegative_scalar, positive_scalar
 from ..environment import Environment, as_environments
@@ -183,6 +184,9 @@ def simulate_batch(
     to_w = input_terms(robots)
     x = xs.copy()
     k = 0
+    # The batch's parallelism is Pinocchio's threads; BLAS threads on the batch's small
+    # matrix products would compete with them (measured: 10x slower products under load).
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         for k in range(n_samples + 1):
             t = clock[k]
@@ -210,6 +214,8 @@ def simulate_batch(
         raise SimulationInterrupted(
             f"batch interrupted at t = {clock[k]:.6g} s", result=partial
         ) from exc
+    finally:
+        blas.restore_original_limits()
     return run.result(
         times,
         X,

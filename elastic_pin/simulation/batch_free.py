@@ -42,17 +42,19 @@ class FreeStep(NamedTuple):
     """The free-motion pass of a batch over one control period.
 
     Attributes:
-        x: The states at the end of the period, shape ``(B, nx)`` (a buffer, overwritten by
-            the next pass).
-        q_nodes: Link positions at every RK4 node, ``(B, S, 4, n)`` with S the largest
-            number of substeps; member i's nodes are ``q_nodes[i, :substeps[i]]``.
-        v_nodes: Link velocities at the nodes, like ``q_nodes`` (kept only when the batch
-            has an environment, else ``None``).
+        x: The states at the end of the period, shape ``(B, nx)`` in member order (a buffer,
+            overwritten by the next pass).
+        q_nodes: Link positions at every RK4 node, ``(S, 4, B, n)`` with S the largest
+            number of substeps, members in the pass's own order: member i's nodes are
+            ``q_nodes[:substeps[i], :, row[i]]`` (views of the pass's buffers).
+        v_nodes: Link velocities at the nodes, laid out like ``q_nodes``.
+        row: Each member's row in the node arrays, shape ``(B,)``.
     """
 
     x: FloatArray
     q_nodes: FloatArray
-    v_nodes: FloatArray | None
+    v_nodes: FloatArray
+    row: np.ndarray
 
 
 class FreePass:
@@ -63,7 +65,6 @@ class FreePass:
         steps: Each member's free-motion RK4 step h [s].
         dt: The control period [s] (a whole number of steps for every member).
         threads: Threads of the parallel ABA calls.
-        keep_velocities: Keep the link velocities at the nodes (for contact checks).
 
     Attributes:
         substeps: Steps per period of each member, shape ``(B,)``.
@@ -75,7 +76,6 @@ class FreePass:
         steps: Sequence[float],
         dt: float,
         threads: int,
-        keep_velocities: bool = False,
     ) -> None:
         first = robots[0]
         self.n, self.nx = n, nx = first.n, first.nx
@@ -104,8 +104,10 @@ class FreePass:
         # Rows still stepping at each substep.
         self.active = [int((s_sorted > s).sum()) for s in range(self.s_max)]
         self.h = np.array([steps[i] for i in order])[:, None]
-        self.q_nodes = np.zeros((size, self.s_max, 4, n))
-        self.v_nodes = np.zeros((size, self.s_max, 4, n)) if keep_velocities else None
+        # Every stage's ABA arguments [q, v, τ] in a slot of its own: the nodes are views.
+        self._args = np.zeros((self.s_max, 4, size, 3 * n))
+        self.q_nodes = self._args[..., :n]
+        self.v_nodes = self._args[..., n : 2 * n]
         self._acc = np.zeros((n, size), order="F")
         self._x_end = np.empty((size, nx))
         self._out = np.empty((size, nx))
@@ -127,46 +129,46 @@ class FreePass:
             ]
             self._end_s = np.ascontiguousarray(np.stack([maps[g][1] for g in per_row]))
         self._z = np.zeros((size, dz))
-        self._arg = np.empty((size, 3 * n))
 
     def run(self, x: FloatArray, w: FloatArray) -> FreeStep:
         """One control period of free motion of every member from ``x`` under the input
         terms ``w`` (both ``(B, nx)``, in member order)."""
         xs, ws = x[self.order], w[self.order]
         out = self._rhs_pass(xs, ws) if self.antagonistic else self._fused_pass(xs, ws)
-        inv = self.inverse
-        np.take(out, inv, axis=0, out=self._out)
-        v_nodes = None if self.v_nodes is None else self.v_nodes[inv]
-        return FreeStep(self._out, self.q_nodes[inv], v_nodes)
+        np.take(out, self.inverse, axis=0, out=self._out)
+        return FreeStep(self._out, self.q_nodes, self.v_nodes, self.inverse)
 
-    def _aba(self, rows: int, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        acc = self._acc[:, :rows]
+    def _aba(
+        self, rows: int, q: FloatArray, v: FloatArray, tau: FloatArray, out: FloatArray
+    ) -> None:
         # Below _ROWS_PER_THREAD states a thread, waking another one costs more than it saves.
         threads = min(self.threads, max(1, rows // _ROWS_PER_THREAD))
-        pin.abaInParallel(threads, self.pool, q.T, v.T, tau.T, acc)
-        return acc.T
+        pin.abaInParallel(threads, self.pool, q.T, v.T, tau.T, out.T)
 
     # -- elastic joints: the fused stages ---------------------------------------------------
     def _fused_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
         n, nx = self.n, self.nx
-        z, arg, x_end = self._z, self._arg, self._x_end
+        z, x_end = self._z, self._x_end
         z[:, :nx] = xs
         z[:, nx : 2 * nx] = ws
-        q_nodes, v_nodes = self.q_nodes, self.v_nodes
         for s in range(self.s_max):
             rows = self.active[s]
             for i in range(4):
+                arg = self._args[s, i]
                 if self._stacked:
                     np.matmul(self._stage_s[i][:rows], z[:rows, :, None], out=arg[:rows, :, None])
                 else:
                     for g, (a, b) in enumerate(self.blocks):
                         if self.block_substeps[g] > s:
                             np.matmul(z[a:b], self._stage_t[g][i], out=arg[a:b])
-                a_i = self._aba(rows, arg[:rows, :n], arg[:rows, n : 2 * n], arg[:rows, 2 * n :])
-                z[:rows, 2 * nx + i * n : 2 * nx + (i + 1) * n] = a_i
-                q_nodes[:rows, s, i] = arg[:rows, :n]
-                if v_nodes is not None:
-                    v_nodes[:rows, s, i] = arg[:rows, n : 2 * n]
+                col = 2 * nx + i * n
+                self._aba(
+                    rows,
+                    arg[:rows, :n],
+                    arg[:rows, n : 2 * n],
+                    arg[:rows, 2 * n :],
+                    z[:rows, col : col + n],
+                )
             if self._stacked:
                 np.matmul(self._end_s[:rows], z[:rows, :, None], out=x_end[:rows, :, None])
             else:
@@ -193,13 +195,15 @@ class FreePass:
                 terms.func(z.reshape(b - a, 2, n), y[:, 6 * n : 8 * n].reshape(b - a, 2, n))
             np.matmul(y, terms.H.T, out=dx[a:b])
         dx += w[:rows]
-        dx[:, n : 2 * n] = self._aba(rows, x[:, :n], x[:, n : 2 * n], dx[:, n : 2 * n])
+        acc = self._acc[:, :rows].T
+        self._aba(rows, x[:, :n], x[:, n : 2 * n], dx[:, n : 2 * n], acc)
+        dx[:, n : 2 * n] = acc
         return dx
 
     def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
         n = self.n
         x = xs.copy()
-        q_nodes, v_nodes = self.q_nodes, self.v_nodes
+        args = self._args
         for s in range(self.s_max):
             rows = self.active[s]
             xr, wr, h = x[:rows], ws[:rows], self.h[:rows]
@@ -214,8 +218,6 @@ class FreePass:
             k4 = self._rhs(rows, x4, wr)
             stages += [x2, x3, x4]
             for i, xi in enumerate(stages):
-                q_nodes[:rows, s, i] = xi[:, :n]
-                if v_nodes is not None:
-                    v_nodes[:rows, s, i] = xi[:, n : 2 * n]
+                args[s, i, :rows, : 2 * n] = xi[:, : 2 * n]
             x[:rows] = xr + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         return x

@@ -77,7 +77,6 @@ class BatchRun:
                 [steppers[i].step for i in idx],
                 dt,
                 threads,
-                keep_velocities=bool(envs),
             )
             if idx.size
             else None
@@ -205,10 +204,10 @@ class BatchRun:
         x_next[idx] = step.x
         flagged = self.checked.copy()
         if self.upper is not None and self.lower is not None:
-            q = step.q_nodes
-            over = ((q > self.upper) | (q < self.lower)).any(axis=(2, 3))
-            valid = np.arange(free.s_max)[None, :] < free.substeps[:, None]
-            flagged |= (over & valid).any(axis=1) & self.has_stops
+            q = step.q_nodes  # (S, 4, rows, n)
+            over = ((q > self.upper) | (q < self.lower)).any(axis=(1, 3))  # (S, rows)
+            valid = np.arange(free.s_max)[:, None] < free.substeps[None, :]
+            flagged |= (over[:, step.row] & valid).any(axis=0) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)
         if self.envs:
             contact = self._contact(step, idx)
@@ -217,17 +216,16 @@ class BatchRun:
             i = idx[j]
             if not self.active[i]:
                 continue
-            s = int(free.substeps[j])
-            periods = self.steppers[i].periods
+            s, r = int(free.substeps[j]), int(step.row[j])
             try:
                 x_next[i] = complete_period(
-                    periods,
+                    self.steppers[i].periods,
                     self.period,
                     x[i],
                     w[i],
                     t,
                     step.x[j].copy(),
-                    step.q_nodes[j, :s],
+                    step.q_nodes[:s, :, r],
                     bool(contact[j]),
                 )
             except ElasticPinError as exc:
@@ -235,7 +233,7 @@ class BatchRun:
 
     def _contact(self, step: Any, idx: np.ndarray) -> np.ndarray:
         free = self.free
-        assert free is not None and step.v_nodes is not None
+        assert free is not None
         n, nx = self.robots[0].n, self.robots[0].nx
         out = np.zeros(idx.size, dtype=bool)
         node = np.zeros(nx)
@@ -244,10 +242,11 @@ class BatchRun:
                 continue
             external = self._externals[i]
             assert external is not None
+            r = int(step.row[j])
             for s in range(int(free.substeps[j])):
                 for stage in range(4):
-                    node[:n] = step.q_nodes[j, s, stage]
-                    node[n : 2 * n] = step.v_nodes[j, s, stage]
+                    node[:n] = step.q_nodes[s, stage, r]
+                    node[n : 2 * n] = step.v_nodes[s, stage, r]
                     if external(node) is not None:
                         out[j] = True
                         break

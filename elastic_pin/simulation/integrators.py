@@ -262,11 +262,31 @@ def fused_maps(
     ABA arguments [q_i, q̇_i, τ_i] and the step's end state are fixed linear maps of
     z = [x, w, a_1, .., a_4] (a_i the q̈ of stage i).
 
+    The maps depend on L and h only: they are kept for the last runs' plants (read-only
+    arrays), so that many runs of one robot (a batch, a sweep) compute them once.
+
     Returns:
         The four stage maps, each shape ``(3n, 2nx + 4n)``, and the end-state map
         ``(nx, 2nx + 4n)``.
     """
-    n, nx = robot.n, robot.nx
+    key = (L.shape, L.tobytes(), float(h))
+    kept = _MAPS.get(key)
+    if kept is None:
+        kept = _fused_maps(robot.n, robot.nx, L, h)
+        for G in (*kept[0], kept[1]):
+            G.setflags(write=False)
+        if len(_MAPS) >= _MAPS_KEPT:
+            _MAPS.pop(next(iter(_MAPS)))
+        _MAPS[key] = kept
+    return kept
+
+
+#: The fused maps of the last plants, by (L, h).
+_MAPS: dict[tuple[object, bytes, float], tuple[list[FloatArray], FloatArray]] = {}
+_MAPS_KEPT = 64
+
+
+def _fused_maps(n: int, nx: int, L: FloatArray, h: float) -> tuple[list[FloatArray], FloatArray]:
     v = slice(n, 2 * n)
     dz = 2 * nx + 4 * n
     w_map = np.zeros((nx, dz))

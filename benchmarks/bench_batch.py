@@ -1,0 +1,268 @@
+"""Many runs of Dexter: simulated seconds per wall second for simulate, simulate_batch and sweep.
+
+Run from the repository root::
+
+    python benchmarks/bench_batch.py            # full run (a few minutes)
+    python benchmarks/bench_batch.py --quick    # CI smoke run (under a minute)
+    python benchmarks/bench_batch.py --json out.json
+
+One table, all rows measured in the same run, in rounds whose order rotates (the machine is
+shared): Dexter under a joint-space PD law (``JointPD``, constant gravity compensation, one
+target per member) sampled at 1 kHz, as ``ep.simulate`` (one run at a time), as
+``ep.simulate_batch`` with B = 1, 16, 256, 1024 members (a ``ControllerBatch`` of the members'
+laws, the default threads), and as ``ep.sweep`` over 2 local worker processes (each point one
+``simulate`` run). "Dexter-s/s" is members × simulated time / wall time. Beside it, per
+integrator, the cost of one right-hand side per member inside the batch (its free-motion pass
+over B = 256 members divided by the member right-hand sides it evaluates) against the per-state
+cost of ``pin.abaInParallel`` over the same 256 states and threads, and the accuracy: the
+largest link-position error after 1 s of Dexter's free motion from its start pose against the
+adaptive DOP853 reference (rtol 1e-10), the measure of the README's accuracy table.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import elastic_pin as ep
+from elastic_pin import control
+from elastic_pin.simulation.batch import default_threads
+from elastic_pin.simulation.batch_free import FreePass
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import meta, parse_args, rotated, stats, write_json
+
+ROBOT = "dexter"
+DT_CONTROL = 1e-3
+SIZES = (1, 16, 256, 1024)
+#: Targets on the 2-core machine: Dexter-seconds per wall-second for B = 256 with JointPD at
+#: 1 kHz, and the per-member right-hand side against abaInParallel's per-state cost.
+TARGET_THROUGHPUT = 100.0
+TARGET_RHS_RATIO = 1.5
+#: Accuracy not worse than today's default: link error after 1 s of free motion [rad].
+ACCURACY_BOUND = 2.9e-4
+DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "batch.json"
+
+
+def _methods() -> dict[str, Any]:
+    """The integrators compared: RK4 at its default, and the exponential method if present."""
+    methods: dict[str, Any] = {"rk4": ep.RK4()}
+    exponential = getattr(ep, "Exponential", None)
+    if exponential is not None:
+        methods["exponential"] = exponential()
+    return methods
+
+
+def _setup(size: int, seed: int = 7) -> tuple[ep.ElasticJointRobot, np.ndarray, list[Any]]:
+    """Dexter, B start states near the start pose, and each member's JointPD law."""
+    robot = ep.load_robot(ROBOT)
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = np.asarray(ep.robot_spec(ROBOT).start_configuration, dtype=float)
+    rng = np.random.default_rng(seed)
+    n = robot.n
+    x0 = np.array([robot.rest_state(q0 + 0.05 * rng.standard_normal(n)) for _ in range(size)])
+    laws = [
+        control.JointPD(
+            robot, q0 + 0.1 * rng.standard_normal(n), np.full(n, 400.0), np.full(n, 20.0)
+        )
+        for _ in range(size)
+    ]
+    return robot, x0, laws
+
+
+def _batched(laws: list[Any]) -> Any:
+    return control.ControllerBatch(laws) if hasattr(control, "ControllerBatch") else laws
+
+
+def sweep_point(seed: int, t_final: float, method: str) -> dict[str, float]:
+    """One point of the sweep row: one Dexter run under its JointPD law (module level, so
+    that worker processes can import it)."""
+    robot, x0, laws = _setup(1, seed)
+    result = ep.simulate(robot, laws[0], x0[0], t_final, DT_CONTROL, method=_methods()[method])
+    return {"final_error": float(np.abs(result.q[-1] - laws[0].q_d).max())}
+
+
+def _time(fn: Any) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def bench_throughput(method: str, t_short: float, t_single: float, rounds: int) -> list[dict]:
+    """Dexter-s/s of every runner, rounds interleaved."""
+    integrator = _methods()[method]
+    cases: dict[str, Any] = {}
+    robot, x0, laws = _setup(1)
+    cases["simulate"] = (
+        1,
+        t_single,
+        lambda: ep.simulate(robot, laws[0], x0[0], t_single, DT_CONTROL, method=integrator),
+    )
+    for size in SIZES:
+        r, xs, ls = _setup(size)
+        t_final = t_single if size <= 16 else t_short
+        batch = _batched(ls)
+        cases[f"simulate_batch B={size}"] = (
+            size,
+            t_final,
+            lambda r=r, xs=xs, batch=batch, t_final=t_final: ep.simulate_batch(
+                r, batch, xs, t_final, DT_CONTROL, method=integrator
+            ),
+        )
+    sweep = getattr(ep, "sweep", None)
+    points = 8
+    if sweep is not None:
+        cases["sweep, 2 local workers"] = (
+            points,
+            t_single,
+            lambda: sweep(
+                sweep_point,
+                {"seed": list(range(points)), "t_final": [t_single], "method": [method]},
+                workers=2,
+                progress=False,
+            ),
+        )
+    walls: dict[str, list[float]] = {name: [] for name in cases}
+    for k in range(rounds):
+        for name in rotated(list(cases), k):
+            walls[name].append(_time(cases[name][2]))
+    rows = []
+    for name, (size, t_final, _) in cases.items():
+        wall = statistics.median(walls[name])
+        rows.append(
+            {
+                "runner": name,
+                "members": size,
+                "method": method,
+                "simulated_s_per_member": t_final,
+                "wall_s": stats(walls[name]),
+                "dexter_s_per_wall_s": size * t_final / wall,
+            }
+        )
+    return rows
+
+
+def bench_rhs(method: str, size: int, rounds: int, calls: int) -> dict[str, Any]:
+    """Per-member right-hand side in the batch's free pass against abaInParallel per state."""
+    robot, x0, _ = _setup(size)
+    threads = default_threads()
+    integrator = _methods()[method]
+    step = integrator.stepper(ep.simulation.Plant(robot, x0[0], DT_CONTROL))[1]
+    free = FreePass([robot] * size, [step] * size, DT_CONTROL, threads)
+    w = np.array([robot.input_term(robot.rest_torque(x[: robot.n])) for x in x0])
+    rhs_per_period = 4 * int(free.substeps[0])
+    n = robot.n
+    q = np.asfortranarray(x0[:, :n].T)
+    v = np.asfortranarray(x0[:, n : 2 * n].T)
+    tau = np.asfortranarray(np.ones((n, size)))
+    acc = np.zeros((n, size), order="F")
+    pool = pin.ModelPool(robot.arm.model, threads)
+
+    def batch_pass() -> None:
+        for _ in range(calls):
+            free.run(x0, w)
+
+    def parallel_aba() -> None:
+        for _ in range(calls * rhs_per_period):
+            pin.abaInParallel(threads, pool, q, v, tau, acc)
+
+    from threadpoolctl import threadpool_limits
+
+    per_rhs, per_state = [], []
+    with threadpool_limits(limits=1, user_api="blas"):
+        for k in range(rounds):
+            for name in rotated(["batch", "aba"], k):
+                if name == "batch":
+                    per_rhs.append(1e6 * _time(batch_pass) / (calls * rhs_per_period * size))
+                else:
+                    per_state.append(1e6 * _time(parallel_aba) / (calls * rhs_per_period * size))
+    ratio = statistics.median(a / b for a, b in zip(per_rhs, per_state, strict=True))
+    return {
+        "method": method,
+        "members": size,
+        "threads": threads,
+        "rhs_per_period": rhs_per_period,
+        "batch_us_per_member_rhs": stats(per_rhs),
+        "aba_in_parallel_us_per_state": stats(per_state),
+        "ratio": ratio,
+        "meets_target": ratio <= TARGET_RHS_RATIO,
+    }
+
+
+def bench_accuracy(methods: dict[str, Any]) -> dict[str, float]:
+    """Largest link error after 1 s of Dexter's free motion, batch member against DOP853."""
+    robot = ep.load_robot(ROBOT)
+    x0 = robot.rest_state(ep.robot_spec(ROBOT).start_configuration)  # type: ignore[attr-defined]
+    reference = ep.simulate(
+        robot, None, x0, 1.0, DT_CONTROL, method="adaptive", joint_limits="ignore"
+    ).q[-1]
+    out = {}
+    for name, integrator in methods.items():
+        batch = ep.simulate_batch(
+            robot, None, x0[None, :], 1.0, DT_CONTROL, method=integrator, joint_limits="ignore"
+        )
+        out[name] = float(np.abs(batch[0].q[-1] - reference).max())
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
+    if args.quick:
+        t_short, t_single, rounds, calls = 0.02, 0.05, 1, 5
+    else:
+        t_short, t_single, rounds, calls = 0.2, 1.0, 3, 50
+    methods = _methods()
+    accuracy = bench_accuracy(methods)
+    rows = [row for name in methods for row in bench_throughput(name, t_short, t_single, rounds)]
+    rhs = [bench_rhs(name, 256, rounds, calls) for name in methods]
+    info = meta(args.quick, threads=default_threads(), dt_control=DT_CONTROL)
+    load = info["loadavg_start"]
+    print(
+        f"elastic-pin {info['elastic_pin']}, pinocchio {info['pinocchio']}; "
+        f"{info['cpu_count']} CPUs, {info['threads']} threads, load "
+        f"{'n/a' if load is None else f'{load[0]:.2f}'}{'  [--quick]' if args.quick else ''}"
+    )
+    print()
+    print("Dexter under JointPD at 1 kHz: Dexter-seconds simulated per wall-second")
+    head = (
+        f"{'runner':<26} {'method':<12} {'B':>5} {'T [s]':>6} {'wall [s]':>9} {'Dexter-s/s':>11}"
+    )
+    print(head)
+    print("-" * len(head))
+    for row in rows:
+        mark = ""
+        if row["runner"] == "simulate_batch B=256":
+            ok = row["dexter_s_per_wall_s"] >= TARGET_THROUGHPUT
+            mark = f"  target >= {TARGET_THROUGHPUT:.0f}: {'ok' if ok else 'MISSED'}"
+        print(
+            f"{row['runner']:<26} {row['method']:<12} {row['members']:>5} "
+            f"{row['simulated_s_per_member']:>6.2f} {row['wall_s']['median']:>9.3f} "
+            f"{row['dexter_s_per_wall_s']:>11.1f}{mark}"
+        )
+    print()
+    print("Per-member right-hand side in the batch (B = 256) against pin.abaInParallel per state")
+    for r in rhs:
+        print(
+            f"  {r['method']:<12} {r['batch_us_per_member_rhs']['median']:.2f} µs vs "
+            f"{r['aba_in_parallel_us_per_state']['median']:.2f} µs ({r['threads']} threads): "
+            f"{r['ratio']:.2f}x, target <= {TARGET_RHS_RATIO}x "
+            f"{'ok' if r['meets_target'] else 'MISSED'}"
+        )
+    print()
+    print("Accuracy: largest link error after 1 s of Dexter free motion vs DOP853 [rad]")
+    for name, err in accuracy.items():
+        ok = "ok" if err <= ACCURACY_BOUND else "WORSE"
+        print(f"  {name:<12} {err:.2e}  (today's default: {ACCURACY_BOUND:.1e}) {ok}")
+    write_json(args.json, {"meta": info, "throughput": rows, "rhs": rhs, "accuracy": accuracy})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
