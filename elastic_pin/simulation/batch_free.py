@@ -17,7 +17,7 @@ every node are kept for the joint-stop check, and for contact the node velocitie
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -34,8 +34,16 @@ __all__ = ["FreePass", "FreeStep"]
 #: Groups above this count are advanced with stacked per-member maps (one batched product)
 #: instead of one matrix product per group.
 _STACK_ABOVE = 8
+#: ``maps(robot, h)``: the stage maps and end map of one fused step.
+MapsFunction = Callable[[ActuatedRobot, float], tuple[list[FloatArray], FloatArray]]
 #: Fewest states per thread of one parallel ABA call.
 _ROWS_PER_THREAD = 32
+
+
+def _rk4_maps(robot: ActuatedRobot, h: float) -> tuple[list[FloatArray], FloatArray]:
+    L = robot.linear_part()
+    assert L is not None
+    return fused_maps(robot, L, h)
 
 
 class FreeStep(NamedTuple):
@@ -44,7 +52,8 @@ class FreeStep(NamedTuple):
     Attributes:
         x: The states at the end of the period, shape ``(B, nx)`` in member order (a buffer,
             overwritten by the next pass).
-        q_nodes: Link positions at every RK4 node, ``(S, 4, B, n)`` with S the largest
+        q_nodes: Link positions at every stage node, ``(S, s, B, n)`` (s stages per step,
+            4 for RK4) with S the largest
             number of substeps, members in the pass's own order: member i's nodes are
             ``q_nodes[:substeps[i], :, row[i]]`` (views of the pass's buffers).
         v_nodes: Link velocities at the nodes, laid out like ``q_nodes``.
@@ -65,6 +74,8 @@ class FreePass:
         steps: Each member's free-motion RK4 step h [s].
         dt: The control period [s] (a whole number of steps for every member).
         threads: Threads of the parallel ABA calls.
+        maps: ``maps(robot, h)``, the linear stage maps of a member's step (elastic joints):
+            :func:`~elastic_pin.simulation.integrators.fused_maps` of RK4 by default.
 
     Attributes:
         substeps: Steps per period of each member, shape ``(B,)``.
@@ -76,6 +87,7 @@ class FreePass:
         steps: Sequence[float],
         dt: float,
         threads: int,
+        maps: MapsFunction | None = None,
     ) -> None:
         first = robots[0]
         self.n, self.nx = n, nx = first.n, first.nx
@@ -104,21 +116,24 @@ class FreePass:
         # Rows still stepping at each substep.
         self.active = [int((s_sorted > s).sum()) for s in range(self.s_max)]
         self.h = np.array([steps[i] for i in order])[:, None]
+        if self.antagonistic:
+            self.stages = 4
+            self._terms = [fused_terms(robots[i]) for i in member]  # type: ignore[arg-type]
+        else:
+            make = maps or _rk4_maps
+            fused = [make(robots[i], steps[i]) for i in member]
+            self.stages = len(fused[0][0])
         # Every stage's ABA arguments [q, v, τ] in a slot of its own: the nodes are views.
-        self._args = np.zeros((self.s_max, 4, size, 3 * n))
+        self._args = np.zeros((self.s_max, self.stages, size, 3 * n))
         self.q_nodes = self._args[..., :n]
         self.v_nodes = self._args[..., n : 2 * n]
         self._acc = np.zeros((n, size), order="F")
         self._x_end = np.empty((size, nx))
         self._out = np.empty((size, nx))
         if self.antagonistic:
-            self._terms = [fused_terms(robots[i]) for i in member]  # type: ignore[arg-type]
             return
-        self.dz = dz = 2 * nx + 4 * n
-        maps = [
-            fused_maps(robots[i], robots[i].linear_part(), steps[i])  # type: ignore[arg-type]
-            for i in member
-        ]
+        self.dz = dz = 2 * nx + self.stages * n
+        maps = fused
         self._stage_t = [[np.ascontiguousarray(G.T) for G in st] for st, _ in maps]
         self._end_t = [np.ascontiguousarray(end.T) for _, end in maps]
         self._stacked = len(self.blocks) > _STACK_ABOVE
@@ -153,7 +168,7 @@ class FreePass:
         z[:, nx : 2 * nx] = ws
         for s in range(self.s_max):
             rows = self.active[s]
-            for i in range(4):
+            for i in range(self.stages):
                 arg = self._args[s, i]
                 if self._stacked:
                     np.matmul(self._stage_s[i][:rows], z[:rows, :, None], out=arg[:rows, :, None])
