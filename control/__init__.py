@@ -14,7 +14,9 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
   stiffness tracking of antagonistic arms, with :class:`FeedbackGains` (poles or CARE);
 - references with exact derivatives (:class:`FilteredSteps`, :class:`PolynomialSegments`,
   :class:`Sinusoid`, :class:`Constant`, and their sums) and the sampled state-variable
-  filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI.
+  filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI;
+- :class:`ControllerBatch`: B controllers called as one on a batched measurement (rows of
+  ``(B, …)`` arrays), vectorized over the batch for the three laws above.
 """
 
 if __name__ != "elastic_pin.control":
@@ -28,6 +30,7 @@ if __name__ != "elastic_pin.control":
 
 from typing import TYPE_CHECKING
 
+from .batch import ControllerBatch
 from .compliance import CartesianCompliance
 from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
 from .filters import FilteredSensors, StateVariableFilter
@@ -55,6 +58,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CartesianCompliance",
     "Constant",
+    "ControllerBatch",
     "FeedbackGains",
     "FeedbackLinearization",
     "FilteredSensors",

@@ -32,6 +32,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix, wrap_angle
+from .batch import batched_call
 from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
 
@@ -175,7 +176,20 @@ class CartesianCompliance(GravityCompensatedLaw):
         return e, J
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
-        """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26)."""
+        """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26); ``(B, n)`` when batched.
+
+        A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, n)``)
+        is served by ``ControllerBatch([self] * B)``: every row with this law's gains and
+        target.
+
+        Raises:
+            InvalidArgument: No motor velocities; the tool at pitch ±π/2 with angles in the
+                task; or a batched measurement with ``gravity="static"`` (its warm start is
+                per run: use a :class:`~elastic_pin.control.ControllerBatch` of one law per
+                run).
+        """
+        if getattr(m.theta, "ndim", 1) == 2:
+            return batched_call(self, t, m)
         if m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
         C = self._C

@@ -33,6 +33,7 @@ from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.output_dynamics import AntagonisticOutputDynamics, LieDerivatives
 
+from .batch import batched_call
 from .references import Reference, as_reference
 
 _F64 = np.dtype(np.float64)
@@ -312,7 +313,14 @@ class FeedbackLinearization:
         """Nothing to forget: the law is static, u(t) depends on the measurement at t alone."""
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
-        """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``."""
+        """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``; ``(B, 2n)`` when batched.
+
+        A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, 2n)``)
+        is served by ``ControllerBatch([self] * B)``: every row with this law's gains and
+        references.
+        """
+        if getattr(m.theta, "ndim", 1) == 2:
+            return batched_call(self, t, m)
         return self.control(t, self.state_from_measurement(m))
 
     def control(self, t: float, x: ArrayLike) -> FloatArray:

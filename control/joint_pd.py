@@ -21,6 +21,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix
+from .batch import batched_call
 from .gravity import GravityCompensatedLaw
 
 __all__ = ["JointPD"]
@@ -85,7 +86,18 @@ class JointPD(GravityCompensatedLaw):
         return self.q_d - q, self._eye.copy()
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
-        """Motor torques u in [N·m], shape ``(n,)``."""
+        """Motor torques u in [N·m], shape ``(n,)``; ``(B, n)`` for a batched measurement.
+
+        A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, n)``)
+        is served by ``ControllerBatch([self] * B)``: every row with this law's gains.
+
+        Raises:
+            InvalidArgument: No motor velocities; or a batched measurement with
+                ``gravity="static"`` (its warm start is per run: use a
+                :class:`~elastic_pin.control.ControllerBatch` of one law per run).
+        """
+        if getattr(m.theta, "ndim", 1) == 2:
+            return batched_call(self, t, m)
         if m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
         theta_j = m.theta if self._C is None else self._C @ m.theta

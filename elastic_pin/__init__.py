@@ -49,10 +49,12 @@ from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import (
     RK4,
     Adaptive,
+    BatchController,
     JointLimitContact,
     JointStops,
     SimulationResult,
     continue_simulation,
+    is_batched,
     load_result,
     simulate,
 )
@@ -74,6 +76,7 @@ __all__ = [
     "AntagonisticRobot",
     "AntagonisticState",
     "Arm",
+    "BatchController",
     "ControllerError",
     "CustomSpring",
     "ElasticJointRobot",
@@ -114,6 +117,7 @@ __all__ = [
     "__version__",
     "continue_simulation",
     "example_robot_data_dir",
+    "is_batched",
     "load_arm",
     "load_result",
     "load_robot",

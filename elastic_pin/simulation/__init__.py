@@ -5,14 +5,15 @@ samples with an integrator chosen by an option object (:class:`RK4`, :class:`Ada
 returns a :class:`SimulationResult`. The arm's position limits act as hard stops
 (:class:`JointStops`), and the step is refined where a stop or a contact acts. Controllers
 and sensor pipelines follow the :class:`Controller` and :class:`SensorModel` protocols (a
-call and a ``reset()``). A result is saved with ``result.save(path)`` and read back by
+call and a ``reset()``); a controller of B runs at once follows :class:`BatchController`
+(:func:`is_batched`). A result is saved with ``result.save(path)`` and read back by
 :func:`load_result`; a run is continued by :func:`continue_simulation` (or
 ``simulate(..., t0=..., reset=False)``).
 """
 
 from .continuation import continue_simulation
 from .integrators import RK4, Adaptive, Integrator, Plant
-from .protocols import Controller, SensorModel
+from .protocols import BatchController, Controller, SensorModel, is_batched
 from .result import SimulationResult
 from .sensors import IdealSensors
 from .simulator import simulate
@@ -22,6 +23,7 @@ from .storage import load_result
 __all__ = [
     "RK4",
     "Adaptive",
+    "BatchController",
     "Controller",
     "IdealSensors",
     "Integrator",
@@ -31,6 +33,7 @@ __all__ = [
     "SensorModel",
     "SimulationResult",
     "continue_simulation",
+    "is_batched",
     "load_result",
     "simulate",
 ]

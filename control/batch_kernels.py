@@ -1,0 +1,277 @@
+"""Vectorized steps of a batch of regulation laws (Zollo et al. 2005, eqs. 6, 7, 26).
+
+The kernels behind :class:`~elastic_pin.control.ControllerBatch` for B members of one type:
+:class:`JointPDKernel` evaluates u = Cᵀ(K_P(q_d − θ̃) − K_D θ̇_j + g_c) and
+:class:`ComplianceKernel` u = Cᵀ(Jᵀ(θ̃)K_P(x_d − x(θ̃)) − K_D θ̇_j + g_c) for all rows at once,
+with θ_j = Cθ and θ̃ = θ_j − K⁻¹g(q_d) (eq. 7), from the members' own gains stacked into
+``(B, n, n)`` arrays; :class:`BatchGravity` gives the g_c of every row (eq. 6: g(q_d); eq. 26:
+g(θ̃) by one ``pin.rneaInParallel`` per robot model; the static estimate g(q̄(θ)) member by
+member, since each keeps its own warm start). The kernel for
+:class:`~elastic_pin.control.FeedbackLinearization` is in :mod:`.batch_feedback`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from elastic_pin._validation import FloatArray
+from elastic_pin.arm import rpy_rate_map
+from elastic_pin.models.base import Measurement
+
+from .batch import member_error
+from .compliance import CartesianCompliance
+from .feedback_linearization import FeedbackLinearization
+from .gravity import GravityCompensation
+from .joint_pd import JointPD
+
+__all__ = [
+    "HAS_PARALLEL_RNEA",
+    "BatchGravity",
+    "ComplianceKernel",
+    "JointPDKernel",
+    "vectorized_kernel",
+]
+
+#: Whether this Pinocchio has ``rneaInParallel`` and ``ModelPool`` (else g(θ̃) loops).
+HAS_PARALLEL_RNEA = hasattr(pin, "rneaInParallel") and hasattr(pin, "ModelPool")
+
+
+class BatchGravity:
+    """g_c of B gravity compensations at once, shape ``(B, n)``.
+
+    Rows in ``"constant"`` mode get g(q_d) (eq. 6); rows in ``"online"`` mode g(θ̃) (eq. 26),
+    for each robot model one ``pin.rneaInParallel(threads, pool, Θ̃, 0, 0, out)`` over its rows
+    (Θ̃ the ``(n, B_model)`` column batch; RNEA with zero velocity and acceleration is g, equal
+    to ``pin.computeGeneralizedGravity`` to the bit on the bundled arms); rows in ``"static"``
+    mode call their own compensation (its warm start is per member).
+
+    Args:
+        compensations: The members' :class:`~elastic_pin.control.GravityCompensation`.
+        threads: Threads of ``pin.rneaInParallel``.
+
+    Attributes:
+        bias: K⁻¹g(q_d) of every member, shape ``(B, n)`` (θ̃ = θ_j − bias).
+    """
+
+    def __init__(self, compensations: Sequence[GravityCompensation], threads: int) -> None:
+        self._comps = list(compensations)
+        self.bias = np.array([c.bias for c in self._comps])
+        self._target = np.array([c.target_gravity for c in self._comps])
+        self._static = [i for i, c in enumerate(self._comps) if c.mode == "static"]
+        self._threads = threads
+        groups: dict[int, list[int]] = {}
+        for i, c in enumerate(self._comps):
+            if c.mode == "online":
+                groups.setdefault(id(c._model), []).append(i)
+        self._online: list[tuple[np.ndarray, Any, Any]] = []
+        for rows in groups.values():
+            model = self._comps[rows[0]]._model
+            use_pool = HAS_PARALLEL_RNEA and len(rows) > 1
+            worker = pin.ModelPool(model, threads) if use_pool else model.createData()
+            self._online.append((np.array(rows), model, worker))
+
+    def __call__(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c in [N·m], shape ``(B, n)`` (a new array), from θ_j and θ̃, both ``(B, n)``."""
+        g = self._target.copy()
+        for rows, model, worker in self._online:
+            if isinstance(worker, pin.Data):  # one row, or no parallel binding: loop
+                for i in rows:
+                    g[i] = pin.computeGeneralizedGravity(model, worker, theta_tilde[i])
+                continue
+            Q = np.asfortranarray(theta_tilde[rows].T)  # (n, B_model) columns
+            zero = np.zeros_like(Q)
+            out = np.zeros_like(Q)
+            pin.rneaInParallel(self._threads, worker, Q, zero, zero, out)
+            g[rows] = out.T
+        for i in self._static:
+            try:
+                g[i] = self._comps[i].torque(theta_joint[i], theta_tilde[i])
+            except Exception as exc:
+                raise member_error(i, exc) from exc
+        return g
+
+
+def _coupling(members: Sequence[Any]) -> tuple[bool, FloatArray | None]:
+    """(vectorizable, stacked C or None): all members coupled, or none."""
+    Cs = [m.robot.coupling for m in members]
+    if all(C is None for C in Cs):
+        return True, None
+    if any(C is None for C in Cs):
+        return False, None
+    return True, np.array(Cs)
+
+
+def _mv(A: FloatArray, x: FloatArray) -> FloatArray:
+    """Row-wise A[i] @ x[i] for ``(B, r, c)`` and ``(B, c)``: shape ``(B, r)``."""
+    return np.matmul(A, x[:, :, None])[:, :, 0]
+
+
+def _vm(x: FloatArray, A: FloatArray) -> FloatArray:
+    """Row-wise x[i] @ A[i] for ``(B, r)`` and ``(B, r, c)``: shape ``(B, c)``."""
+    return np.matmul(x[:, None, :], A)[:, 0, :]
+
+
+class _RegulationKernel:
+    """What both regulation kernels share: coupling, θ̃, gravity and the damping term."""
+
+    needs = ("dtheta",)
+
+    def __init__(self, members: Sequence[Any], C: FloatArray | None, threads: int) -> None:
+        self.members = list(members)
+        n = members[0].robot.n
+        self.motors = self.joints = n
+        self._C = C
+        self._CT = None if C is None else np.ascontiguousarray(C.transpose(0, 2, 1))
+        self._gravity = BatchGravity([m.compensation for m in members], threads)
+        self._bias = self._gravity.bias
+        self._KD = np.array([m.K_D for m in members])
+
+    def _joint_side(self, m: Measurement) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """θ_j, θ̇_j and θ̃, each ``(B, n)``."""
+        assert m.dtheta is not None
+        C = self._C
+        theta_j = m.theta if C is None else _mv(C, m.theta)
+        dtheta_j = m.dtheta if C is None else _mv(C, m.dtheta)
+        return theta_j, dtheta_j, theta_j - self._bias
+
+    def _motor_side(self, tau: FloatArray) -> FloatArray:
+        return tau if self._CT is None else _mv(self._CT, tau)
+
+
+class JointPDKernel(_RegulationKernel):
+    """B :class:`~elastic_pin.control.JointPD` laws: u = Cᵀ(K_P(q_d − θ̃) − K_D θ̇_j + g_c).
+
+    Args:
+        members: The laws (same n; all coupled or none).
+        C: Their couplings stacked, ``(B, n, n)``, or ``None``.
+        threads: Threads of the batched gravity.
+    """
+
+    kind = "JointPD"
+
+    def __init__(self, members: Sequence[JointPD], C: FloatArray | None, threads: int) -> None:
+        super().__init__(members, C, threads)
+        self._KP = np.array([m.K_P for m in members])
+        self._q_d = np.array([m.q_d for m in members])
+
+    def __call__(self, t: float, m: Measurement) -> FloatArray:
+        """Torques ``(B, n)``."""
+        del t
+        theta_j, dtheta_j, theta_tilde = self._joint_side(m)
+        g = self._gravity(theta_j, theta_tilde)
+        tau = _mv(self._KP, self._q_d - theta_tilde) - _mv(self._KD, dtheta_j) + g
+        return self._motor_side(tau)
+
+
+class ComplianceKernel(_RegulationKernel):
+    """B :class:`~elastic_pin.control.CartesianCompliance` laws with the same task components.
+
+    Per member (a loop): ``pin.computeFrameJacobian`` at θ̃ (it runs the forward kinematics),
+    and, for a task with angles, ``pin.rpy.matrixToRpy`` and the rate map
+    ``pin.rpy.computeRpyJacobianInverse``; x_d(t) of the members whose target moves. Over the
+    batch: errors, angle wrapping, K_P e, E⁻ᵀ, Jᵀf, damping, gravity and coupling.
+
+    Args:
+        members: The laws.
+        C: Their couplings stacked, ``(B, n, n)``, or ``None``.
+        threads: Threads of the batched gravity.
+    """
+
+    kind = "CartesianCompliance"
+
+    def __init__(
+        self, members: Sequence[CartesianCompliance], C: FloatArray | None, threads: int
+    ) -> None:
+        super().__init__(members, C, threads)
+        first = members[0]
+        self._needs_rpy = first._needs_rpy
+        self._x_d6 = np.array([m._x_d6 for m in members])
+        self._moving = [i for i, m in enumerate(members) if m._x_d_fun is not None]
+        if self._needs_rpy:
+            self._KP6 = np.array([m._KP6 for m in members])
+        else:
+            self._KP6 = np.ascontiguousarray(np.array([m._KP6[:3, :3] for m in members]))
+        self._kp6 = (
+            np.array([m._kp6 for m in members])
+            if all(m._kp6 is not None for m in members)
+            else None
+        )
+        B, n = len(members), first.robot.n
+        self._J = np.empty((B, 6, n))
+        self._pose = np.empty((B, 6))
+        self._Einv = np.empty((B, 3, 3))
+
+    def __call__(self, t: float, m: Measurement) -> FloatArray:
+        """Torques ``(B, n)``."""
+        theta_j, dtheta_j, theta_tilde = self._joint_side(m)
+        J, pose, Einv = self._J, self._pose, self._Einv
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        needs_rpy = self._needs_rpy
+        for i, law in enumerate(self.members):
+            model, data, frame = law._model, law._data, law._frame
+            J[i] = pin.computeFrameJacobian(model, data, theta_tilde[i], frame, lwa)
+            oMf = data.oMf[frame]
+            pose[i, :3] = oMf.translation
+            if needs_rpy:
+                rpy = pin.rpy.matrixToRpy(oMf.rotation)
+                pose[i, 3:] = rpy
+                try:
+                    Einv[i] = rpy_rate_map(rpy)
+                except Exception as exc:
+                    raise member_error(i, exc) from exc
+        target = self._x_d6
+        if self._moving:
+            target = target.copy()
+            for i in self._moving:
+                target[i] = self.members[i]._target6(t)
+        if needs_rpy:
+            e = target - pose
+            ang = e[:, 3:]
+            if np.abs(ang).max() > np.pi:  # rarely: wrap the angles, as each member does
+                wrap = (np.abs(ang) > np.pi).any(axis=1)
+                ang[wrap] = (ang[wrap] + np.pi) % (2.0 * np.pi) - np.pi
+            f = self._kp6 * e if self._kp6 is not None else _mv(self._KP6, e)
+            f[:, 3:] = _mv(Einv.transpose(0, 2, 1), f[:, 3:])
+            Jt = J
+        else:
+            f = _mv(self._KP6, target[:, :3] - pose[:, :3])
+            Jt = J[:, :3]
+        tau = _vm(f, Jt) - _mv(self._KD, dtheta_j) + self._gravity(theta_j, theta_tilde)
+        return self._motor_side(tau)
+
+
+def vectorized_kernel(members: Sequence[Any], threads: int) -> Any:
+    """The vectorized kernel for ``members``, or ``None`` when they must loop.
+
+    Args:
+        members: The controllers.
+        threads: Threads of the batched Pinocchio calls.
+
+    Returns:
+        A :class:`JointPDKernel`, :class:`ComplianceKernel`, a feedback-linearization kernel
+        (:mod:`.batch_feedback`), or ``None`` (mixed or other types, different sizes).
+    """
+    kinds = {type(c) for c in members}
+    if len(kinds) != 1:
+        return None
+    kind = kinds.pop()
+    if kind is FeedbackLinearization:
+        from .batch_feedback import FeedbackKernel
+
+        return FeedbackKernel.build(members, threads)
+    if kind not in (JointPD, CartesianCompliance):
+        return None
+    if len({c.robot.n for c in members}) != 1:
+        return None
+    ok, C = _coupling(members)
+    if not ok:
+        return None
+    if kind is JointPD:
+        return JointPDKernel(members, C, threads)
+    if len({tuple(c.task) for c in members}) != 1:
+        return None
+    return ComplianceKernel(members, C, threads)
