@@ -56,7 +56,9 @@ class FeedbackKernel:
         self._tol2 = np.array([law._tol2 for law in members])[:, None]
         self._Z = np.empty((B, 4, n))
         self._Zs = np.empty((B, 2, n))
-        self._M = np.empty((B, n, n))
+        # Mᵀ row by row: Pinocchio's M is column-major, and its transposed stack multiplies
+        # through the same BLAS path as each law's ``M @ v``.
+        self._MT = np.empty((B, n, n))
         self._drift = np.empty((B, 2, n))  # [M L_f⁴h, L_f²h_S]
         self._ab = np.empty((B, 4, n))  # a_α, a_β, b_α, b_β
         self._rq = np.empty((B, 5, n))
@@ -84,10 +86,10 @@ class FeedbackKernel:
         th, dth = m.theta, m.dtheta
         X = np.concatenate((m.q, m.dq, th[:, :n], dth[:, :n], th[:, n:], dth[:, n:]), axis=1)
         finite = np.isfinite(X.sum(axis=1))
-        Z, Zs, M, drift, ab, RQ, RS = (
+        Z, Zs, MT, drift, ab, RQ, RS = (
             self._Z,
             self._Zs,
-            self._M,
+            self._MT,
             self._drift,
             self._ab,
             self._rq,
@@ -111,13 +113,13 @@ class FeedbackKernel:
                 raise member_error(i, exc) from exc
             Z[i, 0], Z[i, 1], Z[i, 2], Z[i, 3] = ev.q, ev.dq, ev.ddq, ev.dddq
             Zs[i, 0], Zs[i, 1] = ev.stiffness, ev.stiffness_rate
-            M[i] = ev.M
+            MT[i] = ev.M.T
             drift[i, 0], drift[i, 1] = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
             ab[i, 0], ab[i, 1], ab[i, 2], ab[i, 3] = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
             RQ[i], RS[i] = rq, rs
         v_q = RQ[:, 4] + (self._Kq * (RQ[:, :4] - Z)).sum(axis=1)
         v_s = RS[:, 2] + (self._Ks * (RS[:, :2] - Zs)).sum(axis=1)
-        r1 = np.matmul(M, v_q[:, :, None])[:, :, 0] - drift[:, 0]
+        r1 = np.matmul(MT.transpose(0, 2, 1), v_q[:, :, None])[:, :, 0] - drift[:, 0]
         r2 = v_s - drift[:, 1]
         aa, ab_, ba, bb = ab[:, 0], ab[:, 1], ab[:, 2], ab[:, 3]
         p, r = aa * bb, ab_ * ba

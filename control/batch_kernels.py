@@ -125,7 +125,7 @@ class _RegulationKernel:
         n = members[0].robot.n
         self.motors = self.joints = n
         self._C = C
-        self._CT = None if C is None else np.ascontiguousarray(C.transpose(0, 2, 1))
+        self._CT = None if C is None else C.transpose(0, 2, 1)  # a view, as C.T of each law
         self._gravity = BatchGravity([m.compensation for m in members], threads)
         self._bias = self._gravity.bias
         self._KD = np.array([m.K_D for m in members])

@@ -1,0 +1,351 @@
+"""Batched controllers (control/batch.py): B laws called as one on a batched measurement.
+
+Row i of ``ControllerBatch(members)(t, m)`` must be member i's own answer to row i. The
+vectorized kernels make the same BLAS products as the members (``np.matmul`` over a stack with
+the members' memory order calls the same kernel per slice), the same elementwise operations in
+the same order, and the same Pinocchio calls (``pin.rneaInParallel`` with zero velocity and
+acceleration is the gravity pass of ``pin.computeGeneralizedGravity``), so the rows agree to the
+last bit on the development machine (the suite passes with a zero tolerance there). The
+tolerance, 1e-12 of the row's largest torque, leaves room for a few ulps of a reordered sum of
+n ≤ 8 products with cancellation, should another BLAS build pick another kernel for a stack;
+it is far below any modelling effect (a change of 1e-9 in one gain shows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from elastic_pin.control.batch import ControllerBatch, batch_threads
+from elastic_pin.control.batch_kernels import HAS_PARALLEL_RNEA, BatchGravity
+from test_feedback_linearization import position_reference, stiffness_reference
+from test_output_dynamics import quadratic_robot
+
+import elastic_pin as ep
+from elastic_pin import control
+
+B = 5
+REL = 1e-12
+
+
+def assert_rows_match(u: np.ndarray, rows: list[np.ndarray]) -> None:
+    ref = np.array(rows)
+    assert u.shape == ref.shape
+    for i in range(len(rows)):
+        scale = np.abs(ref[i]).max()
+        assert np.abs(u[i] - ref[i]).max() <= REL * scale, (i, u[i] - ref[i])
+
+
+def elastic(name: str, coupled: bool) -> ep.ElasticJointRobot:
+    base = ep.load_robot(name)
+    assert isinstance(base, ep.ElasticJointRobot)
+    if not coupled:
+        return base
+    n = base.n
+    C = np.eye(n) + np.tril(np.random.default_rng(5).uniform(-0.3, 0.3, (n, n)), -1)
+    return ep.ElasticJointRobot(base.arm, base.joint_stiffness, base.motor_inertia, coupling=C)
+
+
+def spd(rng: np.random.Generator, diag: np.ndarray) -> np.ndarray:
+    """A full SPD gain with the given diagonal scale."""
+    n = diag.size
+    A = 0.2 * rng.standard_normal((n, n))
+    return np.diag(diag) + A @ A.T * diag.min()
+
+
+def measurements(robot: ep.ActuatedRobot, q0: np.ndarray, rng: np.random.Generator):
+    n = robot.nu
+    theta = np.resize(q0, n) + 0.05 * rng.standard_normal((B, n))
+    dtheta = rng.standard_normal((B, n))
+    return ep.Measurement(theta=theta, dtheta=dtheta)
+
+
+def member_rows(members, t: float, m: ep.Measurement) -> list[np.ndarray]:
+    """Each member, reset, on its own row (a fresh warm start, as the batch had)."""
+    rows = []
+    for i, law in enumerate(members):
+        law.reset()
+        rows.append(law(t, ep.Measurement(theta=m.theta[i], dtheta=m.dtheta[i])))
+    return rows
+
+
+GRAVITY = ("constant", "online", "static")
+ELASTIC_CASES = [(r, c) for r in ("two_link", "dexter") for c in (False, True)]
+
+
+@pytest.mark.parametrize("gravity", GRAVITY)
+@pytest.mark.parametrize(("name", "coupled"), ELASTIC_CASES)
+def test_joint_pd_batch_rows_are_the_members(name, coupled, gravity) -> None:
+    robot = elastic(name, coupled)
+    rng = np.random.default_rng(11)
+    q0 = ep.robot_spec(name).start_configuration
+    n = robot.n
+    members = []
+    for i in range(B):
+        kp = rng.uniform(50.0, 150.0, n)
+        kd = rng.uniform(1.0, 3.0, n)
+        KP = spd(rng, kp) if i % 2 else kp  # full and diagonal gains in one batch
+        members.append(control.JointPD(robot, q0 + 0.1 * rng.standard_normal(n), KP, kd, gravity))
+    batch = ControllerBatch(members)
+    assert batch.kind == "JointPD" and batch.size == B and batch.batched
+    m = measurements(robot, q0, rng)
+    batch.reset()
+    u = batch(0.3, m)
+    assert_rows_match(u, member_rows(members, 0.3, m))
+
+
+def compliance_members(robot, name, gravity, rng):
+    q0 = ep.robot_spec(name).start_configuration
+    n = robot.n
+    members = []
+    for i in range(B):
+        q_d = q0 + 0.05 * rng.standard_normal(n)
+        x_d = robot.arm.tool_pose(q_d)
+        if name == "two_link":
+            x_d, kp = x_d[[0, 2]], rng.uniform(300.0, 600.0, 2)
+        else:
+            kp = np.r_[rng.uniform(200.0, 400.0, 3), rng.uniform(8.0, 15.0, 3)]
+            if i == 1:
+                x_d[5] += 2.0 * np.pi - 0.02  # the yaw error wraps
+        KP = spd(rng, kp) if i == 2 else kp
+        KD = rng.uniform(1.0, 5.0, n)
+        if i == 3:  # a moving target x_d(t) (a path ending at x_d)
+            start = x_d + 0.02
+            path = control.QuinticLine(start, x_d, 1.0)
+            law = control.CartesianCompliance(
+                robot, path, KP, KD, q_d=q_d, gravity=gravity, t_end=1.0
+            )
+        else:
+            law = control.CartesianCompliance(robot, x_d, KP, KD, q_d=q_d, gravity=gravity)
+        members.append(law)
+    return members, q0
+
+
+@pytest.mark.parametrize("gravity", GRAVITY)
+@pytest.mark.parametrize(("name", "coupled"), ELASTIC_CASES)
+def test_compliance_batch_rows_are_the_members(name, coupled, gravity) -> None:
+    robot = elastic(name, coupled)
+    rng = np.random.default_rng(12)
+    members, q0 = compliance_members(robot, name, gravity, rng)
+    batch = ControllerBatch(members)
+    assert batch.kind == "CartesianCompliance"
+    m = measurements(robot, q0, rng)
+    batch.reset()
+    u = batch(0.4, m)
+    assert_rows_match(u, member_rows(members, 0.4, m))
+
+
+def vsa_members(robot: ep.AntagonisticRobot, rng):
+    members = []
+    for i in range(B):
+        pos = -rng.uniform(6.0, 14.0, 4)
+        stiff = -rng.uniform(15.0, 25.0, 2)
+        gains = control.FeedbackGains.from_poles(2, pos, stiff)
+        if i % 2:
+            qref, sref = position_reference(i == 3), stiffness_reference(i == 3)
+        else:
+            qref = rng.uniform(0.2, 0.6, 2)
+            sref = rng.uniform(15.0, 25.0, 2)
+        members.append(control.FeedbackLinearization(robot, qref, sref, gains))
+    return members
+
+
+def vsa_measurement(robot, members, t, rng) -> ep.Measurement:
+    states = []
+    for law in members:
+        x = law.reference_state(t)
+        x[2:4] += rng.uniform(-0.2, 0.2, 2)
+        x[:2] += rng.uniform(-0.02, 0.02, 2)
+        states.append(x)
+    ms = [robot.measure(x, link=True) for x in states]
+    return ep.Measurement(
+        *(np.array([getattr(mi, k) for mi in ms]) for k in ("theta", "dtheta", "q", "dq"))
+    )
+
+
+def fl_rows(members, t, m):
+    return [
+        law(t, ep.Measurement(m.theta[i], m.dtheta[i], m.q[i], m.dq[i]))
+        for i, law in enumerate(members)
+    ]
+
+
+def test_feedback_linearization_batch_rows_are_the_members(two_link_vsa) -> None:
+    rng = np.random.default_rng(13)
+    members = vsa_members(two_link_vsa, rng)
+    batch = ControllerBatch(members)
+    assert batch.kind == "FeedbackLinearization"
+    for t in (0.0, 0.37, 1.2):
+        m = vsa_measurement(two_link_vsa, members, t, rng)
+        u = batch(t, m)
+        assert u.shape == (B, 4)
+        assert_rows_match(u, fl_rows(members, t, m))
+
+
+def test_each_law_takes_a_batched_measurement_with_its_own_gains(two_link_vsa) -> None:
+    rng = np.random.default_rng(14)
+    robot = elastic("dexter", True)
+    q0 = ep.robot_spec("dexter").start_configuration
+    m = measurements(robot, q0, rng)
+    laws = [
+        control.JointPD(robot, q0, spd(rng, np.full(8, 90.0)), 2.0, "online"),
+        compliance_members(robot, "dexter", "online", rng)[0][3],  # a moving target
+        compliance_members(robot, "dexter", "constant", rng)[0][0],
+    ]
+    for law in laws:
+        rows = [law(0.2, ep.Measurement(m.theta[i], m.dtheta[i])) for i in range(B)]
+        assert_rows_match(law(0.2, m), rows)
+        assert_rows_match(law(0.2, m), rows)  # the batch kept for this B gives it again
+    fl = vsa_members(two_link_vsa, rng)[1]
+    mv = vsa_measurement(two_link_vsa, [fl] * B, 0.5, rng)
+    assert_rows_match(fl(0.5, mv), fl_rows([fl] * B, 0.5, mv))
+    static = control.JointPD(robot, q0, 90.0, 2.0, "static")
+    with pytest.raises(ep.InvalidArgument, match=r"static.*ControllerBatch"):
+        static(0.0, m)
+
+
+def test_mixed_batches_loop_and_match() -> None:
+    robot = elastic("dexter", False)
+    rng = np.random.default_rng(15)
+    q0 = ep.robot_spec("dexter").start_configuration
+    cart, _ = compliance_members(robot, "dexter", "static", rng)
+
+    def hold(t, m):
+        return 3.0 * (q0 - m.theta) + t
+
+    members = [
+        control.JointPD(robot, q0, 80.0, 2.0, "static"),
+        cart[0],
+        hold,
+        cart[3],
+        control.JointPD(robot, q0, 70.0, 1.0, "online"),
+    ]
+    batch = ControllerBatch(members)
+    assert batch.kind == "loop"
+    m = measurements(robot, q0, rng)
+    batch.reset()
+    u = batch(0.25, m)
+    rows = []
+    for i, c in enumerate(members):
+        if hasattr(c, "reset"):
+            c.reset()
+        rows.append(c(0.25, ep.Measurement(m.theta[i], m.dtheta[i])))
+    assert np.array_equal(u, np.array(rows))  # the members' own calls: bit for bit
+
+
+def test_reset_reaches_every_member() -> None:
+    robot = elastic("two_link", False)
+    q0 = ep.robot_spec("two_link").start_configuration
+
+    class Counting:
+        resets = 0
+
+        def __call__(self, t, m):
+            return np.zeros(2)
+
+        def reset(self):
+            self.resets += 1
+
+    counter = Counting()
+    pd = [control.JointPD(robot, q0, 80.0, 2.0, "static") for _ in range(2)]
+    for members in (pd, [*pd, counter]):
+        batch = ControllerBatch(members)
+        batch(
+            0.0,
+            measurements(robot, q0, np.random.default_rng(1)).__class__(
+                theta=np.tile(q0, (len(members), 1)), dtheta=np.zeros((len(members), 2))
+            ),
+        )
+        assert all(law.compensation._static._last is not None for law in pd)
+        batch.reset()
+        assert all(law.compensation._static._last is None for law in pd)
+    assert counter.resets == 1
+
+
+def test_wrong_shapes_name_the_argument_and_shape(two_link_vsa) -> None:
+    robot = elastic("dexter", False)
+    q0 = ep.robot_spec("dexter").start_configuration
+    batch = ControllerBatch([control.JointPD(robot, q0, 80.0, 2.0) for _ in range(B)])
+    good = measurements(robot, q0, np.random.default_rng(2))
+    with pytest.raises(
+        ep.InvalidArgument, match=r"`measurement.theta` must have shape \(5, 8\).*\(4, 8\)"
+    ):
+        batch(0.0, ep.Measurement(good.theta[:4], good.dtheta))
+    with pytest.raises(
+        ep.InvalidArgument, match=r"`measurement.dtheta` must have shape \(5, 8\).*\(5, 7\)"
+    ):
+        batch(0.0, ep.Measurement(good.theta, good.dtheta[:, :7]))
+    with pytest.raises(ep.InvalidArgument, match=r"`measurement.dtheta` is None"):
+        batch(0.0, ep.Measurement(good.theta))
+    fl = ControllerBatch(vsa_members(two_link_vsa, np.random.default_rng(3)))
+    m = ep.Measurement(np.zeros((B, 4)), np.zeros((B, 4)), np.zeros((B, 3)), np.zeros((B, 2)))
+    with pytest.raises(
+        ep.InvalidArgument, match=r"`measurement.q` must have shape \(5, 2\).*\(5, 3\)"
+    ):
+        fl(0.0, m)
+    loop = ControllerBatch([lambda t, m: m.theta] * 3)
+    with pytest.raises(
+        ep.InvalidArgument, match=r"`measurement.theta` must have shape \(3, n\).*\(2, 8\)"
+    ):
+        loop(0.0, ep.Measurement(np.zeros((2, 8))))
+    with pytest.raises(ep.InvalidArgument, match="at least one"):
+        ControllerBatch([])
+
+
+def test_a_members_error_names_its_index() -> None:
+    robot = quadratic_robot(1.0e5, 2.0e4)
+    members = [control.FeedbackLinearization(robot, [0.3, -0.2], [30.0, 35.0]) for _ in range(4)]
+    x = robot.state([0.3, -0.2], [0.0, 0.0], stiffness=[30.0, 35.0])
+    X = np.tile(x, (4, 1))
+    X[2, 8] = -2.0e4 / (1.0e5 * 0.02) - X[2, 4]  # Q singular at joint 1 of member 2 (eq. 46)
+    ms = [robot.measure(xi, link=True) for xi in X]
+    m = ep.Measurement(
+        *(np.array([getattr(mi, k) for mi in ms]) for k in ("theta", "dtheta", "q", "dq"))
+    )
+    with pytest.raises(
+        ep.SingularDecoupling, match=r"(?s)^member 2: decoupling matrix .*joint 'joint1'"
+    ):
+        ControllerBatch(members)(0.0, m)
+
+    def failing(t, m):
+        raise ZeroDivisionError("boom")
+
+    loop = ControllerBatch([lambda t, m: np.zeros(2), failing])
+    with pytest.raises(ZeroDivisionError) as err:
+        loop(0.0, ep.Measurement(np.zeros((2, 2))))
+    assert "member 1" in err.value.__notes__[0]
+
+
+@pytest.mark.skipif(not HAS_PARALLEL_RNEA, reason="no pin.rneaInParallel")
+def test_parallel_online_gravity_equals_the_loop() -> None:
+    robot = elastic("dexter", False)
+    q0 = ep.robot_spec("dexter").start_configuration
+    rng = np.random.default_rng(4)
+    comps = [
+        control.GravityCompensation(robot, q0 + 0.1 * rng.standard_normal(8), "online")
+        for _ in range(7)
+    ]
+    tt = q0 + 0.5 * rng.standard_normal((7, 8))
+    for threads in (1, 2):
+        g = BatchGravity(comps, threads)(tt, tt)
+        assert np.array_equal(g, np.array([robot.arm.gravity(q) for q in tt]))
+
+
+def test_threads_and_protocol(monkeypatch) -> None:
+    monkeypatch.setenv("ELASTIC_PIN_THREADS", "3")
+    assert batch_threads(None) == 3 and batch_threads(1) == 1
+    monkeypatch.setenv("ELASTIC_PIN_THREADS", "many")
+    with pytest.raises(ep.InvalidArgument, match="ELASTIC_PIN_THREADS"):
+        batch_threads(None)
+    with pytest.raises(ep.InvalidArgument, match="`threads`"):
+        batch_threads(0)
+    robot = elastic("two_link", False)
+    law = control.JointPD(robot, [0.1, 0.2], 80.0, 2.0)
+    batch = ControllerBatch([law, law], threads=1)
+    assert isinstance(batch, ep.BatchController) and ep.is_batched(batch)
+    assert not ep.is_batched(law) and not ep.is_batched(lambda t, m: 0.0)
+
+    def mine(t, m):
+        return np.zeros_like(m.theta)
+
+    mine.batched = True  # type: ignore[attr-defined]
+    assert ep.is_batched(mine)
