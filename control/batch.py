@@ -276,11 +276,24 @@ class ControllerBatch:
         return f"ControllerBatch({self.size} members, kind={self.kind!r})"
 
 
-def batched_call(law: Any, t: float, m: Measurement) -> FloatArray:
+def batched_call(
+    law: Any, t: float, m: Measurement, cache: dict[int, ControllerBatch]
+) -> FloatArray:
     """``law`` called on a batched measurement: ``ControllerBatch([law] * B)(t, m)``.
 
-    The batch is built once per B and kept on the law. A law with per-run state (``"static"``
-    gravity's warm start) cannot serve several rows at once.
+    The batch is built once per B and kept in ``cache`` (the law's own dictionary). A law with
+    per-run state (``"static"`` gravity's warm start) cannot serve several rows at once.
+
+    Args:
+        law: A :class:`~elastic_pin.control.JointPD`,
+            :class:`~elastic_pin.control.CartesianCompliance` or
+            :class:`~elastic_pin.control.FeedbackLinearization`.
+        t: The sampling instant in [s].
+        m: The batched measurement.
+        cache: The law's batches by size B.
+
+    Returns:
+        Torques, shape ``(B, nu)``.
 
     Raises:
         InvalidArgument: The law keeps per-run state, or the measurement is malformed.
@@ -290,9 +303,7 @@ def batched_call(law: Any, t: float, m: Measurement) -> FloatArray:
             f"{type(law).__name__} with gravity='static' keeps a warm start per run and cannot "
             "take a batched measurement: build control.ControllerBatch with one law per run"
         )
-    theta = np.asarray(m.theta)
-    size = int(theta.shape[0])
-    cache: dict[int, ControllerBatch] = law.__dict__.setdefault("_batches", {})
+    size = int(np.shape(m.theta)[0])
     batch = cache.get(size)
     if batch is None:
         batch = cache[size] = ControllerBatch([law] * size)

@@ -51,9 +51,9 @@ class FeedbackKernel:
         self.joints, self.motors = n, 2 * n
         self._n = n
         B = len(members)
-        self._Kq = np.array([law._Kq for law in members])  # (B, 4, n)
-        self._Ks = np.array([law._Ks for law in members])  # (B, 2, n)
-        self._tol2 = np.array([law._tol2 for law in members])[:, None]
+        self._Kq = np.array([law.gains.position.T for law in members])  # (B, 4, n)
+        self._Ks = np.array([law.gains.stiffness.T for law in members])  # (B, 2, n)
+        self._tol2 = np.array([law.outputs.singularity_tol**2 for law in members])[:, None]
         self._Z = np.empty((B, 4, n))
         self._Zs = np.empty((B, 2, n))
         # Mᵀ row by row: Pinocchio's M is column-major, and its transposed stack multiplies

@@ -25,74 +25,14 @@ from elastic_pin.models.base import Measurement
 from .batch import member_error
 from .compliance import CartesianCompliance
 from .feedback_linearization import FeedbackLinearization
-from .gravity import GravityCompensation
+from .gravity import BatchGravity
 from .joint_pd import JointPD
 
 __all__ = [
-    "HAS_PARALLEL_RNEA",
-    "BatchGravity",
     "ComplianceKernel",
     "JointPDKernel",
     "vectorized_kernel",
 ]
-
-#: Whether this Pinocchio has ``rneaInParallel`` and ``ModelPool`` (else g(θ̃) loops).
-HAS_PARALLEL_RNEA = hasattr(pin, "rneaInParallel") and hasattr(pin, "ModelPool")
-
-
-class BatchGravity:
-    """g_c of B gravity compensations at once, shape ``(B, n)``.
-
-    Rows in ``"constant"`` mode get g(q_d) (eq. 6); rows in ``"online"`` mode g(θ̃) (eq. 26),
-    for each robot model one ``pin.rneaInParallel(threads, pool, Θ̃, 0, 0, out)`` over its rows
-    (Θ̃ the ``(n, B_model)`` column batch; RNEA with zero velocity and acceleration is g, equal
-    to ``pin.computeGeneralizedGravity`` to the bit on the bundled arms); rows in ``"static"``
-    mode call their own compensation (its warm start is per member).
-
-    Args:
-        compensations: The members' :class:`~elastic_pin.control.GravityCompensation`.
-        threads: Threads of ``pin.rneaInParallel``.
-
-    Attributes:
-        bias: K⁻¹g(q_d) of every member, shape ``(B, n)`` (θ̃ = θ_j − bias).
-    """
-
-    def __init__(self, compensations: Sequence[GravityCompensation], threads: int) -> None:
-        self._comps = list(compensations)
-        self.bias = np.array([c.bias for c in self._comps])
-        self._target = np.array([c.target_gravity for c in self._comps])
-        self._static = [i for i, c in enumerate(self._comps) if c.mode == "static"]
-        self._threads = threads
-        groups: dict[int, list[int]] = {}
-        for i, c in enumerate(self._comps):
-            if c.mode == "online":
-                groups.setdefault(id(c._model), []).append(i)
-        self._online: list[tuple[np.ndarray, Any, Any]] = []
-        for rows in groups.values():
-            model = self._comps[rows[0]]._model
-            use_pool = HAS_PARALLEL_RNEA and len(rows) > 1
-            worker = pin.ModelPool(model, threads) if use_pool else model.createData()
-            self._online.append((np.array(rows), model, worker))
-
-    def __call__(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
-        """g_c in [N·m], shape ``(B, n)`` (a new array), from θ_j and θ̃, both ``(B, n)``."""
-        g = self._target.copy()
-        for rows, model, worker in self._online:
-            if isinstance(worker, pin.Data):  # one row, or no parallel binding: loop
-                for i in rows:
-                    g[i] = pin.computeGeneralizedGravity(model, worker, theta_tilde[i])
-                continue
-            Q = np.asfortranarray(theta_tilde[rows].T)  # (n, B_model) columns
-            zero = np.zeros_like(Q)
-            out = np.zeros_like(Q)
-            pin.rneaInParallel(self._threads, worker, Q, zero, zero, out)
-            g[rows] = out.T
-        for i in self._static:
-            try:
-                g[i] = self._comps[i].torque(theta_joint[i], theta_tilde[i])
-            except Exception as exc:
-                raise member_error(i, exc) from exc
-        return g
 
 
 def _coupling(members: Sequence[Any]) -> tuple[bool, FloatArray | None]:
@@ -188,46 +128,49 @@ class ComplianceKernel(_RegulationKernel):
     ) -> None:
         super().__init__(members, C, threads)
         first = members[0]
-        self._needs_rpy = first._needs_rpy
-        self._x_d6 = np.array([m._x_d6 for m in members])
-        self._moving = [i for i, m in enumerate(members) if m._x_d_fun is not None]
-        if self._needs_rpy:
-            self._KP6 = np.array([m._KP6 for m in members])
-        else:
-            self._KP6 = np.ascontiguousarray(np.array([m._KP6[:3, :3] for m in members]))
-        self._kp6 = (
-            np.array([m._kp6 for m in members])
-            if all(m._kp6 is not None for m in members)
-            else None
-        )
+        rows = list(first.task)
+        self._rows = rows
+        self._needs_rpy = any(i >= 3 for i in rows)
         B, n = len(members), first.robot.n
+        # K_P and x_d embedded on the task rows of the 6-D pose (zero elsewhere), as each law.
+        KP6 = np.zeros((B, 6, 6))
+        KP6[:, np.array(rows)[:, None], np.array(rows)[None, :]] = [law.K_P for law in members]
+        diagonal = all(np.array_equal(K, np.diag(np.diag(K))) for K in KP6)
+        self._kp6 = np.array([np.diag(K) for K in KP6]) if diagonal else None
+        self._KP6 = KP6 if self._needs_rpy else np.ascontiguousarray(KP6[:, :3, :3])
+        self._target = np.zeros((B, 6))
         self._J = np.empty((B, 6, n))
         self._pose = np.empty((B, 6))
         self._Einv = np.empty((B, 3, 3))
+        self._frames = [law.robot.arm.tool_frame_id for law in members]
+        self._models = [law.robot.arm.model for law in members]
+        workspaces: dict[int, Any] = {}  # one pin.Data per distinct model (called in turn)
+        self._datas = [workspaces.setdefault(id(md), md.createData()) for md in self._models]
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
         """Torques ``(B, n)``."""
         theta_j, dtheta_j, theta_tilde = self._joint_side(m)
-        J, pose, Einv = self._J, self._pose, self._Einv
+        J, pose, Einv, target = self._J, self._pose, self._Einv, self._target
         lwa = pin.LOCAL_WORLD_ALIGNED
-        needs_rpy = self._needs_rpy
+        needs_rpy, rows = self._needs_rpy, self._rows
+        targets: dict[int, FloatArray] = {}  # a law in several rows is asked once
         for i, law in enumerate(self.members):
-            model, data, frame = law._model, law._data, law._frame
+            model, data, frame = self._models[i], self._datas[i], self._frames[i]
             J[i] = pin.computeFrameJacobian(model, data, theta_tilde[i], frame, lwa)
             oMf = data.oMf[frame]
             pose[i, :3] = oMf.translation
             if needs_rpy:
                 rpy = pin.rpy.matrixToRpy(oMf.rotation)
                 pose[i, 3:] = rpy
-                try:
+            x_d = targets.get(id(law))
+            try:
+                if needs_rpy:
                     Einv[i] = rpy_rate_map(rpy)
-                except Exception as exc:
-                    raise member_error(i, exc) from exc
-        target = self._x_d6
-        if self._moving:
-            target = target.copy()
-            for i in self._moving:
-                target[i] = self.members[i]._target6(t)
+                if x_d is None:
+                    x_d = targets[id(law)] = law.target(t)
+            except Exception as exc:
+                raise member_error(i, exc) from exc
+            target[i, rows] = x_d
         if needs_rpy:
             e = target - pose
             ang = e[:, 3:]

@@ -20,6 +20,7 @@ coordinates θ_j = Cθ with u = Cᵀτ_j.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -130,6 +131,12 @@ class CartesianCompliance(GravityCompensatedLaw):
         # Diagonal gains act elementwise (cheaper than a matrix product in the hot path).
         self._kp6 = np.diag(self._KP6).copy() if _is_diagonal(self._KP6) else None
         self._kd = np.diag(self.K_D).copy() if _is_diagonal(self.K_D) else None
+        self._KP3 = np.ascontiguousarray(self._KP6[:3, :3])
+        self._pose = np.empty(6)  # work buffer of [p, rpy] at θ̃
+        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
+        # On-line compensation g(θ̃) called directly in the law's own workspace (the call of
+        # GravityCompensation.torque, without its dispatch).
+        self._online = self.compensation.mode == "online"
         if not self._needs_rpy and any(i >= 3 for i in self.task):  # pragma: no cover
             raise AssertionError("task rows and angle rows disagree")
 
@@ -189,34 +196,41 @@ class CartesianCompliance(GravityCompensatedLaw):
                 run).
         """
         if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m)
+            return batched_call(self, t, m, self._batches)
         if m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
         C = self._C
-        theta_j = m.theta if C is None else C @ m.theta
-        dtheta_j = m.dtheta if C is None else C @ m.dtheta
+        theta_j = m.theta if C is None else C.dot(m.theta)
+        dtheta_j = m.dtheta if C is None else C.dot(m.dtheta)
         theta_tilde = theta_j - self._bias
         model, data, frame = self._model, self._data, self._frame
-        # One kinematics pass at θ̃: joint placements, tool placement and Jacobian.
+        # One kinematics pass at θ̃: joint placements, tool placement and Jacobian. The small
+        # products use ndarray.dot (the same BLAS call as ``@``, with less call overhead).
         J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
-        J = J.reshape(6, self._nv)
         oMf = data.oMf[frame]
         target = self._x_d6 if self._x_d_fun is None else self._target6(t)
         if self._needs_rpy:
             rpy = pin.rpy.matrixToRpy(oMf.rotation)
-            e = target - np.concatenate((oMf.translation, rpy))
+            pose = self._pose
+            pose[:3] = oMf.translation
+            pose[3:] = rpy
+            e = target - pose
             er, ep, ey = e[3], e[4], e[5]
             if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely: wrap angles
                 e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
-            f = self._kp6 * e if self._kp6 is not None else self._KP6 @ e
+            f = self._kp6 * e if self._kp6 is not None else self._KP6.dot(e)
             # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
-            f[3:] = rpy_rate_map(rpy).T @ f[3:]
+            f[3:] = rpy_rate_map(rpy).T.dot(f[3:])
         else:
-            f = self._KP6[:3, :3] @ (target[:3] - oMf.translation)
+            f = self._KP3.dot(target[:3] - oMf.translation)
             J = J[:3]
-        damping = self._kd * dtheta_j if self._kd is not None else self.K_D @ dtheta_j
-        tau = f @ J - damping + self._torque_g(theta_j, theta_tilde)
-        return tau if C is None else C.T @ tau
+        tau = f.dot(J)
+        tau -= self._kd * dtheta_j if self._kd is not None else self.K_D.dot(dtheta_j)
+        if self._online:
+            tau += pin.computeGeneralizedGravity(model, data, theta_tilde)
+        else:
+            tau += self._torque_g(theta_j, theta_tilde)
+        return tau if C is None else C.T.dot(tau)
 
     def _target6(self, t: float) -> FloatArray:
         if self._x_d_fun is None:

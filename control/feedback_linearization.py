@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -290,6 +290,7 @@ class FeedbackLinearization:
         self._Zs = np.zeros((2, n))
         self._tol2 = self.outputs.singularity_tol**2
         self._n = n
+        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
 
     # -- the law -------------------------------------------------------------------------------
     def state_from_measurement(self, m: Measurement) -> FloatArray:
@@ -320,7 +321,7 @@ class FeedbackLinearization:
         references.
         """
         if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m)
+            return batched_call(self, t, m, self._batches)
         return self.control(t, self.state_from_measurement(m))
 
     def control(self, t: float, x: ArrayLike) -> FloatArray:

@@ -12,13 +12,18 @@ Both :class:`~elastic_pin.control.CartesianCompliance` and
   q̄ + K⁻¹g(q̄) = θ_j (beyond the paper, after Ott, Albu-Schäffer et al. 2004), solved by the
   warm-started fixed point of :class:`StaticLinkEstimate`.
 
+:class:`BatchGravity` gives g_c of B compensations at once (for
+:class:`~elastic_pin.control.ControllerBatch`): the on-line g(θ̃) of all rows by one
+``pin.rneaInParallel`` per robot model.
+
 :class:`GravityCompensatedLaw` is the base of both laws: it holds their compensation and the
 quantities of eqs. 7 and 11 derived from it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -28,8 +33,12 @@ from elastic_pin._validation import FloatArray, as_vector
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
+from .batch import member_error
+
 __all__ = [
     "GRAVITY_MODES",
+    "HAS_PARALLEL_RNEA",
+    "BatchGravity",
     "GravityCompensatedLaw",
     "GravityCompensation",
     "StaticLinkEstimate",
@@ -193,3 +202,62 @@ class GravityCompensatedLaw:
     def reset(self) -> None:
         """Forget the warm start of the static link estimate (before a new run)."""
         self.compensation.reset()
+
+
+#: Whether this Pinocchio has ``rneaInParallel`` and ``ModelPool`` (else g(θ̃) loops).
+HAS_PARALLEL_RNEA = hasattr(pin, "rneaInParallel") and hasattr(pin, "ModelPool")
+
+
+class BatchGravity:
+    """g_c of B gravity compensations at once, shape ``(B, n)``.
+
+    Rows in ``"constant"`` mode get g(q_d) (eq. 6); rows in ``"online"`` mode g(θ̃) (eq. 26),
+    for each robot model one ``pin.rneaInParallel(threads, pool, Θ̃, 0, 0, out)`` over its rows
+    (Θ̃ the ``(n, B_model)`` column batch; RNEA with zero velocity and acceleration is g, equal
+    to ``pin.computeGeneralizedGravity`` to the bit on the bundled arms); rows in ``"static"``
+    mode call their own compensation (its warm start is per member).
+
+    Args:
+        compensations: The members' :class:`~elastic_pin.control.GravityCompensation`.
+        threads: Threads of ``pin.rneaInParallel``.
+
+    Attributes:
+        bias: K⁻¹g(q_d) of every member, shape ``(B, n)`` (θ̃ = θ_j − bias).
+    """
+
+    def __init__(self, compensations: Sequence[GravityCompensation], threads: int) -> None:
+        self._comps = list(compensations)
+        self.bias = np.array([c.bias for c in self._comps])
+        self._target = np.array([c.target_gravity for c in self._comps])
+        self._static = [i for i, c in enumerate(self._comps) if c.mode == "static"]
+        self._threads = threads
+        groups: dict[int, list[int]] = {}
+        for i, c in enumerate(self._comps):
+            if c.mode == "online":
+                groups.setdefault(id(c._model), []).append(i)
+        self._online: list[tuple[np.ndarray, Any, Any]] = []
+        for rows in groups.values():
+            model = self._comps[rows[0]]._model
+            use_pool = HAS_PARALLEL_RNEA and len(rows) > 1
+            worker = pin.ModelPool(model, threads) if use_pool else model.createData()
+            self._online.append((np.array(rows), model, worker))
+
+    def __call__(self, theta_joint: FloatArray, theta_tilde: FloatArray) -> FloatArray:
+        """g_c in [N·m], shape ``(B, n)`` (a new array), from θ_j and θ̃, both ``(B, n)``."""
+        g = self._target.copy()
+        for rows, model, worker in self._online:
+            if isinstance(worker, pin.Data):  # one row, or no parallel binding: loop
+                for i in rows:
+                    g[i] = pin.computeGeneralizedGravity(model, worker, theta_tilde[i])
+                continue
+            Q = np.asfortranarray(theta_tilde[rows].T)  # (n, B_model) columns
+            zero = np.zeros_like(Q)
+            out = np.zeros_like(Q)
+            pin.rneaInParallel(self._threads, worker, Q, zero, zero, out)
+            g[rows] = out.T
+        for i in self._static:
+            try:
+                g[i] = self._comps[i].torque(theta_joint[i], theta_tilde[i])
+            except Exception as exc:
+                raise member_error(i, exc) from exc
+        return g

@@ -12,6 +12,8 @@ eq. 16 with J = I).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -69,6 +71,7 @@ class JointPD(GravityCompensatedLaw):
         self._bias = self.compensation.bias
         self._C = robot.coupling
         self._eye = np.eye(n)
+        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
 
     def target_pose(self, t: float) -> FloatArray:
         """Tool pose at q_d, shape ``(6,)`` (for viewers)."""
@@ -97,7 +100,7 @@ class JointPD(GravityCompensatedLaw):
                 :class:`~elastic_pin.control.ControllerBatch` of one law per run).
         """
         if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m)
+            return batched_call(self, t, m, self._batches)
         if m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
         theta_j = m.theta if self._C is None else self._C @ m.theta

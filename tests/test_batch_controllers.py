@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from elastic_pin.control.batch import ControllerBatch, batch_threads
-from elastic_pin.control.batch_kernels import HAS_PARALLEL_RNEA, BatchGravity
+from elastic_pin.control.gravity import HAS_PARALLEL_RNEA, BatchGravity
 from test_feedback_linearization import position_reference, stiffness_reference
 from test_output_dynamics import quadratic_robot
 
@@ -246,19 +246,22 @@ def test_reset_reaches_every_member() -> None:
             self.resets += 1
 
     counter = Counting()
-    pd = [control.JointPD(robot, q0, 80.0, 2.0, "static") for _ in range(2)]
+    pd = [control.JointPD(robot, q0 + 0.1 * k, 80.0, 2.0, "static") for k in range(2)]
+    rng = np.random.default_rng(1)
     for members in (pd, [*pd, counter]):
-        batch = ControllerBatch(members)
-        batch(
-            0.0,
-            measurements(robot, q0, np.random.default_rng(1)).__class__(
-                theta=np.tile(q0, (len(members), 1)), dtheta=np.zeros((len(members), 2))
-            ),
+        size = len(members)
+        m = ep.Measurement(
+            theta=q0 + 0.3 * rng.standard_normal((size, 2)), dtheta=np.zeros((size, 2))
         )
-        assert all(law.compensation._static._last is not None for law in pd)
+        batch = ControllerBatch(members)
         batch.reset()
-        assert all(law.compensation._static._last is None for law in pd)
-    assert counter.resets == 1
+        first = batch(0.0, m)
+        # The static estimate starts from the last sample's q̄: the same reading gives a
+        # (slightly) different answer until the warm starts are forgotten.
+        assert not np.array_equal(batch(0.0, m), first)
+        batch.reset()
+        assert np.array_equal(batch(0.0, m), first)
+    assert counter.resets == 2
 
 
 def test_wrong_shapes_name_the_argument_and_shape(two_link_vsa) -> None:
