@@ -189,8 +189,10 @@ class ControllerBatch:
     warm-started link estimate q̄(θ) of each member); and time-varying Cartesian targets
     x_d(t). The on-line gravity g(θ̃) is one ``pin.rneaInParallel(threads, pool, Θ̃, 0, 0,
     out)`` per robot model over the members that use it (a loop of
-    ``pin.computeGeneralizedGravity`` where that binding is missing, or for B = 1); the rest
-    (coupling, errors, gains, damping, Jᵀf, the decoupling solve) is NumPy over the batch.
+    ``pin.computeGeneralizedGravity`` where that binding is missing or a model has one such
+    member; at most one thread per 64 members, since the threads' start-up costs more than a
+    gravity pass); the rest (coupling, errors, gains, damping, Jᵀf, the decoupling solve) is
+    NumPy over the batch. A batch of one member calls it directly.
 
     Args:
         members: The B ≥ 1 controllers, in row order (the same object may appear in several
@@ -253,7 +255,7 @@ class ControllerBatch:
                 ``"member i: "`` (e.g. :class:`~elastic_pin.errors.SingularDecoupling`).
         """
         m = check_batched(measurement, self.size, self._motors, self._joints, self._needs)
-        if self._kernel is not None:
+        if self._kernel is not None and self.size > 1:  # one member: its own call is cheaper
             return self._kernel(float(t), m)
         rows = []
         for i, c in enumerate(self.members):

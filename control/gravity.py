@@ -206,6 +206,8 @@ class GravityCompensatedLaw:
 
 #: Whether this Pinocchio has ``rneaInParallel`` and ``ModelPool`` (else g(θ̃) loops).
 HAS_PARALLEL_RNEA = hasattr(pin, "rneaInParallel") and hasattr(pin, "ModelPool")
+# A gravity pass takes about a microsecond: a thread must have this many to be worth starting.
+_ROWS_PER_THREAD = 64
 
 
 class BatchGravity:
@@ -213,9 +215,10 @@ class BatchGravity:
 
     Rows in ``"constant"`` mode get g(q_d) (eq. 6); rows in ``"online"`` mode g(θ̃) (eq. 26),
     for each robot model one ``pin.rneaInParallel(threads, pool, Θ̃, 0, 0, out)`` over its rows
-    (Θ̃ the ``(n, B_model)`` column batch; RNEA with zero velocity and acceleration is g, equal
-    to ``pin.computeGeneralizedGravity`` to the bit on the bundled arms); rows in ``"static"``
-    mode call their own compensation (its warm start is per member).
+    (Θ̃ the ``(n, B_model)`` column batch, at most one thread per 64 rows; RNEA with zero
+    velocity and acceleration is g, equal to ``pin.computeGeneralizedGravity`` to the bit on
+    the bundled arms); rows in ``"static"`` mode call their own compensation (its warm start
+    is per member).
 
     Args:
         compensations: The members' :class:`~elastic_pin.control.GravityCompensation`.
@@ -253,7 +256,8 @@ class BatchGravity:
             Q = np.asfortranarray(theta_tilde[rows].T)  # (n, B_model) columns
             zero = np.zeros_like(Q)
             out = np.zeros_like(Q)
-            pin.rneaInParallel(self._threads, worker, Q, zero, zero, out)
+            threads = max(1, min(self._threads, len(rows) // _ROWS_PER_THREAD))
+            pin.rneaInParallel(threads, worker, Q, zero, zero, out)
             g[rows] = out.T
         for i in self._static:
             try:

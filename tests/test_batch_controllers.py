@@ -320,17 +320,32 @@ def test_a_members_error_names_its_index() -> None:
 
 @pytest.mark.skipif(not HAS_PARALLEL_RNEA, reason="no pin.rneaInParallel")
 def test_parallel_online_gravity_equals_the_loop() -> None:
+    """130 rows: two threads of 65 (one thread per 64 rows at most); the loop's values."""
     robot = elastic("dexter", False)
     q0 = ep.robot_spec("dexter").start_configuration
     rng = np.random.default_rng(4)
+    size = 130
     comps = [
         control.GravityCompensation(robot, q0 + 0.1 * rng.standard_normal(8), "online")
-        for _ in range(7)
+        for _ in range(size)
     ]
-    tt = q0 + 0.5 * rng.standard_normal((7, 8))
+    tt = q0 + 0.5 * rng.standard_normal((size, 8))
+    expected = np.array([robot.arm.gravity(q) for q in tt])
     for threads in (1, 2):
-        g = BatchGravity(comps, threads)(tt, tt)
-        assert np.array_equal(g, np.array([robot.arm.gravity(q) for q in tt]))
+        assert np.array_equal(BatchGravity(comps, threads)(tt, tt), expected)
+    assert np.array_equal(BatchGravity(comps[:1], 2)(tt[:1], tt[:1]), expected[:1])
+
+
+def test_a_batch_of_one_is_its_member() -> None:
+    robot = elastic("dexter", True)
+    q0 = ep.robot_spec("dexter").start_configuration
+    law = control.JointPD(robot, q0, 90.0, 2.0, "online")
+    m = measurements(robot, q0, np.random.default_rng(6))
+    one = ep.Measurement(m.theta[:1], m.dtheta[:1])
+    u = ControllerBatch([law])(0.0, one)
+    assert u.shape == (1, 8) and np.array_equal(
+        u[0], law(0.0, ep.Measurement(m.theta[0], m.dtheta[0]))
+    )
 
 
 def test_threads_and_protocol(monkeypatch) -> None:
