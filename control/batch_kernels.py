@@ -31,6 +31,7 @@ from .joint_pd import JointPD
 __all__ = [
     "ComplianceKernel",
     "JointPDKernel",
+    "RegulationKernel",
     "vectorized_kernel",
 ]
 
@@ -55,8 +56,21 @@ def _vm(x: FloatArray, A: FloatArray) -> FloatArray:
     return np.matmul(x[:, None, :], A)[:, 0, :]
 
 
-class _RegulationKernel:
-    """What both regulation kernels share: coupling, θ̃, gravity and the damping term."""
+class RegulationKernel:
+    """What both regulation kernels share: the coupling, θ̃ of eq. 7, g_c and K_D.
+
+    Args:
+        members: The laws (:class:`~elastic_pin.control.JointPD` or
+            :class:`~elastic_pin.control.CartesianCompliance`, same n).
+        C: Their couplings stacked, ``(B, n, n)``, or ``None``.
+        threads: Threads of the batched gravity.
+
+    Attributes:
+        members: The laws, a list.
+        motors: n, the width of ``theta`` and ``dtheta``.
+        joints: n.
+        needs: The signals the laws need: ``("dtheta",)``.
+    """
 
     needs = ("dtheta",)
 
@@ -82,7 +96,7 @@ class _RegulationKernel:
         return tau if self._CT is None else _mv(self._CT, tau)
 
 
-class JointPDKernel(_RegulationKernel):
+class JointPDKernel(RegulationKernel):
     """B :class:`~elastic_pin.control.JointPD` laws: u = Cᵀ(K_P(q_d − θ̃) − K_D θ̇_j + g_c).
 
     Args:
@@ -107,7 +121,7 @@ class JointPDKernel(_RegulationKernel):
         return self._motor_side(tau)
 
 
-class ComplianceKernel(_RegulationKernel):
+class ComplianceKernel(RegulationKernel):
     """B :class:`~elastic_pin.control.CartesianCompliance` laws with the same task components.
 
     Per member (a loop): ``pin.computeFrameJacobian`` at θ̃ (it runs the forward kinematics),
