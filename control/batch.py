@@ -126,6 +126,7 @@ def check_batched(
     if not isinstance(m, Measurement):
         raise InvalidArgument(f"`measurement` must be a Measurement, got {type(m).__name__}")
     out: dict[str, Any] = {}
+    converted = False
     for name in _SIGNALS:
         value = getattr(m, name)
         if value is None:
@@ -136,6 +137,7 @@ def check_batched(
             out[name] = None
             continue
         arr = np.asarray(value, dtype=float)
+        converted = converted or arr is not value
         width = motors if name in ("theta", "dtheta") else joints
         if width is None:  # the widths of the first array of each pair set the other's
             width = out["theta"].shape[-1] if name == "dtheta" else None
@@ -148,7 +150,7 @@ def check_batched(
                 f"batch), got shape {arr.shape}"
             )
         out[name] = arr
-    return Measurement(**out)
+    return Measurement(**out) if converted else m
 
 
 def _robot_sizes(members: Sequence[object]) -> tuple[int | None, int | None]:
@@ -257,19 +259,22 @@ class ControllerBatch:
         m = check_batched(measurement, self.size, self._motors, self._joints, self._needs)
         if self._kernel is not None and self.size > 1:  # one member: its own call is cheaper
             return self._kernel(float(t), m)
-        rows = []
+        out: FloatArray | None = None
         for i, c in enumerate(self.members):
             try:
                 u = np.asarray(c(t, row_measurement(m, i)), dtype=float)
             except Exception as exc:
                 raise member_error(i, exc) from exc
-            if u.ndim != 1 or (rows and u.shape != rows[0].shape):
-                want = rows[0].shape if rows else "(nu,)"
+            if out is None and u.ndim == 1:
+                out = np.empty((self.size, u.size))
+            if out is None or u.shape != out.shape[1:]:
+                want = "(nu,)" if out is None else out.shape[1:]
                 raise InvalidArgument(
                     f"member {i} returned torques of shape {u.shape}, expected {want}"
                 )
-            rows.append(u)
-        return np.stack(rows)
+            out[i] = u
+        assert out is not None
+        return out
 
     def __len__(self) -> int:
         return self.size
