@@ -137,6 +137,7 @@ class CartesianCompliance(GravityCompensatedLaw):
         # On-line compensation g(θ̃) called directly in the law's own workspace (the call of
         # GravityCompensation.torque, without its dispatch).
         self._online = self.compensation.mode == "online"
+        self._g_const = self.compensation.target_gravity if gravity == "constant" else None
         if not self._needs_rpy and any(i >= 3 for i in self.task):  # pragma: no cover
             raise AssertionError("task rows and angle rows disagree")
 
@@ -228,6 +229,8 @@ class CartesianCompliance(GravityCompensatedLaw):
         tau -= self._kd * dtheta_j if self._kd is not None else self.K_D.dot(dtheta_j)
         if self._online:
             tau += pin.computeGeneralizedGravity(model, data, theta_tilde)
+        elif self._g_const is not None:
+            tau += self._g_const
         else:
             tau += self._torque_g(theta_j, theta_tilde)
         return tau if C is None else C.T.dot(tau)
