@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,6 +33,7 @@ from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.output_dynamics import AntagonisticOutputDynamics, LieDerivatives
 
+from .batch import batched_call
 from .references import Reference, as_reference
 
 _F64 = np.dtype(np.float64)
@@ -289,6 +290,7 @@ class FeedbackLinearization:
         self._Zs = np.zeros((2, n))
         self._tol2 = self.outputs.singularity_tol**2
         self._n = n
+        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
 
     # -- the law -------------------------------------------------------------------------------
     def state_from_measurement(self, m: Measurement) -> FloatArray:
@@ -312,7 +314,14 @@ class FeedbackLinearization:
         """Nothing to forget: the law is static, u(t) depends on the measurement at t alone."""
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
-        """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``."""
+        """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``; ``(B, 2n)`` when batched.
+
+        A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, 2n)``)
+        is served by ``ControllerBatch([self] * B)``: every row with this law's gains and
+        references.
+        """
+        if getattr(m.theta, "ndim", 1) == 2:
+            return batched_call(self, t, m, self._batches)
         return self.control(t, self.state_from_measurement(m))
 
     def control(self, t: float, x: ArrayLike) -> FloatArray:

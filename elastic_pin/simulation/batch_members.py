@@ -28,7 +28,7 @@ from .contact import external_torque_function
 from .friction_stepper import friction_stepper
 from .integrators import RK4, Integrator, Plant
 from .periods import PeriodStepper, period_stepper, sample_record
-from .protocols import SensorModel
+from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
 from .stick_slip import has_friction
 from .stops import JointStops, pinned_joint_limits, stop_torque_function
@@ -39,7 +39,6 @@ __all__ = [
     "as_members",
     "batch_robots",
     "input_terms",
-    "is_batched",
     "member_steppers",
 ]
 
@@ -153,12 +152,6 @@ def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArra
         return w
 
     return terms
-
-
-def is_batched(obj: object) -> bool:
-    """Whether ``obj`` declares itself batched (``batched = True``): called once per sample
-    with the measurements of all members."""
-    return getattr(obj, "batched", False) is True
 
 
 def as_members(obj: Any, size: int, what: str) -> list[Any] | None:
