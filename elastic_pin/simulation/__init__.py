@@ -7,8 +7,8 @@ with parallel Pinocchio calls and returns a :class:`BatchResult`. The arm's posi
 act as hard stops (:class:`JointStops`), and the step is refined where a stop or a contact
 acts. Controllers and sensor pipelines follow the :class:`Controller` and :class:`SensorModel`
 protocols (a call and a ``reset()``); a controller of B runs at once follows
-:class:`BatchController` (:func:`is_batched`). A result is saved with ``result.save(path)`` and read back by
-:func:`load_result`; a run is continued by :func:`continue_simulation` (or
+:class:`BatchController` (:func:`is_batched`). A result is saved with ``result.save(path)``
+and read back by :func:`load_result`; a run is continued by :func:`continue_simulation` (or
 ``simulate(..., t0=..., reset=False)``).
 """
 
