@@ -248,3 +248,29 @@ def test_robot_variants_checks(two_link) -> None:
         ep.robot_variants(two_link, stiffness=[1.0, 2.0], motor_inertia=[1.0])
     with pytest.raises(ep.InvalidArgument, match="stiffness"):
         ep.robot_variants(two_link, stiffness=[-1.0])
+
+
+@pytest.mark.parametrize("law", ["joint_pd_online", "cartesian"])
+def test_a_controller_batch_equals_the_members_run_alone(law) -> None:
+    """Dexter under a ControllerBatch (one vectorized call per sample) of laws with their own
+    targets: each member equals its own law simulated alone (the batched controller's rows
+    equal the members' calls, tests/test_batch_controllers.py)."""
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = np.asarray(ep.robot_spec("dexter").start_configuration, dtype=float)
+    rng = np.random.default_rng(4)
+    targets = [q0 + 0.1 * rng.standard_normal(robot.n) for _ in range(3)]
+    if law == "cartesian":
+        kp = np.r_[np.full(3, 2000.0), np.full(3, 50.0)]
+        laws = [
+            control.CartesianCompliance(
+                robot, robot.arm.tool_pose(q), kp, np.full(robot.n, 15.0), q_d=q
+            )
+            for q in targets
+        ]
+    else:
+        gains = np.full(robot.n, 300.0), np.full(robot.n, 15.0)
+        laws = [control.JointPD(robot, q, *gains, gravity="online") for q in targets]
+    x0 = np.array([robot.rest_state(q0) for _ in targets])
+    batch = ep.simulate_batch(robot, control.ControllerBatch(laws), x0, 0.3)
+    _same(batch, [ep.simulate(robot, c, x, 0.3) for c, x in zip(laws, x0, strict=True)])
