@@ -9,6 +9,7 @@ length and last time, that it is bit for bit the first part of the same run left
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -159,7 +160,8 @@ def test_other_exceptions_in_the_loop_carry_the_record_and_a_note() -> None:
         ep.simulate(robot, None, x0, 1.0, environment=Broken())
     partial = err.value.result  # type: ignore[attr-defined]
     assert isinstance(partial, ep.SimulationResult) and 0 < len(partial.time) < 1001
-    assert any("`.result`" in note for note in err.value.__notes__)
+    if sys.version_info >= (3, 11):  # exception notes (PEP 678) are new in Python 3.11
+        assert any("`.result`" in note for note in err.value.__notes__)
 
 
 def test_library_errors_have_an_optional_result_attribute() -> None:
