@@ -49,6 +49,7 @@ from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import (
     RK4,
     Adaptive,
+    Exponential,
     JointLimitContact,
     JointStops,
     SimulationResult,
@@ -81,6 +82,7 @@ __all__ = [
     "ElasticPinError",
     "ElasticWall",
     "Environment",
+    "Exponential",
     "ExponentialSpring",
     "Friction",
     "InvalidArgument",

@@ -1,16 +1,17 @@
 """Simulation of actuated robots under digital control (DESIGN.md layer 6).
 
 :func:`simulate` samples a controller with zero-order hold and advances the plant between
-samples with an integrator chosen by an option object (:class:`RK4`, :class:`Adaptive`); it
-returns a :class:`SimulationResult`. The arm's position limits act as hard stops
-(:class:`JointStops`), and the step is refined where a stop or a contact acts. Controllers
-and sensor pipelines follow the :class:`Controller` and :class:`SensorModel` protocols (a
-call and a ``reset()``). A result is saved with ``result.save(path)`` and read back by
-:func:`load_result`; a run is continued by :func:`continue_simulation` (or
-``simulate(..., t0=..., reset=False)``).
+samples with an integrator chosen by an option object (:class:`RK4`, :class:`Exponential`,
+:class:`Adaptive`); it returns a :class:`SimulationResult`. The arm's position limits act
+as hard stops (:class:`JointStops`), and the step is refined where a stop or a contact
+acts. Controllers and sensor pipelines follow the :class:`Controller` and
+:class:`SensorModel` protocols (a call and a ``reset()``). A result is saved with
+``result.save(path)`` and read back by :func:`load_result`; a run is continued by
+:func:`continue_simulation` (or ``simulate(..., t0=..., reset=False)``).
 """
 
 from .continuation import continue_simulation
+from .exponential import Exponential
 from .integrators import RK4, Adaptive, Integrator, Plant
 from .protocols import Controller, SensorModel
 from .result import SimulationResult
@@ -23,6 +24,7 @@ __all__ = [
     "RK4",
     "Adaptive",
     "Controller",
+    "Exponential",
     "IdealSensors",
     "Integrator",
     "JointLimitContact",

@@ -9,6 +9,9 @@ integrated by one of two methods, chosen by an option object:
   but for its link accelerations (``robot.linear_part()``, elastic joints) and when no
   environment pushes on it, the four stages of each step are fused: everything but ABA's q̈ is
   a fixed linear map of [x, w, a_1..a_4], precomputed once per run.
+- :class:`~elastic_pin.simulation.exponential.Exponential`: a fixed-step exponential
+  Runge-Kutta method for elastic-joint robots that integrates the motor side exactly and
+  resolves only the link side (:mod:`~elastic_pin.simulation.exponential`).
 - :class:`Adaptive`: scipy's DOP853 with relative and absolute tolerances, for reference
   accuracy.
 """
@@ -27,6 +30,7 @@ from scipy.integrate import solve_ivp
 from .._validation import FloatArray, count, positive_scalar
 from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
+from .exponential import Exponential
 
 __all__ = [
     "RK4",
@@ -81,6 +85,14 @@ class RK4:
         max_substeps: Most steps per control period that a stiff contact or an engaged joint
             stop may ask for (:mod:`~elastic_pin.simulation.contact_step`); a run that needs
             more stops with an error naming the step it needs.
+
+    RK4 stays the default of ``simulate``. The exponential method
+    (:class:`~elastic_pin.simulation.exponential.Exponential`, ``method="exponential"``) was
+    measured against it (``benchmarks/bench_integrators.py``): on Dexter it needs 15 ABA calls
+    per 1 ms period against RK4's 20, at half the position error and a quarter of the energy
+    error; on the two-link SEA at 1 ms periods its step is the period, 5 ABA calls against 4
+    (at a 50 times smaller error). Not fewer right-hand sides on both robots, so not the
+    default.
     """
 
     step_ratio: float = 0.5
@@ -162,7 +174,7 @@ class Adaptive:
         return step, float("nan")
 
 
-Integrator = RK4 | Adaptive
+Integrator = RK4 | Adaptive | Exponential
 
 
 def integrator_from(
@@ -175,8 +187,21 @@ def integrator_from(
 ) -> Integrator:
     """The option object for ``simulate(method=...)`` and its integrator keywords.
 
-    A name (``"rk4"``, ``"adaptive"``) takes the keywords that belong to it; an option object
-    carries its own, and then none may be given separately.
+    A name (``"rk4"``, ``"exponential"``, ``"adaptive"``) takes the keywords that belong to
+    it; an option object carries its own, and then none may be given separately.
+
+    Args:
+        method: The name or the option object.
+        step_ratio: For ``"rk4"`` and ``"exponential"``.
+        max_step: For ``"rk4"`` and ``"exponential"`` [s].
+        rtol: For ``"adaptive"``.
+        atol: For ``"adaptive"``.
+
+    Returns:
+        The option object.
+
+    Raises:
+        InvalidArgument: An unknown method, or keywords that do not belong to it.
     """
     given = {
         k: v
@@ -188,24 +213,28 @@ def integrator_from(
         )
         if v is not None
     }
-    if isinstance(method, RK4 | Adaptive):
+    if isinstance(method, RK4 | Adaptive | Exponential):
         if given:
             raise InvalidArgument(
                 f"`method` {method!r} carries its own options; give {sorted(given)} inside it"
             )
         return method
-    if method == "rk4":
+    if method in ("rk4", "exponential"):
         foreign = sorted(set(given) & {"rtol", "atol"})
         if foreign:
-            raise InvalidArgument(f"{foreign} apply to method='adaptive', not 'rk4'")
-        return RK4(**given)  # type: ignore[arg-type]
+            raise InvalidArgument(f"{foreign} apply to method='adaptive', not {method!r}")
+        fixed = RK4 if method == "rk4" else Exponential
+        return fixed(**given)  # type: ignore[arg-type]
     if method == "adaptive":
         foreign = sorted(set(given) & {"step_ratio", "max_step"})
         if foreign:
-            raise InvalidArgument(f"{foreign} apply to method='rk4', not 'adaptive'")
+            raise InvalidArgument(
+                f"{foreign} apply to method='rk4' or 'exponential', not 'adaptive'"
+            )
         return Adaptive(**given)
     raise InvalidArgument(
-        f"`method` must be 'rk4', 'adaptive', RK4(...) or Adaptive(...), got {method!r}"
+        "`method` must be 'rk4', 'exponential', 'adaptive', RK4(...), Exponential(...) or "
+        f"Adaptive(...), got {method!r}"
     )
 
 

@@ -10,7 +10,10 @@ its step (:mod:`~elastic_pin.simulation.events`). A stop torque or a contact for
 zero at a node outside the limits and out of contact, so a period in which none acts is the
 free-motion step bit for bit; far from limits and walls a run pays only the check of the
 period's nodes (two reductions when every joint is limited). A refined period is a function
-of its start alone (so a continued run repeats the long one). The adaptive method (DOP853)
+of its start alone (so a continued run repeats the long one). The exponential method
+(:mod:`~elastic_pin.simulation.exponential`) is checked the same way on its five stage nodes,
+and its refined periods are RK4 too, their plant part of the step the one of the default RK4
+started at the period's start (it has no RK4 step to take it from). The adaptive method (DOP853)
 integrates stops and contact in its right-hand side; a period in which they act, at a step
 point or on a grid of its dense output, is redone with ``max_step`` at the contact step.
 Each refined period leaves its largest stop penetration and contact force peak for the
@@ -33,7 +36,8 @@ from ..models.base import ActuatedRobot
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
 from .events import HybridPass
-from .integrators import RK4, Adaptive, Plant, fused_rk4
+from .exponential import Exponential, fused_exponential
+from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
 from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
 
 __all__ = ["PeriodStepper", "StepRecord", "period_stepper", "sample_record"]
@@ -51,7 +55,7 @@ class StepRecord(NamedTuple):
         joint_limit_penetration: The signed largest penetration there [rad], ``(N, n)``.
         peak_contact_force: Largest magnitude of the contact force over the period ending at each
             sample (and at the sample itself) [N], shape ``(N,)``.
-        min_step: Smallest RK4 step used [s] (``nan`` for the adaptive method).
+        min_step: Smallest step used [s] (``nan`` for the adaptive method).
     """
 
     at_joint_limit: np.ndarray
@@ -70,13 +74,14 @@ class PeriodStepper:
         joint_limits: ``"stop"``, ``"error"``, ``"ignore"`` or a :class:`JointStops`.
 
     Attributes:
-        step: The free-motion RK4 step [s] (``nan`` for the adaptive method).
+        step: The free-motion step (RK4 or exponential) [s] (``nan`` for the adaptive
+            method).
         stops: The stops of the run, or ``None``.
     """
 
     def __init__(
         self,
-        integrator: RK4 | Adaptive,
+        integrator: Integrator,
         plant: Plant,
         envs: list[Environment],
         joint_limits: str | JointStops,
@@ -106,19 +111,32 @@ class PeriodStepper:
         # The plant's part of the refined step: for RK4 the frequency its free step resolves,
         # step_ratio/h (a continued run, whose step is pinned, gets the same), else ω_max(x₀).
         wanted = (limited and mode == "stop") or bool(envs)
+        # The exponential method's refined periods take the frequency the default RK4 step
+        # from their own start resolves (its step resolves the links only), so that they are
+        # functions of their start.
+        self._omega_at: Callable[[FloatArray], float] | None = None
         if not wanted:
             self.omega = 0.0
         elif isinstance(integrator, RK4):
             self.omega = integrator.step_ratio / self.step
+        elif isinstance(integrator, Exponential):
+            self.omega = 0.0
+            rk4 = RK4(max_step=integrator.max_step)
+            self._omega_at = lambda x: rk4.step_ratio * rk4.substeps(robot, x, dt) / dt
         else:
             self.omega = robot.highest_frequency(x0)
+        self._exponential = isinstance(integrator, Exponential)
         if isinstance(integrator, Adaptive):
             self._adaptive = integrator
             self.step = self.min_step = float("nan")
             self.advance: Advance = base if (self.stops is None and not envs) else self._adapt
             self._rk4 = RK4()
         else:
-            self._rk4 = integrator
+            self._rk4 = (
+                RK4(max_step=integrator.max_step, max_substeps=integrator.max_substeps)
+                if isinstance(integrator, Exponential)
+                else integrator
+            )
             self.advance = base
             if self.stops is not None or envs:
                 self._coarse, self._nodes, self._hit = self._coarse_stepper(plant, base)
@@ -139,18 +157,27 @@ class PeriodStepper:
         substeps = round(dt / self.step)
         L = robot.linear_part()
         hit = [False]
-        if L is not None and external is None:
-            fused = fused_rk4(robot, L, self.step, substeps)
-            advance = self._fused = fused.advance
-            return (lambda x, w, t: advance(x, w)), fused.link_nodes, hit
-        nodes = np.zeros((substeps, 4, self.n))
-        rhs, h, n = robot.state_derivative, self.step, self.n
 
         def flagged(x: FloatArray) -> FloatArray | None:
             tau = None if external is None else external(x)
             if tau is not None:
                 hit[0] = True
             return tau
+
+        if self._exponential and L is not None:
+            exp = fused_exponential(
+                robot, L, self.step, substeps, None if external is None else flagged
+            )
+            if external is None:
+                self._fused = exp.advance
+            step = exp.advance
+            return (lambda x, w, t: step(x, w)), exp.link_nodes, hit
+        if L is not None and external is None:
+            fused = fused_rk4(robot, L, self.step, substeps)
+            advance = self._fused = fused.advance
+            return (lambda x, w, t: advance(x, w)), fused.link_nodes, hit
+        nodes = np.zeros((substeps, 4, self.n))
+        rhs, h, n = robot.state_derivative, self.step, self.n
 
         def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             # The arithmetic of integrators' RK4 loop, keeping each node's q.
@@ -230,7 +257,7 @@ class PeriodStepper:
     # -- the refined pass -------------------------------------------------------------------
     def _frequency(self, x: FloatArray, contact: bool) -> float:
         q = x[: self.n]
-        omega2 = self.omega**2
+        omega2 = self.omega**2 if self._omega_at is None else self._omega_at(x) ** 2
         if self.stops is not None:
             omega2 += self.stops.frequency(q, self._mask) ** 2
         if contact and self.envs:
@@ -360,7 +387,7 @@ def sample_record(
 
 
 def period_stepper(
-    integrator: RK4 | Adaptive, plant: Plant, envs: list[Environment], joint_limits: object
+    integrator: Integrator, plant: Plant, envs: list[Environment], joint_limits: object
 ) -> PeriodStepper:
     """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
     mode, options = joint_limit_options(joint_limits)

@@ -36,7 +36,7 @@ class SimulationResult:
         x: States, shape ``(N, nx)``.
         u: Motor torques applied from each sample on in [N·m], shape ``(N, nu)``.
         contact_force: Force of the environment on the tool in [N], world frame, ``(N, 3)``.
-        method: The integrator's name, ``"rk4"`` or ``"adaptive"``.
+        method: The integrator's name, ``"rk4"``, ``"exponential"`` or ``"adaptive"``.
         step: The free-motion integration step in [s] (``nan`` for the adaptive method); in
             control periods with an engaged joint stop or contact the step is finer (see
             ``min_step``).
@@ -44,7 +44,8 @@ class SimulationResult:
         message: How the run ended.
         dt_control: Sampling period of the controller in [s] (``nan`` when not known).
         integrator: The integrator option object the run used, with the step it chose
-            pinned (an :class:`~elastic_pin.simulation.integrators.RK4` with ``step`` set),
+            pinned (an :class:`~elastic_pin.simulation.integrators.RK4` or
+            :class:`~elastic_pin.simulation.exponential.Exponential` with ``step`` set),
             so that ``method=result.integrator`` continues the run with the same step.
         at_joint_limit: +1 where a joint was beyond its upper limit, −1 beyond its lower
             limit, at the sample or at an integration node of the control period ending there,

@@ -28,6 +28,7 @@ from ..errors import ControllerError, InvalidArgument, SimulationDiverged, Worki
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
 from .contact_step import contact_frequency
+from .exponential import Exponential
 from .friction_stepper import friction_stepper
 from .integrators import RK4, Integrator, Plant, integrator_from
 from .periods import period_stepper, sample_record
@@ -98,8 +99,10 @@ def simulate(
         dt_control: Sampling period of the controller in [s].
         environment: An :class:`~elastic_pin.environment.Environment` (or several) pushing on
             the tool.
-        method: ``"rk4"`` (fixed step), ``"adaptive"`` (DOP853), or an option object
-            :class:`~elastic_pin.simulation.integrators.RK4` /
+        method: ``"rk4"`` (fixed step), ``"exponential"`` (fixed-step exponential
+            Runge-Kutta, elastic-joint robots without dry friction), ``"adaptive"`` (DOP853),
+            or an option object :class:`~elastic_pin.simulation.integrators.RK4` /
+            :class:`~elastic_pin.simulation.exponential.Exponential` /
             :class:`~elastic_pin.simulation.integrators.Adaptive`.
         sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
             ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
@@ -126,8 +129,9 @@ def simulate(
             ``robot.motor_friction``) with stick-slip
             (:mod:`~elastic_pin.simulation.stick_slip`); ``False`` simulates without it. Without
             friction, or with all of it zero, the plain integrators run unchanged.
-        step_ratio: Shorthand for ``method=RK4(step_ratio=...)``.
-        max_step: Shorthand for ``method=RK4(max_step=...)`` [s].
+        step_ratio: Shorthand for ``method=RK4(step_ratio=...)`` (or ``Exponential(...)``
+            with ``method="exponential"``).
+        max_step: Shorthand for ``method=RK4(max_step=...)`` [s] (or ``Exponential(...)``).
         rtol: Shorthand for ``method=Adaptive(rtol=...)``.
         atol: Shorthand for ``method=Adaptive(atol=...)``.
         joint_limits: What the arm's position limits do: ``"stop"`` (hard stops, stiff,
@@ -184,6 +188,13 @@ def simulate(
         raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
     plant = Plant(robot, x, dt, external)
     stepping = None
+    if isinstance(integrator, Exponential):
+        integrator.linear_part(robot)  # InvalidArgument for robots with nonlinear springs
+        if friction and has_friction(robot):
+            raise InvalidArgument(
+                "`method` 'exponential' does not integrate dry friction (stick-slip) of "
+                f"{robot.name!r}: use method='rk4', or friction=False"
+            )
     if friction and has_friction(robot):
         # The stops act on the stick-slip stepper as external joint torques; while a stop or a
         # wall acts, its steps are refined from their frequency.
@@ -206,7 +217,8 @@ def simulate(
     xs = np.empty((n_samples + 1, robot.nx))
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
-    ran_with = replace(integrator, step=step) if isinstance(integrator, RK4) else integrator
+    fixed = isinstance(integrator, RK4 | Exponential)
+    ran_with = replace(integrator, step=step) if fixed else integrator
     stops_used = pinned_joint_limits(robot, x, joint_limits)
 
     def _record(success: bool, message: str) -> SimulationResult:

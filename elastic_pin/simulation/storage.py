@@ -30,6 +30,7 @@ import pinocchio as pin
 from .._version import __version__
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
+from .exponential import Exponential
 from .integrators import RK4, Adaptive, Integrator
 from .result import SimulationResult
 from .robot_record import (
@@ -51,7 +52,11 @@ FORMAT_VERSION = 1
 #: Name of the JSON member of the archive.
 METADATA = "metadata.json"
 
-_INTEGRATORS: dict[str, type[RK4] | type[Adaptive]] = {"rk4": RK4, "adaptive": Adaptive}
+_INTEGRATORS: dict[str, type[RK4] | type[Adaptive] | type[Exponential]] = {
+    "rk4": RK4,
+    "adaptive": Adaptive,
+    "exponential": Exponential,
+}
 # Fields stored in their own metadata entries.
 _SPECIAL = ("robot", "integrator", "joint_limits")
 

@@ -1,0 +1,365 @@
+"""Exponential Runge-Kutta integration of elastic-joint robots: the springs' linear part exact.
+
+The elastic-joint plant (:mod:`~elastic_pin.models.elastic_joint`) is ẋ = L x + w with the
+link accelerations q̈ = a(x) = ABA(q, q̇, τ(x)) and τ = (L x + w)[q̇ rows]. Split it as
+ẋ = A x + g(x), A = L with its q̈ rows zeroed (the kinematics q̇, θ̇ and the motor equation
+B θ̈ = Cᵀ K (q − Cθ) − D_θ θ̇: linear with constant coefficients) and g(x) = w_A + E a(x) (w_A
+the input without its q̈ rows, E placing a(x) in the q̈ rows). Over a step of size h the
+variation-of-constants formula x(t_k + h) = e^{hA} x_k + h ∫₀¹ e^{(1−s)hA} g(x(t_k + sh)) ds
+is discretized by Hochbruck and Ostermann's five-stage exponential Runge-Kutta method of stiff
+order 4 (Hochbruck, Ostermann, Acta Numerica 19 (2010), eq. 5.8; SIAM J. Numer. Anal. 43
+(2005)): with φ₀(Z) = e^Z, φ_k(Z) = ∫₀¹ e^{(1−s)Z} s^{k−1}/(k−1)! ds (φ_{k+1}(Z) Z = φ_k(Z) −
+I/k!), φ_{k,i} = φ_k(c_i hA), φ_k = φ_k(hA), the stages
+X_i = e^{c_i hA} x_k + h Σ_{j<i} a_ij G_j, G_j = g(X_j), and
+x_{k+1} = e^{hA} x_k + h Σ_i b_i G_i, where c = (0, ½, ½, 1, ½) and
+
+- a₂₁ = ½φ_{1,2}; a₃₁ = ½φ_{1,3} − φ_{2,3}, a₃₂ = φ_{2,3};
+  a₄₁ = φ_{1,4} − 2φ_{2,4}, a₄₂ = a₄₃ = φ_{2,4};
+- a₅₂ = a₅₃ = ½φ_{2,5} − φ_{3,4} + ¼φ_{2,4} − ½φ_{3,5}, a₅₄ = ¼φ_{2,5} − a₅₂,
+  a₅₁ = ½φ_{1,5} − 2a₅₂ − a₅₄;
+- b₁ = φ₁ − 3φ₂ + 4φ₃, b₂ = b₃ = 0, b₄ = −φ₂ + 4φ₃, b₅ = 4φ₂ − 8φ₃.
+
+The φ-functions of hA and ½hA are read off once per run from ``scipy.linalg.expm`` of the
+block matrix [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] (its first block row is
+[φ₀, φ₁, φ₂, φ₃](Z)). Everything but a(X_i) is linear, so, as for the fused RK4 of
+:func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA arguments [q_i, q̇_i,
+τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a₅] (:func:`exponential_maps`):
+one ABA call and one matrix-vector product per stage. The motor modes (the stiff ones when the
+rotor inertia is small) are integrated exactly; what the step must resolve is the link side, ω_L
+= sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to the springs: h ≤ ``step_ratio``/ω_L.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from .._validation import FloatArray, count, positive_scalar
+from ..errors import InvalidArgument
+from ..models.base import ActuatedRobot
+
+if TYPE_CHECKING:
+    from .integrators import Plant, Stepper
+
+__all__ = [
+    "NODES",
+    "Exponential",
+    "FusedExponential",
+    "exponential_maps",
+    "fused_exponential",
+    "link_frequency",
+    "phi_functions",
+]
+
+#: The stage nodes c_i of the scheme (five stages, one ABA call each).
+NODES = (0.0, 0.5, 0.5, 1.0, 0.5)
+
+
+@dataclass(frozen=True)
+class Exponential:
+    """Fixed-step exponential Runge-Kutta (Hochbruck-Ostermann, stiff order 4, five stages).
+
+    For elastic-joint robots only (:class:`~elastic_pin.models.elastic_joint.ElasticJointRobot`,
+    whose ẋ is linear but for ABA's q̈): the motor side is integrated exactly, the step resolves
+    the link side (:mod:`~elastic_pin.simulation.exponential`). Antagonistic robots, whose
+    springs are nonlinear, raise :class:`~elastic_pin.errors.InvalidArgument` (use
+    :class:`~elastic_pin.simulation.integrators.RK4`), and so does dry friction (stick-slip).
+    The periods in which a joint stop or a contact acts are redone with RK4 at the contact step,
+    as for RK4 (:mod:`~elastic_pin.simulation.periods`).
+
+    Measured (``benchmarks/bench_integrators.py``, link error after 2 s / 1 s against DOP853 at
+    rtol 1e-13): on Dexter (ω_L = 2060 rad/s) the default takes 3 steps per 1 ms period, 15 ABA
+    calls against RK4's 20, at half RK4's position error and a quarter of its energy error;
+    on the undamped two-link SEA the step is the control period (ω_L = 133 rad/s), 5 ABA calls
+    per period against RK4's 4, at a 50 times smaller position error.
+
+    Attributes:
+        step_ratio: Step bound h ≤ step_ratio/ω_L, ω_L = sqrt(λ_max(M(q₀)⁻¹K)) the link-side
+            frequency at the initial state (:func:`link_frequency`). The default 0.8 matches
+            the position error of the default RK4 on Dexter (errors grow as h⁴; at ratio 2 a
+            step is still stable, 15 times less accurate).
+        max_step: Optional further upper bound on the step in [s].
+        step: A fixed step bound in [s] that replaces the one from ``step_ratio``; the step used
+            is dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here,
+            so that ``method=result.integrator`` continues a run with the very same step.
+        max_substeps: Most RK4 steps per control period that a stiff contact or an engaged
+            joint stop may ask for in a refined period.
+    """
+
+    step_ratio: float = 0.8
+    max_step: float | None = None
+    step: float | None = None
+    max_substeps: int = 1000
+
+    name = "exponential"
+
+    def __post_init__(self) -> None:
+        positive_scalar("step_ratio", self.step_ratio)
+        if self.max_step is not None:
+            positive_scalar("max_step", self.max_step)
+        if self.step is not None:
+            positive_scalar("step", self.step)
+        count("max_substeps", self.max_substeps, minimum=1)
+
+    def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
+        """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
+        if self.step is not None:
+            h_max = self.step
+        else:
+            omega = link_frequency(robot, x0)
+            h_max = self.step_ratio / omega if omega > 0 else dt
+        if self.max_step is not None:
+            h_max = min(h_max, self.max_step)
+        return max(1, math.ceil(dt / h_max - 1e-9))
+
+    def linear_part(self, robot: ActuatedRobot) -> FloatArray:
+        """``robot.linear_part()``, or :class:`~elastic_pin.errors.InvalidArgument` when the
+        robot has none (the method needs ẋ linear but for ABA's q̈)."""
+        L = robot.linear_part()
+        if L is None:
+            raise InvalidArgument(
+                f"`method` 'exponential' is for elastic-joint robots (ẋ linear but for the "
+                f"link accelerations); {type(robot).__name__} {robot.name!r} has nonlinear "
+                "transmissions: use method='rk4'"
+            )
+        return L
+
+    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+        """The stepper over one period ``plant.dt`` and its step size h [s]."""
+        robot, x0, dt, external = plant
+        L = self.linear_part(robot)
+        substeps = self.substeps(robot, x0, dt)
+        h = dt / substeps
+        advance = fused_exponential(robot, L, h, substeps, external).advance
+        return (lambda x, w, t: advance(x, w)), h
+
+
+def link_frequency(robot: ActuatedRobot, x0: FloatArray) -> float:
+    """The link-side frequency ω_L = sqrt(λ_max(M(q₀)⁻¹K)) in [rad/s] at state ``x0``.
+
+    K is the stiffness the links feel from the springs, −∂τ/∂q of ``robot.linear_part()``
+    (K for an elastic-joint robot, coupled or not): the frequency of the links swinging on the
+    springs with the motors held, which the exponential method does not integrate exactly.
+
+    Raises:
+        InvalidArgument: The robot has no linear part (not an elastic-joint robot).
+    """
+    L = Exponential().linear_part(robot)
+    n = robot.n
+    K = -L[n : 2 * n, :n]
+    M = robot.arm.mass_matrix(x0[:n])
+    lam = scipy.linalg.eigvals(0.5 * (K + K.T), M)
+    return float(math.sqrt(max(float(np.max(lam.real)), 0.0)))
+
+
+def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
+    """[φ₀(Z), .., φ_order(Z)], φ₀ = e^Z and φ_k(Z) = ∫₀¹ e^{(1−s)Z} s^{k−1}/(k−1)! ds.
+
+    One ``scipy.linalg.expm`` of the block matrix with Z in the corner and identities on the
+    upper diagonal: its first block row is [φ₀, φ₁, .., φ_order](Z).
+
+    Args:
+        Z: Square matrix, shape ``(m, m)``.
+        order: Highest φ-function wanted.
+
+    Returns:
+        ``order + 1`` matrices of shape ``(m, m)``.
+    """
+    m = Z.shape[0]
+    big = np.zeros(((order + 1) * m, (order + 1) * m))
+    big[:m, :m] = Z
+    for k in range(order):
+        big[k * m : (k + 1) * m, (k + 1) * m : (k + 2) * m] = np.eye(m)
+    e = scipy.linalg.expm(big)
+    return [e[:m, k * m : (k + 1) * m].copy() for k in range(order + 1)]
+
+
+def _coefficients(
+    A: FloatArray, h: float
+) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
+    """e^{c_i hA}, the a_ij and the b_i of the scheme (module docstring) for hA."""
+    p = phi_functions(h * A)
+    ph = phi_functions(0.5 * h * A)
+    a: dict[tuple[int, int], FloatArray] = {
+        (1, 0): 0.5 * ph[1],
+        (2, 0): 0.5 * ph[1] - ph[2],
+        (2, 1): ph[2],
+        (3, 0): p[1] - 2.0 * p[2],
+        (3, 1): p[2],
+        (3, 2): p[2],
+    }
+    a52 = 0.5 * ph[2] - p[3] + 0.25 * p[2] - 0.5 * ph[3]
+    a54 = 0.25 * ph[2] - a52
+    a.update({(4, 0): 0.5 * ph[1] - 2.0 * a52 - a54, (4, 1): a52, (4, 2): a52, (4, 3): a54})
+    b = [p[1] - 3.0 * p[2] + 4.0 * p[3], None, None, -p[2] + 4.0 * p[3], 4.0 * p[2] - 8.0 * p[3]]
+    eye = np.eye(A.shape[0])
+    flows = [eye if c == 0.0 else (ph[0] if c == 0.5 else p[0]) for c in NODES]
+    return flows, a, b
+
+
+def _state_maps(
+    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None
+) -> tuple[list[FloatArray], FloatArray]:
+    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a₅]."""
+    n, nx = robot.n, robot.nx
+    v = slice(n, 2 * n)
+    s = len(NODES)
+    dz = 2 * nx + s * n
+    L_k = L.copy()
+    L_k[v] = 0.0
+    A = L_k if A is None else np.asarray(A, dtype=float)
+    if A.shape != (nx, nx) or not np.array_equal(np.delete(A, v, axis=0), np.delete(L, v, axis=0)):
+        raise InvalidArgument(
+            f"`A` must be shape ({nx}, {nx}) and equal `L` outside the q̈ rows, got {A.shape}"
+        )
+    flows, a, b = _coefficients(A, h)
+    X = np.zeros((nx, dz))
+    X[:, :nx] = np.eye(nx)
+    w_A = np.zeros((nx, dz))
+    w_A[:, nx : 2 * nx] = np.eye(nx)
+    w_A[v] = 0.0
+    # g(X) = w_A + E a(X) − (A − L_k) X: the q̈ rows of A that are not ABA's come off again.
+    D = A - L_k
+    states: list[FloatArray] = []
+    gs: list[FloatArray] = []
+    for i in range(s):
+        Xi = flows[i] @ X
+        for j in range(i):
+            Xi = Xi + h * (a[i, j] @ gs[j])
+        states.append(Xi)
+        g = w_A - D @ Xi
+        g[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
+        gs.append(g)
+    end = flows[3] @ X
+    for bi, g in zip(b, gs, strict=True):
+        if bi is not None:
+            end = end + h * (bi @ g)
+    return states, np.ascontiguousarray(end)
+
+
+def exponential_maps(
+    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None = None
+) -> tuple[list[FloatArray], FloatArray]:
+    """The linear maps of one exponential Runge-Kutta step of size h of ẋ = L x + w.
+
+    The counterpart of :func:`~elastic_pin.simulation.integrators.fused_maps` for the scheme
+    of the module docstring: with z = [x, w, a₁, .., a₅] (x the state at the step's start, w
+    the input term ``robot.input_term(u)``, a_i the q̈ that ``pin.aba`` returns for stage i),
+    stage i's ABA arguments are ``[q_i; q̇_i; τ_i] = stage_maps[i] @ z`` (it reads only the
+    a_j of the stages before it) and the step's end state is ``end @ z``.
+
+    Args:
+        robot: The plant (``robot.n`` links, ``robot.nx`` states).
+        L: ``robot.linear_part()``.
+        h: The step [s].
+        A: The linear part integrated exactly: ``None`` for L with its q̈ rows zeroed (the
+            method of :class:`Exponential`), or any matrix equal to L outside the q̈ rows
+            (e.g. with q̈ rows M(q₀)⁻¹L[q̈ rows], the springs on the links at a fixed inertia;
+            the rest of ABA's q̈ is then the nonlinear term).
+
+    Returns:
+        The five stage maps, each shape ``(3n, 2nx + 5n)``, and the end-state map
+        ``(nx, 2nx + 5n)``.
+
+    Raises:
+        InvalidArgument: ``A`` has the wrong shape or differs from ``L`` outside the q̈ rows.
+    """
+    n, nx = robot.n, robot.nx
+    v = slice(n, 2 * n)
+    states, end = _state_maps(robot, L, h, A)
+    w_v = np.zeros((n, end.shape[1]))
+    w_v[:, nx + n : nx + 2 * n] = np.eye(n)
+    stage_maps = [
+        np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], L[v] @ Xi + w_v))) for Xi in states
+    ]
+    return stage_maps, end
+
+
+class FusedExponential(NamedTuple):
+    """The fused exponential stepper of one run and where it leaves its stage nodes.
+
+    Attributes:
+        advance: ``x_next = advance(x, w)`` over one control period.
+        link_nodes: The link positions q at every stage of the last ``advance`` call, shape
+            ``(substeps, 5, n)`` (a view, overwritten by the next call): the joint stops check
+            them, as the fused RK4's (:mod:`~elastic_pin.simulation.periods`).
+    """
+
+    advance: Callable[[FloatArray, FloatArray], FloatArray]
+    link_nodes: FloatArray
+
+
+def fused_exponential(
+    robot: ActuatedRobot,
+    L: FloatArray,
+    h: float,
+    substeps: int,
+    external: Callable[[FloatArray], FloatArray | None] | None = None,
+) -> FusedExponential:
+    """``substeps`` exponential steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
+
+    Each stage is one matrix-vector product and one ABA call. With ``external`` (joint torques
+    of a state, ``None`` out of contact) each stage's whole state is formed and its external
+    torque added to τ_i (the torque enters only through ABA, so the maps stay as they are).
+    """
+    n, nx = robot.n, robot.nx
+    s = len(NODES)
+    dz = 2 * nx + s * n
+    if external is None:
+        stage_maps, end = exponential_maps(robot, L, h)
+        rows = 3 * n
+    else:
+        states, end = _state_maps(robot, L, h, None)
+        w_v = np.zeros((n, dz))
+        w_v[:, nx + n : nx + 2 * n] = np.eye(n)
+        v = slice(n, 2 * n)
+        stage_maps = [np.ascontiguousarray(np.vstack((X, L[v] @ X + w_v))) for X in states]
+        rows = nx + n
+    model, data = robot.arm.model, robot.arm.data
+    aba = pin.aba
+    z = np.zeros(dz)
+    z_x, z_w = z[:nx], z[nx : 2 * nx]
+    nodes = np.zeros((substeps, s, rows))
+    tau_at = slice(rows - n, rows)
+    plan = [
+        [
+            (G, z[2 * nx + i * n : 2 * nx + (i + 1) * n], g, g[:n], g[n : 2 * n], g[tau_at])
+            for i, (G, g) in enumerate(zip(stage_maps, nodes[k], strict=True))
+        ]
+        for k in range(substeps)
+    ]
+    x_end = np.empty(nx)
+    matmul, copyto = np.matmul, np.copyto
+
+    def step(x: FloatArray, w: FloatArray) -> FloatArray:
+        copyto(z_x, x)
+        copyto(z_w, w)
+        for stages in plan:
+            for G, a, g, g_q, g_v, g_tau in stages:
+                matmul(G, z, out=g)
+                copyto(a, aba(model, data, g_q, g_v, g_tau))
+            matmul(end, z, out=x_end)
+            copyto(z_x, x_end)
+        return x_end.copy()
+
+    def step_external(x: FloatArray, w: FloatArray) -> FloatArray:
+        assert external is not None
+        copyto(z_x, x)
+        copyto(z_w, w)
+        for stages in plan:
+            for G, a, g, g_q, g_v, g_tau in stages:
+                matmul(G, z, out=g)
+                tau_ext = external(g[:nx])
+                tau = g_tau if tau_ext is None else g_tau + tau_ext
+                copyto(a, aba(model, data, g_q, g_v, tau))
+            matmul(end, z, out=x_end)
+            copyto(z_x, x_end)
+        return x_end.copy()
+
+    return FusedExponential(step if external is None else step_external, nodes[:, :, :n])

@@ -1,0 +1,250 @@
+"""The exponential Runge-Kutta integrator (elastic_pin.simulation.exponential): exact where the
+plant is linear, fourth order on two_link, with joint stops and walls, continued runs, saved
+results, and the robots it refuses."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import elastic_pin as ep
+from elastic_pin.simulation.exponential import (
+    exponential_maps,
+    fused_exponential,
+    link_frequency,
+    phi_functions,
+)
+from elastic_pin.simulation.integrators import integrator_from
+
+DATA = Path(__file__).parent / "data"
+
+
+def sea_two_link() -> tuple[ep.ElasticJointRobot, np.ndarray]:
+    """benchmarks/bench_accuracy.py's undamped two-link SEA, motors 0.1 rad ahead."""
+    arm = ep.load_arm("two_link")
+    robot = ep.ElasticJointRobot(arm, stiffness=[800.0, 500.0], motor_inertia=[0.02, 0.015])
+    q0 = ep.robot_spec("two_link").start_configuration
+    return robot, robot.state(q0, theta=q0 + 0.1)
+
+
+@pytest.fixture(scope="module")
+def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
+    """The one-link pendulum of tests/data with limits ±0.5 rad."""
+    text = (DATA / "one_link.urdf").read_text()
+    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
+    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
+    path.write_text(text)
+    return ep.load_arm(path)
+
+
+def test_phi_functions_satisfy_their_recurrence(rng) -> None:
+    """φ_{k+1}(Z)·Z = φ_k(Z) − I/k! and φ₀ = e^Z, for a generic Z with modes up to |Z| ≈ 3."""
+    Z = rng.standard_normal((6, 6))
+    phis = phi_functions(Z)
+    assert np.allclose(phis[0], expm(Z), rtol=0, atol=1e-13)
+    for k in range(3):
+        lhs = phis[k + 1] @ Z
+        assert np.allclose(lhs, phis[k] - np.eye(6) / math.factorial(k), rtol=0, atol=1e-12)
+    zero = phi_functions(np.zeros((3, 3)))
+    for k in range(4):
+        assert np.allclose(zero[k], np.eye(3) / math.factorial(k), rtol=0, atol=1e-15)
+
+
+def test_exact_for_a_linear_plant(one_link_path) -> None:
+    """Without gravity one elastic joint is linear time-invariant (M constant), ẋ = A x + w.
+    With A (the whole linear system) as the exactly integrated part, the nonlinear term is
+    zero and the scheme is e^{hA} x + h φ₁(hA) w at any step: 20 steps of 50 ms, beyond RK4's
+    stability limit, agree with the matrix exponential to rounding. The
+    default split (motor side exact, links through ABA) is fourth order on the same plant:
+    within T·ω_L·(ω_L h)⁴/120 of the amplitude (RK4's error bound on one mode)."""
+    arm = ep.load_arm(one_link_path)
+    arm.model.gravity.linear = np.zeros(3)
+    robot = ep.ElasticJointRobot(
+        arm, stiffness=300.0, motor_inertia=0.05, motor_damping=0.2, link_damping=0.05
+    )
+    A = robot.linearization(np.zeros(4)).A
+    x0 = np.array([0.3, 0.0, -0.2, 1.0])
+    u = np.array([0.7])
+    w = robot.input_term(u)
+    h = 5e-2  # ω_max h = 4.9, beyond RK4's stability limit 2.83
+
+    def exact_run(dt: float, periods: int) -> np.ndarray:
+        aug = np.zeros((5, 5))
+        aug[:4, :4], aug[:4, 4] = A * dt, w * dt
+        step = expm(aug)
+        xs = [x0]
+        for _ in range(periods):
+            xs.append(step[:4, :4] @ xs[-1] + step[:4, 4])
+        return np.array(xs)
+
+    stages, end = exponential_maps(robot, robot.linear_part(), h, A)
+    n, nx = 1, 4
+    x = x0.copy()
+    for _ in range(20):
+        z = np.zeros(2 * nx + 5 * n)
+        z[:nx], z[nx : 2 * nx] = x, w
+        for i, G in enumerate(stages):
+            g = G @ z
+            z[2 * nx + i] = arm.forward_dynamics(g[:1], g[1:2], g[2:])[0]
+        x = end @ z
+    assert float(np.max(np.abs(np.linalg.eigvals(A)))) * h > 2.83
+    assert np.abs(x - exact_run(h, 20)[-1]).max() < 1e-12
+    dt = 1e-3
+    exact = exact_run(dt, 500)
+    exact_x = np.array(exact)
+    res = ep.simulate(robot, lambda t, m: u, x0, 0.5, dt, method="exponential")
+    omega = link_frequency(robot, x0)
+    bound = 0.5 * omega * (omega * res.step) ** 4 / 120 * np.abs(exact_x).max()
+    error = np.abs(res.x - exact_x).max()
+    assert error < bound < 1e-4
+    assert error > 1e-3 * bound  # not exact: the links are integrated at fourth order
+
+
+def test_fourth_order_on_two_link() -> None:
+    """Halving the step divides the error after 1 s by 2⁴ = 16 (measured 16.0) against DOP853 at
+    rtol 1e-13; the default step (the 1 ms period) is 50 times more accurate than RK4's."""
+    robot, x0 = sea_two_link()
+    kw = {"joint_limits": "ignore"}
+    ref = ep.simulate(robot, None, x0, 1.0, method="adaptive", rtol=1e-13, atol=1e-14, **kw)
+    errors = []
+    for h in (1e-3, 5e-4, 2.5e-4):
+        res = ep.simulate(robot, None, x0, 1.0, method=ep.Exponential(step=h), **kw)
+        assert res.step == h
+        errors.append(np.abs(res.q - ref.q).max())
+    assert 14.0 < errors[0] / errors[1] < 18.0
+    assert 14.0 < errors[1] / errors[2] < 18.0
+    default = ep.simulate(robot, None, x0, 1.0, method="exponential", **kw)
+    rk4 = ep.simulate(robot, None, x0, 1.0, **kw)
+    assert default.step == rk4.step == 1e-3  # ω_L = 133 rad/s: the period bounds the step
+    assert np.abs(default.q - ref.q).max() < 0.05 * np.abs(rk4.q - ref.q).max()
+
+
+def test_dexter_needs_fewer_aba_calls_than_rk4_at_better_accuracy() -> None:
+    """Dexter falling from its rest state (no holding torque), 0.2 s: 3 exponential steps (15 ABA
+    calls) per period against RK4's 5 (20 calls), with a smaller position error."""
+    robot = ep.load_robot("dexter")
+    x0 = robot.rest_state(ep.robot_spec("dexter").start_configuration)
+    kw = {"joint_limits": "ignore"}
+    ref = ep.simulate(robot, None, x0, 0.2, method="adaptive", rtol=1e-13, atol=1e-14, **kw)
+    exp = ep.simulate(robot, None, x0, 0.2, method="exponential", **kw)
+    rk4 = ep.simulate(robot, None, x0, 0.2, **kw)
+    assert round(1e-3 / exp.step) == 3 and round(1e-3 / rk4.step) == 5
+    assert np.abs(exp.q - ref.q).max() < 0.7 * np.abs(rk4.q - ref.q).max()
+
+
+def test_link_nodes_are_the_stage_positions() -> None:
+    """The fused stepper leaves the q of its five stages per step, the first the step's start."""
+    robot, x0 = sea_two_link()
+    fused = fused_exponential(robot, robot.linear_part(), 2.5e-4, 4)
+    w = robot.input_term(np.zeros(2))
+    x1 = fused.advance(x0, w)
+    nodes = fused.link_nodes
+    assert nodes.shape == (4, 5, 2)
+    assert np.array_equal(nodes[0, 0], x0[:2])
+    assert np.all(np.abs(nodes - x0[:2]) < np.abs(x1[:2] - x0[:2]).max() * 1.5 + 1e-12)
+
+
+def test_joint_stops_bounce_agrees_with_the_adaptive_method(limited_arm) -> None:
+    """The pendulum thrown onto its stop: the free periods are exponential, the stop's periods
+    RK4 at the contact step; against DOP853 with the stop in its right-hand side, as close as
+    RK4 at its default or closer (measured 6.5e-4 and 1.5e-3 rad at these 10 ms periods)."""
+    robot = ep.ElasticJointRobot(limited_arm, stiffness=200.0, motor_inertia=0.05)
+    x0 = robot.state([0.4], [2.0], [0.4], [2.0])
+    stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
+    ref = ep.simulate(robot, None, x0, 0.3, 1e-2, method="adaptive", joint_limits=stops)
+    exp = ep.simulate(robot, None, x0, 0.3, 1e-2, method="exponential", joint_limits=stops)
+    rk4 = ep.simulate(robot, None, x0, 0.3, 1e-2, joint_limits=stops)
+    assert exp.min_step < exp.step  # the contact periods were refined
+    assert exp.at_joint_limit.any()
+    error = np.abs(exp.x - ref.x).max()
+    assert error < 1e-3 and error < 0.7 * np.abs(rk4.x - ref.x).max()
+    (contact,) = ref.joint_limit_contacts
+    depth = contact.max_penetration
+    off = abs(exp.joint_limit_contacts[0].max_penetration - depth)
+    # Both 1.0 % (the contact periods are RK4 at the same contact step in both runs).
+    assert off < 0.015 * depth
+
+
+def test_wall_contact_agrees_with_rk4(one_link_path) -> None:
+    """The pendulum pushed into a stiff wall (test_simulation's case): the exponential run's
+    contact force and state agree with a fine RK4 run (max_step 0.1 ms) as well as RK4's."""
+    arm = ep.load_arm(one_link_path)
+    robot = ep.ElasticJointRobot(
+        arm, stiffness=300.0, motor_inertia=0.05, motor_damping=0.5, link_damping=0.05
+    )
+    x0 = robot.rest_state(np.array([-np.pi / 3]))
+    wall = ep.ElasticWall(
+        point=[0.3, 0.0, 0.0], normal=[-1.0, 0.0, 0.0], stiffness=2e4, damping=50.0
+    )
+    push = lambda t, m: np.array([3.0])  # noqa: E731
+    exp = ep.simulate(robot, push, x0, 0.4, environment=wall, method="exponential")
+    fine = ep.simulate(robot, push, x0, 0.4, environment=wall, max_step=1e-4)
+    rk4 = ep.simulate(robot, push, x0, 0.4, environment=wall)
+    assert exp.min_step == rk4.min_step < exp.step  # the contact periods were refined alike
+    # Measured 8.4e-6 and 1.0e-5 rad from the fine run.
+    assert np.abs(exp.x - fine.x).max() < min(1e-5, np.abs(rk4.x - fine.x).max())
+    assert (
+        np.abs(exp.contact_force - fine.contact_force).max()
+        < 1e-3 * np.abs(fine.contact_force).max()
+    )
+    assert (exp.contact_force[:, 0] < -1.0).sum() > 50  # 91 samples pressing (it bounces)
+
+
+def test_continued_runs_repeat_the_long_run(limited_arm) -> None:
+    """result.integrator pins the step: 0.3 s then 0.7 s more equals 1 s bit for bit, with a split
+    inside a stop contact (refined periods are functions of their start) and without stops."""
+    robot = ep.ElasticJointRobot(
+        limited_arm, stiffness=50.0, motor_inertia=0.05, motor_damping=0.2, link_damping=0.05
+    )
+    x0 = robot.state([0.0], [0.0], [0.0], [0.0])
+    full = ep.simulate(robot, None, x0, 1.0, method="exponential")
+    assert full.at_joint_limit[250:300].any()
+    for split in (0.25, 0.3, 0.6):
+        first = ep.simulate(robot, None, x0, split, method="exponential")
+        assert first.integrator == ep.Exponential(step=first.step)
+        whole = ep.continue_simulation(first, None, 1.0)
+        assert np.array_equal(whole.x, full.x)
+        assert whole.method == "exponential"
+    # The step chosen at x0 is kept although the plant at the split would ask for another.
+    two, x2 = sea_two_link()
+    ex = ep.Exponential(step_ratio=0.03)
+    long = ep.simulate(two, None, x2, 0.4, method=ex, joint_limits="ignore")
+    first = ep.simulate(two, None, x2, 0.2, method=ex, joint_limits="ignore")
+    assert ex.substeps(two, x2, 1e-3) != ex.substeps(two, first.x[-1], 1e-3)
+    joined = ep.continue_simulation(first, None, 0.4)
+    assert np.array_equal(joined.x, long.x)
+
+
+def test_saved_results_load_with_their_integrator(tmp_path: Path) -> None:
+    robot, x0 = sea_two_link()
+    res = ep.simulate(robot, None, x0, 0.05, method=ep.Exponential(step_ratio=0.05))
+    back = ep.load_result(res.save(tmp_path / "run"))
+    assert back.integrator == res.integrator == ep.Exponential(step_ratio=0.05, step=res.step)
+    assert back.method == "exponential" and np.array_equal(back.x, res.x)
+    again = ep.continue_simulation(back, None, 0.1)
+    assert again.step == res.step
+
+
+def test_options_and_refusals(two_link_vsa) -> None:
+    assert integrator_from("exponential", step_ratio=0.3, max_step=1e-4) == ep.Exponential(
+        step_ratio=0.3, max_step=1e-4
+    )
+    with pytest.raises(ep.InvalidArgument, match=r"\['rtol'\] apply to method='adaptive'"):
+        integrator_from("exponential", rtol=1e-8)
+    with pytest.raises(ep.InvalidArgument, match="step_ratio"):
+        ep.Exponential(step_ratio=0.0)
+    with pytest.raises(ep.InvalidArgument, match=r"elastic-joint robots.*use method='rk4'"):
+        ep.simulate(two_link_vsa, None, np.zeros(two_link_vsa.nx), 0.01, method=ep.Exponential())
+    cable = ep.load_robot("dexter_cable")
+    x0 = cable.rest_state(ep.robot_spec("dexter_cable").start_configuration)
+    with pytest.raises(ep.InvalidArgument, match="dry friction"):
+        ep.simulate(cable, None, x0, 0.01, method="exponential")
+    res = ep.simulate(cable, None, x0, 0.01, method="exponential", friction=False)
+    assert res.method == "exponential"
+    robot, _ = sea_two_link()
+    with pytest.raises(ep.InvalidArgument, match="`A` must be"):
+        exponential_maps(robot, robot.linear_part(), 1e-3, np.zeros((8, 8)))
