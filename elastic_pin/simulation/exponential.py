@@ -19,14 +19,19 @@ x_{k+1} = e^{hA} x_k + h Σ_i b_i G_i, where c = (0, ½, ½, 1, ½) and
   a₅₁ = ½φ_{1,5} − 2a₅₂ − a₅₄;
 - b₁ = φ₁ − 3φ₂ + 4φ₃, b₂ = b₃ = 0, b₄ = −φ₂ + 4φ₃, b₅ = 4φ₂ − 8φ₃.
 
-The φ-functions of hA and ½hA are read off once per run from ``scipy.linalg.expm`` of the
-block matrix [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] (its first block row is
-[φ₀, φ₁, φ₂, φ₃](Z)). Everything but a(X_i) is linear, so, as for the fused RK4 of
-:func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA arguments [q_i, q̇_i,
-τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a₅] (:func:`exponential_maps`):
-one ABA call and one matrix-vector product per stage. The motor modes (the stiff ones when the
-rotor inertia is small) are integrated exactly; what the step must resolve is the link side, ω_L
-= sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to the springs: h ≤ ``step_ratio``/ω_L.
+The φ-functions of ½hA are read off once per run from ``scipy.linalg.expm`` of the block
+matrix [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] (its first block row is
+[φ₀, φ₁, φ₂, φ₃](Z)), those of hA by doubling. Everything but a(X_i) is linear, so, as for
+the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
+arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a₅]
+(:func:`exponential_maps`): one ABA call and one matrix-vector product per stage. The motor
+modes (the stiff ones when the rotor inertia is small) are integrated exactly; what the step
+must resolve is the link side, ω_L = sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to the
+springs: h ≤ ``step_ratio``/ω_L. Measured alternatives: moving the springs' pull on the links
+at the start inertia, M(q₀)⁻¹L[q̈ rows], into A halves the error on the two-link SEA but is 2
+to 36 times less accurate on Dexter at two and one steps per millisecond (and makes the maps
+depend on q₀); Krogstad's four-stage scheme is as accurate per ABA call at small steps but
+loses its accuracy at ω_L h = 2, and Cox-Matthews' ETDRK4 is less accurate and unstable there.
 """
 
 from __future__ import annotations
@@ -183,9 +188,18 @@ def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
 def _coefficients(
     A: FloatArray, h: float
 ) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
-    """e^{c_i hA}, the a_ij and the b_i of the scheme (module docstring) for hA."""
-    p = phi_functions(h * A)
+    """e^{c_i hA}, the a_ij and the b_i of the scheme (module docstring) for hA.
+
+    One ``expm``, of ½hA; the φ-functions of hA follow from the doubling relation
+    φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
+    """
     ph = phi_functions(0.5 * h * A)
+    p = [ph[0] @ ph[0]]
+    for k in range(1, 4):
+        total = ph[0] @ ph[k]
+        for j in range(1, k + 1):
+            total = total + ph[j] / math.factorial(k - j)
+        p.append(total / 2.0**k)
     a: dict[tuple[int, int], FloatArray] = {
         (1, 0): 0.5 * ph[1],
         (2, 0): 0.5 * ph[1] - ph[2],
