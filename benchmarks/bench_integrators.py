@@ -12,7 +12,7 @@ largest link-position error against DOP853 at rtol 1e-13, atol 1e-14, the larges
 against the reference's energy at the same samples (Dexter is damped, so its energy is not
 constant), and the wall time per simulated second, also as a ratio to that many bare
 ``pin.aba`` calls on the same arm timed in the same rounds (the rounds rotate the order of the
-runs; the value is the median over rounds).
+runs; the value is the median over rounds, the JSON keeps the fastest round too).
 
 Run: ``python benchmarks/bench_integrators.py [--quick] [--json PATH]``.
 """
@@ -44,6 +44,8 @@ METHODS: list[tuple[str, object, int]] = [
     ("exponential (0.8)", ep.Exponential(), 5),
     ("exponential, 1.6", ep.Exponential(step_ratio=1.6), 5),
     ("exponential, 2.5", ep.Exponential(step_ratio=2.5), 5),
+    ("exponential krogstad (0.8)", ep.Exponential(scheme="krogstad"), 4),
+    ("exponential krogstad, 1.6", ep.Exponential(step_ratio=1.6, scheme="krogstad"), 4),
 ]
 
 
@@ -69,7 +71,7 @@ def _run(robot: ep.ElasticJointRobot, x0: np.ndarray, t: float, method: object) 
 
 def measure(quick: bool) -> dict[str, Any]:
     """Every row's numbers (see the module docstring)."""
-    rounds = 1 if quick else 3
+    rounds = 1 if quick else 5
     out: dict[str, Any] = {}
     for name, robot, x0, t_final in cases():
         t = 0.2 if quick else t_final
@@ -105,6 +107,7 @@ def measure(quick: bool) -> dict[str, Any]:
         for label, row in rows.items():
             per_s = statistics.median(walls[label])
             row["wall_ms_per_s"] = 1e3 * per_s
+            row["wall_ms_per_s_min"] = 1e3 * min(walls[label])
             row["wall_over_bare_aba"] = per_s / (row["rhs_per_s"] * aba * 1e-6)
         out[name] = {
             "t_final": t,

@@ -81,18 +81,19 @@ def test_exact_for_a_linear_plant(one_link_path) -> None:
             xs.append(step[:4, :4] @ xs[-1] + step[:4, 4])
         return np.array(xs)
 
-    stages, end = exponential_maps(robot, robot.linear_part(), h, A)
-    n, nx = 1, 4
-    x = x0.copy()
-    for _ in range(20):
-        z = np.zeros(2 * nx + 5 * n)
-        z[:nx], z[nx : 2 * nx] = x, w
-        for i, G in enumerate(stages):
-            g = G @ z
-            z[2 * nx + i] = arm.forward_dynamics(g[:1], g[1:2], g[2:])[0]
-        x = end @ z
     assert float(np.max(np.abs(np.linalg.eigvals(A)))) * h > 2.83
-    assert np.abs(x - exact_run(h, 20)[-1]).max() < 1e-12
+    for scheme in ("hochbruck-ostermann", "krogstad"):
+        stages, end = exponential_maps(robot, robot.linear_part(), h, A, scheme)
+        nx = 4
+        x = x0.copy()
+        for _ in range(20):
+            z = np.zeros(2 * nx + len(stages))
+            z[:nx], z[nx : 2 * nx] = x, w
+            for i, G in enumerate(stages):
+                g = G @ z
+                z[2 * nx + i] = arm.forward_dynamics(g[:1], g[1:2], g[2:])[0]
+            x = end @ z
+        assert np.abs(x - exact_run(h, 20)[-1]).max() < 1e-12, scheme
     dt = 1e-3
     exact = exact_run(dt, 500)
     exact_x = np.array(exact)
@@ -105,8 +106,9 @@ def test_exact_for_a_linear_plant(one_link_path) -> None:
 
 
 def test_fourth_order_on_two_link() -> None:
-    """Halving the step divides the error after 1 s by 2⁴ = 16 (measured 16.0) against DOP853 at
-    rtol 1e-13; the default step (the 1 ms period) is 50 times more accurate than RK4's."""
+    """Halving the step divides the error after 1 s by 2⁴ = 16 (measured 16.0, and for Krogstad's
+    scheme too) against DOP853 at rtol 1e-13; the default step (the 1 ms period) is 50 times
+    more accurate than RK4's."""
     robot, x0 = sea_two_link()
     kw = {"joint_limits": "ignore"}
     ref = ep.simulate(robot, None, x0, 1.0, method="adaptive", rtol=1e-13, atol=1e-14, **kw)
@@ -117,6 +119,16 @@ def test_fourth_order_on_two_link() -> None:
         errors.append(np.abs(res.q - ref.q).max())
     assert 14.0 < errors[0] / errors[1] < 18.0
     assert 14.0 < errors[1] / errors[2] < 18.0
+    krogstad = [
+        np.abs(
+            ep.simulate(
+                robot, None, x0, 1.0, method=ep.Exponential(step=h, scheme="krogstad"), **kw
+            ).q
+            - ref.q
+        ).max()
+        for h in (1e-3, 5e-4)
+    ]
+    assert 14.0 < krogstad[0] / krogstad[1] < 18.0
     default = ep.simulate(robot, None, x0, 1.0, method="exponential", **kw)
     rk4 = ep.simulate(robot, None, x0, 1.0, **kw)
     assert default.step == rk4.step == 1e-3  # ω_L = 133 rad/s: the period bounds the step
@@ -237,6 +249,8 @@ def test_options_and_refusals(two_link_vsa) -> None:
         integrator_from("exponential", rtol=1e-8)
     with pytest.raises(ep.InvalidArgument, match="step_ratio"):
         ep.Exponential(step_ratio=0.0)
+    with pytest.raises(ep.InvalidArgument, match=r"`scheme` must be one of .*'rk4'"):
+        ep.Exponential(scheme="rk4")
     with pytest.raises(ep.InvalidArgument, match=r"elastic-joint robots.*use method='rk4'"):
         ep.simulate(two_link_vsa, None, np.zeros(two_link_vsa.nx), 0.01, method=ep.Exponential())
     cable = ep.load_robot("dexter_cable")

@@ -19,19 +19,24 @@ x_{k+1} = e^{hA} x_k + h Σ_i b_i G_i, where c = (0, ½, ½, 1, ½) and
   a₅₁ = ½φ_{1,5} − 2a₅₂ − a₅₄;
 - b₁ = φ₁ − 3φ₂ + 4φ₃, b₂ = b₃ = 0, b₄ = −φ₂ + 4φ₃, b₅ = 4φ₂ − 8φ₃.
 
+Krogstad's four-stage scheme (J. Comput. Phys. 203 (2005); ``scheme="krogstad"``) shares
+c₁..c₄, a₂₁, a₃₁, a₃₂ and a₄₁, with a₄₂ = 0, a₄₃ = 2φ_{2,4}, b₁ as above, b₂ = b₃ = 2φ₂ − 4φ₃
+and b₄ = −φ₂ + 4φ₃.
+
 The φ-functions of ½hA are read off once per run from ``scipy.linalg.expm`` of the block
 matrix [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] (its first block row is
 [φ₀, φ₁, φ₂, φ₃](Z)), those of hA by doubling. Everything but a(X_i) is linear, so, as for
 the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
-arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a₅]
-(:func:`exponential_maps`): one ABA call and one matrix-vector product per stage. The motor
-modes (the stiff ones when the rotor inertia is small) are integrated exactly; what the step
-must resolve is the link side, ω_L = sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to the
-springs: h ≤ ``step_ratio``/ω_L. Measured alternatives: moving the springs' pull on the links
-at the start inertia, M(q₀)⁻¹L[q̈ rows], into A halves the error on the two-link SEA but is 2
-to 36 times less accurate on Dexter at two and one steps per millisecond (and makes the maps
-depend on q₀); Krogstad's four-stage scheme is as accurate per ABA call at small steps but
-loses its accuracy at ω_L h = 2, and Cox-Matthews' ETDRK4 is less accurate and unstable there.
+arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a_s]
+(:func:`exponential_maps`, s stages): one ABA call and one matrix-vector product per stage.
+The motor modes (the stiff ones when the rotor inertia is small) are integrated exactly; what
+the step must resolve is the link side, ω_L = sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to
+the springs: h ≤ ``step_ratio``/ω_L. Measured alternatives (``benchmarks/``): moving the
+springs' pull on the links at the start inertia, M(q₀)⁻¹L[q̈ rows], into A halves the error
+on the two-link SEA but is 2 to 36 times less accurate on Dexter at two and one steps per
+millisecond (and makes the maps depend on q₀); Cox and Matthews' ETDRK4 is 6 times less
+accurate than Hochbruck-Ostermann's on the two-link SEA and unstable on Dexter at one step per
+millisecond.
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ if TYPE_CHECKING:
     from .integrators import Plant, Stepper
 
 __all__ = [
-    "NODES",
+    "SCHEMES",
     "Exponential",
     "FusedExponential",
     "exponential_maps",
@@ -62,8 +67,11 @@ __all__ = [
     "phi_functions",
 ]
 
-#: The stage nodes c_i of the scheme (five stages, one ABA call each).
-NODES = (0.0, 0.5, 0.5, 1.0, 0.5)
+#: The stage nodes c_i of each scheme (one ABA call per stage).
+SCHEMES: dict[str, tuple[float, ...]] = {
+    "hochbruck-ostermann": (0.0, 0.5, 0.5, 1.0, 0.5),
+    "krogstad": (0.0, 0.5, 0.5, 1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -95,16 +103,22 @@ class Exponential:
             so that ``method=result.integrator`` continues a run with the very same step.
         max_substeps: Most RK4 steps per control period that a stiff contact or an engaged
             joint stop may ask for in a refined period.
+        scheme: ``"hochbruck-ostermann"`` (five stages, stiff order 4) or ``"krogstad"``
+            (Krogstad's four stages, classical order 4, stiff order 3 with the fourth-order
+            conditions in a weakened form): one ABA call less per step, as accurate per call at
+            small steps but much less at ω_L h ≈ 2 (``benchmarks/bench_integrators.py``).
     """
 
     step_ratio: float = 0.8
     max_step: float | None = None
     step: float | None = None
     max_substeps: int = 1000
+    scheme: str = "hochbruck-ostermann"
 
     name = "exponential"
 
     def __post_init__(self) -> None:
+        _scheme(self.scheme)
         positive_scalar("step_ratio", self.step_ratio)
         if self.max_step is not None:
             positive_scalar("max_step", self.max_step)
@@ -141,7 +155,7 @@ class Exponential:
         L = self.linear_part(robot)
         substeps = self.substeps(robot, x0, dt)
         h = dt / substeps
-        advance = fused_exponential(robot, L, h, substeps, external).advance
+        advance = fused_exponential(robot, L, h, substeps, external, self.scheme).advance
         return (lambda x, w, t: advance(x, w)), h
 
 
@@ -186,9 +200,9 @@ def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
 
 
 def _coefficients(
-    A: FloatArray, h: float
+    A: FloatArray, h: float, scheme: str
 ) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
-    """e^{c_i hA}, the a_ij and the b_i of the scheme (module docstring) for hA.
+    """e^{c_i hA}, the a_ij and the b_i of ``scheme`` (module docstring) for hA.
 
     One ``expm``, of ½hA; the φ-functions of hA follow from the doubling relation
     φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
@@ -205,25 +219,38 @@ def _coefficients(
         (2, 0): 0.5 * ph[1] - ph[2],
         (2, 1): ph[2],
         (3, 0): p[1] - 2.0 * p[2],
-        (3, 1): p[2],
-        (3, 2): p[2],
     }
-    a52 = 0.5 * ph[2] - p[3] + 0.25 * p[2] - 0.5 * ph[3]
-    a54 = 0.25 * ph[2] - a52
-    a.update({(4, 0): 0.5 * ph[1] - 2.0 * a52 - a54, (4, 1): a52, (4, 2): a52, (4, 3): a54})
-    b = [p[1] - 3.0 * p[2] + 4.0 * p[3], None, None, -p[2] + 4.0 * p[3], 4.0 * p[2] - 8.0 * p[3]]
+    b1, b4 = p[1] - 3.0 * p[2] + 4.0 * p[3], -p[2] + 4.0 * p[3]
+    b: list[FloatArray | None]
+    if scheme == "krogstad":
+        a[3, 2] = 2.0 * p[2]
+        b23 = 2.0 * p[2] - 4.0 * p[3]
+        b = [b1, b23, b23, b4]
+    else:
+        a[3, 1] = a[3, 2] = p[2]
+        a52 = 0.5 * ph[2] - p[3] + 0.25 * p[2] - 0.5 * ph[3]
+        a54 = 0.25 * ph[2] - a52
+        a.update({(4, 0): 0.5 * ph[1] - 2.0 * a52 - a54, (4, 1): a52, (4, 2): a52, (4, 3): a54})
+        b = [b1, None, None, b4, 4.0 * p[2] - 8.0 * p[3]]
     eye = np.eye(A.shape[0])
-    flows = [eye if c == 0.0 else (ph[0] if c == 0.5 else p[0]) for c in NODES]
+    flows = [eye if c == 0.0 else (ph[0] if c == 0.5 else p[0]) for c in SCHEMES[scheme]]
     return flows, a, b
 
 
+def _scheme(scheme: str) -> int:
+    """The number of stages of ``scheme``, or :class:`~elastic_pin.errors.InvalidArgument`."""
+    if scheme not in SCHEMES:
+        raise InvalidArgument(f"`scheme` must be one of {sorted(SCHEMES)}, got {scheme!r}")
+    return len(SCHEMES[scheme])
+
+
 def _state_maps(
-    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None
+    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
 ) -> tuple[list[FloatArray], FloatArray]:
-    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a₅]."""
+    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a_s]."""
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
-    s = len(NODES)
+    s = _scheme(scheme)
     dz = 2 * nx + s * n
     L_k = L.copy()
     L_k[v] = 0.0
@@ -232,7 +259,7 @@ def _state_maps(
         raise InvalidArgument(
             f"`A` must be shape ({nx}, {nx}) and equal `L` outside the q̈ rows, got {A.shape}"
         )
-    flows, a, b = _coefficients(A, h)
+    flows, a, b = _coefficients(A, h, scheme)
     X = np.zeros((nx, dz))
     X[:, :nx] = np.eye(nx)
     w_A = np.zeros((nx, dz))
@@ -245,12 +272,13 @@ def _state_maps(
     for i in range(s):
         Xi = flows[i] @ X
         for j in range(i):
-            Xi = Xi + h * (a[i, j] @ gs[j])
+            if (i, j) in a:  # Krogstad's a₄₂ = 0
+                Xi = Xi + h * (a[i, j] @ gs[j])
         states.append(Xi)
         g = w_A - D @ Xi
         g[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
         gs.append(g)
-    end = flows[3] @ X
+    end = flows[3] @ X  # c₄ = 1 in both schemes: e^{hA}
     for bi, g in zip(b, gs, strict=True):
         if bi is not None:
             end = end + h * (bi @ g)
@@ -258,12 +286,16 @@ def _state_maps(
 
 
 def exponential_maps(
-    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None = None
+    robot: ActuatedRobot,
+    L: FloatArray,
+    h: float,
+    A: FloatArray | None = None,
+    scheme: str = "hochbruck-ostermann",
 ) -> tuple[list[FloatArray], FloatArray]:
     """The linear maps of one exponential Runge-Kutta step of size h of ẋ = L x + w.
 
     The counterpart of :func:`~elastic_pin.simulation.integrators.fused_maps` for the scheme
-    of the module docstring: with z = [x, w, a₁, .., a₅] (x the state at the step's start, w
+    of the module docstring: with z = [x, w, a₁, .., a_s] (x the state at the step's start, w
     the input term ``robot.input_term(u)``, a_i the q̈ that ``pin.aba`` returns for stage i),
     stage i's ABA arguments are ``[q_i; q̇_i; τ_i] = stage_maps[i] @ z`` (it reads only the
     a_j of the stages before it) and the step's end state is ``end @ z``.
@@ -276,17 +308,19 @@ def exponential_maps(
             method of :class:`Exponential`), or any matrix equal to L outside the q̈ rows
             (e.g. with q̈ rows M(q₀)⁻¹L[q̈ rows], the springs on the links at a fixed inertia;
             the rest of ABA's q̈ is then the nonlinear term).
+        scheme: ``"hochbruck-ostermann"`` (s = 5 stages) or ``"krogstad"`` (s = 4).
 
     Returns:
-        The five stage maps, each shape ``(3n, 2nx + 5n)``, and the end-state map
-        ``(nx, 2nx + 5n)``.
+        The s stage maps, each shape ``(3n, 2nx + s·n)``, and the end-state map
+        ``(nx, 2nx + s·n)``.
 
     Raises:
-        InvalidArgument: ``A`` has the wrong shape or differs from ``L`` outside the q̈ rows.
+        InvalidArgument: ``A`` has the wrong shape or differs from ``L`` outside the q̈ rows,
+            or ``scheme`` is unknown.
     """
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
-    states, end = _state_maps(robot, L, h, A)
+    states, end = _state_maps(robot, L, h, A, scheme)
     w_v = np.zeros((n, end.shape[1]))
     w_v[:, nx + n : nx + 2 * n] = np.eye(n)
     stage_maps = [
@@ -301,8 +335,8 @@ class FusedExponential(NamedTuple):
     Attributes:
         advance: ``x_next = advance(x, w)`` over one control period.
         link_nodes: The link positions q at every stage of the last ``advance`` call, shape
-            ``(substeps, 5, n)`` (a view, overwritten by the next call): the joint stops check
-            them, as the fused RK4's (:mod:`~elastic_pin.simulation.periods`).
+            ``(substeps, s, n)`` for s stages (a view, overwritten by the next call): the
+            joint stops check them, as the fused RK4's (:mod:`~elastic_pin.simulation.periods`).
     """
 
     advance: Callable[[FloatArray, FloatArray], FloatArray]
@@ -315,6 +349,7 @@ def fused_exponential(
     h: float,
     substeps: int,
     external: Callable[[FloatArray], FloatArray | None] | None = None,
+    scheme: str = "hochbruck-ostermann",
 ) -> FusedExponential:
     """``substeps`` exponential steps of size h of ẋ = L x + w (q̈ from ABA), as one call.
 
@@ -323,13 +358,13 @@ def fused_exponential(
     torque added to τ_i (the torque enters only through ABA, so the maps stay as they are).
     """
     n, nx = robot.n, robot.nx
-    s = len(NODES)
+    s = _scheme(scheme)
     dz = 2 * nx + s * n
     if external is None:
-        stage_maps, end = exponential_maps(robot, L, h)
+        stage_maps, end = exponential_maps(robot, L, h, None, scheme)
         rows = 3 * n
     else:
-        states, end = _state_maps(robot, L, h, None)
+        states, end = _state_maps(robot, L, h, None, scheme)
         w_v = np.zeros((n, dz))
         w_v[:, nx + n : nx + 2 * n] = np.eye(n)
         v = slice(n, 2 * n)

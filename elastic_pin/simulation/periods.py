@@ -11,7 +11,7 @@ zero at a node outside the limits and out of contact, so a period in which none 
 free-motion step bit for bit; far from limits and walls a run pays only the check of the
 period's nodes (two reductions when every joint is limited). A refined period is a function
 of its start alone (so a continued run repeats the long one). The exponential method
-(:mod:`~elastic_pin.simulation.exponential`) is checked the same way on its five stage nodes,
+(:mod:`~elastic_pin.simulation.exponential`) is checked the same way on its stage nodes,
 and its refined periods are RK4 too, their plant part of the step the one of the default RK4
 started at the period's start (it has no RK4 step to take it from). The adaptive method (DOP853)
 integrates stops and contact in its right-hand side; a period in which they act, at a step
@@ -126,6 +126,7 @@ class PeriodStepper:
         else:
             self.omega = robot.highest_frequency(x0)
         self._exponential = isinstance(integrator, Exponential)
+        self._scheme = integrator.scheme if isinstance(integrator, Exponential) else ""
         if isinstance(integrator, Adaptive):
             self._adaptive = integrator
             self.step = self.min_step = float("nan")
@@ -165,8 +166,9 @@ class PeriodStepper:
             return tau
 
         if self._exponential and L is not None:
+            scheme = self._scheme
             exp = fused_exponential(
-                robot, L, self.step, substeps, None if external is None else flagged
+                robot, L, self.step, substeps, None if external is None else flagged, scheme
             )
             if external is None:
                 self._fused = exp.advance
