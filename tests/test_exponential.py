@@ -41,17 +41,37 @@ def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
     return ep.load_arm(path)
 
 
-def test_phi_functions_satisfy_their_recurrence(rng) -> None:
-    """φ_{k+1}(Z)·Z = φ_k(Z) − I/k! and φ₀ = e^Z, for a generic Z with modes up to |Z| ≈ 3."""
-    Z = rng.standard_normal((6, 6))
-    phis = phi_functions(Z)
-    assert np.allclose(phis[0], expm(Z), rtol=0, atol=1e-13)
+def augmented_phis(Z: np.ndarray) -> list[np.ndarray]:
+    """[φ₀..φ₃](Z): the first block row of expm([[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0])."""
+    m = Z.shape[0]
+    big = np.zeros((4 * m, 4 * m))
+    big[:m, :m] = Z
     for k in range(3):
-        lhs = phis[k + 1] @ Z
-        assert np.allclose(lhs, phis[k] - np.eye(6) / math.factorial(k), rtol=0, atol=1e-12)
+        big[k * m : (k + 1) * m, (k + 1) * m : (k + 2) * m] = np.eye(m)
+    e = expm(big)
+    return [e[:m, k * m : (k + 1) * m] for k in range(4)]
+
+
+def test_phi_functions_satisfy_their_recurrence(rng) -> None:
+    """φ_{k+1}(Z)·Z = φ_k(Z) − I/k!, φ₀ = e^Z, and the same as the augmented matrix's
+    exponential to 2e-14 of the largest entry (measured 1.6e-14 for a random Z of norm 30,
+    8e-16 for Dexter's motor block at half a third of a millisecond)."""
+    dexter = ep.load_robot("dexter")
+    A = dexter.linear_part().copy()
+    A[8:16] = 0.0
+    for Z in (rng.standard_normal((6, 6)), 10.0 * rng.standard_normal((6, 6)), A * 1e-3 / 6):
+        phis = phi_functions(Z)
+        scale = max(np.abs(p).max() for p in phis)
+        assert np.allclose(phis[0], expm(Z), rtol=0, atol=2e-14 * scale)
+        for mine, theirs in zip(phis, augmented_phis(Z), strict=True):
+            assert np.abs(mine - theirs).max() <= 2e-14 * np.abs(theirs).max()
+        for k in range(3):
+            lhs = phis[k + 1] @ Z
+            rhs = phis[k] - np.eye(len(Z)) / math.factorial(k)
+            assert np.allclose(lhs, rhs, rtol=0, atol=1e-12 * scale * max(1.0, np.abs(Z).max()))
     zero = phi_functions(np.zeros((3, 3)))
     for k in range(4):
-        assert np.allclose(zero[k], np.eye(3) / math.factorial(k), rtol=0, atol=1e-15)
+        assert np.array_equal(zero[k], np.eye(3) / math.factorial(k))
 
 
 def test_exact_for_a_linear_plant(one_link_path) -> None:

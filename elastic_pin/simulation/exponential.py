@@ -23,9 +23,10 @@ Krogstad's four-stage scheme (J. Comput. Phys. 203 (2005); ``scheme="krogstad"``
 c₁..c₄, a₂₁, a₃₁, a₃₂ and a₄₁, with a₄₂ = 0, a₄₃ = 2φ_{2,4}, b₁ as above, b₂ = b₃ = 2φ₂ − 4φ₃
 and b₄ = −φ₂ + 4φ₃.
 
-The φ-functions of ½hA are read off once per run from ``scipy.linalg.expm`` of the block
-matrix [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] (its first block row is
-[φ₀, φ₁, φ₂, φ₃](Z)), those of hA by doubling. Everything but a(X_i) is linear, so, as for
+The φ-functions of ½hA are computed once per run by scaling and squaring
+(:func:`phi_functions`; the first block row of e^W for W = [[Z, I, 0, 0], [0, 0, I, 0],
+[0, 0, 0, I], [0, 0, 0, 0]] is [φ₀, φ₁, φ₂, φ₃](Z), the tests check the two agree), those of
+hA by doubling. Everything but a(X_i) is linear, so, as for
 the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
 arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a_s]
 (:func:`exponential_maps`, s stages): one ABA call and one matrix-vector product per stage.
@@ -180,8 +181,14 @@ def link_frequency(robot: ActuatedRobot, x0: FloatArray) -> float:
 def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
     """[φ₀(Z), .., φ_order(Z)], φ₀ = e^Z and φ_k(Z) = ∫₀¹ e^{(1−s)Z} s^{k−1}/(k−1)! ds.
 
-    One ``scipy.linalg.expm`` of the block matrix with Z in the corner and identities on the
-    upper diagonal: its first block row is [φ₀, φ₁, .., φ_order](Z).
+    Scaling and squaring on matrices of Z's own size (Skaflestad, Wright, Appl. Numer. Math. 59
+    (2009)): Z is balanced by a diagonal similarity (``scipy.linalg.matrix_balance``), scaled by
+    2⁻ˢ to a 1-norm ≤ ½, φ_order of the scaled matrix summed as its Taylor series to 1e-17
+    (the lower φ-functions from φ_k = I/k! + Y φ_{k+1}), and the scaling undone by s doublings
+    φ_k(2Y) = 2⁻ᵏ (φ₀(Y) φ_k(Y) + Σ_{j=1..k} φ_j(Y)/(k − j)!). The same numbers (to 1e-14) as
+    the first block row of ``scipy.linalg.expm`` of the block matrix with Z in the corner and
+    identities on the upper diagonal, without its (order + 1)-fold size, whose products a
+    threaded BLAS makes slow on a loaded machine.
 
     Args:
         Z: Square matrix, shape ``(m, m)``.
@@ -190,13 +197,32 @@ def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
     Returns:
         ``order + 1`` matrices of shape ``(m, m)``.
     """
+    Z = np.asarray(Z, dtype=float)
     m = Z.shape[0]
-    big = np.zeros(((order + 1) * m, (order + 1) * m))
-    big[:m, :m] = Z
-    for k in range(order):
-        big[k * m : (k + 1) * m, (k + 1) * m : (k + 2) * m] = np.eye(m)
-    e = scipy.linalg.expm(big)
-    return [e[:m, k * m : (k + 1) * m].copy() for k in range(order + 1)]
+    eye = np.eye(m)
+    Zb, (scale, _) = scipy.linalg.matrix_balance(Z, permute=False, separate=True)
+    norm = float(np.abs(Zb).sum(axis=0).max()) if m else 0.0
+    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    Y = Zb / 2.0**squarings
+    y = float(np.abs(Y).sum(axis=0).max()) if m else 0.0
+    terms = 1
+    while y**terms / math.factorial(terms + order) > 1e-17 * 1e-3 and terms < 40:
+        terms += 1
+    top = eye / math.factorial(terms + order)
+    for j in range(terms - 1, -1, -1):  # Horner: Σ_j Y^j/(j + order)!
+        top = eye / math.factorial(j + order) + Y @ top
+    phis = [top]
+    for k in range(order - 1, -1, -1):
+        phis.insert(0, eye / math.factorial(k) + Y @ phis[0])
+    for _ in range(squarings):
+        doubled = [phis[0] @ phis[0]]
+        for k in range(1, order + 1):
+            total = phis[0] @ phis[k]
+            for j in range(1, k + 1):
+                total = total + phis[j] / math.factorial(k - j)
+            doubled.append(total / 2.0**k)
+        phis = doubled
+    return [scale[:, None] * P / scale[None, :] for P in phis]
 
 
 def _coefficients(
@@ -204,8 +230,8 @@ def _coefficients(
 ) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
     """e^{c_i hA}, the a_ij and the b_i of ``scheme`` (module docstring) for hA.
 
-    One ``expm``, of ½hA; the φ-functions of hA follow from the doubling relation
-    φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
+    The φ-functions of ½hA (:func:`phi_functions`); those of hA follow from the doubling
+    relation φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
     """
     ph = phi_functions(0.5 * h * A)
     p = [ph[0] @ ph[0]]
