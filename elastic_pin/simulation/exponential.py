@@ -56,7 +56,7 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 
 if TYPE_CHECKING:
-    from .integrators import Plant, Stepper
+    from .integrators import RK4, Plant, Stepper
 
 __all__ = [
     "SCHEMES",
@@ -87,17 +87,20 @@ class Exponential:
     The periods in which a joint stop or a contact acts are redone with RK4 at the contact step,
     as for RK4 (:mod:`~elastic_pin.simulation.periods`).
 
-    Measured (``benchmarks/bench_integrators.py``, link error after 2 s / 1 s against DOP853 at
-    rtol 1e-13): on Dexter (ω_L = 2060 rad/s) the default takes 3 steps per 1 ms period, 15 ABA
-    calls against RK4's 20, at half RK4's position error and a quarter of its energy error;
-    on the undamped two-link SEA the step is the control period (ω_L = 133 rad/s), 5 ABA calls
-    per period against RK4's 4, at a 50 times smaller position error.
+    Measured (``benchmarks/bench_integrators.py``, largest link error over 2 s / 1 s against
+    DOP853 at rtol 1e-13): on Dexter (ω_L = 2057 rad/s) the default takes 3 steps per 1 ms
+    period, 15 ABA calls against RK4's 20, at 1.2e-6 against 2.3e-6 rad and a quarter of RK4's
+    energy error; on the undamped two-link SEA the step is the control period (ω_L = 133
+    rad/s), 5 ABA calls per period against RK4's 4, at 5.7e-6 against 2.8e-4 rad and a
+    thousandth of its energy error. ``scheme="krogstad"``: 12 calls at 1.0e-6 rad on Dexter, 4
+    at 4.5e-5 rad on the two-link SEA.
 
     Attributes:
         step_ratio: Step bound h ≤ step_ratio/ω_L, ω_L = sqrt(λ_max(M(q₀)⁻¹K)) the link-side
-            frequency at the initial state (:func:`link_frequency`). The default 0.8 matches
-            the position error of the default RK4 on Dexter (errors grow as h⁴; at ratio 2 a
-            step is still stable, 15 times less accurate).
+            frequency at the initial state (:func:`link_frequency`). The default 0.8 gives
+            Dexter the position error of the default RK4 or less (errors grow as h⁴; at 2.5,
+            one step per millisecond on Dexter, ω_L h = 2.06, it is still stable and 30 times
+            less accurate).
         max_step: Optional further upper bound on the step in [s].
         step: A fixed step bound in [s] that replaces the one from ``step_ratio``; the step used
             is dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here,
@@ -149,6 +152,13 @@ class Exponential:
                 "transmissions: use method='rk4'"
             )
         return L
+
+    def refined(self) -> RK4:
+        """The RK4 of the periods in which a stop or a contact acts: the default step ratio,
+        this ``max_step`` and ``max_substeps``."""
+        from .integrators import RK4
+
+        return RK4(max_step=self.max_step, max_substeps=self.max_substeps)
 
     def stepper(self, plant: Plant) -> tuple[Stepper, float]:
         """The stepper over one period ``plant.dt`` and its step size h [s]."""

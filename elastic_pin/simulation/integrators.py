@@ -88,11 +88,12 @@ class RK4:
 
     RK4 stays the default of ``simulate``. The exponential method
     (:class:`~elastic_pin.simulation.exponential.Exponential`, ``method="exponential"``) was
-    measured against it (``benchmarks/bench_integrators.py``): on Dexter it needs 15 ABA calls
-    per 1 ms period against RK4's 20, at half the position error and a quarter of the energy
-    error; on the two-link SEA at 1 ms periods its step is the period, 5 ABA calls against 4
-    (at a 50 times smaller error). Not fewer right-hand sides on both robots, so not the
-    default.
+    measured against it (``benchmarks/bench_integrators.py``, free motion at 1 ms periods): on
+    Dexter it needs 15 ABA calls per period against RK4's 20 (12 with Krogstad's scheme), at
+    half the position error and less energy error; on the undamped two-link SEA its step is
+    the period, 5 calls against 4 (4 with Krogstad's scheme) at a 50 (6) times smaller error.
+    It takes fewer right-hand sides on Dexter only (on the two-link SEA RK4 already takes one
+    step per period, the fewest either method may), so it is not the default.
     """
 
     step_ratio: float = 0.5

@@ -108,23 +108,8 @@ class PeriodStepper:
         self._check = checker if mode == "error" else None
         self.min_step = math.inf
         base, self.step = integrator.stepper(plant)
-        # The plant's part of the refined step: for RK4 the frequency its free step resolves,
-        # step_ratio/h (a continued run, whose step is pinned, gets the same), else ω_max(x₀).
         wanted = (limited and mode == "stop") or bool(envs)
-        # The exponential method's refined periods take the frequency the default RK4 step
-        # from their own start resolves (its step resolves the links only), so that they are
-        # functions of their start.
-        self._omega_at: Callable[[FloatArray], float] | None = None
-        if not wanted:
-            self.omega = 0.0
-        elif isinstance(integrator, RK4):
-            self.omega = integrator.step_ratio / self.step
-        elif isinstance(integrator, Exponential):
-            self.omega = 0.0
-            rk4 = RK4(max_step=integrator.max_step)
-            self._omega_at = lambda x: rk4.step_ratio * rk4.substeps(robot, x, dt) / dt
-        else:
-            self.omega = robot.highest_frequency(x0)
+        self.omega, self._omega_at = _plant_frequency(integrator, robot, x0, dt, self.step, wanted)
         self._exponential = isinstance(integrator, Exponential)
         self._scheme = integrator.scheme if isinstance(integrator, Exponential) else ""
         if isinstance(integrator, Adaptive):
@@ -133,11 +118,7 @@ class PeriodStepper:
             self.advance: Advance = base if (self.stops is None and not envs) else self._adapt
             self._rk4 = RK4()
         else:
-            self._rk4 = (
-                RK4(max_step=integrator.max_step, max_substeps=integrator.max_substeps)
-                if isinstance(integrator, Exponential)
-                else integrator
-            )
+            self._rk4 = integrator if isinstance(integrator, RK4) else integrator.refined()
             self.advance = base
             if self.stops is not None or envs:
                 self._coarse, self._nodes, self._hit = self._coarse_stepper(plant, base)
@@ -371,6 +352,26 @@ class PeriodStepper:
                 peak[k] = max(peak[k], v)
         at = np.sign(pen).astype(np.int8)
         return StepRecord(at, pen, peak, min(self.min_step, self.step))
+
+
+def _plant_frequency(
+    integrator: Integrator, robot: ActuatedRobot, x0: FloatArray, dt: float, h: float, wanted: bool
+) -> tuple[float, Callable[[FloatArray], float] | None]:
+    """The plant's part of the refined step, as a constant or a function of the period's start.
+
+    For RK4 the frequency its free step resolves, step_ratio/h (a continued run, whose step is
+    pinned, gets the same); for the exponential method, whose step resolves the links only, the
+    one the default RK4 step from the period's own start resolves (so that a refined period is
+    a function of its start); else ω_max(x₀). Zero when no stop or environment may act.
+    """
+    if not wanted:
+        return 0.0, None
+    if isinstance(integrator, RK4):
+        return integrator.step_ratio / h, None
+    if isinstance(integrator, Exponential):
+        rk4 = integrator.refined()
+        return 0.0, lambda x: rk4.step_ratio * rk4.substeps(robot, x, dt) / dt
+    return robot.highest_frequency(x0), None
 
 
 def sample_record(
