@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray
-from ..errors import SimulationDiverged
+from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
 from .stick_slip import StickSlip
@@ -158,7 +158,16 @@ def friction_stepper(
     With
     :class:`~elastic_pin.simulation.integrators.Adaptive` each period is one DOP853 segment
     (step ``nan``), events located the same way.
+
+    Raises:
+        InvalidArgument: The integrator is the exponential method, which has no stick-slip
+            stepper.
     """
+    if not isinstance(integrator, RK4 | Adaptive):
+        raise InvalidArgument(
+            f"`method` {integrator.name!r} does not integrate dry friction (stick-slip) of "
+            f"{plant.robot.name!r}: use method='rk4', or friction=False"
+        )
     model = StickSlip(plant.robot, plant.external)
     dt = plant.dt
     if isinstance(integrator, Adaptive):

@@ -81,7 +81,7 @@ class PeriodStepper:
 
     def __init__(
         self,
-        integrator: Integrator,
+        integrator: RK4 | Adaptive | Exponential,
         plant: Plant,
         envs: list[Environment],
         joint_limits: str | JointStops,
@@ -390,7 +390,10 @@ def sample_record(
 
 
 def period_stepper(
-    integrator: Integrator, plant: Plant, envs: list[Environment], joint_limits: object
+    integrator: RK4 | Adaptive | Exponential,
+    plant: Plant,
+    envs: list[Environment],
+    joint_limits: object,
 ) -> PeriodStepper:
     """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
     mode, options = joint_limit_options(joint_limits)

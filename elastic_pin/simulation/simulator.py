@@ -190,11 +190,6 @@ def simulate(
     stepping = None
     if isinstance(integrator, Exponential):
         integrator.linear_part(robot)  # InvalidArgument for robots with nonlinear springs
-        if friction and has_friction(robot):
-            raise InvalidArgument(
-                "`method` 'exponential' does not integrate dry friction (stick-slip) of "
-                f"{robot.name!r}: use method='rk4', or friction=False"
-            )
     if friction and has_friction(robot):
         # The stops act on the stick-slip stepper as external joint torques; while a stop or a
         # wall acts, its steps are refined from their frequency.
@@ -217,8 +212,9 @@ def simulate(
     xs = np.empty((n_samples + 1, robot.nx))
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
-    fixed = isinstance(integrator, RK4 | Exponential)
-    ran_with = replace(integrator, step=step) if fixed else integrator
+    ran_with: Integrator = integrator
+    if isinstance(integrator, RK4 | Exponential):
+        ran_with = replace(integrator, step=step)
     stops_used = pinned_joint_limits(robot, x, joint_limits)
 
     def _record(success: bool, message: str) -> SimulationResult:
