@@ -96,11 +96,11 @@ class Exponential:
     at 4.5e-5 rad on the two-link SEA.
 
     Attributes:
-        step_ratio: Step bound h ≤ step_ratio/ω_L, ω_L = sqrt(λ_max(M(q₀)⁻¹K)) the link-side
-            frequency at the initial state (:func:`link_frequency`). The default 0.8 gives
-            Dexter the position error of the default RK4 or less (errors grow as h⁴; at 2.5,
-            one step per millisecond on Dexter, ω_L h = 2.06, it is still stable and 30 times
-            less accurate).
+        step_ratio: Step bound h ≤ step_ratio/ω_L, ω_L the link-side frequency at the initial
+            state, sqrt(λ_max(M(q₀)⁻¹K)) without link damping (:func:`link_frequency`). The
+            default 0.8 gives Dexter the position error of the default RK4 or less (errors grow
+            as h⁴; at 2.5, one step per millisecond on Dexter, ω_L h = 2.06, it is still stable
+            and 30 times less accurate).
         max_step: Optional further upper bound on the step in [s].
         step: A fixed step bound in [s] that replaces the one from ``step_ratio``; the step used
             is dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here,
@@ -171,21 +171,24 @@ class Exponential:
 
 
 def link_frequency(robot: ActuatedRobot, x0: FloatArray) -> float:
-    """The link-side frequency ω_L = sqrt(λ_max(M(q₀)⁻¹K)) in [rad/s] at state ``x0``.
+    """The link-side frequency ω_L in [rad/s] at state ``x0``: sqrt(λ_max(M(q₀)⁻¹K)) undamped.
 
-    K is the stiffness the links feel from the springs, −∂τ/∂q of ``robot.linear_part()``
-    (K for an elastic-joint robot, coupled or not): the frequency of the links swinging on the
-    springs with the motors held, which the exponential method does not integrate exactly.
+    The largest eigenvalue modulus of the links on the springs with the motors held,
+    [[0, I], [−M(q₀)⁻¹K, −M(q₀)⁻¹D_q]], K and D_q read from ``robot.linear_part()`` (the q̈ rows'
+    −∂τ/∂q and −∂τ/∂q̇; K for an elastic-joint robot, coupled or not): what the exponential
+    method does not integrate exactly. A modulus counts an underdamped mode at its natural
+    frequency and a strongly damped one at its fast rate.
 
     Raises:
         InvalidArgument: The robot has no linear part (not an elastic-joint robot).
     """
     L = Exponential().linear_part(robot)
     n = robot.n
-    K = -L[n : 2 * n, :n]
     M = robot.arm.mass_matrix(x0[:n])
-    lam = scipy.linalg.eigvals(0.5 * (K + K.T), M)
-    return float(math.sqrt(max(float(np.max(lam.real)), 0.0)))
+    links = np.zeros((2 * n, 2 * n))
+    links[:n, n:] = np.eye(n)
+    links[n:] = np.linalg.solve(M, L[n : 2 * n, : 2 * n])
+    return float(np.max(np.abs(np.linalg.eigvals(links))))
 
 
 def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
