@@ -1,11 +1,12 @@
 """Batched simulation (issue 13, point 1): every member of ``simulate_batch`` is the run that
 ``simulate`` makes of its input, and a member that fails stops alone.
 
-Tolerance: the batch computes the same RK4 stages as the single run, but a group's stage maps
-are applied as one matrix product over the members (BLAS may sum in another order than the
-single run's matrix-vector product), so members agree with ``simulate`` to round-off: 1e-12
-in the state over these runs (measured: 0 on Dexter, up to 6e-14 on two_link). Both use the
-WORLD convention of Pinocchio's ABA, which ``pin.abaInParallel`` uses.
+Tolerance: the batch evaluates each member's stage products as the single run's
+matrix-vector products (numpy's broadcast matmul) and Pinocchio's ABA in the WORLD convention,
+which ``pin.abaInParallel`` uses and the library's single calls use too, so members equal
+``simulate`` bit for bit (tolerance 0). With an environment the single run integrates its free
+passes through ``robot.state_derivative`` instead of the fused stage maps (same RK4, another
+order of the sums): there members agree to 1e-12 of the state's scale (measured 5e-15).
 """
 
 from __future__ import annotations
@@ -16,17 +17,19 @@ import pytest
 import elastic_pin as ep
 from elastic_pin import control
 
-TOL = 1e-12
+TOL = 0.0
+#: With an environment (see the module docstring).
+TOL_CONTACT = 1e-12
 FLOOR = ([0.0, 0.0, 0.2], [0.0, 0.0, 1.0])
 
 
-def _same(batch: ep.BatchResult, refs: list[ep.SimulationResult]) -> None:
+def _same(batch: ep.BatchResult, refs: list[ep.SimulationResult], tol: float = TOL) -> None:
     assert len(batch) == len(refs)
     for i, ref in enumerate(refs):
         m = batch[i]
         assert m.success == ref.success and m.x.shape == ref.x.shape, (i, m.message)
-        assert np.abs(m.x - ref.x).max() <= TOL * max(1.0, np.abs(ref.x).max()), i
-        assert np.abs(m.u - ref.u).max() <= TOL * max(1.0, np.abs(ref.u).max()), i
+        assert np.abs(m.x - ref.x).max() <= tol * max(1.0, np.abs(ref.x).max()), i
+        assert np.abs(m.u - ref.u).max() <= tol * max(1.0, np.abs(ref.u).max()), i
         assert np.array_equal(m.at_joint_limit, ref.at_joint_limit), i
         assert np.allclose(m.joint_limit_penetration, ref.joint_limit_penetration, atol=1e-12)
         assert np.allclose(m.peak_contact_force, ref.peak_contact_force, rtol=1e-9, atol=1e-9)
@@ -79,7 +82,7 @@ def test_members_equal_simulate_against_a_wall(two_link) -> None:
     x0 = np.array([two_link.rest_state(q0 + d) for d in ([0.0, 0.0], [0.1, -0.1], [-0.3, 0.2])])
     batch = ep.simulate_batch(two_link, None, x0, 0.3, environment=wall)
     refs = [ep.simulate(two_link, None, x, 0.3, environment=wall) for x in x0]
-    _same(batch, refs)
+    _same(batch, refs, TOL_CONTACT)
     for i, ref in enumerate(refs):
         assert np.allclose(batch.contact_force[i], ref.contact_force, rtol=1e-9, atol=1e-9)
     assert batch.peak_contact_force.max() > 1.0
@@ -274,3 +277,20 @@ def test_a_controller_batch_equals_the_members_run_alone(law) -> None:
     x0 = np.array([robot.rest_state(q0) for _ in targets])
     batch = ep.simulate_batch(robot, control.ControllerBatch(laws), x0, 0.3)
     _same(batch, [ep.simulate(robot, c, x, 0.3) for c, x in zip(laws, x0, strict=True)])
+
+
+def test_exponential_members_equal_simulate() -> None:
+    """The exponential method (five ABA stages per step) in the batch: Dexter members under
+    JointPD from nearby poses, and falling onto a stop with zero torque."""
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = np.asarray(ep.robot_spec("dexter").start_configuration, dtype=float)
+    x0 = np.array([robot.rest_state(q0 + d) for d in (0.0, 0.05, -0.05)])
+    method = ep.Exponential(step_ratio=2.5)
+    law = control.JointPD(robot, q0 + 0.1, np.full(robot.n, 300.0), np.full(robot.n, 15.0))
+    for controller, t_final in ((law, 0.3), (None, 0.6)):
+        batch = ep.simulate_batch(robot, controller, x0, t_final, method=method)
+        refs = [ep.simulate(robot, controller, x, t_final, method=method) for x in x0]
+        _same(batch, refs)
+        assert batch[0].method == "exponential"
+    assert batch.at_joint_limit.any()

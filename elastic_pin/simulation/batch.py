@@ -170,7 +170,9 @@ def simulate_batch(
     from .simulator import _progress
 
     report = _progress(progress, t0)
-    run = BatchRun(robots, steppers, envs, dt, threads, limit_state, on_range_violation)
+    run = BatchRun(
+        robots, steppers, envs, dt, threads, limit_state, on_range_violation, integrator
+    )
     if reset:
         for c in [controller] if controllers is None else controllers:
             reset_if_stateful(c)

@@ -134,8 +134,10 @@ class FreePass:
             return
         self.dz = dz = 2 * nx + self.stages * n
         maps = fused
-        self._stage_t = [[np.ascontiguousarray(G.T) for G in st] for st, _ in maps]
-        self._end_t = [np.ascontiguousarray(end.T) for _, end in maps]
+        # Broadcast matrix-vector products (G[None] @ z[..., None]): numpy evaluates each
+        # member's product as the single run's G @ z, bit for bit, and as fast as one gemm.
+        self._stage_b = [[np.ascontiguousarray(G)[None] for G in st] for st, _ in maps]
+        self._end_b = [np.ascontiguousarray(end)[None] for _, end in maps]
         self._stacked = len(self.blocks) > _STACK_ABOVE
         if self._stacked:
             per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
@@ -175,7 +177,8 @@ class FreePass:
                 else:
                     for g, (a, b) in enumerate(self.blocks):
                         if self.block_substeps[g] > s:
-                            np.matmul(z[a:b], self._stage_t[g][i], out=arg[a:b])
+                            G = self._stage_b[g][i]
+                            np.matmul(G, z[a:b, :, None], out=arg[a:b, :, None])
                 col = 2 * nx + i * n
                 self._aba(
                     rows,
@@ -189,7 +192,7 @@ class FreePass:
             else:
                 for g, (a, b) in enumerate(self.blocks):
                     if self.block_substeps[g] > s:
-                        np.matmul(z[a:b], self._end_t[g], out=x_end[a:b])
+                        np.matmul(self._end_b[g], z[a:b, :, None], out=x_end[a:b, :, None])
             z[:rows, :nx] = x_end[:rows]
         return z[:, :nx]
 
@@ -206,9 +209,9 @@ class FreePass:
             y[:, : 6 * n] = x[a:b]
             y[:, 8 * n] = 1.0
             if terms.func is not None:
-                z = x[a:b] @ terms.E_in.T
+                z = np.matmul(terms.E_in[None], x[a:b, :, None])
                 terms.func(z.reshape(b - a, 2, n), y[:, 6 * n : 8 * n].reshape(b - a, 2, n))
-            np.matmul(y, terms.H.T, out=dx[a:b])
+            np.matmul(terms.H[None], y[:, :, None], out=dx[a:b, :, None])
         dx += w[:rows]
         acc = self._acc[:, :rows].T
         self._aba(rows, x[:, :n], x[:, n : 2 * n], dx[:, n : 2 * n], acc)

@@ -25,6 +25,7 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
 from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
+from .exponential import Exponential
 from .friction_stepper import friction_stepper
 from .integrators import RK4, Integrator, Plant
 from .periods import PeriodStepper, period_stepper, sample_record
@@ -113,6 +114,8 @@ def member_steppers(
 
     out = []
     externals: dict[int, Any] = {}
+    if isinstance(integrator, Exponential):
+        integrator.linear_part(robots[0])  # InvalidArgument for robots with nonlinear springs
     for robot, x in zip(robots, xs, strict=True):
         if id(robot) not in externals:
             externals[id(robot)] = external_torque_function(robot, envs)
@@ -130,7 +133,11 @@ def member_steppers(
         else:
             periods = period_stepper(integrator, plant, envs, joint_limits)
             advance, step = periods.advance, periods.step
-        ran_with = replace(integrator, step=step) if isinstance(integrator, RK4) else integrator
+        ran_with = (
+            replace(integrator, step=step)
+            if isinstance(integrator, RK4 | Exponential)
+            else integrator
+        )
         in_batch = periods is not None and periods.batchable
         stops = pinned_joint_limits(robot, x, joint_limits)
         out.append(MemberStepper(periods, advance, step, ran_with, stops, in_batch))

@@ -22,15 +22,30 @@ from .._validation import FloatArray
 from ..environment import Environment
 from ..errors import ElasticPinError, InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
-from .batch_free import FreePass
+from .batch_free import FreePass, MapsFunction
 from .batch_members import BatchSensors
 from .batch_result import BatchResult, member_result, stacked
 from .contact import external_torque_function
+from .exponential import Exponential, exponential_maps
 from .periods import complete_period
 from .result import SimulationResult
 from .simulator import _command
 
 __all__ = ["BatchRun", "MemberReader"]
+
+
+def _stage_maps(integrator: object) -> MapsFunction | None:
+    """The stage maps of ``integrator``'s free-motion step (``None``: RK4's)."""
+    if not isinstance(integrator, Exponential):
+        return None
+    scheme = integrator.scheme
+
+    def maps(robot: ActuatedRobot, h: float) -> tuple[list[FloatArray], FloatArray]:
+        L = robot.linear_part()
+        assert L is not None
+        return exponential_maps(robot, L, h, scheme=scheme)
+
+    return maps
 
 
 class BatchRun:
@@ -44,6 +59,7 @@ class BatchRun:
         threads: Threads of the parallel ABA calls.
         limit_state: A state entry beyond this magnitude stops the member (divergence).
         on_range_violation: ``"error"`` or ``"warn"``.
+        integrator: The option object (its stage maps for the batch's free pass).
     """
 
     def __init__(
@@ -55,6 +71,7 @@ class BatchRun:
         threads: int,
         limit_state: float,
         on_range_violation: str,
+        integrator: object = None,
     ) -> None:
         size = len(robots)
         self.robots, self.steppers, self.envs, self.dt = robots, steppers, envs, dt
@@ -77,6 +94,7 @@ class BatchRun:
                 [steppers[i].step for i in idx],
                 dt,
                 threads,
+                maps=_stage_maps(integrator),
             )
             if idx.size
             else None
