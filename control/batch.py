@@ -85,7 +85,9 @@ def member_error(index: int, exc: BaseException) -> BaseException:
         if new is not None:
             new.result = exc.result
             return new
-    exc.add_note(f"raised by member {index} of the ControllerBatch")
+    add_note = getattr(exc, "add_note", None)  # Python >= 3.11
+    if add_note is not None:
+        add_note(f"raised by member {index} of the ControllerBatch")
     return exc
 
 

@@ -13,6 +13,8 @@ it is far below any modelling effect (a change of 1e-9 in one gain shows).
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 from elastic_pin.control.batch import ControllerBatch, batch_threads
@@ -315,7 +317,8 @@ def test_a_members_error_names_its_index() -> None:
     loop = ControllerBatch([lambda t, m: np.zeros(2), failing])
     with pytest.raises(ZeroDivisionError) as err:
         loop(0.0, ep.Measurement(np.zeros((2, 2))))
-    assert "member 1" in err.value.__notes__[0]
+    if sys.version_info >= (3, 11):  # exception notes (PEP 678) are new in Python 3.11
+        assert "member 1" in err.value.__notes__[0]
 
 
 @pytest.mark.skipif(not HAS_PARALLEL_RNEA, reason="no pin.rneaInParallel")

@@ -286,7 +286,38 @@ def _scheme(scheme: str) -> int:
 def _state_maps(
     robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
 ) -> tuple[list[FloatArray], FloatArray]:
-    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a_s]."""
+    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a_s], kept
+    (read-only) for the last plants, so that many runs of one robot compute them once."""
+    return _kept(_STATES, (L, h, A, scheme), lambda: _compute_state_maps(robot, L, h, A, scheme))
+
+
+def _kept(
+    store: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]],
+    args: tuple[FloatArray, float, FloatArray | None, str],
+    make: Callable[[], tuple[list[FloatArray], FloatArray]],
+) -> tuple[list[FloatArray], FloatArray]:
+    """``make()`` kept in ``store`` by the values of (L, h, A, scheme), read-only, for the
+    last 64 plants."""
+    L, h, A, scheme = args
+    key = (L.shape, L.tobytes(), float(h), None if A is None else np.asarray(A).tobytes(), scheme)
+    kept = store.get(key)
+    if kept is None:
+        kept = make()
+        for X in (*kept[0], kept[1]):
+            X.setflags(write=False)
+        if len(store) >= 64:
+            store.pop(next(iter(store)))
+        store[key] = kept
+    return kept
+
+
+_STATES: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]] = {}
+_MAPS: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]] = {}
+
+
+def _compute_state_maps(
+    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
+) -> tuple[list[FloatArray], FloatArray]:
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
     s = _scheme(scheme)
@@ -357,6 +388,12 @@ def exponential_maps(
         InvalidArgument: ``A`` has the wrong shape or differs from ``L`` outside the q̈ rows,
             or ``scheme`` is unknown.
     """
+    return _kept(_MAPS, (L, h, A, scheme), lambda: _stage_maps(robot, L, h, A, scheme))
+
+
+def _stage_maps(
+    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
+) -> tuple[list[FloatArray], FloatArray]:
     n, nx = robot.n, robot.nx
     v = slice(n, 2 * n)
     states, end = _state_maps(robot, L, h, A, scheme)
