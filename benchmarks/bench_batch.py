@@ -52,12 +52,13 @@ DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "batch.json"
 
 
 def _methods() -> dict[str, Any]:
-    """The integrators compared: RK4 at its default, and the exponential method if present."""
-    methods: dict[str, Any] = {"rk4": ep.RK4()}
-    exponential = getattr(ep, "Exponential", None)
-    if exponential is not None:
-        methods["exponential"] = exponential()
-    return methods
+    """The integrators compared: RK4 at its default (5 steps per 1 ms period on Dexter), the
+    exponential method at its default step ratio 0.8 (3 steps) and at 2.5 (one step)."""
+    return {
+        "rk4": ep.RK4(),
+        "exp 0.8": ep.Exponential(),
+        "exp 2.5": ep.Exponential(step_ratio=2.5),
+    }
 
 
 def _setup(size: int, seed: int = 7) -> tuple[ep.ElasticJointRobot, np.ndarray, list[Any]]:
@@ -107,7 +108,7 @@ def bench_throughput(method: str, t_short: float, t_single: float, rounds: int) 
     )
     for size in SIZES:
         r, xs, ls = _setup(size)
-        t_final = t_single if size <= 16 else t_short
+        t_final = t_single if size <= 256 else t_short
         batch = _batched(ls)
         cases[f"simulate_batch B={size}"] = (
             size,

@@ -11,7 +11,15 @@ simulator. Typical use::
     result = ep.simulate(robot, None, x0, t_final=1.0)
 """
 
+import os as _os
 from typing import TYPE_CHECKING as _TYPE_CHECKING
+
+# Pinocchio's parallel calls (a batch of runs) use OpenMP, whose idle threads spin by default:
+# with another process on a core, each parallel call then waits for a thread that is not
+# running (measured on 2 cores: 46 µs per Dexter state instead of 4.5). Passive waiting is the
+# default here unless the environment chooses; it only applies when this import loads the
+# OpenMP runtime (i.e. before anything else imports pinocchio).
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from ._version import __version__
 from .arm import Arm, ToolKinematics, example_robot_data_dir, load_arm, robot_names
