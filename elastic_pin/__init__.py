@@ -56,6 +56,7 @@ from .simulation import (
     load_result,
     simulate,
 )
+from .sweeps import sweep
 from .transmissions import (
     CustomSpring,
     ExponentialSpring,
@@ -121,6 +122,7 @@ __all__ = [
     "robot_names",
     "robot_spec",
     "simulate",
+    "sweep",
     "validate_robot_file",
 ]
 

@@ -44,6 +44,9 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("simulation", ("elastic_pin.simulation",)),
     ("analysis", ("elastic_pin.analysis",)),
     ("control", ("elastic_pin.control",)),
+    # Sweeps run any function (a simulation with a controller) on many processes; the demos use
+    # them.
+    ("sweeps", ("elastic_pin.sweeps",)),
     (
         "presentation",
         (

@@ -1,0 +1,170 @@
+"""Parameter sweeps: one run function over the outer product of parameter values, in parallel.
+
+:func:`sweep` runs ``run(**point)`` for every point of a grid on local worker processes (no
+server) or on a Dask distributed cluster, keeps going when a point fails, can store finished
+points as they arrive so that a rerun skips them, and returns the results as an
+:class:`xarray.Dataset`. Needs the ``sweep`` extra (``pip install "elastic-pin[sweep]"``:
+xarray, zarr, dask distributed), imported only when a sweep runs. The parts:
+:mod:`~elastic_pin.sweeps.grid` (the grid and the dataset), :mod:`~elastic_pin.sweeps.local`
+and :mod:`~elastic_pin.sweeps.dask_runner` (where the points run),
+:mod:`~elastic_pin.sweeps.store` (the zarr store), :mod:`~elastic_pin.sweeps.progress` (the
+progress bar) and :mod:`~elastic_pin.sweeps.examples` (a run function to start from).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from ..errors import InvalidArgument, MissingDependency
+from .grid import Grid, Layout, Outcome, check_layout, layout_of, to_dataset
+from .local import check_picklable, default_workers, run_local, run_name
+from .progress import SweepProgress
+from .worker import THREADS_VARIABLE
+
+__all__ = ["THREADS_VARIABLE", "sweep"]
+
+
+def _require(*modules: str) -> None:
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise MissingDependency(
+                f"ep.sweep needs {module} ({exc}); install the extra: "
+                'pip install "elastic-pin[sweep]"'
+            ) from None
+
+
+def _positive(name: str, value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InvalidArgument(f"`{name}` must be a positive integer, got {value!r}")
+    return value
+
+
+def sweep(
+    run: Callable[..., Mapping[str, Any]],
+    grid: Mapping[str, Sequence[Any]],
+    *,
+    client: object = None,
+    store: str | os.PathLike[str] | None = None,
+    workers: int | None = None,
+    threads_per_run: int = 1,
+    progress: bool = True,
+) -> Any:
+    """Run ``run(**point)`` at every point of the outer product of ``grid``, in parallel.
+
+    The points are the outer product of the grid's values in C order: the first name varies
+    slowest, the last fastest (``itertools.product`` of the value lists); each call gets one
+    value per name as a Python scalar. ``run`` returns a mapping of output names to scalars or
+    fixed-shape arrays (numbers, booleans, or one string), the same names, shapes and dtypes at
+    every point. A point whose run raises is recorded, not raised: its outputs are NaN (an
+    integer or boolean output becomes float64 to hold the NaN; a string output is ``""``), its
+    ``status`` is ``"error"`` and its ``error`` the exception's type and message; the other
+    points are kept. A point returning outputs unlike the first finished point's, or an output
+    with the name of a grid parameter, is an error point too.
+
+    Where the points run: with ``client=None`` on ``workers`` local processes started with the
+    ``spawn`` method (safe with OpenMP and threads), no server; ``run`` must then be picklable
+    by reference, a function defined at the top level of an importable module. With
+    ``workers=1`` the points run in this process one after the other (any callable, a lambda
+    too; the outputs are the same bits). With ``client`` (a ``distributed.Client`` or a
+    scheduler address such as ``"tcp://host:8786"``) each point is a Dask task; the workers
+    need elastic-pin and ``run``'s module.
+
+    Threads: every worker (local process or Dask task) gets the environment variable
+    ``ELASTIC_PIN_THREADS`` set to ``threads_per_run`` before its runs, and the batched
+    simulation takes its default thread count from it. One thread per worker by default, so
+    that workers × threads stays within the cores; raise ``threads_per_run`` and lower
+    ``workers`` together.
+
+    With ``store`` (a directory) each finished point is written to a zarr store as it arrives
+    (by this process), whole or not at all; a later sweep with the same store, grid and run
+    function reads those points back instead of running them, and refuses a store made for
+    another grid or run function. Failed points are not stored: a rerun runs them again.
+
+    Args:
+        run: The function of one point, called as ``run(**point)``.
+        grid: Parameter name → 1-D sequence of values (numbers, booleans or strings, distinct).
+        client: ``None`` for local processes, or a Dask client or scheduler address.
+        store: Folder of the zarr store of finished points, or ``None``.
+        workers: Local worker processes (default: the cores this process may use); only
+            without ``client``.
+        threads_per_run: ``ELASTIC_PIN_THREADS`` of each worker.
+        progress: Show a progress bar on stderr (points done of the total, failures, time
+            left).
+
+    Returns:
+        An :class:`xarray.Dataset` with one coordinate and dimension per grid name; one data
+        variable per output, over the grid dims and, for an array output ``key``, the extra
+        dims ``key_dim0``, ``key_dim1``, ... (rename them with ``Dataset.rename``); and
+        ``status`` (``"ok"``/``"error"``) and ``error`` (``""`` or ``"TypeName: message"``)
+        over the grid dims. Its ``run`` attribute names the run function. With scalar outputs,
+        ``dataset.to_dataframe()`` is a table of one row per point (the grid names as its
+        index); select the scalar variables first when some outputs are arrays.
+
+    Raises:
+        InvalidArgument: ``grid``, ``workers``, ``threads_per_run`` or ``client`` is invalid;
+            ``run`` is not callable or, for local processes, cannot be pickled (a lambda or a
+            local function: define it at the top level of a module); ``store`` is not empty and
+            not the store of this sweep.
+        MissingDependency: xarray, zarr (with ``store``) or distributed (with ``client``) is
+            not installed.
+    """
+    if not callable(run):
+        raise InvalidArgument(f"`run` must be callable, got {type(run).__name__}")
+    points = Grid(grid)
+    threads = _positive("threads_per_run", threads_per_run)
+    if client is not None and workers is not None:
+        raise InvalidArgument("`workers` is for local processes; with `client` leave it unset")
+    n_workers = default_workers() if workers is None else _positive("workers", workers)
+    _require("xarray", *(("zarr",) if store is not None else ()))
+    if client is not None:
+        _require("distributed")
+    elif n_workers > 1:
+        check_picklable(run)
+    name = run_name(run)
+    outcomes: dict[int, Outcome] = {}
+    layout: Layout | None = None
+    point_store = None
+    if store is not None:
+        from .store import PointStore
+
+        point_store = PointStore(store, points, name)
+        for index in point_store.done():
+            outcome = point_store.read(index)
+            if layout is None:
+                layout = layout_of(outcome.values)
+            check_layout(outcome.values, layout)
+            outcomes[index] = outcome
+    bar = SweepProgress(points.size, skipped=len(outcomes), enabled=progress)
+    bar.start()
+
+    def finished(index: int, outcome: Outcome) -> None:
+        nonlocal layout
+        if outcome.status == "ok":
+            try:
+                clash = sorted(set(outcome.values) & set(points.names))
+                if clash:
+                    raise InvalidArgument(f"outputs {clash} have the names of grid parameters")
+                if layout is None:
+                    layout = layout_of(outcome.values)
+                check_layout(outcome.values, layout)
+            except InvalidArgument as exc:
+                outcome = Outcome.failure(exc)
+        if outcome.status == "ok" and point_store is not None:
+            point_store.write(index, outcome)
+        outcomes[index] = outcome
+        bar.advance(outcome.status == "ok")
+
+    todo = [(i, p) for i, p in points.points() if i not in outcomes]
+    if client is None:
+        run_local(run, todo, n_workers, threads, finished)
+    else:
+        from .dask_runner import run_dask
+
+        run_dask(client, run, todo, threads, finished)
+    attrs = {"run": name, "order": "C: the first grid name varies slowest"}
+    return to_dataset(points, outcomes, layout, attrs)

@@ -1,0 +1,118 @@
+"""A sweep's points on local worker processes (no server), or in this process.
+
+:func:`run_local` sends the points to a :class:`concurrent.futures.ProcessPoolExecutor` whose
+workers are started with the ``spawn`` method (a fresh interpreter: safe with OpenMP and
+threads of the parent, unlike ``fork``) and whose initializer sets ``ELASTIC_PIN_THREADS``;
+the outcomes are handed to a callback as they arrive. With one worker the points run in this
+process instead, one after the other. :func:`check_picklable` refuses, before any process
+starts, a run function the workers could not receive.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import sys
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any
+
+from ..errors import InvalidArgument
+from .grid import Outcome
+from .worker import init_worker, run_point, run_point_here
+
+__all__ = ["check_picklable", "default_workers", "run_local", "run_name"]
+
+
+def run_name(run: object) -> str:
+    """``module:qualified.name`` of a run function (its ``repr`` when it has none)."""
+    func = getattr(run, "func", run)  # functools.partial
+    module, qualname = getattr(func, "__module__", None), getattr(func, "__qualname__", None)
+    if module is None or qualname is None:
+        return repr(run)
+    return f"{module}:{qualname}"
+
+
+def default_workers() -> int:
+    """The cores this process may use (its CPU affinity where the system tells it)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def check_picklable(run: object) -> None:
+    """Check that worker processes can receive ``run`` (it pickles by reference).
+
+    Raises:
+        InvalidArgument: It is a lambda, a function defined inside another function, or one of
+            an interactive ``__main__``, or it does not pickle for another reason (the message
+            names it and says to define it at the top level of a module).
+    """
+    name = run_name(run)
+    advice = (
+        f"`run` {name} cannot be sent to worker processes: define it at the top level of an "
+        "importable module (not a lambda, not inside a function), or pass workers=1 to run "
+        "the points in this process"
+    )
+    func = getattr(run, "func", run)
+    main = sys.modules.get("__main__")
+    if getattr(func, "__module__", None) == "__main__" and not getattr(main, "__file__", None):
+        raise InvalidArgument(advice + " (it was defined in an interactive session)")
+    try:
+        pickle.dumps(run)
+    except (pickle.PicklingError, AttributeError, TypeError) as exc:
+        raise InvalidArgument(f"{advice}: {exc}") from None
+
+
+def run_local(
+    run: Callable[..., Mapping[str, Any]],
+    points: Iterable[tuple[int, dict[str, Any]]],
+    workers: int,
+    threads: int,
+    on_outcome: Callable[[int, Outcome], None],
+) -> None:
+    """Run the points on ``workers`` local processes (in this process when ``workers`` is 1).
+
+    Args:
+        run: The run function (checked with :func:`check_picklable` when processes are used).
+        points: (flat index, keyword arguments) of the points to run.
+        workers: How many worker processes.
+        threads: ``ELASTIC_PIN_THREADS`` of each worker.
+        on_outcome: Called in this process with (index, outcome) as each point finishes.
+
+    Raises:
+        InvalidArgument: ``run`` cannot be sent to worker processes.
+    """
+    todo = list(points)
+    if not todo:
+        return
+    if workers == 1:
+        for index, point in todo:
+            on_outcome(index, run_point_here(run, point, threads))
+        return
+    check_picklable(run)
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)),
+        mp_context=context,
+        initializer=init_worker,
+        initargs=(threads,),
+    )
+    try:
+        pending: dict[Future[Outcome], int] = {
+            pool.submit(run_point, run, point, threads): index for index, point in todo
+        }
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=pending.__getitem__):
+                index = pending.pop(future)
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # a worker died, or the point did not unpickle
+                    outcome = Outcome.failure(exc)
+                on_outcome(index, outcome)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
