@@ -15,6 +15,9 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
 - optionally ``ROBOTS``, the bundled robots it can run on (a tuple of names, the first the
   default): ``--robot NAME`` picks one and reaches ``run(..., robot=NAME)``; a demo without
   ``ROBOTS`` takes no ``--robot`` (and its ``run`` no ``robot`` keyword);
+- optionally ``SWEEP = True``, a demo that runs :func:`elastic_pin.sweep`: ``--client ADDRESS``
+  (a Dask scheduler, ``tcp://host:8786``) reaches ``run(..., client=ADDRESS)``; other demos
+  take no ``--client``;
 - a ``__main__`` entry, ``raise SystemExit(script_main(NAME))``, so
   ``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]`` works too.
 
@@ -47,6 +50,7 @@ __all__ = [
     "Demo",
     "Progress",
     "add_run_options",
+    "check_client",
     "check_duration",
     "check_robot",
     "execute",
@@ -82,20 +86,31 @@ class Demo:
         empty when it takes no ``--robot``."""
         return tuple(getattr(self.load(), "ROBOTS", ()))
 
+    @property
+    def sweep(self) -> bool:
+        """Whether the demo runs sweeps and takes ``--client`` (its module's ``SWEEP``)."""
+        return bool(getattr(self.load(), "SWEEP", False))
+
     def run(
         self,
         out_dir: Path,
         duration: float | None = None,
         viewer: bool = False,
         robot: str | None = None,
+        client: str | None = None,
     ) -> list[Path]:
-        """Run the demo (see the module's ``run``); ``robot`` is passed on only when given.
+        """Run the demo (see the module's ``run``); ``robot`` and ``client`` are passed on only
+        when given.
 
         Raises:
-            InvalidArgument: ``robot`` is not one of :attr:`robots` (the message lists them).
+            InvalidArgument: ``robot`` is not one of :attr:`robots` (the message lists them), or
+                ``client`` is given to a demo that runs no sweep.
         """
         check_robot(self.name, robot)
+        check_client(self.name, client)
         extra: dict[str, Any] = {} if robot is None else {"robot": robot}
+        if client is not None:
+            extra["client"] = client
         paths: list[Path] = self.load().run(
             Path(out_dir), duration=duration, viewer=viewer, **extra
         )
@@ -130,6 +145,12 @@ DEMOS: dict[str, Demo] = {
             "zollo_dexter",
             "Zollo et al. 2005 section 5 on Dexter: compliance control with on-line vs constant "
             "gravity compensation, lower gains, a wall impact, and a stability scan",
+        ),
+        Demo(
+            "stability_map",
+            "stability_map",
+            "Zollo et al. 2005 eqs. 6 and 26 on dexter_cable and dexter: steady error and "
+            "stability over move length x K_P scale, one parameter sweep per panel",
         ),
     )
 }
@@ -280,8 +301,12 @@ def _duration(text: str) -> float:
     return value
 
 
-def add_run_options(parser: argparse.ArgumentParser, robots: Sequence[str] | None = None) -> None:
-    """Add ``--out``, ``--duration``, ``--viewer`` and ``--robot`` to ``parser``.
+def add_run_options(
+    parser: argparse.ArgumentParser,
+    robots: Sequence[str] | None = None,
+    sweep: bool | None = None,
+) -> None:
+    """Add ``--out``, ``--duration``, ``--viewer``, ``--robot`` and ``--client`` to ``parser``.
 
     Args:
         parser: The parser to extend.
@@ -289,6 +314,9 @@ def add_run_options(parser: argparse.ArgumentParser, robots: Sequence[str] | Non
             them as choices, and is left out when there are none. ``None`` (the
             ``elastic-pin demo`` command, before the name is parsed) adds a free ``--robot``
             that :func:`check_robot` checks against the demo.
+        sweep: Whether the demo runs sweeps (a script): ``--client`` is left out when not.
+            ``None`` (the ``elastic-pin demo`` command) adds it, checked by
+            :func:`check_client`.
     """
     parser.add_argument(
         "--out", type=Path, default=None, help="output folder (default: ./out/NAME)"
@@ -319,6 +347,14 @@ def add_run_options(parser: argparse.ArgumentParser, robots: Sequence[str] | Non
             choices=list(robots),
             help=f"bundled robot to run on (default: {robots[0]})",
         )
+    if sweep is None or sweep:
+        parser.add_argument(
+            "--client",
+            default=None,
+            metavar="ADDRESS",
+            help="Dask scheduler to run a sweep demo's points on, e.g. tcp://host:8786 "
+            "(default: local processes)",
+        )
 
 
 def check_robot(name: str, robot: str | None) -> None:
@@ -337,6 +373,16 @@ def check_robot(name: str, robot: str | None) -> None:
         raise InvalidArgument(
             f"`--robot` {robot!r} is not a robot of {name}; choose from {list(robots)}"
         )
+
+
+def check_client(name: str, client: str | None) -> None:
+    """Check a ``--client`` for demo ``name`` before anything runs.
+
+    Raises:
+        InvalidArgument: The demo runs no sweep (the message names ``--client``).
+    """
+    if client is not None and not get(name).sweep:
+        raise InvalidArgument(f"`--client` {client!r}: the demo {name} runs no sweep")
 
 
 def check_duration(name: str, duration: float | None) -> None:
@@ -393,10 +439,12 @@ def execute(
     duration: float | None,
     viewer: bool,
     robot: str | None = None,
+    client: str | None = None,
 ) -> int:
     """Run demo ``name``, print the written paths on stdout; with ``viewer`` serve until Ctrl-C.
 
     ``robot`` (``--robot``) picks one of the demo's ``ROBOTS``; ``None`` is its default.
+    ``client`` (``--client``) is the Dask scheduler of a sweep demo; ``None``: local processes.
 
     Returns:
         The exit status: 0, or 1 after printing an elastic-pin error on stderr.
@@ -407,8 +455,9 @@ def execute(
         # Both before minutes of simulation, not after.
         check_duration(name, duration)
         check_robot(name, robot)
+        check_client(name, client)
         writable_folder("--out", out_dir)
-        paths = demo.run(out_dir, duration=duration, viewer=viewer, robot=robot)
+        paths = demo.run(out_dir, duration=duration, viewer=viewer, robot=robot, client=client)
     except ElasticPinError as exc:
         print(f"elastic-pin: error: {exc}", file=sys.stderr)
         return 1
@@ -426,11 +475,13 @@ def execute(
 
 
 def script_main(name: str, argv: Sequence[str] | None = None) -> int:
-    """``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]``."""
+    """``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]
+    [--client ADDRESS]``."""
     demo = get(name)
     parser = argparse.ArgumentParser(
         prog=f"{name}.py", description=f"Run the demo {name}: {demo.description}."
     )
-    add_run_options(parser, robots=demo.robots)
+    add_run_options(parser, robots=demo.robots, sweep=demo.sweep)
     args = parser.parse_args(argv)
-    return execute(name, args.out, args.duration, args.viewer, getattr(args, "robot", None))
+    robot, client = getattr(args, "robot", None), getattr(args, "client", None)
+    return execute(name, args.out, args.duration, args.viewer, robot, client)

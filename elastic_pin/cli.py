@@ -1,12 +1,13 @@
 """The ``elastic-pin`` command: list the demos, run one headless, optionally serve it live.
 
 ``elastic-pin list`` prints the registered demos (:mod:`elastic_pin.demos`), one line each.
-``elastic-pin demo NAME [--out DIR] [--duration S] [--viewer] [--robot R]`` simulates the
-demo without a display, writes its PNG figures and its self-contained HTML replay to ``DIR``
-(default ``./out/NAME``) and prints their paths, one a line on stdout (progress goes to
-stderr); ``--robot`` picks one of the robots a demo offers (its ``ROBOTS``: ``zollo_dexter``
-runs on ``dexter_cable`` or ``dexter``); with ``--viewer`` it also serves the replay on a
-local Meshcat page and keeps serving until Ctrl-C.
+``elastic-pin demo NAME [--out DIR] [--duration S] [--viewer] [--robot R] [--client A]``
+simulates the demo without a display, writes its PNG figures and its self-contained HTML
+replay to ``DIR`` (default ``./out/NAME``) and prints their paths, one a line on stdout
+(progress goes to stderr); ``--robot`` picks one of the robots a demo offers (its ``ROBOTS``:
+``zollo_dexter`` runs on ``dexter_cable`` or ``dexter``); ``--client tcp://host:8786`` runs a
+sweep demo's points (``stability_map``) on a Dask scheduler; with ``--viewer`` it also serves
+the replay on a local Meshcat page and keeps serving until Ctrl-C.
 ``python -m elastic_pin`` is the same command.
 """
 
@@ -53,4 +54,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
         return _list()
-    return demos.execute(args.name, args.out, args.duration, args.viewer, args.robot)
+    return demos.execute(args.name, args.out, args.duration, args.viewer, args.robot, args.client)

@@ -52,7 +52,8 @@ nitpicky = True
 _EXTERNAL = (
     r"(numpy|np|numpy\.typing|pinocchio|pin|scipy|matplotlib|meshcat|umsgpack|coal|zmq"
     r"|tornado|pathlib|collections|typing|os|abc|enum|subprocess|argparse|types|xml"
-    r"|functools|dataclasses)(\..*)?"
+    r"|functools|dataclasses|xarray|zarr|dask|distributed|concurrent|itertools|multiprocessing)"
+    r"(\..*)?"
 )
 nitpick_ignore_regex = [
     (r"py:.*", _EXTERNAL),

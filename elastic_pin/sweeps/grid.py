@@ -21,7 +21,7 @@ from ..errors import InvalidArgument
 
 __all__ = ["RESERVED", "Grid", "Layout", "Outcome", "normalize_outputs", "to_dataset"]
 
-#: Names a grid parameter or an output may not take: the dataset's own variables.
+#: Names the grid parameters and the outputs may not take (the dataset's own variables).
 RESERVED = ("status", "error")
 #: The dtype kinds an output may have: bool, integers, floats, complex, and (scalar) strings.
 _KINDS = "biufcU"
