@@ -17,7 +17,7 @@ Installed as ``elastic_pin.demos``. Each demo is a module of this package with
   ``ROBOTS`` takes no ``--robot`` (and its ``run`` no ``robot`` keyword);
 - optionally ``SWEEP = True``, a demo that runs :func:`elastic_pin.sweep`: ``--client ADDRESS``
   (a Dask scheduler, ``tcp://host:8786``) reaches ``run(..., client=ADDRESS)``; other demos
-  take no ``--client``;
+  take no ``--client``; such a demo may write no replay (``REPLAY = False``);
 - a ``__main__`` entry, ``raise SystemExit(script_main(NAME))``, so
   ``python demos/NAME.py [--out DIR] [--duration S] [--viewer] [--robot NAME]`` works too.
 

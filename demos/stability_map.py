@@ -62,6 +62,8 @@ OUTCOMES = ("converged", "joint_limit", "diverged")
 VIEWER_OPTIONS: dict[str, Any] = {}
 SNAPSHOT_TIME = 0.0
 README_FIGURE = "stability_map"
+#: The demo writes no HTML replay (``docs/make_images.py`` takes its figure only).
+REPLAY = False
 #: The demo runs sweeps: ``--client`` reaches ``run(..., client=ADDRESS)``.
 SWEEP = True
 
@@ -183,7 +185,7 @@ def summary(data: Any) -> dict[str, Any]:
     for robot in data["robot"].values.tolist():
         for law in data["law"].values.tolist():
             panel = data.sel(robot=robot, law=law)
-            per_scale = {}
+            per_scale: dict[str, dict[str, Any]] = {}
             for scale in panel["kp_scale"].values.tolist():
                 column = panel.sel(kp_scale=scale)
                 stable = [
@@ -306,10 +308,10 @@ def write_outputs(data: Any, out_dir: Path) -> list[Path]:
     for name, panel in numbers["panels"].items():
         counts = ", ".join(f"{n} {k}" for k, n in panel["counts"].items())
         largest = {k: v["largest_stable_fraction"] for k, v in panel["per_kp_scale"].items()}
-        verdict = panel.get("statement_holds_at_paper_gain", panel.get("statement_holds"))
+        verdict = panel.get("statement_holds_per_kp_scale", panel.get("statement_holds"))
         print(
             f"  {name:22s} {counts}; largest stable move per K_P scale {largest}; "
-            f"paper's statement ({panel['paper_statement']}) holds: {verdict}",
+            f"the paper's statement ({panel['paper_statement']}) holds: {verdict}",
             file=sys.stderr,
         )
     print(f"  written to {out_dir}", file=sys.stderr)

@@ -4,7 +4,8 @@ For each demo of the registry (``elastic_pin.demos.DEMOS``, or the names given) 
 headless with its default duration into a temporary folder; its figure ``README_FIGURE`` is
 copied to ``docs/images/<name>_plot.png`` (and any ``README_EXTRA_FIGURES`` to
 ``docs/images/<name>_<stem>.png``) and its HTML replay, paused at ``SNAPSHOT_TIME``, is
-rendered by headless Chromium to ``docs/images/<name>_viewer.png``. Nothing is drawn by hand.
+rendered by headless Chromium to ``docs/images/<name>_viewer.png`` (a demo that writes no
+replay, such as the sweep ``stability_map``, gets its figure only). Nothing is drawn by hand.
 
 Usage (from the repository root, with elastic-pin installed and Chromium available)::
 
@@ -29,14 +30,14 @@ WIDTH, HEIGHT = 960, 600
 
 
 def make_images(name: str, out_dir: Path) -> list[Path]:
-    """Run demo ``name`` and write its two README pictures into ``out_dir``."""
+    """Run demo ``name`` and write its README pictures into ``out_dir``."""
     demo = demos.get(name)
     module = demo.load()
     with tempfile.TemporaryDirectory(prefix=f"elastic-pin-{name}-") as tmp:
         paths = demo.run(Path(tmp))
         figures = [p for p in paths if p.suffix == ".png"]
         pages = [p for p in paths if p.suffix == ".html"]
-        if not figures or not pages:
+        if not figures or (not pages and getattr(module, "REPLAY", True)):
             raise SystemExit(f"demo {name!r} wrote no figure or no HTML replay: {paths}")
         wanted = getattr(module, "README_FIGURE", figures[0].stem)
         figure = next((p for p in figures if p.stem == wanted), figures[0])
@@ -48,6 +49,8 @@ def make_images(name: str, out_dir: Path) -> list[Path]:
         for stem in getattr(module, "README_EXTRA_FIGURES", ()):
             source = next(p for p in figures if p.stem == stem)
             extra.append(Path(shutil.copyfile(source, out_dir / f"{name}_{stem}.png")))
+        if not pages:
+            return [plot, *extra]
         shot = screenshot(
             pages[0],
             out_dir / f"{name}_viewer.png",
