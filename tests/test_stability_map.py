@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+pytest.importorskip("xarray", reason="the sweep extra (Python 3.11+)")
 from elastic_pin.demos import stability_map as demo
 from elastic_pin.demos import zollo_dexter as zollo
 

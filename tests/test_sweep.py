@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+pytest.importorskip("xarray", reason="the sweep extra (Python 3.11+)")
 import sweep_points
 
 import elastic_pin as ep

@@ -16,6 +16,7 @@ import pickle
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from ..errors import InvalidArgument
@@ -23,6 +24,11 @@ from .grid import Outcome
 from .worker import init_worker, run_point, run_point_here
 
 __all__ = ["check_picklable", "default_workers", "run_local", "run_name"]
+
+_DIED = (
+    "(a worker process died: a crash, or a script that starts the sweep without "
+    '`if __name__ == "__main__":` around it, which the spawned workers re-import)'
+)
 
 
 def run_name(run: object) -> str:
@@ -109,7 +115,9 @@ def run_local(
                 index = pending.pop(future)
                 try:
                     outcome = future.result()
-                except Exception as exc:  # a worker died, or the point did not unpickle
+                except BrokenProcessPool as exc:
+                    outcome = Outcome("error", f"BrokenProcessPool: {exc} {_DIED}")
+                except Exception as exc:  # the point or its outcome did not (un)pickle
                     outcome = Outcome.failure(exc)
                 on_outcome(index, outcome)
     except BaseException:
