@@ -39,7 +39,7 @@ import elastic_pin as ep
 from elastic_pin import control
 from elastic_pin.errors import InvalidArgument
 
-#: Simulated time of each point [s]: the 10 s move and 4 s to settle (as zollo_dexter).
+#: Simulated time of each point [s], the 10 s move and 4 s to settle (as zollo_dexter).
 DURATION = 14.0
 DT = zollo.DT
 #: Longest ``duration`` [s] (a point keeps one run in memory at a time, about 5 MB per second).
@@ -64,7 +64,7 @@ SNAPSHOT_TIME = 0.0
 README_FIGURE = "stability_map"
 #: The demo writes no HTML replay (``docs/make_images.py`` takes its figure only).
 REPLAY = False
-#: The demo runs sweeps: ``--client`` reaches ``run(..., client=ADDRESS)``.
+#: The demo runs sweeps, ``--client`` reaches ``run(..., client=ADDRESS)``.
 SWEEP = True
 
 

@@ -23,7 +23,7 @@ __all__ = ["RESERVED", "Grid", "Layout", "Outcome", "normalize_outputs", "to_dat
 
 #: Names the grid parameters and the outputs may not take (the dataset's own variables).
 RESERVED = ("status", "error")
-#: The dtype kinds an output may have: bool, integers, floats, complex, and (scalar) strings.
+# The dtype kinds an output may have: bool, integers, floats, complex, and (scalar) strings.
 _KINDS = "biufcU"
 
 #: Output name → (shape, dtype string) of a sweep's outputs.
