@@ -159,6 +159,11 @@ def test_a_store_of_another_sweep_is_refused(tmp_path: Path) -> None:
         ep.sweep(sweep_points.threads, {"x": [1.0, 2.5]}, store=store, workers=1)
     with pytest.raises(ep.InvalidArgument, match=r"run sweep_points:threads.*run sweep_points:r"):
         ep.sweep(sweep_points.ragged, {"x": [1.0, 2.0]}, store=store, workers=1)
+    logged = functools.partial(sweep_points.logged, log=str(tmp_path / "a.txt"))
+    ep.sweep(logged, {"x": [1.0]}, store=tmp_path / "p", workers=1, progress=False)
+    with pytest.raises(ep.InvalidArgument, match=r"run sweep_points:logged\(log='.*a.txt'\)"):
+        elsewhere = functools.partial(sweep_points.logged, log=str(tmp_path / "b.txt"))
+        ep.sweep(elsewhere, {"x": [1.0]}, store=tmp_path / "p", workers=1)
     other = tmp_path / "other"
     other.mkdir()
     (other / "notes.txt").write_text("mine")

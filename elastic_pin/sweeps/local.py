@@ -10,6 +10,7 @@ starts, a run function the workers could not receive.
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import pickle
@@ -32,11 +33,16 @@ _DIED = (
 
 
 def run_name(run: object) -> str:
-    """``module:qualified.name`` of a run function (its ``repr`` when it has none)."""
-    func = getattr(run, "func", run)  # functools.partial
+    """``module:qualified.name`` of a run function (its ``repr`` when it has none); for a
+    :func:`functools.partial`, the function's name with the bound arguments' ``repr``, so that
+    a store tells ``partial(f, 1)`` from ``partial(f, 2)``."""
+    func = getattr(run, "func", run)
     module, qualname = getattr(func, "__module__", None), getattr(func, "__qualname__", None)
     if module is None or qualname is None:
         return repr(run)
+    if isinstance(run, functools.partial):
+        bound = [repr(a) for a in run.args] + [f"{k}={v!r}" for k, v in run.keywords.items()]
+        return f"{module}:{qualname}({', '.join(bound)})"
     return f"{module}:{qualname}"
 
 
