@@ -232,8 +232,10 @@ def _number(value: float) -> float | None:
 
 
 def figure(data: Any, out_dir: Path) -> Path:
-    """The four panels: colour log10 steady error, marks for diverged and joint-limit points."""
+    """The four panels: colour log10 steady error (its value in mm written in each cell),
+    marks for diverged, joint-limit and failed points."""
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     from elastic_pin import plots
 
@@ -242,18 +244,15 @@ def figure(data: Any, out_dir: Path) -> Path:
     error = data["position_error"].values.astype(float)
     finite = error[np.isfinite(error) & (error > 0)]
     low, high = (np.log10(finite.min()), np.log10(finite.max())) if finite.size else (-4, 0)
-    fig = Figure(figsize=(9.0, 7.0), layout="constrained")
+    fig = Figure(figsize=(9.5, 7.5), layout="constrained")
     axes = fig.subplots(len(data["robot"]), len(data["law"]), squeeze=False)
     mesh = None
     for r, robot in enumerate(data["robot"].values):
         for c, law in enumerate(data["law"].values):
             ax = axes[r, c]
             panel = data.sel(robot=robot, law=law)
-            values = np.log10(
-                np.where(
-                    panel["position_error"].values > 0, panel["position_error"].values, np.nan
-                )
-            )
+            err = panel["position_error"].values.astype(float)
+            values = np.log10(np.where(err > 0, err, np.nan))
             mesh = ax.pcolormesh(
                 np.arange(len(fractions) + 1) - 0.5,
                 np.arange(len(scales) + 1) - 0.5,
@@ -262,29 +261,43 @@ def figure(data: Any, out_dir: Path) -> Path:
                 vmax=high,
                 cmap="viridis",
             )
+            for (i, j), e in np.ndenumerate(err):
+                if np.isfinite(e):
+                    light = np.log10(max(e, 1e-300)) > 0.5 * (low + high)
+                    ax.text(
+                        i + 0.3,
+                        j - 0.3,
+                        f"{1e3 * e:.3g}",
+                        ha="right",
+                        va="bottom",
+                        fontsize=7,
+                        color="black" if light else "white",
+                    )
             outcome = panel["outcome"].values
-            status = panel["status"].values
             i, j = np.nonzero(outcome == "diverged")
             ax.scatter(i, j, marker="x", s=90, color="red", linewidths=2, label="diverged")
             i, j = np.nonzero(outcome == "joint_limit")
             ax.scatter(
                 i,
                 j,
-                marker="s",
-                s=110,
-                facecolors="none",
-                edgecolors="white",
-                linewidths=2,
+                marker="o",
+                s=70,
+                facecolors="white",
+                edgecolors="black",
+                linewidths=1.5,
                 label="at a joint limit",
             )
-            i, j = np.nonzero(status != "ok")
-            ax.scatter(i, j, marker="$?$", s=90, color="orange", label="run failed")
+            i, j = np.nonzero(panel["status"].values != "ok")
+            ax.scatter(i, j, marker="$?$", s=90, color="magenta", label="run failed")
             ax.set_xticks(range(len(fractions)), [f"{f:g}" for f in fractions])
             ax.set_yticks(range(len(scales)), [f"{s:g}" for s in scales])
             ax.set_xlabel("move length (fraction of x₀ → x_d)")
             ax.set_ylabel("K_P scale (× paper's gain)")
             ax.set_title(f"{robot}: {LAW_LABELS[str(law)]}", fontsize=10)
-    axes[0, 0].legend(fontsize=8, loc="upper left", framealpha=0.8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles.append(Line2D([], [], linestyle="none"))
+    labels.append("no mark: converged; numbers: steady error [mm]")
+    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=8)
     if mesh is not None:
         fig.colorbar(mesh, ax=axes, label="log10 steady position error [m]", shrink=0.8)
     fig.suptitle(
