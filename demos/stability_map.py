@@ -10,10 +10,13 @@ inverse kinematics, the setup of :mod:`elastic_pin.demos.zollo_dexter`) and a sc
 paper's K_P (``KP_SCALES``, log-spaced around K_P = diag{120, 120, 120, 12, 12, 12} for eq. 6
 and diag{330, 330, 330, 12, 12, 12} for eq. 26; K_D as in the paper). Each point is simulated
 for ``DURATION`` (the move and 4 s to settle) and classified: ``diverged`` (the simulation
-diverged, or the tool still moves more than ``MOVING`` in the last ``WINDOW``), ``joint_limit``
-(a joint on its stop in that window) or ``converged``; its steady error is the tool position
-error ‖p_d − p(t_end)‖ [m]. The points run through :func:`elastic_pin.sweep`, one sweep per
-(robot, law), on local processes or, with ``--client tcp://host:8786``, on a Dask cluster.
+diverged, or the tool still moves more than ``MOVING`` in the last ``WINDOW`` without its error
+shrinking), ``settling`` (it still moves that much, but mostly towards the goal: the error fell
+by at least half the distance moved in the window; a slow, stable approach), ``joint_limit`` (a
+joint on its stop in that window) or ``converged``; its steady error is the tool position
+error ‖p_d − p(t_end)‖ [m]. ``converged`` and ``settling`` count as stable. The points run
+through :func:`elastic_pin.sweep`, one sweep per (robot, law), on local processes or, with
+``--client tcp://host:8786``, on a Dask cluster.
 
 Outputs in ``out_dir``: ``stability_map.png`` (four panels, robot × law, colour log10 of the
 steady error, marks for diverged and joint-limit points), ``stability_map.nc`` (the dataset)
@@ -58,7 +61,9 @@ MOVING = 1e-3
 #: the run when that is shorter).
 WINDOW = 1.0
 #: The classes of a point, in the dataset's ``outcome``.
-OUTCOMES = ("converged", "joint_limit", "diverged")
+OUTCOMES = ("converged", "settling", "joint_limit", "diverged")
+#: The classes counted as stable.
+STABLE = ("converged", "settling")
 VIEWER_OPTIONS: dict[str, Any] = {}
 SNAPSHOT_TIME = 0.0
 README_FIGURE = "stability_map"
@@ -90,7 +95,8 @@ def point(robot: str, law: str, duration: float, fraction: float, kp_scale: floa
     Returns:
         ``outcome`` (one of ``OUTCOMES``), ``position_error`` [m] and ``orientation_error``
         [rad] at the end (NaN when the run diverged), ``drift`` (tool motion in the end window
-        [m]), ``at_joint_limit`` (a joint on its stop in the end window), ``diverged_at``
+        [m]), ``error_change`` (change of the position error over that window [m]),
+        ``at_joint_limit`` (a joint on its stop in the end window), ``diverged_at``
         (time of a divergence [s], NaN if none).
     """
     arm, q0, x0 = _setup(robot)
@@ -117,6 +123,7 @@ def point(robot: str, law: str, duration: float, fraction: float, kp_scale: floa
             "position_error": nan,
             "orientation_error": nan,
             "drift": nan,
+            "error_change": nan,
             "at_joint_limit": False,
             "diverged_at": float(exc.time),
         }
@@ -133,20 +140,25 @@ def classify(
     p_end = arm.arm.tool_pose(result.q[-1])
     p_start = arm.arm.tool_pose(result.q[start])
     e = control.task_error(goal, p_end, zollo.TASK)
+    error = float(np.linalg.norm(e[:3]))
+    change = error - float(np.linalg.norm(goal[:3] - p_start[:3]))
     drift = float(np.linalg.norm(p_end[:3] - p_start[:3]))
     assert result.at_joint_limit is not None
     at_limit = bool(np.any(result.at_joint_limit[start:] != 0))
-    if not result.success or drift > MOVING:
+    if not result.success:
         outcome = "diverged"
+    elif drift > MOVING:
+        outcome = "settling" if -change >= 0.5 * drift and not at_limit else "diverged"
     elif at_limit:
         outcome = "joint_limit"
     else:
         outcome = "converged"
     return {
         "outcome": outcome,
-        "position_error": float(np.linalg.norm(e[:3])),
+        "position_error": error,
         "orientation_error": float(np.linalg.norm(e[3:])),
         "drift": drift,
+        "error_change": change,
         "at_joint_limit": at_limit,
     }
 
@@ -157,9 +169,11 @@ def simulate(
     fractions: tuple[float, ...] = FRACTIONS,
     kp_scales: tuple[float, ...] = KP_SCALES,
     workers: int | None = None,
+    store: Path | None = None,
 ) -> Any:
     """The map: one :func:`elastic_pin.sweep` per (robot, law), combined into one dataset with
-    dims ``robot``, ``law``, ``fraction`` and ``kp_scale``."""
+    dims ``robot``, ``law``, ``fraction`` and ``kp_scale``; with ``store`` (a folder) each panel
+    keeps its finished points in ``store/ROBOT_LAW.zarr`` and a rerun skips them."""
     import xarray as xr
 
     t_final = DURATION if duration is None else duration
@@ -171,6 +185,8 @@ def simulate(
             print(f"{robot}, {LAW_LABELS[law]}:", file=sys.stderr, flush=True)
             run = functools.partial(point, robot, law, t_final)
             options: dict[str, Any] = {"client": client} if client else {"workers": workers}
+            if store is not None:
+                options["store"] = Path(store) / f"{robot}_{law}.zarr"
             panels.append(ep.sweep(run, grid, **options))
         rows.append(xr.concat(panels, dim=xr.DataArray(list(LAWS), dims="law")))
     data = xr.concat(rows, dim=xr.DataArray(list(PANEL_ROBOTS), dims="robot"))
@@ -179,7 +195,8 @@ def simulate(
 
 
 def summary(data: Any) -> dict[str, Any]:
-    """Per panel: the largest stable (converged) move per K_P scale, and the paper's claims."""
+    """Per panel: the largest stable (converged or settling) move per K_P scale, and the
+    paper's claims read off the map."""
     out: dict[str, Any] = {"duration_s": float(data.attrs["duration_s"]), "panels": {}}
     fractions = data["fraction"].values.tolist()
     for robot in data["robot"].values.tolist():
@@ -189,7 +206,7 @@ def summary(data: Any) -> dict[str, Any]:
             for scale in panel["kp_scale"].values.tolist():
                 column = panel.sel(kp_scale=scale)
                 stable = [
-                    o == "converged" and s == "ok"
+                    o in STABLE and s == "ok"
                     for o, s in zip(column["outcome"].values, column["status"].values, strict=True)
                 ]
                 up_to = None
@@ -214,7 +231,7 @@ def summary(data: Any) -> dict[str, Any]:
             }
             if law == "constant":
                 holds = {
-                    k: v["outcomes"][0] == "converged" and v["outcomes"][-1] != "converged"
+                    k: v["outcomes"][0] in STABLE and v["outcomes"][-1] not in STABLE
                     for k, v in per_scale.items()
                 }
                 entry["paper_statement"] = "stable for small displacements, unstable for large"
@@ -222,7 +239,7 @@ def summary(data: Any) -> dict[str, Any]:
                 entry["statement_holds_at_paper_gain"] = holds.get("1")
             else:
                 entry["paper_statement"] = "stable over the whole range"
-                entry["statement_holds"] = bool((outcome == "converged").all())
+                entry["statement_holds"] = bool(np.isin(outcome, STABLE).all())
             out["panels"][f"{robot}/{law}"] = entry
     return out
 
@@ -274,6 +291,8 @@ def figure(data: Any, out_dir: Path) -> Path:
                         color="black" if light else "white",
                     )
             outcome = panel["outcome"].values
+            i, j = np.nonzero(outcome == "settling")
+            ax.scatter(i, j, marker="v", s=60, color="orange", label="still settling")
             i, j = np.nonzero(outcome == "diverged")
             ax.scatter(i, j, marker="x", s=90, color="red", linewidths=2, label="diverged")
             i, j = np.nonzero(outcome == "joint_limit")
@@ -339,6 +358,7 @@ def run(
     fractions: tuple[float, ...] = FRACTIONS,
     kp_scales: tuple[float, ...] = KP_SCALES,
     workers: int | None = None,
+    store: Path | None = None,
 ) -> list[Path]:
     """Map the two laws on the two robots and write figure, dataset and numbers to ``out_dir``.
 
@@ -350,6 +370,8 @@ def run(
         fractions: Move lengths of the map.
         kp_scales: K_P scales of the map.
         workers: Local worker processes (default: the cores).
+        store: Folder of the panels' stores of finished points (see :func:`simulate`), or
+            ``None``.
 
     Returns:
         The written paths.
@@ -359,7 +381,7 @@ def run(
     """
     if viewer:
         raise InvalidArgument("`--viewer`: stability_map writes no replay to serve")
-    data = simulate(duration, client, tuple(fractions), tuple(kp_scales), workers)
+    data = simulate(duration, client, tuple(fractions), tuple(kp_scales), workers, store)
     return write_outputs(data, out_dir)
 
 

@@ -102,9 +102,11 @@ def test_a_point_of_the_map_is_what_ep_simulate_gives(
     window = min(demo.WINDOW, DURATION / 4)
     tail = result.time >= result.time[-1] - window - 1e-12
     drift = float(np.linalg.norm(tool[-1, :3] - tool[tail][0, :3]))
+    shrunk = float(np.linalg.norm(goal[:3] - tool[tail][0, :3])) - error
+    at_limit = np.any(result.at_joint_limit[tail])
     if drift > demo.MOVING:
-        expected = "diverged"
-    elif np.any(result.at_joint_limit[tail]):
+        expected = "settling" if shrunk >= 0.5 * drift and not at_limit else "diverged"
+    elif at_limit:
         expected = "joint_limit"
     else:
         expected = "converged"
@@ -112,6 +114,7 @@ def test_a_point_of_the_map_is_what_ep_simulate_gives(
     # The same simulation in this process and in the sweep: the same bits.
     assert float(stored["position_error"]) == error
     assert float(stored["drift"]) == drift
+    assert float(stored["error_change"]) == -shrunk
 
 
 def test_the_small_map_shows_both_classes(small_map) -> None:
