@@ -70,6 +70,7 @@ from .simulation import (
     simulate,
     simulate_batch,
 )
+from .sweeps import sweep
 from .transmissions import (
     CustomSpring,
     ExponentialSpring,
@@ -141,6 +142,7 @@ __all__ = [
     "robot_variants",
     "simulate",
     "simulate_batch",
+    "sweep",
     "validate_robot_file",
 ]
 
