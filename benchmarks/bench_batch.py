@@ -118,7 +118,7 @@ def bench_throughput(method: str, t_short: float, t_single: float, rounds: int) 
             ),
         )
     sweep = getattr(ep, "sweep", None)
-    points = 8
+    points = 16
     if sweep is not None:
         cases["sweep, 2 local workers"] = (
             points,

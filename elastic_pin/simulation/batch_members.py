@@ -14,8 +14,9 @@ sensor models; named ideal sensors are read for the whole batch at once.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,12 @@ from .periods import PeriodStepper, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
 from .stick_slip import has_friction
-from .stops import JointStops, pinned_joint_limits, stop_torque_function
+from .stops import (
+    JointStops,
+    joint_limit_options,
+    pinned_joint_limits,
+    stop_torque_function,
+)
 
 __all__ = [
     "BatchSensors",
@@ -46,31 +52,68 @@ __all__ = [
 Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
 
 
-class MemberStepper(NamedTuple):
+class MemberStepper:
     """How one member advances, and what it leaves for its result.
 
-    Attributes:
-        periods: Its period stepper, or ``None`` for the stick-slip stepper.
+    A member whose free-motion passes the batch computes builds its period stepper only when
+    it first needs it, for a period in which a stop or a wall acts: from the same start state,
+    so it is the stepper its single run builds (``simulate``), and a member that never needs
+    one has that stepper's records (those of the samples alone, ``min_step`` the step).
+
+    Args:
+        make: Builds the member's period stepper, or ``None`` (the stick-slip stepper).
         advance: ``x_next = advance(x, w, t)`` over one period (the member's own loop, used
-            when the batch does not compute its free-motion pass).
+            when the batch does not compute its free-motion pass), or ``None`` (the period
+            stepper's).
         step: Its free-motion step [s] (``nan`` for the adaptive method).
         integrator: The option object with the step pinned (``result.integrator``).
         joint_limits: The stops it used, pinned (``result.joint_limits``).
         in_batch: Whether the batch computes its free-motion passes.
+        has_stops: Whether its joint limits act as stops (``joint_limits="stop"``, a limited arm).
+        checked: Whether its joint limits raise (``joint_limits="error"``, a limited arm).
     """
 
-    periods: PeriodStepper | None
-    advance: Advance
-    step: float
-    integrator: Integrator
-    joint_limits: object
-    in_batch: bool
+    def __init__(
+        self,
+        make: Callable[[], PeriodStepper] | None,
+        advance: Advance | None,
+        step: float,
+        integrator: Integrator,
+        joint_limits: object,
+        in_batch: bool,
+        has_stops: bool,
+        checked: bool,
+    ) -> None:
+        self._make = make
+        self._periods: PeriodStepper | None = None
+        self._advance = advance
+        self.step, self.integrator, self.joint_limits = step, integrator, joint_limits
+        self.in_batch, self.has_stops, self.checked = in_batch, has_stops, checked
+
+    @property
+    def periods(self) -> PeriodStepper | None:
+        """Its period stepper (built on first use), or ``None`` for the stick-slip stepper."""
+        if self._periods is None and self._make is not None:
+            self._periods = self._make()
+            if self._periods.step != self.step and not math.isnan(self.step):
+                raise AssertionError("a member's period stepper chose another step")
+        return self._periods
+
+    def advance(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        """The member's own step over one period."""
+        if self._advance is not None:
+            return self._advance(x, w, t)
+        periods = self.periods
+        assert periods is not None
+        return periods.advance(x, w, t)
 
     def record(self, robot: ActuatedRobot, xs: FloatArray, forces: FloatArray, done: int) -> Any:
         """The member's records (:class:`~elastic_pin.simulation.periods.StepRecord`)."""
-        if self.periods is None:
+        if self._make is None:
             return sample_record(robot, xs, forces, done)
-        return self.periods.record(xs, forces, done)
+        if self._periods is None:  # never needed: the records of the samples alone
+            return sample_record(robot, xs, forces, done)._replace(min_step=self.step)
+        return self._periods.record(xs, forces, done)
 
 
 def batch_robots(robot: ActuatedRobot | Sequence[ActuatedRobot], size: int) -> list[ActuatedRobot]:
@@ -116,11 +159,17 @@ def member_steppers(
     externals: dict[int, Any] = {}
     if isinstance(integrator, Exponential):
         integrator.linear_part(robots[0])  # InvalidArgument for robots with nonlinear springs
+    mode, _ = joint_limit_options(joint_limits)
+    fixed_step = isinstance(integrator, RK4 | Exponential)
     for robot, x in zip(robots, xs, strict=True):
         if id(robot) not in externals:
             externals[id(robot)] = external_torque_function(robot, envs)
         external = externals[id(robot)]
         plant = Plant(robot, x, dt, external)
+        lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
+        limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
+        has_stops, checked = limited and mode == "stop", limited and mode == "error"
+        stops = pinned_joint_limits(robot, x, joint_limits)
         if friction and has_friction(robot):
             with_stops = stop_torque_function(robot, x, joint_limits, external)
             advance, step, _ = friction_stepper(
@@ -129,18 +178,27 @@ def member_steppers(
                 stiff_rate(robot, x, joint_limits, envs, external),
             )
             advance = limit_checked(robot, x, t0, dt, joint_limits, advance)
-            periods = None
+            ran_with = replace(integrator, step=step) if fixed_step else integrator
+            member = MemberStepper(None, advance, step, ran_with, stops, False, False, False)
         else:
-            periods = period_stepper(integrator, plant, envs, joint_limits)
-            advance, step = periods.advance, periods.step
-        ran_with = (
-            replace(integrator, step=step)
-            if isinstance(integrator, RK4 | Exponential)
-            else integrator
-        )
-        in_batch = periods is not None and periods.batchable
-        stops = pinned_joint_limits(robot, x, joint_limits)
-        out.append(MemberStepper(periods, advance, step, ran_with, stops, in_batch))
+
+            def make(plant: Plant = plant) -> PeriodStepper:
+                return period_stepper(integrator, plant, envs, joint_limits)
+
+            if fixed_step and not checked:
+                step = dt / integrator.substeps(robot, x, dt)  # type: ignore[union-attr]
+                member = MemberStepper(
+                    make, None, step, replace(integrator, step=step), stops, True, has_stops, False
+                )
+            else:  # the adaptive method, or limits that raise: built now, checked each period
+                periods = make()
+                step = periods.step
+                ran_with = replace(integrator, step=step) if fixed_step else integrator
+                member = MemberStepper(
+                    make, None, step, ran_with, stops, periods.batchable, has_stops, checked
+                )
+                member._periods = periods
+        out.append(member)
     return out
 
 

@@ -75,6 +75,17 @@ class BatchResult:
         return np.asarray(self.status == "ok")
 
     @property
+    def q(self) -> FloatArray:
+        """Link positions in [rad], shape ``(B, N, n)`` (a view of ``x``)."""
+        return self.x[..., : self.robots[0].n]
+
+    @property
+    def dq(self) -> FloatArray:
+        """Link velocities in [rad/s], shape ``(B, N, n)`` (a view of ``x``)."""
+        n = self.robots[0].n
+        return self.x[..., n : 2 * n]
+
+    @property
     def size(self) -> int:
         """The number of members B."""
         return len(self.members)

@@ -99,13 +99,14 @@ class BatchRun:
             if idx.size
             else None
         )
-        periods = [steppers[i].periods for i in idx]
-        stops = [p.stops for p in periods]
-        self.has_stops = np.array([s is not None for s in stops])
-        first = next((s for s in stops if s is not None), None)
-        self.upper = None if first is None else first.upper
-        self.lower = None if first is None else first.lower
-        self.checked = np.array([p._check is not None for p in periods])
+        self.has_stops = np.array([steppers[i].has_stops for i in idx], dtype=bool)
+        self.checked = np.array([steppers[i].checked for i in idx], dtype=bool)
+        lo, hi = robots[0].arm.lower_limits, robots[0].arm.upper_limits
+        self.upper: FloatArray | None = None
+        self.lower: FloatArray | None = None
+        if self.has_stops.any():
+            self.lower = np.where(np.isfinite(lo), lo, -np.inf)
+            self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self.own_loop = np.flatnonzero(~self.in_batch)
         made: dict[int, Any] = {}
         for r in robots:
