@@ -29,12 +29,12 @@ from ..models.antagonistic_fused import fused_terms
 from ..models.base import ActuatedRobot
 from .integrators import fused_maps
 
-__all__ = ["FreePass", "FreeStep"]
+__all__ = ["FreePass", "FreeStep", "MapsFunction"]
 
 #: Groups above this count are advanced with stacked per-member maps (one batched product)
 #: instead of one matrix product per group.
 _STACK_ABOVE = 8
-#: ``maps(robot, h)``: the stage maps and end map of one fused step.
+#: A member's step maps, ``maps(robot, h) -> (stage_maps, end)`` of one fused step of size h.
 MapsFunction = Callable[[ActuatedRobot, float], tuple[list[FloatArray], FloatArray]]
 #: Fewest states per thread of one parallel ABA call.
 _ROWS_PER_THREAD = 32

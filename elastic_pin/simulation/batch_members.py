@@ -28,7 +28,7 @@ from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
 from .exponential import Exponential
 from .friction_stepper import friction_stepper
-from .integrators import RK4, Integrator, Plant
+from .integrators import RK4, Adaptive, Plant
 from .periods import PeriodStepper, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
@@ -76,9 +76,9 @@ class MemberStepper:
     def __init__(
         self,
         make: Callable[[], PeriodStepper] | None,
-        advance: Advance | None,
+        advance: Callable[[FloatArray, FloatArray, float], FloatArray] | None,
         step: float,
-        integrator: Integrator,
+        integrator: RK4 | Adaptive | Exponential,
         joint_limits: object,
         in_batch: bool,
         has_stops: bool,
@@ -144,12 +144,12 @@ def member_steppers(
     robots: list[ActuatedRobot],
     xs: FloatArray,
     dt: float,
-    integrator: Integrator,
+    integrator: RK4 | Adaptive | Exponential,
     envs: list[Environment],
     joint_limits: str | JointStops,
     friction: bool,
     stiff_rate: Callable[..., Any],
-    limit_checked: Callable[..., Advance],
+    limit_checked: Callable[..., Callable[[FloatArray, FloatArray, float], FloatArray]],
     t0: float,
 ) -> list[MemberStepper]:
     """Each member's stepper, built as ``simulate`` builds it for that member's run."""
