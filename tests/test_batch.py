@@ -294,3 +294,25 @@ def test_exponential_members_equal_simulate() -> None:
         _same(batch, refs)
         assert batch[0].method == "exponential"
     assert batch.at_joint_limit.any()
+
+
+def test_antagonistic_members_against_a_wall_and_a_stop(two_link_vsa) -> None:
+    """two_link_vsa with zero torque for 0.1 s (before its unheld cables go slack): one
+    member starts with its tool 2 mm into a floor, one past its elbow's upper limit (the stop
+    pushes it back until a cable slackens, in both runs), one starts near the first."""
+    robot = two_link_vsa
+    q0 = np.array([0.3, 0.5])
+    hi = robot.arm.upper_limits[1]
+    x0 = np.array([robot.rest_state(q, 20.0) for q in (q0, [0.3, hi + 0.02], [0.32, 0.52])])
+    tool_z = robot.arm.tool_pose(q0)[2]
+    wall = ep.ElasticWall([0.0, 0.0, tool_z + 0.002], [0.0, 0.0, 1.0], 1e4, damping=20.0)
+    batch = ep.simulate_batch(robot, None, x0, 0.1, environment=wall)
+    refs = []
+    for x in x0:
+        try:
+            refs.append(ep.simulate(robot, None, x, 0.1, environment=wall))
+        except ep.WorkingRangeError as exc:  # the member pushed off its stop slackens a cable
+            refs.append(exc.result)  # type: ignore[attr-defined]
+    _same(batch, refs, TOL_CONTACT)
+    assert batch.at_joint_limit[1].any() and np.nanmax(batch.peak_contact_force[0]) > 0.0
+    assert batch.status[0] == "ok" and batch.status[2] == "ok"

@@ -180,8 +180,9 @@ def simulate_batch(
 
     times = sample_times(t0, dt, n_samples)
     clock = times.tolist()
-    X = np.full((size, n_samples + 1, first.nx), np.nan)
-    U = np.full((size, n_samples + 1, first.nu), np.nan)
+    # Rows after a member's last sample become NaN when the result is built.
+    X = np.empty((size, n_samples + 1, first.nx))
+    U = np.empty((size, n_samples + 1, first.nu))
     F = np.zeros((size, n_samples + 1, 3))
     to_w = input_terms(robots)
     x = xs.copy()
