@@ -127,7 +127,7 @@ class FeedbackKernel:
         pmr = p - r
         regular = (det * det > self._tol2 * (pmr * pmr)).all(axis=1)
         if not regular.all():
-            for i in np.nonzero(~regular)[0]:
+            for i in np.nonzero(~regular)[0].tolist():
                 law = self.members[i]
                 try:  # evaluate again: a law in several rows reuses its work buffers
                     law.outputs.raise_if_singular(law.outputs.evaluate(X[i], check=False))

@@ -316,3 +316,16 @@ def test_antagonistic_members_against_a_wall_and_a_stop(two_link_vsa) -> None:
     _same(batch, refs, TOL_CONTACT)
     assert batch.at_joint_limit[1].any() and np.nanmax(batch.peak_contact_force[0]) > 0.0
     assert batch.status[0] == "ok" and batch.status[2] == "ok"
+
+
+@pytest.mark.parametrize("method", ["rk4", "exponential"])
+def test_many_distinct_members_use_stacked_maps(two_link, method) -> None:
+    """Ten members with ten stiffnesses: more groups than the batch multiplies one by one,
+    so their stage maps are stacked (one product over all members); still simulate's bits."""
+    stiffness = np.linspace(300.0, 1200.0, 10)[:, None] * np.array([1.0, 0.6])
+    robots = ep.robot_variants(two_link, stiffness=stiffness)
+    x0 = np.array([r.rest_state([0.2, 0.4]) for r in robots])
+    law = control.JointPD(two_link, [0.4, 0.2], [80.0, 80.0], [4.0, 4.0])
+    batch = ep.simulate_batch(robots, law, x0, 0.3, method=method)
+    refs = [ep.simulate(r, law, x, 0.3, method=method) for r, x in zip(robots, x0, strict=True)]
+    _same(batch, refs)

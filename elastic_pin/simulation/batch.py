@@ -45,7 +45,7 @@ from .integrators import integrator_from
 from .protocols import SensorModel, reset_if_stateful
 from .records import sample_times
 from .saturation import saturation_from
-from .simulator import MAX_RECORD_BYTES, ControlLaw, _limit_checked, _stiff_rate
+from .simulator import MAX_RECORD_BYTES, ControlLaw, _progress
 from .stops import JointStops
 
 __all__ = ["default_threads", "simulate_batch"]
@@ -164,11 +164,7 @@ def simulate_batch(
     sense = BatchSensors(robots, sensors)
     controllers = None if controller is None else as_members(controller, size, "controller")
     saturations = [saturation_from(r, torque_limit) for r in robots]
-    steppers = member_steppers(
-        robots, xs, dt, integrator, envs, joint_limits, friction, _stiff_rate, _limit_checked, t0
-    )
-    from .simulator import _progress
-
+    steppers = member_steppers(robots, xs, dt, integrator, envs, joint_limits, friction, t0)
     report = _progress(progress, t0)
     run = BatchRun(
         robots, steppers, envs, dt, threads, limit_state, on_range_violation, integrator

@@ -133,18 +133,18 @@ class FreePass:
         if self.antagonistic:
             return
         self.dz = dz = 2 * nx + self.stages * n
-        maps = fused
         # Broadcast matrix-vector products (G[None] @ z[..., None]): numpy evaluates each
         # member's product as the single run's G @ z, bit for bit, and as fast as one gemm.
-        self._stage_b = [[np.ascontiguousarray(G)[None] for G in st] for st, _ in maps]
-        self._end_b = [np.ascontiguousarray(end)[None] for _, end in maps]
+        self._stage_b = [[np.ascontiguousarray(G)[None] for G in st] for st, _ in fused]
+        self._end_b = [np.ascontiguousarray(end)[None] for _, end in fused]
         self._stacked = len(self.blocks) > _STACK_ABOVE
         if self._stacked:
             per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
             self._stage_s = [
-                np.ascontiguousarray(np.stack([maps[g][0][i] for g in per_row])) for i in range(4)
+                np.ascontiguousarray(np.stack([fused[g][0][i] for g in per_row]))
+                for i in range(self.stages)
             ]
-            self._end_s = np.ascontiguousarray(np.stack([maps[g][1] for g in per_row]))
+            self._end_s = np.ascontiguousarray(np.stack([fused[g][1] for g in per_row]))
         self._z = np.zeros((size, dz))
 
     def run(self, x: FloatArray, w: FloatArray) -> FreeStep:

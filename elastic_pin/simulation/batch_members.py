@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -27,17 +28,16 @@ from ..models.base import ActuatedRobot, Measurement
 from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
 from .exponential import Exponential
-from .friction_stepper import friction_stepper
 from .integrators import RK4, Adaptive, Plant
 from .periods import PeriodStepper, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
+from .simulator import stick_slip_advance
 from .stick_slip import has_friction
 from .stops import (
     JointStops,
     joint_limit_options,
     pinned_joint_limits,
-    stop_torque_function,
 )
 
 __all__ = [
@@ -89,6 +89,10 @@ class MemberStepper:
         self._advance = advance
         self.step, self.integrator, self.joint_limits = step, integrator, joint_limits
         self.in_batch, self.has_stops, self.checked = in_batch, has_stops, checked
+
+    def keep(self, periods: PeriodStepper) -> None:
+        """Use ``periods``, built already, as the member's period stepper."""
+        self._periods = periods
 
     @property
     def periods(self) -> PeriodStepper | None:
@@ -148,13 +152,9 @@ def member_steppers(
     envs: list[Environment],
     joint_limits: str | JointStops,
     friction: bool,
-    stiff_rate: Callable[..., Any],
-    limit_checked: Callable[..., Callable[[FloatArray, FloatArray, float], FloatArray]],
     t0: float,
 ) -> list[MemberStepper]:
     """Each member's stepper, built as ``simulate`` builds it for that member's run."""
-    from dataclasses import replace
-
     out = []
     externals: dict[int, Any] = {}
     if isinstance(integrator, Exponential):
@@ -171,14 +171,8 @@ def member_steppers(
         has_stops, checked = limited and mode == "stop", limited and mode == "error"
         stops = pinned_joint_limits(robot, x, joint_limits)
         if friction and has_friction(robot):
-            with_stops = stop_torque_function(robot, x, joint_limits, external)
-            advance, step, _ = friction_stepper(
-                integrator,
-                plant._replace(external=with_stops),
-                stiff_rate(robot, x, joint_limits, envs, external),
-            )
-            advance = limit_checked(robot, x, t0, dt, joint_limits, advance)
-            ran_with = replace(integrator, step=step) if fixed_step else integrator
+            advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
+            ran_with = _pinned(integrator, step)
             member = MemberStepper(None, advance, step, ran_with, stops, False, False, False)
         else:
 
@@ -188,18 +182,25 @@ def member_steppers(
             if fixed_step and not checked:
                 step = dt / integrator.substeps(robot, x, dt)  # type: ignore[union-attr]
                 member = MemberStepper(
-                    make, None, step, replace(integrator, step=step), stops, True, has_stops, False
+                    make, None, step, _pinned(integrator, step), stops, True, has_stops, False
                 )
             else:  # the adaptive method, or limits that raise: built now, checked each period
                 periods = make()
                 step = periods.step
-                ran_with = replace(integrator, step=step) if fixed_step else integrator
+                ran_with = _pinned(integrator, step)
                 member = MemberStepper(
                     make, None, step, ran_with, stops, periods.batchable, has_stops, checked
                 )
-                member._periods = periods
+                member.keep(periods)
         out.append(member)
     return out
+
+
+def _pinned(integrator: RK4 | Adaptive | Exponential, step: float) -> RK4 | Adaptive | Exponential:
+    """The option object with the step a run chose pinned (fixed-step methods)."""
+    if isinstance(integrator, RK4 | Exponential):
+        return replace(integrator, step=step)
+    return integrator
 
 
 def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArray]:

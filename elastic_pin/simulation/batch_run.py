@@ -224,7 +224,7 @@ class BatchRun:
         flagged = self.checked.copy()
         if self.upper is not None and self.lower is not None:
             q = step.q_nodes  # (S, 4, rows, n)
-            over = ((q > self.upper) | (q < self.lower)).any(axis=(1, 3))  # (S, rows)
+            over = np.asarray(((q > self.upper) | (q < self.lower)).any(axis=(1, 3)))  # (S, rows)
             valid = np.arange(free.s_max)[:, None] < free.substeps[None, :]
             flagged |= (over[:, step.row] & valid).any(axis=0) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)

@@ -47,7 +47,7 @@ from .stops import (
     stop_torque_function,
 )
 
-__all__ = ["MAX_RECORD_BYTES", "simulate"]
+__all__ = ["MAX_RECORD_BYTES", "simulate", "stick_slip_advance"]
 
 #: Largest record a run may allocate in [bytes], for the times, states, inputs and contact forces.
 MAX_RECORD_BYTES = 4 * 2**30
@@ -191,15 +191,7 @@ def simulate(
     if isinstance(integrator, Exponential):
         integrator.linear_part(robot)  # InvalidArgument for robots with nonlinear springs
     if friction and has_friction(robot):
-        # The stops act on the stick-slip stepper as external joint torques; while a stop or a
-        # wall acts, its steps are refined from their frequency.
-        with_stops = stop_torque_function(robot, x, joint_limits, external)
-        advance, step, _ = friction_stepper(
-            integrator,
-            plant._replace(external=with_stops),
-            _stiff_rate(robot, x, joint_limits, envs, external),
-        )
-        advance = _limit_checked(robot, x, t0, dt, joint_limits, advance)
+        advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
     else:
         stepping = period_stepper(integrator, plant, envs, joint_limits)
         advance, step = stepping.advance, stepping.step
@@ -285,6 +277,28 @@ def simulate(
         raise stopped from exc
 
     return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
+
+
+def stick_slip_advance(
+    integrator: Integrator,
+    plant: Plant,
+    envs: list[Environment],
+    joint_limits: str | JointStops,
+    t0: float,
+) -> tuple[Callable[[FloatArray, FloatArray, float], FloatArray], float]:
+    """The stick-slip stepper of a run of a robot with dry friction and its step [s].
+
+    The stops act on it as external joint torques; while a stop or a wall acts, its steps are
+    refined from their frequency; ``joint_limits="error"`` is checked at its samples.
+    """
+    robot, x, dt, external = plant
+    with_stops = stop_torque_function(robot, x, joint_limits, external)
+    advance, step, _ = friction_stepper(
+        integrator,
+        plant._replace(external=with_stops),
+        _stiff_rate(robot, x, joint_limits, envs, external),
+    )
+    return _limit_checked(robot, x, t0, dt, joint_limits, advance), step
 
 
 def _limit_checked(
