@@ -164,6 +164,7 @@ def simulate_batch(
     sense = BatchSensors(robots, sensors)
     controllers = None if controller is None else as_members(controller, size, "controller")
     saturations = [saturation_from(r, torque_limit) for r in robots]
+    saturated = any(s is not None for s in saturations)
     steppers = member_steppers(robots, xs, dt, integrator, envs, joint_limits, friction, t0)
     report = _progress(progress, t0)
     run = BatchRun(
@@ -191,9 +192,10 @@ def simulate_batch(
             t = clock[k]
             run.check_range(t, x)
             u = run.commands(controller, controllers, sense, t, x)
-            for i in np.flatnonzero(run.active):
-                if saturations[i] is not None:
-                    u[i] = saturations[i](u[i], x[i])  # type: ignore[misc]
+            if saturated:
+                for i in np.flatnonzero(run.active):
+                    if saturations[i] is not None:
+                        u[i] = saturations[i](u[i], x[i])  # type: ignore[misc]
             live = run.active
             X[live, k] = x[live]
             U[live, k] = u[live]

@@ -108,6 +108,8 @@ class BatchRun:
             self.lower = np.where(np.isfinite(lo), lo, -np.inf)
             self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self.own_loop = np.flatnonzero(~self.in_batch)
+        if self.free is not None:  # the substeps each member takes, (S, members in the batch)
+            self._valid = np.arange(self.free.s_max)[:, None] < self.free.substeps[None, :]
         made: dict[int, Any] = {}
         for r in robots:
             if id(r) not in made:
@@ -223,10 +225,9 @@ class BatchRun:
         x_next[idx] = step.x
         flagged = self.checked.copy()
         if self.upper is not None and self.lower is not None:
-            q = step.q_nodes  # (S, 4, rows, n)
+            q = step.q_nodes  # (S, stages, rows, n)
             over = np.asarray(((q > self.upper) | (q < self.lower)).any(axis=(1, 3)))  # (S, rows)
-            valid = np.arange(free.s_max)[:, None] < free.substeps[None, :]
-            flagged |= (over[:, step.row] & valid).any(axis=0) & self.has_stops
+            flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)
         if self.envs:
             contact = self._contact(step, idx)
