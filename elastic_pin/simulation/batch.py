@@ -197,13 +197,18 @@ def simulate_batch(
                     if saturations[i] is not None:
                         u[i] = saturations[i](u[i], x[i])  # type: ignore[misc]
             live = run.active
-            X[live, k] = x[live]
-            U[live, k] = u[live]
+            if run.all_active:
+                X[:, k] = x
+                U[:, k] = u
+                run.samples[:] = k + 1
+            else:
+                X[live, k] = x[live]
+                U[live, k] = u[live]
+                run.samples[live] = k + 1
             if envs:
                 for i in np.flatnonzero(live):
                     F[i, k] = contact_force(robots[i], envs, x[i])
-            run.samples[live] = k + 1
-            if k == n_samples or not live.any():
+            if k == n_samples or (not run.all_active and not live.any()):
                 break
             x = run.advance(x, to_w(u), t, clock[k + 1])
             if report is not None:

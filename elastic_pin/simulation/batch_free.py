@@ -104,6 +104,7 @@ class FreePass:
         order = np.lexsort((group_of, -self.substeps))
         self.order = order
         self.inverse = np.argsort(order)
+        self._identity = bool((order == np.arange(size)).all())
         sorted_groups = group_of[order]
         bounds = np.flatnonzero(np.diff(sorted_groups)) + 1
         starts = np.concatenate(([0], bounds))
@@ -150,9 +151,13 @@ class FreePass:
     def run(self, x: FloatArray, w: FloatArray) -> FreeStep:
         """One control period of free motion of every member from ``x`` under the input
         terms ``w`` (both ``(B, nx)``, in member order)."""
-        xs, ws = x[self.order], w[self.order]
-        out = self._rhs_pass(xs, ws) if self.antagonistic else self._fused_pass(xs, ws)
-        np.take(out, self.inverse, axis=0, out=self._out)
+        if not self._identity:
+            x, w = x[self.order], w[self.order]
+        out = self._rhs_pass(x, w) if self.antagonistic else self._fused_pass(x, w)
+        if self._identity:
+            np.copyto(self._out, out)
+        else:
+            np.take(out, self.inverse, axis=0, out=self._out)
         return FreeStep(self._out, self.q_nodes, self.v_nodes, self.inverse)
 
     def _aba(

@@ -77,6 +77,8 @@ class BatchRun:
         self.robots, self.steppers, self.envs, self.dt = robots, steppers, envs, dt
         self.threads, self.limit, self.on_range = threads, limit_state, on_range_violation
         self.active = np.ones(size, dtype=bool)
+        #: Whether no member has stopped (the loop's fast path).
+        self.all_active = True
         self.samples = np.zeros(size, dtype=int)
         self.status = np.array(["ok"] * size, dtype=object)
         self.message = np.array([""] * size, dtype=object)
@@ -108,6 +110,7 @@ class BatchRun:
             self.lower = np.where(np.isfinite(lo), lo, -np.inf)
             self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self.own_loop = np.flatnonzero(~self.in_batch)
+        self._all_in_batch = bool(self.in_batch.all())
         if self.free is not None:  # the substeps each member takes, (S, members in the batch)
             self._valid = np.arange(self.free.s_max)[:, None] < self.free.substeps[None, :]
         made: dict[int, Any] = {}
@@ -120,6 +123,7 @@ class BatchRun:
         """Stop member ``i`` with ``status`` and ``message``."""
         if self.active[i]:
             self.active[i] = False
+            self.all_active = False
             self.status[i] = status
             self.message[i] = message
 
@@ -196,7 +200,7 @@ class BatchRun:
         """All running members over one period from ``x`` at ``t``; returns the new states
         (stopped members keep their last state)."""
         self.period += 1
-        x_next = x.copy()
+        x_next = np.empty_like(x) if self._all_in_batch else x.copy()
         if self.free is not None:
             self._batch_period(x, w, t, x_next)
         for i in self.own_loop:
@@ -221,8 +225,12 @@ class BatchRun:
         idx = self.batch_idx
         free = self.free
         assert free is not None
-        step = free.run(x[idx], w[idx])
-        x_next[idx] = step.x
+        if self._all_in_batch:
+            step = free.run(x, w)
+            np.copyto(x_next, step.x)
+        else:
+            step = free.run(x[idx], w[idx])
+            x_next[idx] = step.x
         flagged = self.checked.copy()
         if self.upper is not None and self.lower is not None:
             q = step.q_nodes  # (S, stages, rows, n)
