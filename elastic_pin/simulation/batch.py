@@ -20,8 +20,7 @@ workers × threads does not exceed the cores.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -41,7 +40,8 @@ from .batch_members import (
 from .batch_result import BatchResult
 from .batch_run import BatchRun
 from .contact import contact_force
-from .integrators import integrator_from
+from .exponential import Exponential
+from .integrators import RK4, Adaptive, integrator_from
 from .protocols import SensorModel, reset_if_stateful
 from .records import sample_times
 from .saturation import saturation_from
@@ -74,12 +74,12 @@ def simulate_batch(
     dt_control: float = 1e-3,
     environment: Environment | Iterable[Environment] | None = None,
     *,
-    method: Any = "rk4",
+    method: str | RK4 | Adaptive | Exponential = "rk4",
     sensors: Iterable[str] | SensorModel | Sequence[SensorModel] = ("theta", "dtheta"),
     torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
     on_range_violation: str = "error",
-    progress: bool | Any = False,
+    progress: bool | Callable[[float, float], None] = False,
     reset: bool = True,
     t0: float = 0.0,
     friction: bool = True,
