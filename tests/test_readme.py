@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from pathlib import Path
 
@@ -17,9 +18,12 @@ def test_readme_python_examples_run(
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.DOTALL)
     assert len(blocks) >= 2, "the README has python examples"
     monkeypatch.chdir(tmp_path)  # examples may write files
+    sweeps = importlib.util.find_spec("xarray") is not None  # the sweep extra (Python 3.11+)
     for block in blocks:
         if "live=True" in block:
             continue  # starts a Meshcat server; the viewer tests cover it
+        if "ep.sweep(" in block and not sweeps:
+            continue  # tests/test_sweep.py checks the error that says what to install
         exec(compile(block, str(README), "exec"), {"__name__": "readme"})
     out = capsys.readouterr().out
     assert "redundant" in out or "m = 6 < n = 8" in out
