@@ -329,3 +329,5 @@ def test_many_distinct_members_use_stacked_maps(two_link, method) -> None:
     batch = ep.simulate_batch(robots, law, x0, 0.3, method=method)
     refs = [ep.simulate(r, law, x, 0.3, method=method) for r, x in zip(robots, x0, strict=True)]
     _same(batch, refs)
+    # The stiffnesses make ten different runs (not one run ten times).
+    assert len({batch.x[i, -1].tobytes() for i in range(10)}) == 10

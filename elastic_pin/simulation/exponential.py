@@ -48,12 +48,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg
 
 from .._validation import FloatArray, count, positive_scalar
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
+from .fused import fused_steps
 
 if TYPE_CHECKING:
     from .integrators import RK4, Plant, Stepper
@@ -438,53 +438,11 @@ def fused_exponential(
     dz = 2 * nx + s * n
     if external is None:
         stage_maps, end = exponential_maps(robot, L, h, None, scheme)
-        rows = 3 * n
     else:
         states, end = _state_maps(robot, L, h, None, scheme)
         w_v = np.zeros((n, dz))
         w_v[:, nx + n : nx + 2 * n] = np.eye(n)
         v = slice(n, 2 * n)
         stage_maps = [np.ascontiguousarray(np.vstack((X, L[v] @ X + w_v))) for X in states]
-        rows = nx + n
-    model, data = robot.arm.model, robot.arm.data
-    aba, world = pin.aba, pin.Convention.WORLD
-    z = np.zeros(dz)
-    z_x, z_w = z[:nx], z[nx : 2 * nx]
-    nodes = np.zeros((substeps, s, rows))
-    tau_at = slice(rows - n, rows)
-    plan = [
-        [
-            (G, z[2 * nx + i * n : 2 * nx + (i + 1) * n], g, g[:n], g[n : 2 * n], g[tau_at])
-            for i, (G, g) in enumerate(zip(stage_maps, nodes[k], strict=True))
-        ]
-        for k in range(substeps)
-    ]
-    x_end = np.empty(nx)
-    matmul, copyto = np.matmul, np.copyto
-
-    def step(x: FloatArray, w: FloatArray) -> FloatArray:
-        copyto(z_x, x)
-        copyto(z_w, w)
-        for stages in plan:
-            for G, a, g, g_q, g_v, g_tau in stages:
-                matmul(G, z, out=g)
-                copyto(a, aba(model, data, g_q, g_v, g_tau, world))
-            matmul(end, z, out=x_end)
-            copyto(z_x, x_end)
-        return x_end.copy()
-
-    def step_external(x: FloatArray, w: FloatArray) -> FloatArray:
-        assert external is not None
-        copyto(z_x, x)
-        copyto(z_w, w)
-        for stages in plan:
-            for G, a, g, g_q, g_v, g_tau in stages:
-                matmul(G, z, out=g)
-                tau_ext = external(g[:nx])
-                tau = g_tau if tau_ext is None else g_tau + tau_ext
-                copyto(a, aba(model, data, g_q, g_v, tau, world))
-            matmul(end, z, out=x_end)
-            copyto(z_x, x_end)
-        return x_end.copy()
-
-    return FusedExponential(step if external is None else step_external, nodes[:, :, :n])
+    advance, nodes = fused_steps(robot, stage_maps, end, substeps, external)
+    return FusedExponential(advance, nodes[:, :, :n])

@@ -24,13 +24,13 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray, count, positive_scalar
 from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 from .exponential import Exponential
+from .fused import fused_steps
 
 __all__ = [
     "RK4",
@@ -347,33 +347,6 @@ def fused_rk4(robot: ActuatedRobot, L: FloatArray, h: float, substeps: int) -> F
     ABA call. Each stage writes its ABA arguments to a slot of its own, so that the nodes of a
     whole period can be inspected afterwards.
     """
-    n, nx = robot.n, robot.nx
-    dz = 2 * nx + 4 * n
     stage_maps, end = fused_maps(robot, L, h)
-    model, data = robot.arm.model, robot.arm.data
-    aba, world = pin.aba, pin.Convention.WORLD
-    z = np.zeros(dz)
-    z_x, z_w = z[:nx], z[nx : 2 * nx]
-    nodes = np.zeros((substeps, 4, 3 * n))
-    plan = [
-        [
-            (G, z[2 * nx + i * n : 2 * nx + (i + 1) * n], g, g[:n], g[n : 2 * n], g[2 * n :])
-            for i, (G, g) in enumerate(zip(stage_maps, nodes[s], strict=True))
-        ]
-        for s in range(substeps)
-    ]
-    x_end = np.empty(nx)
-    matmul, copyto = np.matmul, np.copyto
-
-    def step(x: FloatArray, w: FloatArray) -> FloatArray:
-        copyto(z_x, x)
-        copyto(z_w, w)
-        for stages in plan:
-            for G, a, g, g_q, g_v, g_tau in stages:
-                matmul(G, z, out=g)
-                copyto(a, aba(model, data, g_q, g_v, g_tau, world))
-            matmul(end, z, out=x_end)
-            copyto(z_x, x_end)
-        return x_end.copy()
-
-    return FusedRK4(step, nodes[:, :, :n])
+    step, nodes = fused_steps(robot, stage_maps, end, substeps)
+    return FusedRK4(step, nodes[:, :, : robot.n])
