@@ -16,7 +16,6 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +31,7 @@ from .integrators import RK4, Adaptive, Plant
 from .periods import PeriodStepper, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
-from .simulator import stick_slip_advance
+from .simulator import pinned_step, stick_slip_advance
 from .stick_slip import has_friction
 from .stops import (
     JointStops,
@@ -172,7 +171,7 @@ def member_steppers(
         stops = pinned_joint_limits(robot, x, joint_limits)
         if friction and has_friction(robot):
             advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
-            ran_with = _pinned(integrator, step)
+            ran_with = pinned_step(integrator, step)
             member = MemberStepper(None, advance, step, ran_with, stops, False, False, False)
         else:
 
@@ -182,25 +181,18 @@ def member_steppers(
             if fixed_step and not checked:
                 step = dt / integrator.substeps(robot, x, dt)  # type: ignore[union-attr]
                 member = MemberStepper(
-                    make, None, step, _pinned(integrator, step), stops, True, has_stops, False
+                    make, None, step, pinned_step(integrator, step), stops, True, has_stops, False
                 )
             else:  # the adaptive method, or limits that raise: built now, checked each period
                 periods = make()
                 step = periods.step
-                ran_with = _pinned(integrator, step)
+                ran_with = pinned_step(integrator, step)
                 member = MemberStepper(
                     make, None, step, ran_with, stops, periods.batchable, has_stops, checked
                 )
                 member.keep(periods)
         out.append(member)
     return out
-
-
-def _pinned(integrator: RK4 | Adaptive | Exponential, step: float) -> RK4 | Adaptive | Exponential:
-    """The option object with the step a run chose pinned (fixed-step methods)."""
-    if isinstance(integrator, RK4 | Exponential):
-        return replace(integrator, step=step)
-    return integrator
 
 
 def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArray]:

@@ -47,7 +47,7 @@ from .stops import (
     stop_torque_function,
 )
 
-__all__ = ["MAX_RECORD_BYTES", "simulate", "stick_slip_advance"]
+__all__ = ["MAX_RECORD_BYTES", "pinned_step", "simulate", "stick_slip_advance"]
 
 #: Largest record a run may allocate in [bytes], for the times, states, inputs and contact forces.
 MAX_RECORD_BYTES = 4 * 2**30
@@ -204,9 +204,7 @@ def simulate(
     xs = np.empty((n_samples + 1, robot.nx))
     us = np.empty((n_samples + 1, robot.nu))
     forces = np.zeros((n_samples + 1, 3))
-    ran_with: Integrator = integrator
-    if isinstance(integrator, RK4 | Exponential):
-        ran_with = replace(integrator, step=step)
+    ran_with = pinned_step(integrator, step)
     stops_used = pinned_joint_limits(robot, x, joint_limits)
 
     def _record(success: bool, message: str) -> SimulationResult:
@@ -277,6 +275,14 @@ def simulate(
         raise stopped from exc
 
     return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
+
+
+def pinned_step(integrator: Integrator, step: float) -> Integrator:
+    """The option object with the step a run chose pinned (fixed-step methods), so that
+    ``method=result.integrator`` continues the run with the same step."""
+    if isinstance(integrator, RK4 | Exponential):
+        return replace(integrator, step=step)
+    return integrator
 
 
 def stick_slip_advance(
