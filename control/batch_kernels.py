@@ -51,6 +51,23 @@ def _mv(A: FloatArray, x: FloatArray) -> FloatArray:
     return np.matmul(A, x[:, :, None])[:, :, 0]
 
 
+class _Gains:
+    """The members' gain matrices ``(B, r, c)`` as a row-wise product ``gains(x)``; when
+    every matrix is diagonal, as its diagonal times x (the same numbers as each member's
+    ``K @ x``: the off-diagonal terms are exact zeros)."""
+
+    def __init__(self, matrices: FloatArray) -> None:
+        self.matrices = matrices
+        rows, cols = matrices.shape[1:]
+        diagonal = rows == cols and not (matrices * (1.0 - np.eye(rows))).any()
+        self._diagonal = np.diagonal(matrices, axis1=1, axis2=2).copy() if diagonal else None
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        if self._diagonal is not None:
+            return self._diagonal * x
+        return _mv(self.matrices, x)
+
+
 def _vm(x: FloatArray, A: FloatArray) -> FloatArray:
     """Row-wise x[i] @ A[i] for ``(B, r)`` and ``(B, r, c)``: shape ``(B, c)``."""
     return np.matmul(x[:, None, :], A)[:, 0, :]
@@ -82,7 +99,7 @@ class RegulationKernel:
         self._CT = None if C is None else C.transpose(0, 2, 1)  # a view, as C.T of each law
         self._gravity = BatchGravity([m.compensation for m in members], threads)
         self._bias = self._gravity.bias
-        self._KD = np.array([m.K_D for m in members])
+        self._KD = _Gains(np.array([m.K_D for m in members]))
 
     def _joint_side(self, m: Measurement) -> tuple[FloatArray, FloatArray, FloatArray]:
         """θ_j, θ̇_j and θ̃, each ``(B, n)``."""
@@ -109,7 +126,7 @@ class JointPDKernel(RegulationKernel):
 
     def __init__(self, members: Sequence[JointPD], C: FloatArray | None, threads: int) -> None:
         super().__init__(members, C, threads)
-        self._KP = np.array([m.K_P for m in members])
+        self._KP = _Gains(np.array([m.K_P for m in members]))
         self._q_d = np.array([m.q_d for m in members])
 
     def __call__(self, t: float, m: Measurement) -> FloatArray:
@@ -117,7 +134,7 @@ class JointPDKernel(RegulationKernel):
         del t
         theta_j, dtheta_j, theta_tilde = self._joint_side(m)
         g = self._gravity(theta_j, theta_tilde)
-        tau = _mv(self._KP, self._q_d - theta_tilde) - _mv(self._KD, dtheta_j) + g
+        tau = self._KP(self._q_d - theta_tilde) - self._KD(dtheta_j) + g
         return self._motor_side(tau)
 
 
@@ -197,7 +214,7 @@ class ComplianceKernel(RegulationKernel):
         else:
             f = _mv(self._KP6, target[:, :3] - pose[:, :3])
             Jt = J[:, :3]
-        tau = _vm(f, Jt) - _mv(self._KD, dtheta_j) + self._gravity(theta_j, theta_tilde)
+        tau = _vm(f, Jt) - self._KD(dtheta_j) + self._gravity(theta_j, theta_tilde)
         return self._motor_side(tau)
 
 

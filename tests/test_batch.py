@@ -1,12 +1,16 @@
 """Batched simulation (issue 13, point 1): every member of ``simulate_batch`` is the run that
 ``simulate`` makes of its input, and a member that fails stops alone.
 
-Tolerance: the batch evaluates each member's stage products as the single run's
-matrix-vector products (numpy's broadcast matmul) and Pinocchio's ABA in the WORLD convention,
-which ``pin.abaInParallel`` uses and the library's single calls use too, so members equal
-``simulate`` bit for bit (tolerance 0). With an environment the single run integrates its free
-passes through ``robot.state_derivative`` instead of the fused stage maps (same RK4, another
-order of the sums): there members agree to 1e-12 of the state's scale (measured 5e-15).
+Tolerance: 1e-12 of the state's (and the torque's) scale, the issue's bound. The batch runs
+Pinocchio's ABA in the WORLD convention, which ``pin.abaInParallel`` uses and the library's
+single calls use too, so the ABA values are the single run's; but it evaluates each stage's
+linear map as one matrix product over all members (a gemm, of the map's non-zero columns),
+where the single run takes one matrix-vector product of the whole map per member (a gemv): the
+same terms, summed in another order, so states differ by rounding only. Measured: at most
+7e-14 of the scale over these runs (Dexter falling onto its stops, 0.6 s), most runs 1e-14 or
+exactly 0. With an environment the single run integrates its free passes through
+``robot.state_derivative`` instead of the fused stage maps (same RK4, another order of the sums):
+the same bound holds there (measured 2e-14).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import pytest
 import elastic_pin as ep
 from elastic_pin import control
 
-TOL = 0.0
+TOL = 1e-12
 #: With an environment (see the module docstring).
 TOL_CONTACT = 1e-12
 FLOOR = ([0.0, 0.0, 0.2], [0.0, 0.0, 1.0])
@@ -80,12 +84,13 @@ def test_members_equal_simulate_against_a_wall(two_link) -> None:
     wall = ep.ElasticWall(*FLOOR, 1e5, damping=50.0)
     q0 = np.asarray(ep.robot_spec("two_link").start_configuration, dtype=float)
     x0 = np.array([two_link.rest_state(q0 + d) for d in ([0.0, 0.0], [0.1, -0.1], [-0.3, 0.2])])
-    batch = ep.simulate_batch(two_link, None, x0, 0.3, environment=wall)
-    refs = [ep.simulate(two_link, None, x, 0.3, environment=wall) for x in x0]
-    _same(batch, refs, TOL_CONTACT)
-    for i, ref in enumerate(refs):
-        assert np.allclose(batch.contact_force[i], ref.contact_force, rtol=1e-9, atol=1e-9)
-    assert batch.peak_contact_force.max() > 1.0
+    for method in ("rk4", ep.Exponential()):  # the exponential method: all five stages checked
+        batch = ep.simulate_batch(two_link, None, x0, 0.3, environment=wall, method=method)
+        refs = [ep.simulate(two_link, None, x, 0.3, environment=wall, method=method) for x in x0]
+        _same(batch, refs, TOL_CONTACT)
+        for i, ref in enumerate(refs):
+            assert np.allclose(batch.contact_force[i], ref.contact_force, rtol=1e-9, atol=1e-9)
+        assert batch.peak_contact_force.max() > 1.0
 
 
 def test_antagonistic_members_with_their_own_springs_equal_simulate(two_link_vsa) -> None:
@@ -321,7 +326,7 @@ def test_antagonistic_members_against_a_wall_and_a_stop(two_link_vsa) -> None:
 @pytest.mark.parametrize("method", ["rk4", "exponential"])
 def test_many_distinct_members_use_stacked_maps(two_link, method) -> None:
     """Ten members with ten stiffnesses: more groups than the batch multiplies one by one,
-    so their stage maps are stacked (one product over all members); still simulate's bits."""
+    so their stage maps are stacked (one product over all members); still simulate's runs."""
     stiffness = np.linspace(300.0, 1200.0, 10)[:, None] * np.array([1.0, 0.6])
     robots = ep.robot_variants(two_link, stiffness=stiffness)
     x0 = np.array([r.rest_state([0.2, 0.4]) for r in robots])

@@ -370,3 +370,20 @@ def test_threads_and_protocol(monkeypatch) -> None:
 
     mine.batched = True  # type: ignore[attr-defined]
     assert ep.is_batched(mine)
+
+
+def test_diagonal_gains_give_each_members_own_products() -> None:
+    """Diagonal gains are applied as diagonal × vector, full ones as stacked products; both
+    give each member's ``K @ x`` exactly (the off-diagonal terms of a diagonal K are exact
+    zeros), and one full matrix in the batch selects the stacked products."""
+    from elastic_pin.control.batch_kernels import _Gains
+
+    rng = np.random.default_rng(11)
+    diag = np.array([np.diag(rng.uniform(1.0, 9.0, 8)) for _ in range(B)])
+    full = diag.copy()
+    full[3] = spd(rng, rng.uniform(1.0, 9.0, 8))
+    x = rng.standard_normal((B, 8))
+    for K in (diag, full):
+        gains = _Gains(K)
+        assert (gains._diagonal is None) == (K is full)
+        assert np.array_equal(gains(x), np.array([k @ v for k, v in zip(K, x, strict=True)]))

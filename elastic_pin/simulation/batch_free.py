@@ -4,15 +4,19 @@ A batch of runs (:func:`~elastic_pin.simulation.batch.simulate_batch`) advances 
 over one control period with the free-motion step of its own run (the RK4 step its
 :class:`~elastic_pin.simulation.periods.PeriodStepper` chose), and only then lets each member
 redo the period where a stop or a contact acts. For elastic-joint members (ẋ = L x + w with
-q̈ from ABA, Spong's model) each RK4 stage is a fixed linear map of z = [x, w, a_1..a_4]
-(:func:`~elastic_pin.simulation.integrators.fused_maps`): members that share a robot and a step
-share the maps, so that a stage costs one matrix product per group and one
+q̈ from ABA, Spong's model) each stage of RK4 or of the exponential method is a fixed linear
+map of z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.integrators.fused_maps`,
+:func:`~elastic_pin.simulation.exponential.exponential_maps`): members that share a robot and
+a step share the maps, so that a stage costs one matrix product per group (of the map's
+non-zero columns: w only on the motor velocities, the accelerations before the stage) and one
 ``pin.abaInParallel`` over every member still stepping (members with more substeps per period
-come first, so those still stepping are a prefix). For antagonistic members (Palli eqs. 1-3,
-37-42) the right-hand side ẋ = H [x; h(E_in x); 1] + w before ABA
-(:mod:`~elastic_pin.models.antagonistic_fused`) is evaluated for a group in two matrix products
-and one ufunc call, and the RK4 arithmetic is that of the single run. The link positions of
-every node are kept for the joint-stop check, and for contact the node velocities too.
+come first, so those still stepping are a prefix). The products sum the single run's terms in
+another order: members agree with their single runs to rounding (1e-12 is what is tested).
+For antagonistic members (Palli eqs. 1-3, 37-42) the right-hand side ẋ = H [x; h(E_in x); 1] + w
+before ABA (:mod:`~elastic_pin.models.antagonistic_fused`) is evaluated for a group in two
+matrix products and one ufunc call, and the RK4 arithmetic is that of the single run. The
+link positions of every node are kept for the joint-stop check, and for contact the node
+velocities too.
 """
 
 from __future__ import annotations
@@ -40,6 +44,12 @@ MapsFunction = Callable[[ActuatedRobot, float], tuple[list[FloatArray], FloatArr
 _ROWS_PER_THREAD = 32
 
 
+def _used_columns(maps: list[FloatArray]) -> int:
+    """One past the last column that any of ``maps`` reads (a non-zero entry)."""
+    used = np.flatnonzero(np.any([np.any(G != 0.0, axis=0) for G in maps], axis=0))
+    return int(used[-1]) + 1 if used.size else 1
+
+
 def _rk4_maps(robot: ActuatedRobot, h: float) -> tuple[list[FloatArray], FloatArray]:
     L = robot.linear_part()
     assert L is not None
@@ -58,12 +68,15 @@ class FreeStep(NamedTuple):
             ``q_nodes[:substeps[i], :, row[i]]`` (views of the pass's buffers).
         v_nodes: Link velocities at the nodes, laid out like ``q_nodes``.
         row: Each member's row in the node arrays, shape ``(B,)``.
+        q_columns: ``q_nodes`` with the members last, ``(S, s, n, B)``, the layout in memory
+            (a joint's positions at a node are contiguous: fast to compare with its limits).
     """
 
     x: FloatArray
     q_nodes: FloatArray
     v_nodes: FloatArray
     row: np.ndarray
+    q_columns: FloatArray
 
 
 class FreePass:
@@ -124,28 +137,49 @@ class FreePass:
             make = maps or _rk4_maps
             fused = [make(robots[i], steps[i]) for i in member]
             self.stages = len(fused[0][0])
-        # Every stage's ABA arguments [q, v, τ] in a slot of its own: the nodes are views.
-        self._args = np.zeros((self.s_max, self.stages, size, 3 * n))
-        self.q_nodes = self._args[..., :n]
-        self.v_nodes = self._args[..., n : 2 * n]
+        # Every stage's ABA arguments [q; v; τ] in a slot of its own, one column per member
+        # (the layout abaInParallel reads): the nodes are views.
+        self._args = np.zeros((self.s_max, self.stages, 3 * n, size))
+        self.q_columns = self._args[:, :, :n]
+        self.q_nodes = self.q_columns.transpose(0, 1, 3, 2)
+        self.v_nodes = self._args[:, :, n : 2 * n].transpose(0, 1, 3, 2)
         self._acc = np.zeros((n, size), order="F")
         self._x_end = np.empty((size, nx))
         self._out = np.empty((size, nx))
         if self.antagonistic:
             return
-        self.dz = dz = 2 * nx + self.stages * n
-        # Broadcast matrix-vector products (G[None] @ z[..., None]): numpy evaluates each
-        # member's product as the single run's G @ z, bit for bit, and as fast as one gemm.
-        self._stage_b = [[np.ascontiguousarray(G)[None] for G in st] for st, _ in fused]
-        self._end_b = [np.ascontiguousarray(end)[None] for _, end in fused]
+        # z = [x, w_m, a_1..a_s]: of the input term w only the motor velocities' entries
+        # are ever non-zero (``robot.input_term``), so the other columns of the maps are left
+        # out, and stage i reads z only up to the accelerations before it (an explicit scheme:
+        # the later columns of its map are zero).
+        w_cols = np.asarray(first.layout.motor_velocities)
+        self._w_cols = w_cols
+        self._nw = nw = w_cols.size
+        kept = np.concatenate(
+            [np.arange(nx), nx + w_cols, np.arange(2 * nx, 2 * nx + self.stages * n)]
+        )
+        self.dz = dz = kept.size
+        reduced = [([G[:, kept] for G in st], end[:, kept]) for st, end in fused]
+        self._width = [
+            max(nx + nw, _used_columns([st[i] for st, _ in reduced])) for i in range(self.stages)
+        ]
+        # One matrix product per group over its members, which share the maps: G zᵀ for
+        # the stages (a column per member), z Eᵀ for the end states.
+        self._stage_b = [
+            [np.ascontiguousarray(G[:, :c]) for G, c in zip(st, self._width, strict=True)]
+            for st, _ in reduced
+        ]
+        self._end_b = [np.ascontiguousarray(end.T) for _, end in reduced]
         self._stacked = len(self.blocks) > _STACK_ABOVE
         if self._stacked:
+            # Member maps stacked, one broadcast product G[i] @ z[i] over the members.
             per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
             self._stage_s = [
-                np.ascontiguousarray(np.stack([fused[g][0][i] for g in per_row]))
-                for i in range(self.stages)
+                np.ascontiguousarray(np.stack([reduced[g][0][i][:, :c] for g in per_row]))
+                for i, c in enumerate(self._width)
             ]
-            self._end_s = np.ascontiguousarray(np.stack([fused[g][1] for g in per_row]))
+            self._end_s = np.ascontiguousarray(np.stack([reduced[g][1] for g in per_row]))
+            self._member_args = np.empty((size, 3 * n))
         self._z = np.zeros((size, dz))
 
     def run(self, x: FloatArray, w: FloatArray) -> FreeStep:
@@ -154,52 +188,56 @@ class FreePass:
         if not self._identity:
             x, w = x[self.order], w[self.order]
         out = self._rhs_pass(x, w) if self.antagonistic else self._fused_pass(x, w)
-        if self._identity:
-            np.copyto(self._out, out)
-        else:
-            np.take(out, self.inverse, axis=0, out=self._out)
-        return FreeStep(self._out, self.q_nodes, self.v_nodes, self.inverse)
+        if not self._identity:
+            out = np.take(out, self.inverse, axis=0, out=self._out)
+        return FreeStep(out, self.q_nodes, self.v_nodes, self.inverse, self.q_columns)
 
     def _aba(
         self, rows: int, q: FloatArray, v: FloatArray, tau: FloatArray, out: FloatArray
     ) -> None:
+        """ABA of ``rows`` states given as columns: ``q``, ``v``, ``tau`` and ``out`` are
+        ``(n, rows)``."""
         # Below _ROWS_PER_THREAD states a thread, waking another one costs more than it saves.
         threads = min(self.threads, max(1, rows // _ROWS_PER_THREAD))
-        pin.abaInParallel(threads, self.pool, q.T, v.T, tau.T, out.T)
+        pin.abaInParallel(threads, self.pool, q, v, tau, out)
 
     # -- elastic joints: the fused stages ---------------------------------------------------
     def _fused_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
-        n, nx = self.n, self.nx
-        z, x_end = self._z, self._x_end
+        n, nx, nw = self.n, self.nx, self._nw
+        z, x_end, stacked = self._z, self._x_end, self._stacked
         z[:, :nx] = xs
-        z[:, nx : 2 * nx] = ws
+        z[:, nx : nx + nw] = ws[:, self._w_cols]
         for s in range(self.s_max):
             rows = self.active[s]
-            for i in range(self.stages):
+            for i, width in enumerate(self._width):
                 arg = self._args[s, i]
-                if self._stacked:
-                    np.matmul(self._stage_s[i][:rows], z[:rows, :, None], out=arg[:rows, :, None])
+                if stacked:
+                    member = self._member_args[:rows]
+                    zs = z[:rows, :width, None]
+                    np.matmul(self._stage_s[i][:rows], zs, out=member[:, :, None])
+                    arg[:, :rows] = member.T
                 else:
                     for g, (a, b) in enumerate(self.blocks):
                         if self.block_substeps[g] > s:
-                            G = self._stage_b[g][i]
-                            np.matmul(G, z[a:b, :, None], out=arg[a:b, :, None])
-                col = 2 * nx + i * n
+                            np.matmul(self._stage_b[g][i], z[a:b, :width].T, out=arg[:, a:b])
+                col = nx + nw + i * n
                 self._aba(
                     rows,
-                    arg[:rows, :n],
-                    arg[:rows, n : 2 * n],
-                    arg[:rows, 2 * n :],
-                    z[:rows, col : col + n],
+                    arg[:n, :rows],
+                    arg[n : 2 * n, :rows],
+                    arg[2 * n :, :rows],
+                    z[:rows, col : col + n].T,
                 )
-            if self._stacked:
+            if stacked:
                 np.matmul(self._end_s[:rows], z[:rows, :, None], out=x_end[:rows, :, None])
             else:
                 for g, (a, b) in enumerate(self.blocks):
                     if self.block_substeps[g] > s:
-                        np.matmul(self._end_b[g], z[a:b, :, None], out=x_end[a:b, :, None])
-            z[:rows, :nx] = x_end[:rows]
-        return z[:, :nx]
+                        np.matmul(z[a:b], self._end_b[g], out=x_end[a:b])
+            if s + 1 < self.s_max:
+                z[: self.active[s + 1], :nx] = x_end[: self.active[s + 1]]
+        # A member's row keeps the end of its last step.
+        return x_end
 
     # -- antagonistic joints: RK4 on the fused right-hand side ------------------------------
     def _rhs(self, rows: int, x: FloatArray, w: FloatArray) -> FloatArray:
@@ -218,9 +256,9 @@ class FreePass:
                 terms.func(z.reshape(b - a, 2, n), y[:, 6 * n : 8 * n].reshape(b - a, 2, n))
             np.matmul(terms.H[None], y[:, :, None], out=dx[a:b, :, None])
         dx += w[:rows]
-        acc = self._acc[:, :rows].T
-        self._aba(rows, x[:, :n], x[:, n : 2 * n], dx[:, n : 2 * n], acc)
-        dx[:, n : 2 * n] = acc
+        acc = self._acc[:, :rows]
+        self._aba(rows, x[:, :n].T, x[:, n : 2 * n].T, dx[:, n : 2 * n].T, acc)
+        dx[:, n : 2 * n] = acc.T
         return dx
 
     def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
@@ -241,6 +279,6 @@ class FreePass:
             k4 = self._rhs(rows, x4, wr)
             stages += [x2, x3, x4]
             for i, xi in enumerate(stages):
-                args[s, i, :rows, : 2 * n] = xi[:, : 2 * n]
+                args[s, i, : 2 * n, :rows] = xi[:, : 2 * n].T
             x[:rows] = xr + sixth * (k1 + 2.0 * (k2 + k3) + k4)
         return x

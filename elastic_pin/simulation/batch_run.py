@@ -109,6 +109,7 @@ class BatchRun:
         if self.has_stops.any():
             self.lower = np.where(np.isfinite(lo), lo, -np.inf)
             self.upper = np.where(np.isfinite(hi), hi, np.inf)
+            self._lower_col, self._upper_col = self.lower[:, None], self.upper[:, None]
         self.own_loop = np.flatnonzero(~self.in_batch)
         self._all_in_batch = bool(self.in_batch.all())
         if self.free is not None:  # the substeps each member takes, (S, members in the batch)
@@ -187,6 +188,8 @@ class BatchRun:
                 f"the batched controller returned shape {u.shape} at t = {t:.6g} s, "
                 f"expected ({size}, {nu})"
             )
+        if np.isfinite(u.sum()):  # the common case in one reduction (inf or NaN: look)
+            return u
         bad = ~np.isfinite(u).all(axis=1) & self.active
         for i in np.flatnonzero(bad):
             self.stop(
@@ -209,16 +212,18 @@ class BatchRun:
                     x_next[i] = self.steppers[i].advance(x[i], w[i], t)
                 except ElasticPinError as exc:
                     self.fail(i, exc)
-        runaway = ~(np.abs(x_next).max(axis=1) <= self.limit) & self.active
-        for i in np.flatnonzero(runaway):
-            self.stop(
-                i,
-                "diverged",
-                f"SimulationDiverged: simulation diverged at t = {t_next:.6g} s: state "
-                f"{np.array2string(x_next[i], precision=4)} (limit {self.limit:g})",
-            )
-        keep = ~self.active
-        x_next[keep] = x[keep]
+        if not np.abs(x_next).max() <= self.limit:  # one reduction while all are bounded
+            runaway = ~(np.abs(x_next).max(axis=1) <= self.limit) & self.active
+            for i in np.flatnonzero(runaway):
+                self.stop(
+                    i,
+                    "diverged",
+                    f"SimulationDiverged: simulation diverged at t = {t_next:.6g} s: state "
+                    f"{np.array2string(x_next[i], precision=4)} (limit {self.limit:g})",
+                )
+        if not self.all_active:
+            keep = ~self.active
+            x_next[keep] = x[keep]
         return x_next
 
     def _batch_period(self, x: FloatArray, w: FloatArray, t: float, x_next: FloatArray) -> None:
@@ -233,9 +238,11 @@ class BatchRun:
             x_next[idx] = step.x
         flagged = self.checked.copy()
         if self.upper is not None and self.lower is not None:
-            q = step.q_nodes  # (S, stages, rows, n)
-            over = np.asarray(((q > self.upper) | (q < self.lower)).any(axis=(1, 3)))  # (S, rows)
-            flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
+            columns = step.q_columns  # (S, stages, n, rows): each joint's row contiguous
+            if (columns > self._upper_col).any() or (columns < self._lower_col).any():
+                q = step.q_nodes  # (S, stages, rows, n): some node is past a limit, which
+                over = np.asarray(((q > self.upper) | (q < self.lower)).any(axis=(1, 3)))
+                flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)
         if self.envs:
             contact = self._contact(step, idx)
@@ -272,7 +279,7 @@ class BatchRun:
             assert external is not None
             r = int(step.row[j])
             for s in range(int(free.substeps[j])):
-                for stage in range(4):
+                for stage in range(step.q_nodes.shape[1]):
                     node[:n] = step.q_nodes[s, stage, r]
                     node[n : 2 * n] = step.v_nodes[s, stage, r]
                     if external(node) is not None:
