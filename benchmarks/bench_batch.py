@@ -35,6 +35,7 @@ import elastic_pin as ep
 from elastic_pin import control
 from elastic_pin.simulation.batch import default_threads
 from elastic_pin.simulation.batch_free import FreePass
+from elastic_pin.simulation.batch_run import _stage_maps
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import meta, parse_args, rotated, stats, write_json
@@ -156,9 +157,11 @@ def bench_rhs(method: str, size: int, rounds: int, calls: int) -> dict[str, Any]
     threads = default_threads()
     integrator = _methods()[method]
     step = integrator.stepper(ep.simulation.Plant(robot, x0[0], DT_CONTROL))[1]
-    free = FreePass([robot] * size, [step] * size, DT_CONTROL, threads)
+    free = FreePass(
+        [robot] * size, [step] * size, DT_CONTROL, threads, maps=_stage_maps(integrator)
+    )
     w = np.array([robot.input_term(robot.rest_torque(x[: robot.n])) for x in x0])
-    rhs_per_period = 4 * int(free.substeps[0])
+    rhs_per_period = free.stages * int(free.substeps[0])
     n = robot.n
     q = np.asfortranarray(x0[:, :n].T)
     v = np.asfortranarray(x0[:, n : 2 * n].T)
@@ -261,7 +264,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, err in accuracy.items():
         ok = "ok" if err <= ACCURACY_BOUND else "WORSE"
         print(f"  {name:<12} {err:.2e}  (today's default: {ACCURACY_BOUND:.1e}) {ok}")
-    write_json(args.json, {"meta": info, "throughput": rows, "rhs": rhs, "accuracy": accuracy})
+    within = [
+        r
+        for r in rows
+        if r["runner"] == "simulate_batch B=256" and accuracy[r["method"]] <= ACCURACY_BOUND
+    ]
+    best = max(within, key=lambda r: r["dexter_s_per_wall_s"])
+    verdict = "met" if best["dexter_s_per_wall_s"] >= TARGET_THROUGHPUT else "MISSED"
+    if args.quick:
+        verdict += ", --quick: 0.05 s runs, setup dominates"
+    print()
+    print(
+        f"Target: B = 256 at no worse accuracy than today's default, best {best['method']}: "
+        f"{best['dexter_s_per_wall_s']:.1f} Dexter-s/s (>= {TARGET_THROUGHPUT:.0f}: {verdict})"
+    )
+    write_json(
+        args.json,
+        {"meta": info, "throughput": rows, "rhs": rhs, "accuracy": accuracy, "target": verdict},
+    )
     return 0
 
 

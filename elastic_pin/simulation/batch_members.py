@@ -28,7 +28,7 @@ from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
 from .exponential import Exponential
 from .integrators import RK4, Adaptive, Plant
-from .periods import PeriodStepper, period_stepper, sample_record
+from .periods import PeriodStepper, StepRecord, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
 from .sensors import IdealSensors, sensor_model
 from .simulator import pinned_step, stick_slip_advance
@@ -110,13 +110,23 @@ class MemberStepper:
         assert periods is not None
         return periods.advance(x, w, t)
 
-    def record(self, robot: ActuatedRobot, xs: FloatArray, forces: FloatArray, done: int) -> Any:
-        """The member's records (:class:`~elastic_pin.simulation.periods.StepRecord`)."""
+    def record(
+        self,
+        robot: ActuatedRobot,
+        xs: FloatArray,
+        forces: FloatArray,
+        done: int,
+        base: StepRecord | None = None,
+    ) -> Any:
+        """The member's records (:class:`~elastic_pin.simulation.periods.StepRecord`);
+        ``base`` is ``sample_record(robot, xs, forces, done)`` when computed already."""
+        if base is None:
+            base = sample_record(robot, xs, forces, done)
         if self._make is None:
-            return sample_record(robot, xs, forces, done)
+            return base
         if self._periods is None:  # never needed: the records of the samples alone
-            return sample_record(robot, xs, forces, done)._replace(min_step=self.step)
-        return self._periods.record(xs, forces, done)
+            return base._replace(min_step=self.step)
+        return self._periods.record(xs, forces, done, base)
 
 
 def batch_robots(robot: ActuatedRobot | Sequence[ActuatedRobot], size: int) -> list[ActuatedRobot]:

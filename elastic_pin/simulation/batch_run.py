@@ -27,7 +27,7 @@ from .batch_members import BatchSensors
 from .batch_result import BatchResult, member_result, stacked
 from .contact import external_torque_function
 from .exponential import Exponential, exponential_maps
-from .periods import complete_period
+from .periods import complete_period, sample_records
 from .result import SimulationResult
 from .simulator import _command
 
@@ -301,11 +301,13 @@ class BatchRun:
     ) -> BatchResult:
         """The batch's record (members still running count as finished)."""
         members: list[SimulationResult] = []
+        after = np.arange(X.shape[1])[None, :] >= self.samples[:, None]
+        X[after] = np.nan
+        U[after] = np.nan
+        bases = sample_records(self.robots[0], X, F, self.samples)
         for i, (robot, st) in enumerate(zip(self.robots, self.steppers, strict=True)):
             done = int(self.samples[i])
-            X[i, done:] = np.nan
-            U[i, done:] = np.nan
-            steps = st.record(robot, X[i], F[i], done)
+            steps = st.record(robot, X[i], F[i], done, bases[i])
             ok = self.status[i] == "ok"
             if ok:
                 self.message[i] = finished

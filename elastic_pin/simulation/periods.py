@@ -46,6 +46,7 @@ __all__ = [
     "complete_period",
     "period_stepper",
     "sample_record",
+    "sample_records",
 ]
 
 #: ``x_next = advance(x, w, t)`` over one control period.
@@ -350,10 +351,18 @@ class PeriodStepper:
         return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
 
     # -- records ----------------------------------------------------------------------------
-    def record(self, xs: FloatArray, forces: FloatArray, done: int | None = None) -> StepRecord:
+    def record(
+        self,
+        xs: FloatArray,
+        forces: FloatArray,
+        done: int | None = None,
+        base: StepRecord | None = None,
+    ) -> StepRecord:
         """The per-sample records of the run, from the first ``done`` samples (all by
-        default; the rest is zero) and the refined periods."""
-        base = sample_record(self.robot, xs, forces, done)
+        default; the rest is zero) and the refined periods; ``base``, when given, is
+        ``sample_record(robot, xs, forces, done)`` computed already (its arrays are updated)."""
+        if base is None:
+            base = sample_record(self.robot, xs, forces, done)
         pen, peak = base.joint_limit_penetration, base.peak_contact_force
         last = len(pen) if done is None else done
         for k, p in self._pen.items():
@@ -399,6 +408,24 @@ def sample_record(
     peak = magnitude.copy()
     peak[1:] = np.maximum(magnitude[1:], magnitude[:-1])
     return StepRecord(np.sign(pen).astype(np.int8), pen, peak, float("nan"))
+
+
+def sample_records(
+    robot: ActuatedRobot, X: FloatArray, F: FloatArray, done: np.ndarray
+) -> list[StepRecord]:
+    """:func:`sample_record` of every member of a batch at once: ``X`` ``(B, N, nx)``, ``F``
+    ``(B, N, 3)``, ``done`` ``(B,)`` samples each; the same numbers, member by member, as
+    views of three ``(B, N, ·)`` arrays (the members share ``robot``'s arm and its limits)."""
+    after = np.arange(X.shape[1])[None, :] >= np.asarray(done)[:, None]
+    pen = sample_penetration(robot, X[:, :, : robot.n])
+    pen[after] = 0.0
+    magnitude = np.linalg.norm(F, axis=2)
+    magnitude[after] = 0.0
+    peak = magnitude.copy()
+    peak[:, 1:] = np.maximum(magnitude[:, 1:], magnitude[:, :-1])
+    at = np.sign(pen).astype(np.int8)
+    nan = float("nan")
+    return [StepRecord(at[i], pen[i], peak[i], nan) for i in range(len(X))]
 
 
 def period_stepper(

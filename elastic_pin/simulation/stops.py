@@ -335,11 +335,14 @@ def limit_violation_error(
 
 
 def sample_penetration(robot: ActuatedRobot, q: FloatArray) -> FloatArray:
-    """Signed penetration of the sampled link positions ``q`` (N, n) beyond the arm's limits."""
+    """Signed penetration of the sampled link positions ``q`` (…, n) beyond the arm's limits:
+    q − hi above, q − lo below, 0 between (q minus q clipped to the limits; exact)."""
     lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
     lo = np.where(np.isfinite(lo), lo, -np.inf)
     hi = np.where(np.isfinite(hi), hi, np.inf)
-    return np.maximum(q - hi, 0.0) - np.maximum(lo - q, 0.0)
+    q = np.ascontiguousarray(q)
+    clipped = np.clip(q, lo, hi)
+    return np.subtract(q, clipped, out=clipped)
 
 
 class JointLimitContact(NamedTuple):
