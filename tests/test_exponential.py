@@ -15,6 +15,7 @@ import elastic_pin as ep
 from elastic_pin.simulation.exponential import (
     exponential_maps,
     fused_exponential,
+    link_frequencies,
     link_frequency,
     phi_functions,
 )
@@ -282,3 +283,21 @@ def test_options_and_refusals(two_link_vsa) -> None:
     robot, _ = sea_two_link()
     with pytest.raises(ep.InvalidArgument, match="`A` must be"):
         exponential_maps(robot, robot.linear_part(), 1e-3, np.zeros((8, 8)))
+
+
+def test_link_frequencies_of_many_states_are_each_states_own() -> None:
+    """The batch's stacked link frequencies give each state's own ω_L exactly (so a batch
+    member takes the step its single run takes), and ω_L is the undamped value when the links
+    carry no damping: sqrt(λ_max(M⁻¹K))."""
+    dexter = ep.load_robot("dexter")
+    assert isinstance(dexter, ep.ElasticJointRobot)
+    robot = ep.ElasticJointRobot(dexter.arm, dexter.joint_stiffness, dexter.motor_inertia)
+    q0 = np.asarray(ep.robot_spec("dexter").start_configuration, dtype=float)
+    rng = np.random.default_rng(2)
+    X0 = np.array([robot.rest_state(q0 + 0.3 * rng.standard_normal(robot.n)) for _ in range(6)])
+    many = link_frequencies(robot, X0)
+    assert many.shape == (6,) and len(set(many.tolist())) == 6
+    assert np.array_equal(many, [link_frequency(robot, x) for x in X0])
+    M = robot.arm.mass_matrix(X0[0][: robot.n])
+    undamped = np.sqrt(np.linalg.eigvals(np.linalg.solve(M, np.diag(robot.joint_stiffness))).real)
+    assert abs(many[0] - undamped.max()) <= 1e-9 * many[0]

@@ -26,7 +26,7 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
 from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
-from .exponential import Exponential
+from .exponential import Exponential, link_frequencies
 from .integrators import RK4, Adaptive, Plant
 from .periods import PeriodStepper, StepRecord, period_stepper, sample_record
 from .protocols import SensorModel, is_batched
@@ -170,16 +170,24 @@ def member_steppers(
         integrator.linear_part(robots[0])  # InvalidArgument for robots with nonlinear springs
     mode, _ = joint_limit_options(joint_limits)
     fixed_step = isinstance(integrator, RK4 | Exponential)
-    for robot, x in zip(robots, xs, strict=True):
+    substeps = (
+        _substeps(integrator, robots, xs, dt)
+        if isinstance(integrator, RK4 | Exponential)
+        else None
+    )
+    frictional: dict[int, bool] = {}
+    pinned: dict[float, Any] = {}
+    for i, (robot, x) in enumerate(zip(robots, xs, strict=True)):
         if id(robot) not in externals:
             externals[id(robot)] = external_torque_function(robot, envs)
+            frictional[id(robot)] = friction and has_friction(robot)
         external = externals[id(robot)]
         plant = Plant(robot, x, dt, external)
         lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
         limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
         has_stops, checked = limited and mode == "stop", limited and mode == "error"
         stops = pinned_joint_limits(robot, x, joint_limits)
-        if friction and has_friction(robot):
+        if frictional[id(robot)]:
             advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
             ran_with = pinned_step(integrator, step)
             member = MemberStepper(None, advance, step, ran_with, stops, False, False, False)
@@ -189,9 +197,12 @@ def member_steppers(
                 return period_stepper(integrator, plant, envs, joint_limits)
 
             if fixed_step and not checked:
-                step = dt / integrator.substeps(robot, x, dt)  # type: ignore[union-attr]
+                assert substeps is not None
+                step = dt / substeps[i]
+                if step not in pinned:
+                    pinned[step] = pinned_step(integrator, step)
                 member = MemberStepper(
-                    make, None, step, pinned_step(integrator, step), stops, True, has_stops, False
+                    make, None, step, pinned[step], stops, True, has_stops, False
                 )
             else:  # the adaptive method, or limits that raise: built now, checked each period
                 periods = make()
@@ -203,6 +214,22 @@ def member_steppers(
                 member.keep(periods)
         out.append(member)
     return out
+
+
+def _substeps(
+    integrator: RK4 | Exponential, robots: list[ActuatedRobot], xs: FloatArray, dt: float
+) -> list[int]:
+    """``integrator.substeps(robot, x, dt)`` of every member; for the exponential method the
+    link frequencies of all members on one robot in one stacked call (the same numbers)."""
+    if not isinstance(integrator, Exponential) or integrator.step is not None:
+        return [integrator.substeps(r, x, dt) for r, x in zip(robots, xs, strict=True)]
+    omega = np.empty(len(robots))
+    groups: dict[int, list[int]] = {}
+    for i, r in enumerate(robots):
+        groups.setdefault(id(r), []).append(i)
+    for rows in groups.values():
+        omega[rows] = link_frequencies(robots[rows[0]], xs[rows])
+    return [integrator.substeps_for(float(w), dt) for w in omega]
 
 
 def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArray]:

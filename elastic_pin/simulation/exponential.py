@@ -64,6 +64,7 @@ __all__ = [
     "FusedExponential",
     "exponential_maps",
     "fused_exponential",
+    "link_frequencies",
     "link_frequency",
     "phi_functions",
 ]
@@ -132,10 +133,15 @@ class Exponential:
 
     def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
         """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
+        return self.substeps_for(None if self.step is not None else link_frequency(robot, x0), dt)
+
+    def substeps_for(self, omega: float | None, dt: float) -> int:
+        """:meth:`substeps` for a plant of link frequency ``omega`` [rad/s]
+        (:func:`link_frequency`; ``None`` when the step is pinned)."""
         if self.step is not None:
             h_max = self.step
         else:
-            omega = link_frequency(robot, x0)
+            assert omega is not None
             h_max = self.step_ratio / omega if omega > 0 else dt
         if self.max_step is not None:
             h_max = min(h_max, self.max_step)
@@ -182,13 +188,23 @@ def link_frequency(robot: ActuatedRobot, x0: FloatArray) -> float:
     Raises:
         InvalidArgument: The robot has no linear part (not an elastic-joint robot).
     """
+    return float(link_frequencies(robot, np.asarray(x0)[None])[0])
+
+
+def link_frequencies(robot: ActuatedRobot, X0: FloatArray) -> FloatArray:
+    """:func:`link_frequency` at each row of ``X0`` ``(B, nx)``, shape ``(B,)``: one stacked
+    solve and eigenvalue call (LAPACK per matrix, so the same numbers as one state at a time).
+
+    Raises:
+        InvalidArgument: The robot has no linear part (not an elastic-joint robot).
+    """
     L = Exponential().linear_part(robot)
-    n = robot.n
-    M = robot.arm.mass_matrix(x0[:n])
-    links = np.zeros((2 * n, 2 * n))
-    links[:n, n:] = np.eye(n)
-    links[n:] = np.linalg.solve(M, L[n : 2 * n, : 2 * n])
-    return float(np.max(np.abs(np.linalg.eigvals(links))))
+    n, size = robot.n, len(X0)
+    M = np.array([robot.arm.mass_matrix(x[:n]) for x in X0])
+    links = np.zeros((size, 2 * n, 2 * n))
+    links[:, :n, n:] = np.eye(n)
+    links[:, n:] = np.linalg.solve(M, np.broadcast_to(L[n : 2 * n, : 2 * n], (size, n, 2 * n)))
+    return np.max(np.abs(np.linalg.eigvals(links)), axis=1)
 
 
 def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
