@@ -171,16 +171,56 @@ class FreePass:
         ]
         self._end_b = [np.ascontiguousarray(end.T) for _, end in reduced]
         self._stacked = len(self.blocks) > _STACK_ABOVE
+        #: Rows of every map shared by the members of one step size (the q and q̇ rows, which
+        #: the drive's constants do not enter), and those ranges of members with their maps.
+        self._split = 0
+        self._shared: list[tuple[int, int, list[FloatArray], FloatArray]] = []
         if self._stacked:
-            # Member maps stacked, one broadcast product G[i] @ z[i] over the members.
-            per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
-            self._stage_s = [
-                np.ascontiguousarray(np.stack([reduced[g][0][i][:, :c] for g in per_row]))
-                for i, c in enumerate(self._width)
-            ]
-            self._end_s = np.ascontiguousarray(np.stack([reduced[g][1] for g in per_row]))
-            self._member_args = np.empty((size, 3 * n))
+            self._stack_maps(reduced)
         self._z = np.zeros((size, dz))
+
+    def _stack_maps(self, reduced: list[tuple[list[FloatArray], FloatArray]]) -> None:
+        """The maps of many groups: rows that every member of one step size shares (bit for
+        bit) as one matrix per step size, the others stacked member by member (one broadcast
+        product G[i] @ z[i] over the members; the stacked maps are what a period streams from
+        memory, so the shared rows are kept once)."""
+        n, size = self.n, self.size
+        ranges: list[tuple[int, int, list[int]]] = []
+        for g, ((a, b), s) in enumerate(zip(self.blocks, self.block_substeps, strict=True)):
+            if ranges and self.block_substeps[ranges[-1][2][0]] == s:
+                ranges[-1] = (ranges[-1][0], b, [*ranges[-1][2], g])
+            else:
+                ranges.append((a, b, [g]))
+
+        def same(g: int, g0: int) -> bool:
+            (st, end), (st0, end0) = reduced[g], reduced[g0]
+            rows = [(G[: 2 * n], G0[: 2 * n]) for G, G0 in zip(st, st0, strict=True)]
+            rows.append((end[: 2 * n], end0[: 2 * n]))
+            return all(np.array_equal(A, A0) for A, A0 in rows)
+
+        shared = all(same(g, groups[0]) for _, _, groups in ranges for g in groups)
+        self._split = lo = 2 * n if shared else 0
+        if shared:
+            self._shared = [
+                (
+                    a,
+                    b,
+                    [
+                        np.ascontiguousarray(reduced[groups[0]][0][i][:lo, :c])
+                        for i, c in enumerate(self._width)
+                    ],
+                    np.ascontiguousarray(reduced[groups[0]][1][:lo].T),
+                )
+                for a, b, groups in ranges
+            ]
+        per_row = np.repeat(np.arange(len(self.blocks)), [b - a for a, b in self.blocks])
+        self._stage_s = [
+            np.ascontiguousarray(np.stack([reduced[g][0][i][lo:, :c] for g in per_row]))
+            for i, c in enumerate(self._width)
+        ]
+        self._end_s = np.ascontiguousarray(np.stack([reduced[g][1][lo:] for g in per_row]))
+        self._member_args = np.empty((size, 3 * n - lo))
+        self._member_end = np.empty((size, self.nx - lo))
 
     def run(self, x: FloatArray, w: FloatArray) -> FreeStep:
         """One control period of free motion of every member from ``x`` under the input
@@ -211,11 +251,15 @@ class FreePass:
             rows = self.active[s]
             for i, width in enumerate(self._width):
                 arg = self._args[s, i]
-                if stacked:
+                if stacked:  # the shared rows per step size, then each member's own
+                    lo = self._split
+                    for a, b, shared, _ in self._shared:
+                        if a < rows:  # whole ranges are still stepping
+                            np.matmul(shared[i], z[a:b, :width].T, out=arg[:lo, a:b])
                     member = self._member_args[:rows]
                     zs = z[:rows, :width, None]
                     np.matmul(self._stage_s[i][:rows], zs, out=member[:, :, None])
-                    arg[:, :rows] = member.T
+                    arg[lo:, :rows] = member.T
                 else:
                     for g, (a, b) in enumerate(self.blocks):
                         if self.block_substeps[g] > s:
@@ -229,7 +273,13 @@ class FreePass:
                     z[:rows, col : col + n].T,
                 )
             if stacked:
-                np.matmul(self._end_s[:rows], z[:rows, :, None], out=x_end[:rows, :, None])
+                lo = self._split
+                for a, b, _, shared_end in self._shared:
+                    if a < rows:
+                        np.matmul(z[a:b], shared_end, out=x_end[a:b, :lo])
+                rest = self._member_end[:rows]
+                np.matmul(self._end_s[:rows], z[:rows, :, None], out=rest[:, :, None])
+                x_end[:rows, lo:] = rest
             else:
                 for g, (a, b) in enumerate(self.blocks):
                     if self.block_substeps[g] > s:
