@@ -10,13 +10,15 @@ One table, all rows measured in the same run, in rounds whose order rotates (the
 shared): Dexter under a joint-space PD law (``JointPD``, constant gravity compensation, one
 target per member) sampled at 1 kHz, as ``ep.simulate`` (one run at a time), as
 ``ep.simulate_batch`` with B = 1, 16, 256, 1024 members (a ``ControllerBatch`` of the members'
-laws, the default threads), and as ``ep.sweep`` over 2 local worker processes (each point one
-``simulate`` run). "Dexter-s/s" is members × simulated time / wall time. Beside it, per
-integrator, the cost of one right-hand side per member inside the batch (its free-motion pass
-over B = 256 members divided by the member right-hand sides it evaluates) against the per-state
-cost of ``pin.abaInParallel`` over the same 256 states and threads, and the accuracy: the
-largest link-position error after 1 s of Dexter's free motion from its start pose against the
-adaptive DOP853 reference (rtol 1e-10), the measure of the README's accuracy table.
+laws, the default threads), with 256 members of their own joint stiffnesses (±20 %, a parameter
+spread: every member has its own stage maps), and as ``ep.sweep`` over 2 local worker processes
+(each point one ``simulate`` run). "Dexter-s/s" is members × simulated time / wall time. Beside
+it, per integrator, the cost of one right-hand side per member inside the batch (its
+free-motion pass over B = 256 members divided by the member right-hand sides it evaluates)
+against the per-state cost of ``pin.abaInParallel`` over the same 256 states and threads, and
+the accuracy: the largest link-position error after 1 s of Dexter's free motion from its start
+pose against the adaptive DOP853 reference (rtol 1e-10), the measure of the README's accuracy
+table.
 """
 
 from __future__ import annotations
@@ -118,6 +120,22 @@ def bench_throughput(method: str, t_short: float, t_single: float, rounds: int) 
                 r, batch, xs, t_final, DT_CONTROL, method=integrator
             ),
         )
+    # Parameter spreads: 256 members with their own joint stiffnesses (±20 %), so that every
+    # member has its own stage maps.
+    r, xs, ls = _setup(256)
+    spread = np.random.default_rng(3).uniform(0.8, 1.2, (256, r.n))
+    variants = ep.robot_variants(r, stiffness=r.joint_stiffness * spread)
+    own = _batched(
+        [
+            control.JointPD(v, law.q_d, law.K_P, law.K_D)
+            for v, law in zip(variants, ls, strict=True)
+        ]
+    )
+    cases["simulate_batch B=256, own K"] = (
+        256,
+        t_single,
+        lambda: ep.simulate_batch(variants, own, xs, t_single, DT_CONTROL, method=integrator),
+    )
     sweep = getattr(ep, "sweep", None)
     points = 16
     if sweep is not None:
@@ -236,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     print("Dexter under JointPD at 1 kHz: Dexter-seconds simulated per wall-second")
     head = (
-        f"{'runner':<26} {'method':<12} {'B':>5} {'T [s]':>6} {'wall [s]':>9} {'Dexter-s/s':>11}"
+        f"{'runner':<28} {'method':<12} {'B':>5} {'T [s]':>6} {'wall [s]':>9} {'Dexter-s/s':>11}"
     )
     print(head)
     print("-" * len(head))
@@ -246,7 +264,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ok = row["dexter_s_per_wall_s"] >= TARGET_THROUGHPUT
             mark = f"  target >= {TARGET_THROUGHPUT:.0f}: {'ok' if ok else 'MISSED'}"
         print(
-            f"{row['runner']:<26} {row['method']:<12} {row['members']:>5} "
+            f"{row['runner']:<28} {row['method']:<12} {row['members']:>5} "
             f"{row['simulated_s_per_member']:>6.2f} {row['wall_s']['median']:>9.3f} "
             f"{row['dexter_s_per_wall_s']:>11.1f}{mark}"
         )
