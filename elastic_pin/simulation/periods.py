@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -352,17 +352,12 @@ class PeriodStepper:
 
     # -- records ----------------------------------------------------------------------------
     def record(
-        self,
-        xs: FloatArray,
-        forces: FloatArray,
-        done: int | None = None,
-        base: StepRecord | None = None,
+        self, xs: FloatArray, forces: FloatArray, done: int | None = None, base: Any = None
     ) -> StepRecord:
         """The per-sample records of the run, from the first ``done`` samples (all by
         default; the rest is zero) and the refined periods; ``base``, when given, is
         ``sample_record(robot, xs, forces, done)`` computed already (its arrays are updated)."""
-        if base is None:
-            base = sample_record(self.robot, xs, forces, done)
+        base = sample_record(self.robot, xs, forces, done) if base is None else base
         pen, peak = base.joint_limit_penetration, base.peak_contact_force
         last = len(pen) if done is None else done
         for k, p in self._pen.items():
