@@ -301,3 +301,31 @@ def test_link_frequencies_of_many_states_are_each_states_own() -> None:
     M = robot.arm.mass_matrix(X0[0][: robot.n])
     undamped = np.sqrt(np.linalg.eigvals(np.linalg.solve(M, np.diag(robot.joint_stiffness))).real)
     assert abs(many[0] - undamped.max()) <= 1e-9 * many[0]
+
+
+def test_maps_of_many_robots_are_each_robots_own() -> None:
+    """The maps of many robots with their own drive constants, computed in one stacked call
+    (as a batch of parameter variants does), are each robot's own maps bit for bit, for both
+    schemes; a robot met twice gets the same (kept) maps."""
+    from elastic_pin.simulation import exponential_maps as em
+
+    dexter = ep.load_robot("dexter")
+    rng = np.random.default_rng(4)
+    robots = ep.robot_variants(
+        dexter,
+        stiffness=dexter.joint_stiffness * rng.uniform(0.8, 1.2, (5, 8)),
+        motor_inertia=dexter.motor_inertia * rng.uniform(0.8, 1.2, (5, 8)),
+    )
+    robots = [*robots, robots[1]]
+    for scheme in ("hochbruck-ostermann", "krogstad"):
+        em._MAPS.clear()
+        em._STATES.clear()
+        many = em.exponential_maps_many(robots, 1e-3, scheme)
+        assert many[5] is many[1]
+        em._MAPS.clear()
+        em._STATES.clear()
+        for robot, (stages, end) in zip(robots, many, strict=True):
+            own_stages, own_end = exponential_maps(robot, robot.linear_part(), 1e-3, None, scheme)
+            assert np.array_equal(end, own_end)
+            assert all(np.array_equal(G, H) for G, H in zip(stages, own_stages, strict=True))
+        assert not np.array_equal(many[0][1], many[2][1])  # the robots' maps differ

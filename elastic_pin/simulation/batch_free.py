@@ -6,7 +6,7 @@ over one control period with the free-motion step of its own run (the RK4 step i
 redo the period where a stop or a contact acts. For elastic-joint members (ẋ = L x + w with
 q̈ from ABA, Spong's model) each stage of RK4 or of the exponential method is a fixed linear
 map of z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.integrators.fused_maps`,
-:func:`~elastic_pin.simulation.exponential.exponential_maps`): members that share a robot and
+:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`): members that share a robot and
 a step share the maps, so that a stage costs one matrix product per group (of the map's
 non-zero columns: w only on the motor velocities, the accelerations before the stage) and one
 ``pin.abaInParallel`` over every member still stepping (members with more substeps per period
@@ -38,8 +38,11 @@ __all__ = ["FreePass", "FreeStep", "MapsFunction"]
 #: Groups above this count are advanced with stacked per-member maps (one batched product)
 #: instead of one matrix product per group.
 _STACK_ABOVE = 8
-#: A member's step maps, ``maps(robot, h) -> (stage_maps, end)`` of one fused step of size h.
-MapsFunction = Callable[[ActuatedRobot, float], tuple[list[FloatArray], FloatArray]]
+#: The step maps of robots, ``maps(robots, steps) -> [(stage_maps, end), ...]``: one fused
+#: step of size ``steps[i]`` of ``robots[i]``.
+MapsFunction = Callable[
+    [Sequence[ActuatedRobot], Sequence[float]], list[tuple[list[FloatArray], FloatArray]]
+]
 #: Fewest states per thread of one parallel ABA call.
 _ROWS_PER_THREAD = 32
 
@@ -50,10 +53,15 @@ def _used_columns(maps: list[FloatArray]) -> int:
     return int(used[-1]) + 1 if used.size else 1
 
 
-def _rk4_maps(robot: ActuatedRobot, h: float) -> tuple[list[FloatArray], FloatArray]:
-    L = robot.linear_part()
-    assert L is not None
-    return fused_maps(robot, L, h)
+def _rk4_maps(
+    robots: Sequence[ActuatedRobot], steps: Sequence[float]
+) -> list[tuple[list[FloatArray], FloatArray]]:
+    out = []
+    for robot, h in zip(robots, steps, strict=True):
+        L = robot.linear_part()
+        assert L is not None
+        out.append(fused_maps(robot, L, h))
+    return out
 
 
 class FreeStep(NamedTuple):
@@ -87,8 +95,8 @@ class FreePass:
         steps: Each member's free-motion RK4 step h [s].
         dt: The control period [s] (a whole number of steps for every member).
         threads: Threads of the parallel ABA calls.
-        maps: ``maps(robot, h)``, the linear stage maps of a member's step (elastic joints):
-            :func:`~elastic_pin.simulation.integrators.fused_maps` of RK4 by default.
+        maps: ``maps(robots, steps)``, the linear stage maps of the members' steps (elastic
+            joints): :func:`~elastic_pin.simulation.integrators.fused_maps` of RK4 by default.
 
     Attributes:
         substeps: Steps per period of each member, shape ``(B,)``.
@@ -135,7 +143,7 @@ class FreePass:
             self._terms = [fused_terms(robots[i]) for i in member]  # type: ignore[arg-type]
         else:
             make = maps or _rk4_maps
-            fused = [make(robots[i], steps[i]) for i in member]
+            fused = make([robots[i] for i in member], [steps[i] for i in member])
             self.stages = len(fused[0][0])
         # Every stage's ABA arguments [q; v; τ] in a slot of its own, one column per member
         # (the layout abaInParallel reads): the nodes are views.

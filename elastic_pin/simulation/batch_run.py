@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ from .batch_free import FreePass, MapsFunction
 from .batch_members import BatchSensors
 from .batch_result import BatchResult, member_result, stacked
 from .contact import external_torque_function
-from .exponential import Exponential, exponential_maps
+from .exponential import Exponential, exponential_maps_many
 from .periods import complete_period, sample_records
 from .result import SimulationResult
 from .simulator import _command
@@ -40,10 +41,16 @@ def _stage_maps(integrator: object) -> MapsFunction | None:
         return None
     scheme = integrator.scheme
 
-    def maps(robot: ActuatedRobot, h: float) -> tuple[list[FloatArray], FloatArray]:
-        L = robot.linear_part()
-        assert L is not None
-        return exponential_maps(robot, L, h, scheme=scheme)
+    def maps(
+        robots: Sequence[ActuatedRobot], steps: Sequence[float]
+    ) -> list[tuple[list[FloatArray], FloatArray]]:
+        out: list[tuple[list[FloatArray], FloatArray] | None] = [None] * len(robots)
+        for h in set(steps):  # the robots of one step size in one stacked computation
+            rows = [i for i, s in enumerate(steps) if s == h]
+            made = exponential_maps_many([robots[i] for i in rows], h, scheme)
+            for i, maps_i in zip(rows, made, strict=True):
+                out[i] = maps_i
+        return [m for m in out if m is not None]
 
     return maps
 

@@ -24,12 +24,13 @@ c₁..c₄, a₂₁, a₃₁, a₃₂ and a₄₁, with a₄₂ = 0, a₄₃ = 2
 and b₄ = −φ₂ + 4φ₃.
 
 The φ-functions of ½hA are computed once per run by scaling and squaring
-(:func:`phi_functions`; the first block row of e^W for W = [[Z, I, 0, 0], [0, 0, I, 0],
-[0, 0, 0, I], [0, 0, 0, 0]] is [φ₀, φ₁, φ₂, φ₃](Z), the tests check the two agree), those of
-hA by doubling. Everything but a(X_i) is linear, so, as for
-the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
+(:func:`~elastic_pin.simulation.exponential_maps.phi_functions`; the first block row of e^W
+for W = [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] is [φ₀, φ₁, φ₂, φ₃](Z), the
+tests check the two agree), those of hA by doubling. Everything but a(X_i) is linear, so, as
+for the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
 arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a_s]
-(:func:`exponential_maps`, s stages): one ABA call and one matrix-vector product per stage.
+(:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`, s stages): one ABA call
+and one matrix-vector product per stage.
 The motor modes (the stiff ones when the rotor inertia is small) are integrated exactly; what
 the step must resolve is the link side, ω_L = sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to
 the springs: h ≤ ``step_ratio``/ω_L. Measured alternatives (``benchmarks/``): moving the
@@ -48,11 +49,18 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from .._validation import FloatArray, count, positive_scalar
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
+from .exponential_maps import (
+    SCHEMES,
+    exponential_maps,
+    exponential_maps_many,
+    phi_functions,
+    scheme_stages,
+    state_maps,
+)
 from .fused import fused_steps
 
 if TYPE_CHECKING:
@@ -63,17 +71,12 @@ __all__ = [
     "Exponential",
     "FusedExponential",
     "exponential_maps",
+    "exponential_maps_many",
     "fused_exponential",
     "link_frequencies",
     "link_frequency",
     "phi_functions",
 ]
-
-#: The stage nodes c_i of each scheme (one ABA call per stage).
-SCHEMES: dict[str, tuple[float, ...]] = {
-    "hochbruck-ostermann": (0.0, 0.5, 0.5, 1.0, 0.5),
-    "krogstad": (0.0, 0.5, 0.5, 1.0),
-}
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,7 @@ class Exponential:
     name = "exponential"
 
     def __post_init__(self) -> None:
-        _scheme(self.scheme)
+        scheme_stages(self.scheme)
         positive_scalar("step_ratio", self.step_ratio)
         if self.max_step is not None:
             positive_scalar("max_step", self.max_step)
@@ -207,220 +210,6 @@ def link_frequencies(robot: ActuatedRobot, X0: FloatArray) -> FloatArray:
     return np.max(np.abs(np.linalg.eigvals(links)), axis=1)
 
 
-def phi_functions(Z: FloatArray, order: int = 3) -> list[FloatArray]:
-    """[φ₀(Z), .., φ_order(Z)], φ₀ = e^Z and φ_k(Z) = ∫₀¹ e^{(1−s)Z} s^{k−1}/(k−1)! ds.
-
-    Scaling and squaring on matrices of Z's own size (Skaflestad, Wright, Appl. Numer. Math. 59
-    (2009)): Z is balanced by a diagonal similarity (``scipy.linalg.matrix_balance``), scaled by
-    2⁻ˢ to a 1-norm ≤ ½, φ_order of the scaled matrix summed as its Taylor series to 1e-17
-    (the lower φ-functions from φ_k = I/k! + Y φ_{k+1}), and the scaling undone by s doublings
-    φ_k(2Y) = 2⁻ᵏ (φ₀(Y) φ_k(Y) + Σ_{j=1..k} φ_j(Y)/(k − j)!). The same numbers (to 1e-14) as
-    the first block row of ``scipy.linalg.expm`` of the block matrix with Z in the corner and
-    identities on the upper diagonal, without its (order + 1)-fold size, whose products a
-    threaded BLAS makes slow on a loaded machine.
-
-    Args:
-        Z: Square matrix, shape ``(m, m)``.
-        order: Highest φ-function wanted.
-
-    Returns:
-        ``order + 1`` matrices of shape ``(m, m)``.
-    """
-    Z = np.asarray(Z, dtype=float)
-    m = Z.shape[0]
-    eye = np.eye(m)
-    Zb, (scale, _) = scipy.linalg.matrix_balance(Z, permute=False, separate=True)
-    norm = float(np.abs(Zb).sum(axis=0).max()) if m else 0.0
-    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
-    Y = Zb / 2.0**squarings
-    y = float(np.abs(Y).sum(axis=0).max()) if m else 0.0
-    terms = 1
-    while y**terms / math.factorial(terms + order) > 1e-17 * 1e-3 and terms < 40:
-        terms += 1
-    top = eye / math.factorial(terms + order)
-    for j in range(terms - 1, -1, -1):  # Horner: Σ_j Y^j/(j + order)!
-        top = eye / math.factorial(j + order) + Y @ top
-    phis = [top]
-    for k in range(order - 1, -1, -1):
-        phis.insert(0, eye / math.factorial(k) + Y @ phis[0])
-    for _ in range(squarings):
-        doubled = [phis[0] @ phis[0]]
-        for k in range(1, order + 1):
-            total = phis[0] @ phis[k]
-            for j in range(1, k + 1):
-                total = total + phis[j] / math.factorial(k - j)
-            doubled.append(total / 2.0**k)
-        phis = doubled
-    return [scale[:, None] * P / scale[None, :] for P in phis]
-
-
-def _coefficients(
-    A: FloatArray, h: float, scheme: str
-) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
-    """e^{c_i hA}, the a_ij and the b_i of ``scheme`` (module docstring) for hA.
-
-    The φ-functions of ½hA (:func:`phi_functions`); those of hA follow from the doubling
-    relation φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
-    """
-    ph = phi_functions(0.5 * h * A)
-    p = [ph[0] @ ph[0]]
-    for k in range(1, 4):
-        total = ph[0] @ ph[k]
-        for j in range(1, k + 1):
-            total = total + ph[j] / math.factorial(k - j)
-        p.append(total / 2.0**k)
-    a: dict[tuple[int, int], FloatArray] = {
-        (1, 0): 0.5 * ph[1],
-        (2, 0): 0.5 * ph[1] - ph[2],
-        (2, 1): ph[2],
-        (3, 0): p[1] - 2.0 * p[2],
-    }
-    b1, b4 = p[1] - 3.0 * p[2] + 4.0 * p[3], -p[2] + 4.0 * p[3]
-    b: list[FloatArray | None]
-    if scheme == "krogstad":
-        a[3, 2] = 2.0 * p[2]
-        b23 = 2.0 * p[2] - 4.0 * p[3]
-        b = [b1, b23, b23, b4]
-    else:
-        a[3, 1] = a[3, 2] = p[2]
-        a52 = 0.5 * ph[2] - p[3] + 0.25 * p[2] - 0.5 * ph[3]
-        a54 = 0.25 * ph[2] - a52
-        a.update({(4, 0): 0.5 * ph[1] - 2.0 * a52 - a54, (4, 1): a52, (4, 2): a52, (4, 3): a54})
-        b = [b1, None, None, b4, 4.0 * p[2] - 8.0 * p[3]]
-    eye = np.eye(A.shape[0])
-    flows = [eye if c == 0.0 else (ph[0] if c == 0.5 else p[0]) for c in SCHEMES[scheme]]
-    return flows, a, b
-
-
-def _scheme(scheme: str) -> int:
-    """The number of stages of ``scheme``, or :class:`~elastic_pin.errors.InvalidArgument`."""
-    if scheme not in SCHEMES:
-        raise InvalidArgument(f"`scheme` must be one of {sorted(SCHEMES)}, got {scheme!r}")
-    return len(SCHEMES[scheme])
-
-
-def _state_maps(
-    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
-) -> tuple[list[FloatArray], FloatArray]:
-    """Each stage's state X_i and the end state as maps of z = [x, w, a₁, .., a_s], kept
-    (read-only) for the last plants, so that many runs of one robot compute them once."""
-    return _kept(_STATES, (L, h, A, scheme), lambda: _compute_state_maps(robot, L, h, A, scheme))
-
-
-def _kept(
-    store: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]],
-    args: tuple[FloatArray, float, FloatArray | None, str],
-    make: Callable[[], tuple[list[FloatArray], FloatArray]],
-) -> tuple[list[FloatArray], FloatArray]:
-    """``make()`` kept in ``store`` by the values of (L, h, A, scheme), read-only, for the
-    last 64 plants."""
-    L, h, A, scheme = args
-    key = (L.shape, L.tobytes(), float(h), None if A is None else np.asarray(A).tobytes(), scheme)
-    kept = store.get(key)
-    if kept is None:
-        kept = make()
-        for X in (*kept[0], kept[1]):
-            X.setflags(write=False)
-        if len(store) >= 64:
-            store.pop(next(iter(store)))
-        store[key] = kept
-    return kept
-
-
-_STATES: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]] = {}
-_MAPS: dict[tuple[object, ...], tuple[list[FloatArray], FloatArray]] = {}
-
-
-def _compute_state_maps(
-    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
-) -> tuple[list[FloatArray], FloatArray]:
-    n, nx = robot.n, robot.nx
-    v = slice(n, 2 * n)
-    s = _scheme(scheme)
-    dz = 2 * nx + s * n
-    L_k = L.copy()
-    L_k[v] = 0.0
-    A = L_k if A is None else np.asarray(A, dtype=float)
-    if A.shape != (nx, nx) or not np.array_equal(np.delete(A, v, axis=0), np.delete(L, v, axis=0)):
-        raise InvalidArgument(
-            f"`A` must be shape ({nx}, {nx}) and equal `L` outside the q̈ rows, got {A.shape}"
-        )
-    flows, a, b = _coefficients(A, h, scheme)
-    X = np.zeros((nx, dz))
-    X[:, :nx] = np.eye(nx)
-    w_A = np.zeros((nx, dz))
-    w_A[:, nx : 2 * nx] = np.eye(nx)
-    w_A[v] = 0.0
-    # g(X) = w_A + E a(X) − (A − L_k) X: the q̈ rows of A that are not ABA's come off again.
-    D = A - L_k
-    states: list[FloatArray] = []
-    gs: list[FloatArray] = []
-    for i in range(s):
-        Xi = flows[i] @ X
-        for j in range(i):
-            if (i, j) in a:  # Krogstad's a₄₂ = 0
-                Xi = Xi + h * (a[i, j] @ gs[j])
-        states.append(Xi)
-        g = w_A - D @ Xi
-        g[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
-        gs.append(g)
-    end = flows[3] @ X  # c₄ = 1 in both schemes: e^{hA}
-    for bi, g in zip(b, gs, strict=True):
-        if bi is not None:
-            end = end + h * (bi @ g)
-    return states, np.ascontiguousarray(end)
-
-
-def exponential_maps(
-    robot: ActuatedRobot,
-    L: FloatArray,
-    h: float,
-    A: FloatArray | None = None,
-    scheme: str = "hochbruck-ostermann",
-) -> tuple[list[FloatArray], FloatArray]:
-    """The linear maps of one exponential Runge-Kutta step of size h of ẋ = L x + w.
-
-    The counterpart of :func:`~elastic_pin.simulation.integrators.fused_maps` for the scheme
-    of the module docstring: with z = [x, w, a₁, .., a_s] (x the state at the step's start, w
-    the input term ``robot.input_term(u)``, a_i the q̈ that ``pin.aba`` returns for stage i),
-    stage i's ABA arguments are ``[q_i; q̇_i; τ_i] = stage_maps[i] @ z`` (it reads only the
-    a_j of the stages before it) and the step's end state is ``end @ z``.
-
-    Args:
-        robot: The plant (``robot.n`` links, ``robot.nx`` states).
-        L: ``robot.linear_part()``.
-        h: The step [s].
-        A: The linear part integrated exactly: ``None`` for L with its q̈ rows zeroed (the
-            method of :class:`Exponential`), or any matrix equal to L outside the q̈ rows
-            (e.g. with q̈ rows M(q₀)⁻¹L[q̈ rows], the springs on the links at a fixed inertia;
-            the rest of ABA's q̈ is then the nonlinear term).
-        scheme: ``"hochbruck-ostermann"`` (s = 5 stages) or ``"krogstad"`` (s = 4).
-
-    Returns:
-        The s stage maps, each shape ``(3n, 2nx + s·n)``, and the end-state map
-        ``(nx, 2nx + s·n)``.
-
-    Raises:
-        InvalidArgument: ``A`` has the wrong shape or differs from ``L`` outside the q̈ rows,
-            or ``scheme`` is unknown.
-    """
-    return _kept(_MAPS, (L, h, A, scheme), lambda: _stage_maps(robot, L, h, A, scheme))
-
-
-def _stage_maps(
-    robot: ActuatedRobot, L: FloatArray, h: float, A: FloatArray | None, scheme: str
-) -> tuple[list[FloatArray], FloatArray]:
-    n, nx = robot.n, robot.nx
-    v = slice(n, 2 * n)
-    states, end = _state_maps(robot, L, h, A, scheme)
-    w_v = np.zeros((n, end.shape[1]))
-    w_v[:, nx + n : nx + 2 * n] = np.eye(n)
-    stage_maps = [
-        np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], L[v] @ Xi + w_v))) for Xi in states
-    ]
-    return stage_maps, end
-
-
 class FusedExponential(NamedTuple):
     """The fused exponential stepper of one run and where it leaves its stage nodes.
 
@@ -450,12 +239,12 @@ def fused_exponential(
     torque added to τ_i (the torque enters only through ABA, so the maps stay as they are).
     """
     n, nx = robot.n, robot.nx
-    s = _scheme(scheme)
+    s = scheme_stages(scheme)
     dz = 2 * nx + s * n
     if external is None:
         stage_maps, end = exponential_maps(robot, L, h, None, scheme)
     else:
-        states, end = _state_maps(robot, L, h, None, scheme)
+        states, end = state_maps(robot, L, h, None, scheme)
         w_v = np.zeros((n, dz))
         w_v[:, nx + n : nx + 2 * n] = np.eye(n)
         v = slice(n, 2 * n)

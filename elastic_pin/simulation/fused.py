@@ -2,7 +2,7 @@
 call per stage.
 
 RK4 (:func:`~elastic_pin.simulation.integrators.fused_maps`) and the exponential method
-(:func:`~elastic_pin.simulation.exponential.exponential_maps`) write one step of
+(:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`) write one step of
 ẋ = L x + w (q̈ from ABA) as fixed linear maps of z = [x, w, a_1..a_s]: stage i's ABA
 arguments are ``stage_maps[i] @ z``, the step's end state ``end @ z``. :func:`fused_steps`
 runs ``substeps`` such steps over one control period, each stage writing its arguments to a
