@@ -158,10 +158,12 @@ def test_server_ends_with_its_parent(how: str, tmp_path: Path) -> None:
             parent.send_signal(getattr(signal, how))
         parent.wait(timeout=30)
         deadline = time.monotonic() + _GONE_WITHIN
-        while _alive(server_pid) and time.monotonic() < deadline:
+        # The leader of an exiting process shows "Z" while its other threads still hold its
+        # sockets (measured once under load): wait for both, within the same deadline.
+        while (_alive(server_pid) or _port_open(web_port)) and time.monotonic() < deadline:
             time.sleep(0.05)
         assert not _alive(server_pid), f"the server outlived its parent ({how})"
-        assert not _port_open(web_port)
+        assert not _port_open(web_port), f"the server's port stayed open ({how})"
     finally:
         if _alive(server_pid):
             os.kill(server_pid, signal.SIGKILL)
