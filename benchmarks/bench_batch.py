@@ -49,6 +49,9 @@ SIZES = (1, 16, 256, 1024)
 #: 1 kHz, and the per-member right-hand side against abaInParallel's per-state cost.
 TARGET_THROUGHPUT = 100.0
 TARGET_RHS_RATIO = 1.5
+#: pin.abaInParallel's cost per Dexter state on 2 threads when the targets were set [µs]; this
+#: machine measured 1.24 to 1.86 µs within one day.
+ISSUE_ABA_US = 1.0
 #: Accuracy not worse than today's default: link error after 1 s of free motion [rad].
 ACCURACY_BOUND = 2.9e-4
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "batch.json"
@@ -291,14 +294,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     verdict = "met" if best["dexter_s_per_wall_s"] >= TARGET_THROUGHPUT else "MISSED"
     if args.quick:
         verdict += ", --quick: 0.05 s runs, setup dominates"
+    # The machine's speed changes within minutes: the same throughput at the issue's ABA cost.
+    aba = {r["method"]: r["aba_in_parallel_us_per_state"]["median"] for r in rhs}
+    scaled = best["dexter_s_per_wall_s"] * aba[best["method"]] / ISSUE_ABA_US
     print()
     print(
         f"Target: B = 256 at no worse accuracy than today's default, best {best['method']}: "
         f"{best['dexter_s_per_wall_s']:.1f} Dexter-s/s (>= {TARGET_THROUGHPUT:.0f}: {verdict})"
     )
+    print(
+        f"  with abaInParallel at {aba[best['method']]:.2f} µs per state in this run; at the "
+        f"{ISSUE_ABA_US:.1f} µs the issue measured on this machine: {scaled:.0f} Dexter-s/s"
+    )
     write_json(
         args.json,
-        {"meta": info, "throughput": rows, "rhs": rhs, "accuracy": accuracy, "target": verdict},
+        {
+            "meta": info,
+            "throughput": rows,
+            "rhs": rhs,
+            "accuracy": accuracy,
+            "target": verdict,
+            "at_issue_aba_cost": scaled,
+        },
     )
     return 0
 
