@@ -17,6 +17,17 @@ from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 
+def read_only(arr: FloatArray) -> FloatArray:
+    """``arr`` (a fresh array the caller owns) marked read-only, and returned.
+
+    A law's gains and targets are fixed when it is built: the law, and every
+    :class:`~elastic_pin.control.ControllerBatch` made of it, precompute from them, so a change
+    in place would reach some of these and not others. A law with other gains is a new law.
+    """
+    arr.flags.writeable = False
+    return arr
+
+
 def gain_matrix(name: str, value: ArrayLike, size: int) -> FloatArray:
     """A symmetric positive-definite gain from a scalar, a diagonal ``(size,)`` or a matrix."""
     arr = np.asarray(value, dtype=float)

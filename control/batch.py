@@ -290,8 +290,9 @@ def batched_call(
 ) -> FloatArray:
     """``law`` called on a batched measurement: ``ControllerBatch([law] * B)(t, m)``.
 
-    The batch is built once per B and kept in ``cache`` (the law's own dictionary). A law with
-    per-run state (``"static"`` gravity's warm start) cannot serve several rows at once.
+    The batch is built once per B and kept in ``cache`` (the law's own dictionary); it cannot go
+    stale, since a law's gains and targets are read-only. A law with per-run state
+    (``"static"`` gravity's warm start) cannot serve several rows at once.
 
     Args:
         law: A :class:`~elastic_pin.control.JointPD`,

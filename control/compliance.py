@@ -32,7 +32,7 @@ from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
-from ._common import check_robot, gain_matrix, wrap_angle
+from ._common import check_robot, gain_matrix, read_only, wrap_angle
 from .batch import batched_call
 from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
@@ -69,9 +69,6 @@ class CartesianCompliance(GravityCompensatedLaw):
         robot: The robot.
         task: The controlled pose components (indices into ``[x, y, z, roll, pitch, yaw]``).
         gravity: The gravity compensation mode, ``"constant"``, ``"online"`` or ``"static"``.
-        K_P: Task stiffness, shape ``(m, m)``.
-        K_D: Motor damping gain, shape ``(n, n)``.
-        q_d: The desired configuration, shape ``(n,)``.
         t_end: Time from which x_d(t) is the constant pose x(q_d) [s] (0 for a constant x_d).
         compensation: The :class:`~elastic_pin.control.gravity.GravityCompensation` in use.
     """
@@ -95,24 +92,22 @@ class CartesianCompliance(GravityCompensatedLaw):
         self.task = check_task(task, arm)
         m = len(self.task)
         check_gravity_mode(gravity)  # before the inverse kinematics, which may be slow
-        self.K_P = gain_matrix("K_P", K_P, m)
-        self.K_D = gain_matrix("K_D", K_D, n)
+        KP, KD = gain_matrix("K_P", K_P, m), gain_matrix("K_D", K_D, n)
         if callable(x_d):
             self._x_d_fun: Callable[[float], ArrayLike] | None = x_d
             if t_end is None:
                 raise InvalidArgument("`t_end` is needed when `x_d` is a function of time")
-            x_final = as_vector("x_d(t_end)", x_d(t_end), m)
+            x_final = read_only(as_vector("x_d(t_end)", x_d(t_end), m))
             self._x_d_const = x_final
         else:
             self._x_d_fun = None
-            self._x_d_const = as_vector("x_d", x_d, m)
+            self._x_d_const = read_only(as_vector("x_d", x_d, m))
             x_final = self._x_d_const
         if q_d is None:
             start = np.zeros(n) if q_guess is None else as_vector("q_guess", q_guess, n)
             q_d = solve_ik(arm, x_final, start, task=self.task).q
-        self.q_d = as_vector("q_d", q_d, n)
         self.t_end = 0.0 if t_end is None else float(t_end)
-        GravityCompensatedLaw.__init__(self, robot, self.q_d, gravity)
+        GravityCompensatedLaw.__init__(self, robot, as_vector("q_d", q_d, n), gravity, KP, KD)
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
         self._model = arm.model
@@ -226,7 +221,7 @@ class CartesianCompliance(GravityCompensatedLaw):
             f = self._KP3.dot(target[:3] - oMf.translation)
             J = J[:3]
         tau = f.dot(J)
-        tau -= self._kd * dtheta_j if self._kd is not None else self.K_D.dot(dtheta_j)
+        tau -= self._kd * dtheta_j if self._kd is not None else self._K_D.dot(dtheta_j)
         if self._online:
             tau += pin.computeGeneralizedGravity(model, data, theta_tilde)
         elif self._g_const is not None:

@@ -95,6 +95,7 @@ class FeedbackGains:
             )
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(stiff))):
             raise InvalidArgument("gains must be finite")
+        pos.flags.writeable = stiff.flags.writeable = False  # a law precomputes from them
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "stiffness", stiff)
         for label, rows in (("position", pos), ("stiffness", stiff)):
@@ -267,11 +268,11 @@ class FeedbackLinearization:
             )
         n = robot.n
         self.robot = robot
-        self.position_reference = as_reference("position_reference", position_reference, n)
-        self.stiffness_reference = as_reference("stiffness_reference", stiffness_reference, n)
+        self._position_reference = as_reference("position_reference", position_reference, n)
+        self._stiffness_reference = as_reference("stiffness_reference", stiffness_reference, n)
         for name, ref, need in (
-            ("position_reference", self.position_reference, POSITION_CONTINUITY),
-            ("stiffness_reference", self.stiffness_reference, STIFFNESS_CONTINUITY),
+            ("position_reference", self._position_reference, POSITION_CONTINUITY),
+            ("stiffness_reference", self._stiffness_reference, STIFFNESS_CONTINUITY),
         ):
             if ref.continuity < need:
                 raise InvalidArgument(
@@ -282,7 +283,7 @@ class FeedbackLinearization:
             gains = FeedbackGains.from_poles(n, [-10.0] * 4, [-20.0] * 2)
         if not isinstance(gains, FeedbackGains) or gains.n != n:
             raise InvalidArgument(f"`gains` must be FeedbackGains for {n} joints, got {gains!r}")
-        self.gains = gains
+        self._gains = gains
         self.outputs = AntagonisticOutputDynamics(robot, singularity_tol=singularity_tol)
         self._Kq = np.ascontiguousarray(gains.position.T)  # (4, n)
         self._Ks = np.ascontiguousarray(gains.stiffness.T)  # (2, n)
@@ -291,6 +292,23 @@ class FeedbackLinearization:
         self._tol2 = self.outputs.singularity_tol**2
         self._n = n
         self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
+
+    # Fixed at construction: the law and every ControllerBatch built from it precompute from
+    # them (a law with other gains or references is a new law).
+    @property
+    def gains(self) -> FeedbackGains:
+        """The :class:`FeedbackGains` of the outer law (read-only arrays)."""
+        return self._gains
+
+    @property
+    def position_reference(self) -> Reference:
+        """q_d(t), the link position reference."""
+        return self._position_reference
+
+    @property
+    def stiffness_reference(self) -> Reference:
+        """S_d(t), the joint stiffness reference."""
+        return self._stiffness_reference
 
     # -- the law -------------------------------------------------------------------------------
     def state_from_measurement(self, m: Measurement) -> FloatArray:
@@ -335,8 +353,8 @@ class FeedbackLinearization:
             xv = self.robot.check_state(x)
         out = self.outputs
         ev = out.evaluate(xv, check=False)  # xv was checked above
-        rq = self.position_reference.evaluate(t, 4)
-        rs = self.stiffness_reference.evaluate(t, 2)
+        rq = self._position_reference.evaluate(t, 4)
+        rs = self._stiffness_reference.evaluate(t, 2)
         Z = self._Z
         Z[0], Z[1], Z[2], Z[3] = ev.q, ev.dq, ev.ddq, ev.dddq
         Zs = self._Zs

@@ -33,6 +33,7 @@ from elastic_pin._validation import FloatArray, as_vector
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
+from ._common import read_only
 from .batch import member_error
 
 __all__ = [
@@ -112,21 +113,21 @@ class GravityCompensation:
 
     Attributes:
         mode: The mode.
-        q_d: The desired configuration, shape ``(n,)`` (a copy).
-        target_gravity: g(q_d) in [N·m], shape ``(n,)``.
-        bias: K⁻¹g(q_d) in [rad], shape ``(n,)``: θ̃ = θ_j − bias (eq. 7).
+        q_d: The desired configuration, shape ``(n,)`` (a read-only copy).
+        target_gravity: g(q_d) in [N·m], shape ``(n,)``, read-only.
+        bias: K⁻¹g(q_d) in [rad], shape ``(n,)``, read-only: θ̃ = θ_j − bias (eq. 7).
         theta_d: θ_d = q_d + K⁻¹g(q_d) in [rad], the rest motor position in joint
-            coordinates (eqs. 11, 30), shape ``(n,)``.
+            coordinates (eqs. 11, 30), shape ``(n,)``, read-only.
     """
 
     def __init__(self, robot: ElasticJointRobot, q_d: ArrayLike, mode: str = "online") -> None:
         self.mode = check_gravity_mode(mode)
-        self.q_d = as_vector("q_d", q_d, robot.n)
+        self.q_d = read_only(as_vector("q_d", q_d, robot.n))
         self._model = robot.arm.model
         self._data = robot.arm.model.createData()  # this object's own workspace
-        self.target_gravity: FloatArray = self._gravity(self.q_d)
-        self.bias: FloatArray = self.target_gravity / robot.joint_stiffness
-        self.theta_d: FloatArray = self.q_d + self.bias
+        self.target_gravity: FloatArray = read_only(self._gravity(self.q_d))
+        self.bias: FloatArray = read_only(self.target_gravity / robot.joint_stiffness)
+        self.theta_d: FloatArray = read_only(self.q_d + self.bias)
         self._static = StaticLinkEstimate(robot) if self.mode == "static" else None
 
     def gravity_biased_motor_position(self, theta_joint: FloatArray) -> FloatArray:
@@ -161,20 +162,53 @@ class GravityCompensation:
 class GravityCompensatedLaw:
     """Base of the regulation laws that act at θ̃ with a :class:`GravityCompensation`.
 
-    A subclass calls ``GravityCompensatedLaw.__init__(self, robot, q_d, gravity)`` once it knows
-    q_d, and gets the gravity mode, g(q_d), θ_d, θ̃ of eq. 7, g_c and ``reset()``.
+    A subclass calls ``GravityCompensatedLaw.__init__(self, robot, q_d, gravity, K_P, K_D)``
+    once it knows q_d and has checked its gains, and gets the gravity mode, g(q_d), θ_d, θ̃ of
+    eq. 7, g_c and ``reset()``. The gains and q_d are read-only from then on (properties of
+    read-only arrays): the law and every :class:`~elastic_pin.control.ControllerBatch` built
+    from it precompute from them.
 
     Args:
         robot: The elastic-joint robot.
         q_d: Desired link configuration in [rad], shape ``(n,)``.
         gravity: ``"constant"``, ``"online"`` or ``"static"``.
+        K_P: The checked proportional gain matrix (the law's own copy; it becomes read-only).
+        K_D: The checked derivative gain matrix (likewise).
 
     Attributes:
         compensation: The :class:`GravityCompensation` in use.
     """
 
-    def __init__(self, robot: ElasticJointRobot, q_d: ArrayLike, gravity: str) -> None:
+    def __init__(
+        self,
+        robot: ElasticJointRobot,
+        q_d: ArrayLike,
+        gravity: str,
+        K_P: FloatArray,
+        K_D: FloatArray,
+    ) -> None:
         self.compensation = GravityCompensation(robot, q_d, gravity)
+        self._q_d = self.compensation.q_d
+        self._K_P = read_only(K_P)
+        self._K_D = read_only(K_D)
+
+    @property
+    def q_d(self) -> FloatArray:
+        """The desired link configuration q_d in [rad], shape ``(n,)``, read-only."""
+        return self._q_d
+
+    @property
+    def K_P(self) -> FloatArray:
+        """The proportional gain K_P, read-only: ``(n, n)`` in [N·m/rad] for
+        :class:`~elastic_pin.control.JointPD`, ``(m, m)`` on the task components for
+        :class:`~elastic_pin.control.CartesianCompliance`."""
+        return self._K_P
+
+    @property
+    def K_D(self) -> FloatArray:
+        """The derivative gain K_D on the motor velocities in [N·m·s/rad], ``(n, n)``,
+        read-only."""
+        return self._K_D
 
     @property
     def gravity(self) -> str:

@@ -41,9 +41,6 @@ class JointPD(GravityCompensatedLaw):
 
     Attributes:
         robot: The robot.
-        q_d: The desired configuration, shape ``(n,)``.
-        K_P: Proportional gain, shape ``(n, n)``.
-        K_D: Derivative gain, shape ``(n, n)``.
         gravity: The gravity compensation mode.
         compensation: The :class:`~elastic_pin.control.gravity.GravityCompensation` in use.
         task: ``None``: the law acts on all joints, not on pose components.
@@ -63,10 +60,9 @@ class JointPD(GravityCompensatedLaw):
     ) -> None:
         self.robot = check_robot(robot)
         n = robot.n
-        self.q_d = as_vector("q_d", q_d, n)
-        self.K_P = gain_matrix("K_P", K_P, n)
-        self.K_D = gain_matrix("K_D", K_D, n)
-        GravityCompensatedLaw.__init__(self, robot, self.q_d, gravity)
+        target = as_vector("q_d", q_d, n)
+        KP, KD = gain_matrix("K_P", K_P, n), gain_matrix("K_D", K_D, n)
+        GravityCompensatedLaw.__init__(self, robot, target, gravity, KP, KD)
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias
         self._C = robot.coupling
@@ -107,7 +103,7 @@ class JointPD(GravityCompensatedLaw):
         dtheta_j = m.dtheta if self._C is None else self._C @ m.dtheta
         theta_tilde = theta_j - self._bias
         g = self._torque_g(theta_j, theta_tilde)
-        tau = self.K_P @ (self.q_d - theta_tilde) - self.K_D @ dtheta_j + g
+        tau = self._K_P @ (self._q_d - theta_tilde) - self._K_D @ dtheta_j + g
         return tau if self._C is None else self._C.T @ tau
 
     def __repr__(self) -> str:

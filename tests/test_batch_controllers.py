@@ -387,3 +387,42 @@ def test_diagonal_gains_give_each_members_own_products() -> None:
         gains = _Gains(K)
         assert (gains._diagonal is None) == (K is full)
         assert np.array_equal(gains(x), np.array([k @ v for k, v in zip(K, x, strict=True)]))
+
+
+def test_gains_and_targets_are_fixed_at_construction(two_link_vsa) -> None:
+    """A law's gains and targets cannot change after it is built: the law and the batches built
+    from it (also the one a batched call keeps) precompute from them, so a change could reach
+    one and not the other. The caller's arrays stay the caller's."""
+    robot = elastic("two_link", False)
+    q0 = np.asarray(ep.robot_spec("two_link").start_configuration)
+    kp, q_d = np.array([[90.0, 5.0], [5.0, 60.0]]), q0 + 0.1
+    x_d = robot.arm.tool_pose(q_d)[[0, 2]]
+    laws = [
+        control.JointPD(robot, q_d, kp, 2.0, "online"),
+        control.CartesianCompliance(robot, x_d, [400.0, 300.0], 2.0, q_d=q_d),
+    ]
+    for law in laws:
+        for name in ("K_P", "K_D", "q_d"):
+            with pytest.raises(AttributeError):
+                setattr(law, name, getattr(law, name) * 2.0)
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(law, name)[0] = 1.0  # in place: the row of a matrix, an entry of q_d
+        for name in ("g_d", "theta_d"):
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(law, name)[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        laws[1].x_d[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        laws[1].target(0.0)[0] = 1.0
+    m = ep.Measurement(theta=q_d + 0.01, dtheta=np.zeros(2))
+    before = laws[0](0.0, m)
+    kp[0, 0], q_d[0] = 1e4, 0.0  # the caller's arrays are copies the law does not see
+    assert kp.flags.writeable and q_d.flags.writeable
+    assert np.array_equal(laws[0](0.0, m), before)
+    fl = vsa_members(two_link_vsa, np.random.default_rng(16))[0]
+    for name in ("gains", "position_reference", "stiffness_reference"):
+        with pytest.raises(AttributeError):
+            setattr(fl, name, getattr(fl, name))
+    for gains in (fl.gains.position, fl.gains.stiffness):
+        with pytest.raises(ValueError, match="read-only"):
+            gains[0, 0] = 1.0
