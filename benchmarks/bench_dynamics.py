@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 import elastic_pin as ep
+from elastic_pin.simulation.exponential_maps import scheme_stages
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import calls_for as _calls_for
@@ -43,9 +44,19 @@ from _timing import stats as _stats
 
 ROBOTS = ("two_link", "dexter")
 DT_CONTROL = 1e-3
-STEP_RATIOS = (0.5, 1.1)  # 0.5 is simulate's default; 1.1: two RK4 steps per ms on Dexter
+#: The runs of table 2: (method, step ratio). RK4 at 0.5 is simulate's default; RK4 at 1.1
+#: takes two steps per ms on Dexter; the exponential method at 2.5 one step per ms (5 ABA
+#: calls, 3.5e-5 rad after 1 s on Dexter, ``bench_integrators.py``).
+RUNS = (("rk4", 0.5), ("rk4", 1.1), ("exponential", 2.5))
+#: Right-hand sides (ABA calls) per step of each method.
+RHS_PER_STEP = {"rk4": 4, "exponential": scheme_stages("hochbruck-ostermann")}
 TARGET_DYNAMICS_RATIO = 2.0  # robot.dynamics ≤ 2× bare pin.aba
-TARGET_RTF = {"dexter": 20.0}  # simulated seconds per wall second, default method
+TARGET_RTF = {"dexter": 20.0}  # simulated seconds per wall second, at no worse accuracy
+#: The accuracy the RTF target holds at: the issue's bound for today's default, in [rad] after 1 s.
+ACCURACY_BOUND = 2.9e-4
+#: Bare ``pin.aba`` on Dexter when the RTF target was set [µs]: the shared machine's speed
+#: changes within minutes, so the RTF is also given at that cost (paired per round).
+ISSUE_ABA_US = 3.0
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "dynamics.json"
 #: The zero-torque run falls onto the joint limits (Dexter's joint 2 at 0.47 s, then rests on
 #: stops); the table times the free-motion stepper, the same physics as before the stops.
@@ -134,7 +145,9 @@ def bench_calls(setups: list[dict[str, Any]], repeats: int, loop_seconds: float)
 
 
 # -- 2. simulation throughput ---------------------------------------------------------------
-def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, step_ratio: float):
+def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, run: tuple[str, float]):
+    method, ratio = run
+    integrator = ep.RK4(step_ratio=ratio) if method == "rk4" else ep.Exponential(step_ratio=ratio)
     start = time.perf_counter()
     result = ep.simulate(
         robot,
@@ -142,7 +155,7 @@ def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, step_rati
         x0,
         t_final=t_final,
         dt_control=DT_CONTROL,
-        step_ratio=step_ratio,
+        method=integrator,
         joint_limits=JOINT_LIMITS,
     )
     return time.perf_counter() - start, result
@@ -151,11 +164,14 @@ def _simulate(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, step_rati
 def bench_simulation(
     setups: list[dict[str, Any]], repeats: int, t_final: float, loop_seconds: float
 ) -> dict[str, Any]:
-    cases = [(s, ratio) for s in setups for ratio in STEP_RATIOS]
-    walls: dict[tuple[str, float], list[float]] = {(s["name"], r): [] for s, r in cases}
+    cases = [(s, run) for s in setups for run in RUNS]
+    walls: dict[tuple[str, tuple[str, float]], list[float]] = {
+        (s["name"], r): [] for s, r in cases
+    }
     aba_us: dict[str, list[float]] = {s["name"]: [] for s in setups}
+    aba_after: dict[tuple[str, tuple[str, float]], list[float]] = {k: [] for k in walls}
     aba_calls = {s["name"]: _calls_for(s["kernels"]["aba"], loop_seconds) for s in setups}
-    info: dict[tuple[str, float], dict[str, Any]] = {}
+    info: dict[tuple[str, tuple[str, float]], dict[str, Any]] = {}
     references = {
         s["name"]: ep.simulate(
             s["robot"],
@@ -168,57 +184,67 @@ def bench_simulation(
         ).q[-1]
         for s in setups
     }
-    for s, ratio in cases:  # warm-up run; records the step and the accuracy it gives
-        _, result = _simulate(s["robot"], s["x0"], ACCURACY_TIME, ratio)
-        info[(s["name"], ratio)] = {
+    for s, run in cases:  # warm-up run; records the step and the accuracy it gives
+        _, result = _simulate(s["robot"], s["x0"], ACCURACY_TIME, run)
+        info[(s["name"], run)] = {
             "step": result.step,
             "substeps": round(DT_CONTROL / result.step),
             "omega_max": s["robot"].highest_frequency(s["x0"]),
             "link_error_at_1s": float(np.max(np.abs(result.q[-1] - references[s["name"]]))),
         }
     for r in range(repeats):
-        for s, ratio in _rotated(cases, r):
-            wall, result = _simulate(s["robot"], s["x0"], t_final, ratio)
-            assert result.step == info[(s["name"], ratio)]["step"]
-            walls[(s["name"], ratio)].append(wall)
+        for s, run in _rotated(cases, r):
+            wall, result = _simulate(s["robot"], s["x0"], t_final, run)
+            assert result.step == info[(s["name"], run)]["step"]
+            walls[(s["name"], run)].append(wall)
             # Bare ABA of the same arm right after, under the same load: the floor below.
             fn, args = s["kernels"]["aba"]
             n_calls = aba_calls[s["name"]]
             aba_us[s["name"]].append(1e6 * _loop_seconds(fn, args, n_calls) / n_calls)
+            aba_after[(s["name"], run)].append(aba_us[s["name"]][-1])
     n_samples = round(t_final / DT_CONTROL)
     out: dict[str, Any] = {}
     for s in setups:
         name = s["name"]
         aba = statistics.median(aba_us[name])
         runs = []
-        for ratio in STEP_RATIOS:
-            w = walls[(name, ratio)]
+        for run in RUNS:
+            method, ratio = run
+            w = walls[(name, run)]
             wall = statistics.median(w)
-            substeps = info[(name, ratio)]["substeps"]
-            rhs_calls = 4 * substeps
+            substeps = info[(name, run)]["substeps"]
+            rhs_calls = RHS_PER_STEP[method] * substeps
+            error = info[(name, run)]["link_error_at_1s"]
             runs.append(
                 {
+                    "method": method,
                     "step_ratio": ratio,
-                    "default": ratio == 0.5,
-                    "step": info[(name, ratio)]["step"],
+                    "default": run == RUNS[0],
+                    "step": info[(name, run)]["step"],
                     "substeps": substeps,
-                    "max_link_error_at_1s_rad": info[(name, ratio)]["link_error_at_1s"],
+                    "max_link_error_at_1s_rad": error,
                     "wall_s": _stats(w),
                     "real_time_factor": t_final / wall,
                     "real_time_factor_best": t_final / min(w),
+                    "real_time_factor_at_issue_aba": statistics.median(
+                        t_final / wall_r * aba_r / ISSUE_ABA_US
+                        for wall_r, aba_r in zip(w, aba_after[(name, run)], strict=True)
+                    ),
                     "us_per_control_step": 1e6 * wall / n_samples,
                     "rhs_calls_per_control_step": rhs_calls,
                     # What the same steps would cost if each RHS were exactly one bare pin.aba
                     # and nothing else ran: the ceiling any Python-side tuning can approach.
                     "aba_floor_us_per_control_step": rhs_calls * aba,
                     "aba_floor_real_time_factor": 1e6 * DT_CONTROL / (rhs_calls * aba),
-                    "target_real_time_factor": TARGET_RTF.get(name) if ratio == 0.5 else None,
+                    "target_real_time_factor": (
+                        TARGET_RTF.get(name) if run == RUNS[0] or error <= ACCURACY_BOUND else None
+                    ),
                 }
             )
         out[name] = {
             "t_final": t_final,
             "dt_control": DT_CONTROL,
-            "omega_max": info[(name, 0.5)]["omega_max"],
+            "omega_max": info[(name, RUNS[0])]["omega_max"],
             "aba_us": _stats(aba_us[name]),
             "runs": runs,
         }
@@ -282,10 +308,10 @@ def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, An
     t_final = meta["t_final"]
     print(
         f"2. ep.simulate(robot, None, x0, t_final={t_final:g}, dt_control={DT_CONTROL:g}), "
-        "method='rk4'; RTF = simulated s per wall s"
+        "per method; RTF = simulated s per wall s"
     )
     head = (
-        f"{'robot':<9} {'ratio':>5} {'substeps':>8} {'step [s]':>9} {'wall [s]':>8} "
+        f"{'robot':<9} {'method':<11} {'ratio':>5} {'steps':>5} {'step [s]':>9} {'wall [s]':>8} "
         f"{'µs/ctrl':>8} {'RTF':>7} {'aba-floor':>9} {'|Δq| 1 s':>9}  target RTF"
     )
     print(head)
@@ -297,18 +323,30 @@ def _print_tables(calls: dict[str, Any], sim: dict[str, Any], meta: dict[str, An
                 tgt = "-" if run["default"] else "(extra line)"
             else:
                 tgt = f">= {target:.0f}x {'ok' if run['real_time_factor'] >= target else 'MISSED'}"
+                tgt += "" if run["default"] else " (at no worse accuracy)"
             print(
-                f"{name:<9} {run['step_ratio']:>5.1f} {run['substeps']:>8d} "
+                f"{name:<9} {run['method']:<11} {run['step_ratio']:>5.1f} {run['substeps']:>5d} "
                 f"{run['step']:>9.3g} {run['wall_s']['median']:>8.3f} "
                 f"{run['us_per_control_step']:>8.1f} {run['real_time_factor']:>6.1f}x "
                 f"{run['aba_floor_real_time_factor']:>8.1f}x "
                 f"{run['max_link_error_at_1s_rad']:>9.1e}  {tgt}"
             )
     print()
+    aba = sim["dexter"]["aba_us"]["median"] if "dexter" in sim else None
+    for run in sim.get("dexter", {}).get("runs", []):
+        if run["target_real_time_factor"] is not None:
+            print(
+                f"dexter {run['method']} {run['step_ratio']}: RTF {run['real_time_factor']:.1f}x "
+                f"with bare pin.aba at {aba:.2f} µs in this run; at the {ISSUE_ABA_US:.1f} µs "
+                f"the target was set at: {run['real_time_factor_at_issue_aba']:.1f}x"
+            )
+    print()
     print(
-        "aba-floor: RTF if each of the 4*substeps RHS calls per control step cost exactly one "
-        "bare pin.aba and nothing else ran. |Δq| 1 s: largest link-position difference [rad] "
-        "after 1 s from the adaptive DOP853 reference (rtol 1e-10)."
+        "steps: steps per control period. aba-floor: RTF if each of the RHS calls per control "
+        "step (4 per RK4 step, 5 per exponential step) cost exactly one bare pin.aba and "
+        "nothing else ran. |Δq| 1 s: largest link-position difference [rad] after 1 s from the "
+        f"adaptive DOP853 reference (rtol 1e-10). The RTF target holds at |Δq| <= "
+        f"{ACCURACY_BOUND:.1e}."
     )
 
 
