@@ -77,6 +77,31 @@ def test_divergence_keeps_the_samples_before_it() -> None:
     assert "by SimulationDiverged: simulation diverged at t = " in partial.message
 
 
+def test_the_divergence_limit_bounds_the_largest_entry() -> None:
+    """The limit is on max|x_i|. The simulator first compares the squared norm, an upper bound,
+    with the limit squared: a run whose norm exceeds the limit while its largest entry stays
+    below it must run to the end, one just below its largest entry must stop; and a limit whose
+    square overflows still catches an infinite state."""
+
+    def kick(t: float, m: ep.Measurement) -> np.ndarray:
+        return np.full(2, 5e3 if t >= 0.1 - 1e-12 else 0.0)
+
+    robot, x0 = two_link()
+    whole = ep.simulate(robot, kick, x0, 0.3, divergence_limit=1e6)
+    biggest = np.abs(whole.x).max()
+    assert np.linalg.norm(whole.x, axis=1).max() > 1.05 * biggest  # the norm alone would stop it
+    again = ep.simulate(robot, kick, x0, 0.3, divergence_limit=1.0001 * biggest)
+    assert np.array_equal(again.x, whole.x)
+    with pytest.raises(ep.SimulationDiverged):
+        ep.simulate(robot, kick, x0, 0.3, divergence_limit=0.9999 * biggest)
+
+    def blow_up(t: float, m: ep.Measurement) -> np.ndarray:
+        return np.full(2, 1e300 if t >= 0.1 - 1e-12 else 0.0)
+
+    with pytest.raises(ep.SimulationDiverged, match=r"inf|nan"):
+        ep.simulate(robot, blow_up, x0, 0.3, divergence_limit=1e200)
+
+
 def test_ctrl_c_raises_simulation_interrupted_which_except_exception_does_not_catch() -> None:
     robot, x0 = two_link()
     whole = ep.simulate(robot, Push(robot.nu), x0, 1.0)

@@ -49,42 +49,68 @@ def fused_steps(
     s, (rows, dz) = len(stage_maps), stage_maps[0].shape
     model, data = robot.arm.model, robot.arm.data
     aba, world = pin.aba, pin.Convention.WORLD
-    z = np.zeros(dz)
-    z_x, z_w = z[:nx], z[nx : 2 * nx]
+    # Only the columns that can be non-zero products are kept: of the input term w the entries
+    # ``robot.input_term`` can make non-zero (the motor velocities' for elastic joints; it is
+    # linear in u, so two generic inputs show them), and stage i reads z only up to the
+    # accelerations before it (an explicit scheme: the later columns of its map are zero), so
+    # each stage's product is over a prefix of z: the same sums without their zero terms.
+    probe = [robot.input_term(u) for u in (np.ones(robot.nu), np.arange(1.0, robot.nu + 1))]
+    w_used = np.flatnonzero(np.any(np.array(probe) != 0.0, axis=0))
+    kept = np.concatenate([np.arange(nx), nx + w_used, np.arange(2 * nx, dz)])
+    nw = w_used.size
+    z = np.zeros(kept.size)
+    z_x, z_w = z[:nx], z[nx : nx + nw]
+    w_slice = (
+        slice(int(w_used[0]), int(w_used[-1]) + 1)
+        if nw and np.array_equal(w_used, np.arange(w_used[0], w_used[-1] + 1))
+        else None
+    )
     nodes = np.zeros((substeps, s, rows))
     tau_at = slice(rows - n, rows)
+    compact = []
+    for i, G in enumerate(stage_maps):
+        width = nx + nw + i * n  # [x, w_used, a_1..a_i]: a_{i+1} onwards are not read
+        if np.any(G[:, kept[width:]] != 0.0):  # a stage that reads later ones: the whole z
+            width = kept.size
+        compact.append((np.ascontiguousarray(G[:, kept[:width]]), z[:width]))
     plan = [
         [
-            (G, z[2 * nx + i * n : 2 * nx + (i + 1) * n], g, g[:n], g[n : 2 * n], g[tau_at])
-            for i, (G, g) in enumerate(zip(stage_maps, nodes[k], strict=True))
+            (G, zi, z[nx + nw + i * n : nx + nw + (i + 1) * n], g, g[:n], g[n : 2 * n], g[tau_at])
+            for i, ((G, zi), g) in enumerate(zip(compact, nodes[k], strict=True))
         ]
         for k in range(substeps)
     ]
+    end_c = np.ascontiguousarray(end[:, kept])
     x_end = np.empty(nx)
-    matmul, copyto = np.matmul, np.copyto
+    dot, copyto = np.dot, np.copyto
+
+    def load(x: FloatArray, w: FloatArray) -> None:
+        copyto(z_x, x)
+        if w_slice is not None:
+            copyto(z_w, w[w_slice])
+        elif nw:
+            np.take(w, w_used, out=z_w)
 
     def advance(x: FloatArray, w: FloatArray) -> FloatArray:
-        copyto(z_x, x)
-        copyto(z_w, w)
+        load(x, w)
         for stages in plan:
-            for G, a, g, g_q, g_v, g_tau in stages:
-                matmul(G, z, out=g)
+            for G, zi, a, g, g_q, g_v, g_tau in stages:
+                dot(G, zi, out=g)
                 copyto(a, aba(model, data, g_q, g_v, g_tau, world))
-            matmul(end, z, out=x_end)
+            dot(end_c, z, out=x_end)
             copyto(z_x, x_end)
         return x_end.copy()
 
     def advance_external(x: FloatArray, w: FloatArray) -> FloatArray:
         assert external is not None
-        copyto(z_x, x)
-        copyto(z_w, w)
+        load(x, w)
         for stages in plan:
-            for G, a, g, g_q, g_v, g_tau in stages:
-                matmul(G, z, out=g)
+            for G, zi, a, g, g_q, g_v, g_tau in stages:
+                dot(G, zi, out=g)
                 tau_ext = external(g[:nx])
                 tau = g_tau if tau_ext is None else g_tau + tau_ext
                 copyto(a, aba(model, data, g_q, g_v, tau, world))
-            matmul(end, z, out=x_end)
+            dot(end_c, z, out=x_end)
             copyto(z_x, x_end)
         return x_end.copy()
 

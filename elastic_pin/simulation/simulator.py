@@ -167,6 +167,8 @@ def simulate(
             f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
         )
     limit_state = positive_scalar("divergence_limit", divergence_limit)
+    # (Past 1e150 the square would overflow to inf, which an inf state's norm would pass.)
+    limit_squared = limit_state * limit_state if limit_state < 1e150 else 0.0
     n_samples = round((t_final - t0) / dt)
     if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
         what = "a positive multiple of" if t0 == 0.0 else f"`t0` {t0} plus a positive multiple of"
@@ -257,8 +259,10 @@ def simulate(
                 break
             w = w_zero if u is u_zero else robot.input_term(u)
             x = advance(x, w, t)
-            # One reduction: NaN fails the comparison, inf exceeds any limit.
-            if not float(np.abs(x).max()) <= limit_state:
+            # |x|_max <= |x|_2, so a state whose squared norm (one dot product) is within
+            # limit² is within the limit; only the others take the exact test. NaN fails both
+            # comparisons, inf exceeds any limit.
+            if not float(x @ x) <= limit_squared and not float(np.abs(x).max()) <= limit_state:
                 raise SimulationDiverged(
                     f"simulation diverged at t = {clock[k + 1]:.6g} s: state "
                     f"{np.array2string(x, precision=4)} (limit {limit_state:g}); check gains, "
