@@ -199,8 +199,8 @@ class GravityCompensatedLaw:
 
     @property
     def K_P(self) -> FloatArray:
-        """The proportional gain K_P, read-only: ``(n, n)`` in [N·m/rad] for
-        :class:`~elastic_pin.control.JointPD`, ``(m, m)`` on the task components for
+        """The proportional gain K_P (read-only), ``(n, n)`` in [N·m/rad] for
+        :class:`~elastic_pin.control.JointPD` and ``(m, m)`` on the task components for
         :class:`~elastic_pin.control.CartesianCompliance`."""
         return self._K_P
 

@@ -45,6 +45,16 @@ class Environment(ABC):
         """−∂f/∂ṗ in contact in [N·s/m], shape ``(3, 3)``, or ``None`` when unknown."""
         return None
 
+    def clearance(self, position: FloatArray) -> float:
+        """How far in [m] the tool may move from ``position``, in any direction, and stay out
+        of contact: a lower bound, 0 when unknown (the default) or in contact.
+
+        The simulator skips the forward kinematics of the integrator's nodes that the arm's
+        joint motion since a known clearance cannot have brought into contact.
+        """
+        del position
+        return 0.0
+
 
 @dataclass(frozen=True)
 class ElasticWall(Environment):
@@ -88,6 +98,10 @@ class ElasticWall(Environment):
     def in_contact(self, position: FloatArray) -> bool:
         """Whether the tool is behind the plane (δ > 0)."""
         return self.penetration(position) > 0.0
+
+    def clearance(self, position: FloatArray) -> float:
+        """The distance −δ to the plane on its free side in [m], 0 behind it."""
+        return max(0.0, -self.penetration(position))
 
     def stiffness_matrix(self) -> FloatArray:
         """K_e n nᵀ in [N/m], shape ``(3, 3)``: the wall resists along its normal only."""

@@ -23,6 +23,7 @@ def test_wall_force_is_the_spring_damper_law_along_the_normal() -> None:
     assert np.array_equal(wall.force(inside, np.array([-10.0, 0.0, 0.0])), np.zeros(3))
     outside = np.array([0.49, 0.0, 0.0])
     assert not wall.in_contact(outside)
+    assert wall.clearance(outside) == pytest.approx(0.01) and wall.clearance(inside) == 0.0
     assert np.array_equal(wall.force(outside, np.array([5.0, 0.0, 0.0])), np.zeros(3))
 
 

@@ -26,7 +26,7 @@ from ..models.base import ActuatedRobot
 from .batch_free import FreePass, MapsFunction
 from .batch_members import BatchSensors
 from .batch_result import BatchResult, member_result, stacked
-from .contact import external_torque_function
+from .contact import ClearanceScreen, external_torque_function
 from .exponential import Exponential, exponential_maps_many
 from .periods import complete_period, sample_records
 from .result import SimulationResult
@@ -126,6 +126,7 @@ class BatchRun:
             if id(r) not in made:
                 made[id(r)] = external_torque_function(r, envs) if envs else None
         self._externals = [made[id(r)] for r in robots]
+        self._screen = ClearanceScreen(self._externals, robots[0].n)
 
     def stop(self, i: int | np.integer, status: str, message: str) -> None:
         """Stop member ``i`` with ``status`` and ``message``."""
@@ -274,26 +275,20 @@ class BatchRun:
                 self.fail(i, exc)
 
     def _contact(self, step: Any, idx: np.ndarray) -> np.ndarray:
-        free = self.free
-        assert free is not None
-        n, nx = self.robots[0].n, self.robots[0].nx
+        """Which members' nodes touch an environment; the members that cannot (their joints
+        moved less than their clearance allows, :class:`ClearanceScreen`) are not checked."""
+        assert self.free is not None
+        n = self.robots[0].n
         out = np.zeros(idx.size, dtype=bool)
-        node = np.zeros(nx)
-        for j, i in enumerate(idx):
-            if not self.active[i]:
-                continue
+        for j in self._screen.near(step.q_nodes[:, :, step.row], self._valid, idx).tolist():
+            i = idx[j]
             external = self._externals[i]
-            assert external is not None
-            r = int(step.row[j])
-            for s in range(int(free.substeps[j])):
-                for stage in range(step.q_nodes.shape[1]):
-                    node[:n] = step.q_nodes[s, stage, r]
-                    node[n : 2 * n] = step.v_nodes[s, stage, r]
-                    if external(node) is not None:
-                        out[j] = True
-                        break
-                if out[j]:
-                    break
+            if not self.active[i] or external is None:
+                continue
+            r, s = int(step.row[j]), int(self.free.substeps[j])
+            out[j] = external.touches(step.q_nodes[:s, :, r], step.v_nodes[:s, :, r])
+            if not out[j]:  # a new reference: the end of the free step (any state would do)
+                self._screen.update(i, step.x[j, :n], external)
         return out
 
     def result(
