@@ -8,12 +8,12 @@ records the force at every sample like a load cell.
 Away from the environments most nodes need no kinematics at all. For an arm of revolute joints,
 ∂p/∂q_i = ω_i × (p − o_i) has norm at most ‖p − o_i‖, and that distance from joint i to the tool
 is at most the sum of the lengths of the fixed placements after it, R_i
-(:func:`tool_speed_bounds`), in every configuration; so ‖p(q) − p(q')‖ ≤ Σ R_i ‖q_i − q'_i‖.
-A node whose joints have moved less than that from a configuration with known clearance c
-(:meth:`~elastic_pin.environment.Environment.clearance`) is out of contact: it is skipped
-(:class:`ContactTorque`). The test keeps a margin of 1e-9 m, far above the rounding of the
-kinematics, so a skipped node is one the full test would find out of contact, and the results
-are the same.
+(:func:`tool_speed_bounds`), in every configuration; so ‖p(q) − p(q')‖ ≤ Σ R_i ‖q_i − q'_i‖
+along the segment from q' to q. A node q for which that bound is below the clearance c at a
+configuration q' out of contact (:meth:`~elastic_pin.environment.Environment.clearance`) is
+out of contact too: it is skipped (:class:`ContactTorque`, and :class:`ClearanceScreen` for a
+batch). The test keeps a margin of 1e-9 m, far above the rounding of the kinematics, so a
+skipped node is one the full test would find out of contact, and the results are the same.
 """
 
 from __future__ import annotations
