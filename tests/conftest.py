@@ -40,6 +40,16 @@ def one_link_path() -> Path:
 
 
 @pytest.fixture(scope="module")
+def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
+    """The one-link pendulum of tests/data with limits ±0.5 rad."""
+    text = (DATA / "one_link.urdf").read_text()
+    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
+    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
+    path.write_text(text)
+    return ep.load_arm(path)
+
+
+@pytest.fixture(scope="module")
 def two_link_robot() -> ep.ElasticJointRobot:
     """The bundled two-link elastic-joint arm."""
     robot = ep.load_robot("two_link")

@@ -21,8 +21,6 @@ from elastic_pin.simulation.exponential import (
 )
 from elastic_pin.simulation.integrators import integrator_from
 
-DATA = Path(__file__).parent / "data"
-
 
 def sea_two_link() -> tuple[ep.ElasticJointRobot, np.ndarray]:
     """benchmarks/bench_accuracy.py's undamped two-link SEA, motors 0.1 rad ahead."""
@@ -30,16 +28,6 @@ def sea_two_link() -> tuple[ep.ElasticJointRobot, np.ndarray]:
     robot = ep.ElasticJointRobot(arm, stiffness=[800.0, 500.0], motor_inertia=[0.02, 0.015])
     q0 = ep.robot_spec("two_link").start_configuration
     return robot, robot.state(q0, theta=q0 + 0.1)
-
-
-@pytest.fixture(scope="module")
-def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
-    """The one-link pendulum of tests/data with limits ±0.5 rad."""
-    text = (DATA / "one_link.urdf").read_text()
-    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
-    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
-    path.write_text(text)
-    return ep.load_arm(path)
 
 
 def augmented_phis(Z: np.ndarray) -> list[np.ndarray]:

@@ -16,18 +16,7 @@ import elastic_pin as ep
 from elastic_pin import control
 from elastic_pin.simulation.stops import StopTorques
 
-DATA = Path(__file__).parent / "data"
 G_TORQUE = 9.81 * 0.25  # m g l_c of the one-link pendulum [N·m]
-
-
-@pytest.fixture(scope="module")
-def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
-    """The one-link pendulum of tests/data with limits ±0.5 rad."""
-    text = (DATA / "one_link.urdf").read_text()
-    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
-    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
-    path.write_text(text)
-    return ep.load_arm(path)
 
 
 def pendulum(arm: ep.Arm, **kwargs: float) -> ep.ElasticJointRobot:
