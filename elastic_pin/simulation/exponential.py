@@ -43,14 +43,13 @@ millisecond.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .._validation import FloatArray, count, positive_scalar
+from .._validation import FloatArray
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from .exponential_maps import (
@@ -61,6 +60,7 @@ from .exponential_maps import (
     scheme_stages,
     state_maps,
 )
+from .fixed_step import FixedStep
 from .fused import fused_steps
 
 if TYPE_CHECKING:
@@ -80,7 +80,7 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class Exponential:
+class Exponential(FixedStep):
     """Fixed-step exponential Runge-Kutta (Hochbruck-Ostermann, stiff order 4, five stages).
 
     For elastic-joint robots only (:class:`~elastic_pin.models.elastic_joint.ElasticJointRobot`,
@@ -118,37 +118,17 @@ class Exponential:
     """
 
     step_ratio: float = 0.8
-    max_step: float | None = None
-    step: float | None = None
-    max_substeps: int = 1000
     scheme: str = "hochbruck-ostermann"
 
     name = "exponential"
 
     def __post_init__(self) -> None:
         scheme_stages(self.scheme)
-        positive_scalar("step_ratio", self.step_ratio)
-        if self.max_step is not None:
-            positive_scalar("max_step", self.max_step)
-        if self.step is not None:
-            positive_scalar("step", self.step)
-        count("max_substeps", self.max_substeps, minimum=1)
+        super().__post_init__()
 
-    def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
-        """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
-        return self.substeps_for(None if self.step is not None else link_frequency(robot, x0), dt)
-
-    def substeps_for(self, omega: float | None, dt: float) -> int:
-        """:meth:`substeps` for a plant of link frequency ``omega`` [rad/s]
-        (:func:`link_frequency`; ``None`` when the step is pinned)."""
-        if self.step is not None:
-            h_max = self.step
-        else:
-            assert omega is not None
-            h_max = self.step_ratio / omega if omega > 0 else dt
-        if self.max_step is not None:
-            h_max = min(h_max, self.max_step)
-        return max(1, math.ceil(dt / h_max - 1e-9))
+    def frequency(self, robot: ActuatedRobot, x0: FloatArray) -> float:
+        """ω_L: the link-side frequency at ``x0`` [rad/s] (:func:`link_frequency`)."""
+        return link_frequency(robot, x0)
 
     def linear_part(self, robot: ActuatedRobot) -> FloatArray:
         """``robot.linear_part()``, or :class:`~elastic_pin.errors.InvalidArgument` when the

@@ -18,7 +18,6 @@ integrated by one of two methods, chosen by an option object:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -26,10 +25,11 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .._validation import FloatArray, count, positive_scalar
+from .._validation import FloatArray, positive_scalar
 from ..errors import InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 from .exponential import Exponential
+from .fixed_step import FixedStep
 from .fused import fused_steps
 
 __all__ = [
@@ -69,7 +69,7 @@ class Plant(NamedTuple):
 
 
 @dataclass(frozen=True)
-class RK4:
+class RK4(FixedStep):
     """Fixed-step classical Runge-Kutta.
 
     Attributes:
@@ -97,30 +97,12 @@ class RK4:
     """
 
     step_ratio: float = 0.5
-    max_step: float | None = None
-    step: float | None = None
-    max_substeps: int = 1000
 
     name = "rk4"
 
-    def __post_init__(self) -> None:
-        positive_scalar("step_ratio", self.step_ratio)
-        if self.max_step is not None:
-            positive_scalar("max_step", self.max_step)
-        if self.step is not None:
-            positive_scalar("step", self.step)
-        count("max_substeps", self.max_substeps, minimum=1)
-
-    def substeps(self, robot: ActuatedRobot, x0: FloatArray, dt: float) -> int:
-        """Number of equal steps per control period ``dt`` [s] for the plant at ``x0``."""
-        if self.step is not None:
-            h_max = self.step
-        else:
-            omega = robot.highest_frequency(x0)
-            h_max = self.step_ratio / omega if omega > 0 else dt
-        if self.max_step is not None:
-            h_max = min(h_max, self.max_step)
-        return max(1, math.ceil(dt / h_max - 1e-9))
+    def frequency(self, robot: ActuatedRobot, x0: FloatArray) -> float:
+        """ω_max: the largest eigenvalue modulus of the plant linearized at ``x0`` [rad/s]."""
+        return robot.highest_frequency(x0)
 
     def stepper(self, plant: Plant) -> tuple[Stepper, float]:
         """The stepper over one period ``plant.dt`` and its step size h [s]."""
