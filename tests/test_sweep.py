@@ -15,7 +15,7 @@ pytest.importorskip("xarray", reason="the sweep extra (Python 3.11+)")
 import sweep_points
 
 import elastic_pin as ep
-from elastic_pin.sweeps import examples
+from elastic_pin.sweeps import examples, missing_message
 from elastic_pin.sweeps.progress import SweepProgress
 
 GRID = {"x": [1.0, 2.0, 3.0], "name": ["a", "bcd"]}
@@ -125,6 +125,17 @@ def test_without_the_extra_the_error_says_what_to_install(monkeypatch: pytest.Mo
     monkeypatch.setitem(sys.modules, "xarray", None)
     with pytest.raises(ep.MissingDependency, match=r'pip install "elastic-pin\[sweep\]"'):
         ep.sweep(sweep_points.threads, {"x": [1.0]}, workers=1)
+
+
+def test_on_python_3_10_the_error_says_the_extra_needs_3_11() -> None:
+    exc = ImportError("No module named 'xarray'")
+    old = missing_message("xarray", exc, (3, 10, 13))
+    assert old.endswith(
+        '(pip install "elastic-pin[sweep]") needs Python 3.11 or newer; this is Python 3.10.13'
+    )
+    assert missing_message("xarray", exc, (3, 11, 7)).endswith(
+        'install the extra: pip install "elastic-pin[sweep]"'
+    )
 
 
 def calls(log: Path) -> list[str]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -27,15 +28,28 @@ from .worker import THREADS_VARIABLE
 __all__ = ["THREADS_VARIABLE", "sweep"]
 
 
+EXTRA_PYTHON = (3, 11)
+"""The oldest Python the ``sweep`` extra installs on (its xarray, zarr and dask releases)."""
+
+
+def missing_message(module: str, exc: ImportError, python: tuple[int, ...]) -> str:
+    """What :func:`sweep` says when ``module`` fails to import on Python ``python``."""
+    head = f"ep.sweep needs {module} ({exc}); "
+    if tuple(python[:2]) < EXTRA_PYTHON:
+        version = ".".join(map(str, python[:3]))
+        return (
+            head + 'the extra (pip install "elastic-pin[sweep]") needs Python '
+            f"{EXTRA_PYTHON[0]}.{EXTRA_PYTHON[1]} or newer; this is Python {version}"
+        )
+    return head + 'install the extra: pip install "elastic-pin[sweep]"'
+
+
 def _require(*modules: str) -> None:
     for module in modules:
         try:
             importlib.import_module(module)
         except ImportError as exc:
-            raise MissingDependency(
-                f"ep.sweep needs {module} ({exc}); install the extra: "
-                'pip install "elastic-pin[sweep]"'
-            ) from None
+            raise MissingDependency(missing_message(module, exc, sys.version_info)) from None
 
 
 def _positive(name: str, value: object) -> int:
