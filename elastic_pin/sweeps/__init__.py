@@ -49,7 +49,8 @@ def _require(*modules: str) -> None:
         try:
             importlib.import_module(module)
         except ImportError as exc:
-            raise MissingDependency(missing_message(module, exc, sys.version_info)) from None
+            python = (sys.version_info.major, sys.version_info.minor, sys.version_info.micro)
+            raise MissingDependency(missing_message(module, exc, python)) from None
 
 
 def _positive(name: str, value: object) -> int:
