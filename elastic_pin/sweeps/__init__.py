@@ -35,7 +35,7 @@ EXTRA_PYTHON = (3, 11)
 def missing_message(module: str, exc: ImportError, python: tuple[int, ...]) -> str:
     """What :func:`sweep` says when ``module`` fails to import on Python ``python``."""
     head = f"ep.sweep needs {module} ({exc}); "
-    if tuple(python[:2]) < EXTRA_PYTHON:
+    if python[:2] < EXTRA_PYTHON:
         version = ".".join(map(str, python[:3]))
         return (
             head + 'the extra (pip install "elastic-pin[sweep]") needs Python '
