@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, as_matrix, per_joint
+from elastic_pin._validation import FloatArray, as_matrix, float_array, per_joint
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
@@ -30,7 +30,7 @@ def read_only(arr: FloatArray) -> FloatArray:
 
 def gain_matrix(name: str, value: ArrayLike, size: int) -> FloatArray:
     """A symmetric positive-definite gain from a scalar, a diagonal ``(size,)`` or a matrix."""
-    arr = np.asarray(value, dtype=float)
+    arr = float_array(name, value, f"a number, a ({size},) diagonal or a ({size}, {size}) matrix")
     if arr.ndim == 2:
         G = as_matrix(name, arr, (size, size))
         if not np.allclose(G, G.T, rtol=0, atol=1e-12 * max(1.0, np.abs(G).max())):
@@ -38,7 +38,7 @@ def gain_matrix(name: str, value: ArrayLike, size: int) -> FloatArray:
         if np.linalg.eigvalsh(G).min() <= 0.0:
             raise InvalidArgument(f"`{name}` must be positive definite, got {G}")
         return G
-    return np.diag(per_joint(name, value, size, positive=True))
+    return np.diag(per_joint(name, arr, size, positive=True))
 
 
 def check_robot(robot: object) -> ElasticJointRobot:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from elastic_pin._validation import FloatArray
+from elastic_pin._validation import FloatArray, float_array
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 from elastic_pin.models.base import Measurement
 from elastic_pin.simulation.protocols import reset_if_stateful
@@ -36,6 +36,7 @@ __all__ = [
 ]
 
 _SIGNALS = ("theta", "dtheta", "q", "dq")
+_F64 = np.dtype(np.float64)
 
 
 def batch_threads(threads: int | None) -> int:
@@ -138,7 +139,11 @@ def check_batched(
                 )
             out[name] = None
             continue
-        arr = np.asarray(value, dtype=float)
+        arr = (
+            value
+            if type(value) is np.ndarray and value.dtype == _F64
+            else float_array(f"measurement.{name}", value)
+        )
         converted = converted or arr is not value
         width = motors if name in ("theta", "dtheta") else joints
         if width is None:  # the widths of the first array of each pair set the other's

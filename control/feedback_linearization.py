@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import solve_continuous_are
 
-from elastic_pin._validation import FloatArray, short_repr
+from elastic_pin._validation import FloatArray, complex_array, float_array, short_repr
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
@@ -51,7 +51,7 @@ def companion_matrix(coefficients: ArrayLike) -> FloatArray:
     Args:
         coefficients: [K₀, …, K_{r−1}], shape ``(r,)``.
     """
-    k = np.asarray(coefficients, dtype=float)
+    k = float_array("coefficients", coefficients)
     r = k.size
     A = np.zeros((r, r))
     A[np.arange(r - 1), np.arange(1, r)] = 1.0
@@ -60,7 +60,7 @@ def companion_matrix(coefficients: ArrayLike) -> FloatArray:
 
 
 def _per_joint_rows(name: str, value: ArrayLike, n: int, width: int) -> FloatArray:
-    arr = np.array(value, dtype=float)
+    arr = float_array(name, value, f"a number or an array of shape ({width},) or ({n}, {width})")
     if arr.ndim == 0:
         arr = np.full(width, float(arr))
     if arr.shape == (width,):
@@ -86,8 +86,8 @@ class FeedbackGains:
     stiffness: FloatArray
 
     def __post_init__(self) -> None:
-        pos = np.array(self.position, dtype=float)
-        stiff = np.array(self.stiffness, dtype=float)
+        pos = float_array("position", self.position, "an (n, 4) array of gains")
+        stiff = float_array("stiffness", self.stiffness, "an (n, 2) array of gains")
         if pos.ndim != 2 or pos.shape[1] != 4 or stiff.shape != (pos.shape[0], 2):
             raise InvalidArgument(
                 f"`position` must have shape (n, 4) and `stiffness` (n, 2), got {pos.shape} and "
@@ -139,7 +139,9 @@ class FeedbackGains:
             ("position_poles", position_poles, 4),
             ("stiffness_poles", stiffness_poles, 2),
         ):
-            p = np.array(poles, dtype=complex)
+            p = complex_array(
+                name, poles, f"an array of poles of shape ({width},) or ({n}, {width})"
+            )
             if p.shape == (width,):
                 p = np.broadcast_to(p, (n, width))
             if p.shape != (n, width) or not np.all(np.isfinite(p)):
@@ -203,7 +205,7 @@ class FeedbackGains:
                     f"`{name}` must be non-negative with a positive first entry (the error "
                     f"itself), got {short_repr(weights)}"
                 )
-            R = np.broadcast_to(np.array(r, dtype=float), (n,))
+            R = np.broadcast_to(float_array(rname, r, "a positive number or array"), (n,))
             if not np.all(np.isfinite(R)) or np.any(R <= 0.0):
                 raise InvalidArgument(f"`{rname}` must be positive, got {short_repr(r)}")
             A = companion_matrix(np.zeros(width))

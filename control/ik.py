@@ -16,7 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin._validation import (
+    FloatArray,
+    as_vector,
+    count,
+    float_array,
+    nonnegative_scalar,
+    positive_scalar,
+)
 from elastic_pin.arm import Arm
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 
@@ -108,6 +115,10 @@ def solve_ik(
     xd = as_vector("x_d", x_d, len(idx))
     q = as_vector("q_start", q_start, arm.nv)
     rest = q.copy() if q_rest is None else as_vector("q_rest", q_rest, arm.nv)
+    null_space_gain = nonnegative_scalar("null_space_gain", null_space_gain)
+    tol = positive_scalar("tol", tol)
+    max_iter = count("max_iter", max_iter)
+    max_step = positive_scalar("max_step", max_step)
     eye = np.eye(arm.nv)
     err = np.inf
     for it in range(max_iter + 1):
@@ -147,7 +158,7 @@ def track_path(
     Returns:
         Configurations, shape ``(len(times), n)``.
     """
-    ts = np.asarray(times, dtype=float)
+    ts = float_array("times", times, "an array of times")
     q = as_vector("q_start", q_start, arm.nv)
     out = np.empty((ts.size, arm.nv))
     for k, t in enumerate(ts):

@@ -19,7 +19,13 @@ from bisect import bisect_right
 import numpy as np
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, short_repr
+from elastic_pin._validation import (
+    FloatArray,
+    float_array,
+    positive_scalar,
+    real_number,
+    short_repr,
+)
 from elastic_pin.errors import InvalidArgument
 
 __all__ = [
@@ -34,10 +40,7 @@ __all__ = [
 
 
 def _array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be numeric, got {short_repr(value)}") from exc
+    arr = float_array(name, value, "numeric")
     if ndim == 1:
         arr = np.atleast_1d(arr)
     if arr.ndim != ndim:
@@ -45,6 +48,11 @@ def _array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
     if not np.all(np.isfinite(arr)):
         raise InvalidArgument(f"`{name}` must be finite, got {short_repr(arr)}")
     return arr
+
+
+def _time(t: object) -> float:
+    # The common case, a float from the simulator's clock, without a call.
+    return t if type(t) is float else real_number("t", t)
 
 
 def _check_order(order: object) -> int:
@@ -80,11 +88,11 @@ class Reference(ABC):
         Raises:
             InvalidArgument: ``order`` is not a non-negative integer.
         """
-        return self.evaluate(float(t), _check_order(order))
+        return self.evaluate(_time(t), _check_order(order))
 
     def __call__(self, t: float) -> FloatArray:
         """The value r(t), shape ``(size,)``."""
-        return self.evaluate(float(t), 0)[0]
+        return self.evaluate(_time(t), 0)[0]
 
     @abstractmethod
     def evaluate(self, t: float, order: int) -> FloatArray:
@@ -152,7 +160,7 @@ class Sinusoid(Reference):
         n = amp.size
         parts = {}
         for name, value in (("frequency", frequency), ("phase", phase), ("offset", offset)):
-            arr = np.array(value, dtype=float)
+            arr = float_array(name, value, f"a finite number or shape ({n},)")
             if arr.shape not in ((), (n,)) or not np.all(np.isfinite(arr)):
                 raise InvalidArgument(
                     f"`{name}` must be a finite number or shape ({n},), got {short_repr(value)}"
@@ -217,7 +225,7 @@ class PolynomialSegments(Reference):
             raise InvalidArgument(
                 f"`times` must be at least two strictly increasing instants, got {short_repr(t)}"
             )
-        vals = np.array(values, dtype=float)
+        vals = float_array("values", values, f"numeric with shape ({t.size}, n)")
         if vals.ndim == 1:
             vals = vals[:, None]
         if vals.ndim != 2 or vals.shape[0] != t.size or not np.all(np.isfinite(vals)):
@@ -297,14 +305,15 @@ class FilteredSteps(Reference):
     ) -> None:
         start = _array("initial", initial, 1)
         n = start.size
-        t = np.atleast_1d(np.array(times, dtype=float))
+        t = np.atleast_1d(float_array("times", times, "non-decreasing instants"))
         if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0.0):
             raise InvalidArgument(
                 f"`times` must be non-decreasing instants, got {short_repr(times)}"
             )
+        vals = float_array("values", values, f"an array of shape ({t.size}, {n})")
         try:
-            vals = np.array(values, dtype=float).reshape(t.size, n)
-        except (TypeError, ValueError) as exc:
+            vals = vals.reshape(t.size, n)
+        except ValueError as exc:
             raise InvalidArgument(
                 f"`values` must have shape ({t.size}, {n}), got {short_repr(values)}"
             ) from exc
@@ -312,12 +321,7 @@ class FilteredSteps(Reference):
             raise InvalidArgument(
                 f"`values` must be finite with shape ({t.size}, {n}), got {short_repr(values)}"
             )
-        try:
-            omega = float(bandwidth)
-        except (TypeError, ValueError) as exc:
-            raise InvalidArgument(f"`bandwidth` must be a number, got {bandwidth!r}") from exc
-        if not (np.isfinite(omega) and omega > 0.0):
-            raise InvalidArgument(f"`bandwidth` must be positive, got {bandwidth!r}")
+        omega = positive_scalar("bandwidth", bandwidth)
         m = _check_order(order)
         if m < 1:
             raise InvalidArgument(f"`order` must be at least 1, got {order!r}")

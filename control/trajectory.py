@@ -15,7 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, as_vector, positive_scalar
+from elastic_pin._validation import (
+    FloatArray,
+    as_vector,
+    float_array,
+    positive_scalar,
+    real_number,
+)
 
 from .references import Reference
 
@@ -71,11 +77,11 @@ class QuinticLine(Reference):
     def __init__(
         self, x_start: ArrayLike, x_goal: ArrayLike, duration: float, t_start: float = 0.0
     ) -> None:
-        a = np.array(x_start, dtype=float)
+        a = float_array("x_start", x_start, "a numeric vector")
         object.__setattr__(self, "x_start", as_vector("x_start", a, a.size))
         object.__setattr__(self, "x_goal", as_vector("x_goal", x_goal, a.size))
         object.__setattr__(self, "duration", positive_scalar("duration", duration))
-        object.__setattr__(self, "t_start", float(t_start))
+        object.__setattr__(self, "t_start", real_number("t_start", t_start))
         object.__setattr__(self, "size", a.size)
         object.__setattr__(self, "continuity", 2.0)
         object.__setattr__(self, "_step", self.x_goal - self.x_start)

@@ -1,10 +1,14 @@
 """Argument checks shared by the public constructors and functions.
 
 Each helper returns a fresh float array (never a view of the caller's data) or raises
-:class:`~elastic_pin.errors.InvalidArgument` naming the argument and the bad value.
+:class:`~elastic_pin.errors.InvalidArgument` naming the argument and the bad value. Every
+numeric argument follows one rule (:func:`float_array`): real numbers and arrays of them are
+accepted, strings, bools, complex numbers and other objects are refused.
 """
 
 from __future__ import annotations
+
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,22 +22,73 @@ def short_repr(value: object) -> str:
     """A printable form of ``value`` for error messages, at most 200 characters.
 
     Numbers print with 4 decimals, arrays of more than 12 entries are summarized with
-    ``...``, strings are quoted.
+    ``...``; strings are quoted, and anything else (bools, objects, mixed lists) prints as its
+    ``repr``.
     """
-    text = (
-        np.array2string(np.asarray(value), precision=4, threshold=12)
-        if not isinstance(value, str)
-        else repr(value)
-    )
+    text = repr(value)
+    if not isinstance(value, str | bytes) and not _holds_bool(value):
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError):  # ragged nesting: its repr says it
+            arr = None
+        if arr is not None and arr.dtype.kind in REAL_KINDS | {"c"}:
+            text = np.array2string(arr, precision=4, threshold=12)
     return text if len(text) < 200 else text[:197] + "..."
 
 
+#: dtype kinds of real numbers: signed and unsigned integers, floats.
+REAL_KINDS = frozenset("iuf")
+
+
+def _holds_bool(value: object) -> bool:
+    """Whether a (nested) list or tuple holds a bool: NumPy would make ``[1, True]`` ints."""
+    if isinstance(value, list | tuple):
+        return any(_holds_bool(v) for v in value)
+    return isinstance(value, bool | np.bool_)
+
+
 def float_array(name: str, value: object, expected: str = "a numeric array") -> FloatArray:
-    """``value`` as a fresh float array, or an error saying ``name`` must be ``expected``."""
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}") from exc
+    """``value`` as a fresh float array, or an error saying ``name`` must be ``expected``.
+
+    The one rule for numeric arguments: real numbers and (nested) sequences or arrays of them,
+    Python's or NumPy's integers and floats, are accepted; strings, bools, complex numbers,
+    ``None`` and other objects are refused, so ``"150"`` is refused like ``"1e-3"`` and
+    ``1 + 0j`` is never cut to its real part. For an ndarray the check is one look at its
+    dtype; an object array is accepted only if every entry is a real number.
+    """
+    return np.array(_numeric(name, value, expected, REAL_KINDS), dtype=float)
+
+
+def complex_array(
+    name: str, value: object, expected: str = "an array of numbers"
+) -> NDArray[np.complex128]:
+    """``value`` as a fresh complex array (poles, eigenvalues): :func:`float_array`'s rule,
+    with complex numbers accepted too."""
+    return np.array(_numeric(name, value, expected, REAL_KINDS | {"c"}), dtype=complex)
+
+
+def _numeric(name: str, value: object, expected: str, kinds: frozenset[str]) -> np.ndarray:
+    """``value`` as an array whose dtype kind is in ``kinds`` (an object array of accepted
+    numbers is converted entry by entry), or an error naming ``name``."""
+    arr: np.ndarray
+    if isinstance(value, np.ndarray):
+        arr = value
+    elif isinstance(value, str | bytes) or _holds_bool(value):
+        raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}")
+    else:
+        try:
+            arr = np.array(value)
+        except (TypeError, ValueError) as exc:  # ragged nesting, a failing __array__
+            raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}") from exc
+    kind = arr.dtype.kind
+    if kind in kinds:
+        return arr
+    number = numbers.Real if "c" not in kinds else numbers.Number
+    if kind == "O" and all(
+        isinstance(v, number) and not isinstance(v, bool | np.bool_) for v in arr.flat
+    ):
+        return np.array(list(arr.flat)).reshape(arr.shape)
+    raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}")
 
 
 def as_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
@@ -60,13 +115,9 @@ def per_joint(
     name: str, value: ArrayLike, size: int, *, positive: bool = False, nonnegative: bool = False
 ) -> FloatArray:
     """Broadcast a scalar or check a vector of per-joint constants, with a sign condition."""
-    arr = np.array(value, dtype=float) if np.ndim(value) > 0 else None
-    if arr is None:
-        try:
-            scalar = float(value)  # type: ignore[arg-type]
-        except (TypeError, ValueError) as exc:
-            raise InvalidArgument(f"`{name}` must be a number or ({size},) array") from exc
-        arr = np.full(size, scalar)
+    arr = float_array(name, value, f"a number or ({size},) array")
+    if arr.ndim == 0:
+        arr = np.full(size, arr)
     arr = as_vector(name, arr, size)
     if positive and not np.all(arr > 0.0):
         raise InvalidArgument(f"`{name}` must be positive, got {short_repr(arr)}")
@@ -76,13 +127,19 @@ def per_joint(
 
 
 def _real(name: str, value: object, kind: str) -> float:
-    # bool is an int, and strings convert: neither is a number a caller means.
-    if isinstance(value, bool | str | bytes):
-        raise InvalidArgument(f"`{name}` must be a {kind} number, got {value!r}")
-    try:
-        return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgument(f"`{name}` must be a {kind} number, got {value!r}") from exc
+    """``value`` as a float: a real number (:func:`float_array`'s rule), not an array."""
+    arr = float_array(name, value, f"a {kind} number")
+    if arr.ndim != 0:
+        raise InvalidArgument(f"`{name}` must be a {kind} number, got {short_repr(value)}")
+    return float(arr)
+
+
+def real_number(name: str, value: object) -> float:
+    """Return ``value`` as a finite float (a time, an offset: any sign)."""
+    val = _real(name, value, "finite")
+    if not np.isfinite(val):
+        raise InvalidArgument(f"`{name}` must be a finite number, got {val!r}")
+    return val
 
 
 def positive_scalar(name: str, value: object) -> float:

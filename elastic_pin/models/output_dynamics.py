@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_vector, short_repr
+from .._validation import FloatArray, as_vector, nonnegative_scalar, short_repr
 from ..errors import InvalidArgument, SingularDecoupling, WorkingRangeError
 from .antagonistic import AntagonisticRobot
 from .higher_order import HigherOrderDynamics
@@ -104,8 +104,8 @@ class AntagonisticOutputDynamics:
             raise InvalidArgument(
                 f"`robot` must be an AntagonisticRobot, got {type(robot).__name__}"
             )
-        tol = float(singularity_tol)
-        if not (np.isfinite(tol) and 0.0 <= tol < 1.0):
+        tol = nonnegative_scalar("singularity_tol", singularity_tol)
+        if not tol < 1.0:
             raise InvalidArgument(f"`singularity_tol` must be in [0, 1), got {singularity_tol!r}")
         self.robot = robot
         self.singularity_tol = tol

@@ -13,8 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
+from .._validation import float_array
 from ..errors import InvalidArgument
 from .antagonistic import AntagonisticRobot
 from .base import ActuatedRobot
@@ -95,7 +94,7 @@ def robot_variants(robot: ActuatedRobot, **constants: Any) -> list[ActuatedRobot
                 raise InvalidArgument("`spring` must be a sequence of one element per member")
             values[key] = list(value)
             continue
-        array = np.asarray(value, dtype=float)
+        array = float_array(key, value, "an array of per-member values")
         if array.ndim not in (1, 2):
             raise InvalidArgument(
                 f"`{key}` must have shape (B,) or (B, n) with a leading member axis, got "
