@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import difflib
 import json
+import os
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +28,7 @@ from typing import Any, Literal, NoReturn
 
 from .errors import ParameterFileError
 from .schema_types import (
+    MAX_NESTING,
     REASON,
     Choice,
     Context,
@@ -42,11 +45,13 @@ from .schema_types import (
     check_reason,
     is_number,
     missing_reason,
+    nesting_depth,
     show,
 )
 
 __all__ = [
     "KINDS",
+    "MAX_FILE_BYTES",
     "SCHEMAS",
     "Key",
     "Schema",
@@ -382,6 +387,12 @@ def validate_robot_file(data: object, source: str | Path) -> None:
             ``"schema"`` or a version this release does not read is an error too.
     """
     ctx = Context(str(source))
+    if nesting_depth(data, MAX_NESTING) > MAX_NESTING:
+        raise ParameterFileError(
+            f"parameter file {source}: arrays and objects nest more than {MAX_NESTING} levels "
+            "deep (the format uses 4)",
+            source=str(source),
+        )
     if not isinstance(data, dict):
         ctx.fail(None, data, "must be a JSON object")
     readable = ", ".join(str(v) for v in sorted(SCHEMAS))
@@ -402,11 +413,17 @@ def validate_robot_file(data: object, source: str | Path) -> None:
     SCHEMAS[version].validate(data, ctx.source)
 
 
+#: Largest parameter file read [bytes]; the bundled ones are under 25 kB.
+MAX_FILE_BYTES = 1 << 20
+
+
 def read_robot_file(path: str | Path) -> dict[str, Any]:
     """Read a parameter file and check it (:func:`validate_robot_file`).
 
     Besides the schema, the JSON itself must be well formed with no key given twice in one
-    object (JSON parsers keep the last silently, which would hide an edit).
+    object (JSON parsers keep the last silently, which would hide an edit). The file must be a
+    regular file of at most :data:`MAX_FILE_BYTES`, nested at most
+    :data:`~elastic_pin.schema_types.MAX_NESTING` levels deep.
 
     Args:
         path: The ``.json`` file.
@@ -435,13 +452,38 @@ def read_robot_file(path: str | Path) -> dict[str, Any]:
         return seen
 
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"), object_pairs_hook=no_repeats)
+        text = _read_bounded(Path(path), source)
+        data = json.loads(text, object_pairs_hook=no_repeats)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ParameterFileError(
             f"parameter file {source} cannot be read as JSON: {exc}", source=source
         ) from exc
+    except RecursionError as exc:  # the decoder nests one call per level
+        raise ParameterFileError(
+            f"parameter file {source}: arrays and objects nest more than {MAX_NESTING} levels "
+            "deep (the format uses 4)",
+            source=source,
+        ) from exc
     validate_robot_file(data, source)
     return data
+
+
+def _read_bounded(path: Path, source: str) -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_BYTES` (a FIFO or a device is
+    refused before it is read: it could block or never end)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as file:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ParameterFileError(
+                f"parameter file {source} is not a regular file", source=source
+            )
+        raw = file.read(MAX_FILE_BYTES + 1)
+    if len(raw) > MAX_FILE_BYTES:
+        raise ParameterFileError(
+            f"parameter file {source} is larger than {MAX_FILE_BYTES} bytes: not a parameter file",
+            source=source,
+        )
+    return raw.decode("utf-8")
 
 
 def check_joint_names(

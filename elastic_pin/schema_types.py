@@ -20,6 +20,7 @@ from .errors import InvalidArgument, ParameterFileError
 from .transmissions import element_from_spec
 
 __all__ = [
+    "MAX_NESTING",
     "REASON",
     "Choice",
     "Context",
@@ -38,6 +39,7 @@ __all__ = [
     "check_reason",
     "is_number",
     "missing_reason",
+    "nesting_depth",
     "show",
 ]
 
@@ -47,13 +49,39 @@ REASON = "_reason"
 
 
 # -- reporting -------------------------------------------------------------------------------
+#: Deepest nesting of arrays and objects a parameter file may have (the format uses 4 levels);
+#: deeper data is refused before anything walks it, so no check recurses without bound.
+MAX_NESTING = 32
+
+
 def show(value: object) -> str:
     """A value as the file spells it (JSON: ``true``, ``NaN``, ``"300"``), shortened."""
+    if nesting_depth(value, MAX_NESTING) > MAX_NESTING:
+        return f"a {type(value).__name__} nested more than {MAX_NESTING} levels deep"
     try:
         text = json.dumps(value, ensure_ascii=False)
     except (TypeError, ValueError):
         text = repr(value)
     return text if len(text) <= 160 else text[:157] + "..."
+
+
+def nesting_depth(value: object, limit: int) -> int:
+    """How deep lists, tuples and dicts nest in ``value`` (a number is 0, ``[1]`` is 1), found
+    without recursion; the count stops at ``limit + 1``, so the cost is bounded by the size of
+    the first ``limit + 1`` levels."""
+    deepest = 0
+    stack: list[tuple[object, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        if not isinstance(item, list | tuple):
+            continue
+        deepest = max(deepest, depth + 1)
+        if deepest > limit:
+            return deepest
+        stack.extend((v, depth + 1) for v in item)
+    return deepest
 
 
 @dataclass(frozen=True)
