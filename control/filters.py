@@ -23,11 +23,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
-from elastic_pin._validation import FloatArray, as_vector, positive_scalar
+from elastic_pin._validation import (
+    FloatArray,
+    as_vector,
+    nonnegative_scalar,
+    positive_scalar,
+    real_number,
+)
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.base import ActuatedRobot, Measurement
 
 __all__ = ["METHODS", "POLES", "FilteredSensors", "StateVariableFilter", "filter_polynomial"]
+
+_F64 = np.dtype(np.float64)
 
 #: Discretization methods of :class:`StateVariableFilter`.
 METHODS = ("zoh", "foh", "tustin")
@@ -73,7 +81,8 @@ class StateVariableFilter:
     Args:
         channels: Number of signals filtered.
         dt: Sampling period in [s].
-        bandwidth: Filter bandwidth ω in [rad/s] (see :func:`filter_polynomial`).
+        bandwidth: Filter bandwidth ω in [rad/s] (see :func:`filter_polynomial`), at most
+            the Nyquist frequency π/dt.
         order: m ≥ 2 (the velocity is state 1).
         method: ``"zoh"``, ``"foh"`` or ``"tustin"`` (see the module docstring).
         poles: ``"butterworth"`` or ``"binomial"``.
@@ -101,6 +110,13 @@ class StateVariableFilter:
         self.channels = int(channels)
         self.dt = positive_scalar("dt", dt)
         self.bandwidth = positive_scalar("bandwidth", bandwidth)
+        nyquist = math.pi / self.dt
+        if self.bandwidth > nyquist:
+            raise InvalidArgument(
+                f"`bandwidth` {self.bandwidth:g} rad/s is above the Nyquist frequency "
+                f"π/dt = {nyquist:.6g} rad/s of the sampling period `dt` {self.dt:g} s: samples "
+                "that far apart cannot carry it; lower the bandwidth or sample faster"
+            )
         self.order = int(order)
         self.method = method
         self.poles = poles
@@ -162,8 +178,10 @@ class StateVariableFilter:
 
     def update(self, y: ArrayLike) -> FloatArray:
         """Advance one sample with the new measurement y_k; returns ``(order, channels)``."""
-        yk = np.asarray(y, dtype=float)
-        if yk.shape != (self.channels,):
+        yk: FloatArray
+        if type(y) is np.ndarray and y.dtype == _F64 and y.shape == (self.channels,):
+            yk = y  # a float vector of the right size (the sensor model's): used as it is
+        else:
             yk = as_vector("y", y, self.channels)
         if not self._started:
             return self.reset(yk)
@@ -227,7 +245,7 @@ class FilteredSensors:
     Args:
         robot: The simulated robot.
         dt: Sampling period in [s]; must equal ``dt_control`` of the simulation.
-        bandwidth: Filter bandwidth in [rad/s].
+        bandwidth: Filter bandwidth in [rad/s], at most the Nyquist frequency π/dt.
         order: Filter order (≥ 2).
         method: ``"zoh"``, ``"foh"`` or ``"tustin"``.
         poles: ``"butterworth"`` or ``"binomial"``.
@@ -273,10 +291,7 @@ class FilteredSensors:
         if resolution is not None:
             resolution = positive_scalar("resolution", resolution)
         self.resolution = resolution
-        noise_std = float(noise)
-        if not (math.isfinite(noise_std) and noise_std >= 0.0):
-            raise InvalidArgument(f"`noise` must be a non-negative number, got {noise!r}")
-        self.noise = noise_std
+        self.noise = nonnegative_scalar("noise", noise)
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._t: float | None = None
@@ -305,7 +320,7 @@ class FilteredSensors:
             InvalidArgument: ``t`` is not the previous sample time plus ``dt`` (or the same
                 time again); in particular time going backwards without a :meth:`reset`.
         """
-        t = float(t)
+        t = t if type(t) is float else real_number("t", t)
         if self._t is not None and self._last is not None:
             step = t - self._t
             if step == 0.0:

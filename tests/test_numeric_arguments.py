@@ -203,3 +203,30 @@ def test_a_list_with_a_bool_is_refused_though_numpy_would_make_it_ints() -> None
 def test_dynamics_of_a_float_state_is_the_same_as_of_its_int_list() -> None:
     x = np.array([0, 1, 0, 0, 0, 0, 1, 0])
     assert np.array_equal(ROBOT.dynamics(x.tolist()), ROBOT.dynamics(x.astype(float)))
+
+
+@pytest.mark.parametrize("command", [["1.0", "0.0"], [True, False], np.array([1 + 0j, 0j])])
+def test_a_controller_command_follows_the_same_rule(command: Any) -> None:
+    with pytest.raises(ep.ControllerError, match="controller returned"):
+        ep.simulate(ROBOT, lambda t, m: command, np.zeros(4 * N), 0.002)
+
+
+# -- sampled filters: the bandwidth below the Nyquist frequency of their period ---------------
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda w: control.StateVariableFilter(2, 1e-3, w),
+        lambda w: control.FilteredSensors(ROBOT, 1e-3, w),
+        lambda w: control.FilteredSensors(VSA, 1e-3, w, link=False),
+    ],
+    ids=["StateVariableFilter", "FilteredSensors", "FilteredSensors (VSA)"],
+)
+def test_a_filter_bandwidth_above_nyquist_is_refused(build: Callable[[float], object]) -> None:
+    nyquist = np.pi / 1e-3  # 3141.59 rad/s
+    build(0.99 * nyquist)
+    with pytest.raises(
+        ep.InvalidArgument,
+        match=r"`bandwidth` 3200 rad/s is above the Nyquist frequency π/dt = 3141\.59 rad/s "
+        r"of the sampling period `dt` 0\.001 s",
+    ):
+        build(3200.0)

@@ -22,7 +22,13 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, nonnegative_scalar, positive_scalar
+from .._validation import (
+    FloatArray,
+    float_array,
+    nonnegative_scalar,
+    positive_scalar,
+    short_repr,
+)
 from ..environment import Environment, as_environments
 from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
 from ..models.base import ActuatedRobot, Measurement
@@ -377,15 +383,12 @@ def _command(
         raise ControllerError(
             f"the controller raised {type(exc).__name__} at t = {t:.6g} s: {exc}"
         ) from exc
-    if np.iscomplexobj(raw):
+    try:  # the rule of every numeric argument: real numbers only, no strings or bools
+        u = float_array("u", raw)
+    except InvalidArgument as exc:
+        what = "complex torques" if np.iscomplexobj(raw) else "a non-numeric command"
         raise ControllerError(
-            f"controller returned complex torques {np.asarray(raw)} at t = {t:.6g} s"
-        )
-    try:
-        u = np.array(raw, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ControllerError(
-            f"controller returned a non-numeric command at t = {t:.6g} s"
+            f"controller returned {what} {short_repr(raw)} at t = {t:.6g} s"
         ) from exc
     if u.shape != (nu,):
         raise ControllerError(
