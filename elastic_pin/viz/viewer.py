@@ -9,22 +9,25 @@ equilibrium without gravity), and each joint carries a disc whose colour and siz
 stiffness S = ∂φ/∂q (legend in the view). An elastic wall (Zollo eq. 42), the contact force on
 the tool (a red arrow) and a target tool frame are drawn when given; in the replay of a result, a
 joint at one of its position limits (on its hard stop) carries a magenta sphere while it is
-there. The viewer either serves a
-local Meshcat page (``live=True``: 127.0.0.1 only, URL printed, no browser opened unless asked,
-server gone with the process) or works offline; in both cases :meth:`Viewer.export_html`
-writes one self-contained HTML file that replays a simulation as an animation with no server
-and no network. The class is the public API (Pinocchio's ``display(q)`` and ``play(...)``);
-the scene it holds (:class:`~elastic_pin.viz.scene.RobotScene`) builds and poses the nodes.
+there. The viewer either serves a local Meshcat page (``live=True``: 127.0.0.1 only, to
+requests naming this machine only, URL printed, no browser opened unless asked, server gone
+with the process) or works offline; in both cases :meth:`Viewer.export_html` writes one
+self-contained HTML file that replays a simulation as an animation with no server and no
+network. An unknown option or a bad output path is refused before any work is done. The
+class is the public API (Pinocchio's ``display(q)`` and ``play(...)``); the scene it holds
+(:class:`~elastic_pin.viz.scene.RobotScene`) builds and poses the nodes.
 """
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import os
 import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -47,6 +50,90 @@ __all__ = ["PARTS", "TargetLike", "Viewer", "export_html"]
 #: A target tool pose ``[x, y, z, roll, pitch, yaw]`` (6,), or a function of time giving it.
 TargetLike = ArrayLike | Callable[[float], ArrayLike]
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _keyword_names(function: Callable[..., Any]) -> list[str]:
+    """The arguments of ``function`` a caller may give by name, in order (not ``self``)."""
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return [
+        p.name
+        for p in inspect.signature(function).parameters.values()
+        if p.kind in kinds and p.name != "self"
+    ]
+
+
+def _refuse_unknown(where: str, given: Iterable[str], accepted: list[str]) -> None:
+    """Raise :class:`InvalidArgument` naming the names of ``given`` not in ``accepted``."""
+    unknown = [f"`{name}`" for name in given if name not in accepted]
+    if len(unknown) == 1:
+        raise InvalidArgument(
+            f"{unknown[0]} is not an option of {where}; its options are {', '.join(accepted)}"
+        )
+    if unknown:
+        raise InvalidArgument(
+            f"{', '.join(unknown)} are not options of {where}; its options are "
+            f"{', '.join(accepted)}"
+        )
+
+
+def _checked_call(function: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``function``, raising :class:`InvalidArgument` for a call that does not fit its signature.
+
+    Python would raise a bare ``TypeError`` ("unexpected keyword argument"); this names the
+    unknown option and lists the accepted ones, before the function runs.
+    """
+    signature = inspect.signature(function)
+    where = function.__qualname__.removesuffix(".__init__")
+    accepted = _keyword_names(function)
+    by_position = [
+        p.name
+        for p in signature.parameters.values()
+        if p.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD and p.name != "self"
+    ]
+    by_name = [name for name in accepted if name not in by_position]
+    takes = ", ".join(by_position) + (f", then by name {', '.join(by_name)}" if by_name else "")
+
+    @functools.wraps(function)
+    def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        try:
+            signature.bind(*args, **kwargs)
+        except TypeError as exc:
+            _refuse_unknown(where, kwargs, accepted)
+            reason = str(exc).replace("'", "`")
+            raise InvalidArgument(f"{where}(...): {reason}; it takes {takes}") from None
+        return function(*args, **kwargs)
+
+    return checked
+
+
+def _output_file(path: object) -> Path:
+    """``path`` as a file to write, checked before any work is done.
+
+    Refused: a folder, anything else that is not a regular file, and a path under a file. Its
+    missing folders are created when it is written (as ``result.save`` and the plots do).
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise InvalidArgument(f"`path` must be a str or os.PathLike, got {type(path).__name__}")
+    out = Path(path)
+    if out.is_dir():
+        example = str(out / "replay.html")
+        raise InvalidArgument(
+            f"`path` must be a file to write, got the folder {str(out)!r}; name a file in it, "
+            f"e.g. {example!r}"
+        )
+    if out.exists() and not out.is_file():
+        raise InvalidArgument(f"`path` {str(out)!r} exists and is not a regular file")
+    for folder in out.parents:
+        if folder.is_dir():
+            break
+        if folder.exists() or folder.is_symlink():
+            raise InvalidArgument(
+                f"`path` {str(out)!r} lies under {str(folder)!r}, which is not a folder"
+            )
+    return out
+
 
 class Viewer:
     """Meshcat view of an elastic-joint or antagonistic robot, or of a rigid arm alone.
@@ -62,8 +149,9 @@ class Viewer:
             or function of time).
         live: Start (or connect to, with ``zmq_url``) a local Meshcat server and stream the
             scene to it; the page's URL is printed on stderr and available as :attr:`url`.
-            The server started here listens on 127.0.0.1 only and ends with this process
-            (:mod:`elastic_pin.viz.server`).
+            The server started here listens on 127.0.0.1 only, answers only requests whose
+            ``Host`` and ``Origin`` name this machine (403 otherwise), and ends with this
+            process (:mod:`elastic_pin.viz.server`).
         open: With ``live``, also open the page in the default browser.
         zmq_url: Address of a running ``meshcat-server`` to use instead of starting one (its
             addresses and lifetime are then the user's affair).
@@ -81,9 +169,11 @@ class Viewer:
         title: Title of the exported page; default from the robot's name.
 
     Raises:
-        InvalidArgument: A bad argument (named in the message).
+        InvalidArgument: A bad argument (named in the message), or an unknown option (the
+            message lists the accepted ones); raised before any server is started.
     """
 
+    @_checked_call
     def __init__(
         self,
         robot: ActuatedRobot | Arm,
@@ -192,6 +282,7 @@ class Viewer:
         """Point the camera looks at in world coordinates [m], shape ``(3,)``."""
         return self._camera_target.copy()
 
+    @_checked_call
     def set_camera(self, position: ArrayLike, target: ArrayLike) -> None:
         """Place the camera at ``position`` looking at ``target`` (world frame, [m], z up)."""
         p = as_vector("position", position, 3)
@@ -202,12 +293,14 @@ class Viewer:
         self._camera_position = p
         self._camera_target = c
 
+    @_checked_call
     def set_visible(self, part: str, visible: bool) -> None:
         """Show or hide a part of the scene: one of :data:`PARTS`."""
         if part not in PARTS:
             raise InvalidArgument(f"`part` must be one of {PARTS}, got {part!r}")
         self._scene.set_visible(part, visible)
 
+    @_checked_call
     def display(
         self, x: ArrayLike, *, t: float = 0.0, contact_force: ArrayLike | None = None
     ) -> None:
@@ -234,6 +327,7 @@ class Viewer:
         scene.update_legend()
         scene.show(scene.poses(xv, float(t), force))
 
+    @_checked_call
     def play(
         self,
         result: SimulationResult | ArrayLike,
@@ -305,6 +399,7 @@ class Viewer:
         """The current scene (with its replay, if any) as one self-contained HTML page."""
         return self._window.get_scene()
 
+    @_checked_call
     def export_html(
         self,
         result: SimulationResult | ArrayLike,
@@ -314,13 +409,25 @@ class Viewer:
     ) -> Path:
         """Write a self-contained HTML replay of ``result`` (see :meth:`play` for the options).
 
+        Args:
+            result: What :meth:`play` takes.
+            path: File to write (its missing folders are created).
+            dt: Sampling period in [s] of an array ``result``.
+            **play_options: Further :meth:`play` options (``fps``, ``speed``...).
+
         Returns:
             The path written.
+
+        Raises:
+            InvalidArgument: An unknown option, or a ``path`` that is a folder, is not a
+                regular file or lies under a file: raised before the replay is built.
         """
+        own = ["result", "path", "dt"]
+        play = [name for name in _keyword_names(Viewer.play) if name not in own]
+        _refuse_unknown("Viewer.export_html", play_options, own + play)
+        out = _output_file(path)
         self.play(result, dt, **play_options)
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(self.static_html(), encoding="utf-8")
+        _write(out, self.static_html())
         return out
 
     def close(self) -> None:
@@ -404,6 +511,15 @@ def _target_function(
     return lambda t: pose
 
 
+def _write(out: Path, text: str) -> None:
+    """Write ``text`` to ``out``, creating its missing folders."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InvalidArgument(f"`path` {str(out)!r} cannot be written: {exc}") from exc
+
+
 def _interpolate(at: FloatArray, times: FloatArray, values: FloatArray) -> FloatArray:
     if len(times) == 1:
         return np.repeat(values[:1], len(at), axis=0)
@@ -422,6 +538,7 @@ def _range(value: tuple[float, float]) -> tuple[float, float]:
     return lo, hi
 
 
+@_checked_call
 def export_html(
     result: SimulationResult,
     path: str | os.PathLike[str],
@@ -440,7 +557,7 @@ def export_html(
 
     Args:
         result: The simulation to replay.
-        path: File to write (its folder is created).
+        path: File to write (its missing folders are created).
         environment: Environment(s) to draw (see :class:`Viewer`).
         target: Target tool pose (6,) or function of time (see :class:`Viewer`).
         controller: Read for a target when ``target`` is ``None``.
@@ -453,19 +570,28 @@ def export_html(
 
     Returns:
         The path written.
+
+    Raises:
+        InvalidArgument: A bad argument, an unknown option (the message lists the accepted
+            ones), or a ``path`` that is a folder, is not a regular file or lies under a file:
+            raised before the viewer is built.
     """
     if not isinstance(result, SimulationResult):
         raise InvalidArgument(
             f"`result` must be a SimulationResult, got {type(result).__name__}; use "
             "Viewer.export_html for arrays of states"
         )
-    viewer = Viewer(
+    own = _keyword_names(export_html)
+    others = [name for name in _keyword_names(Viewer) if name not in own and name != "robot"]
+    _refuse_unknown("export_html", viewer_options, own + others)
+    _output_file(path)
+    with Viewer(
         result.robot,
         environment=environment,
         target=target,
         controller=controller,
         **viewer_options,
-    )
-    return viewer.export_html(
-        result, path, fps=fps, speed=speed, loop=loop, autoplay=autoplay, pose_time=pose_time
-    )
+    ) as viewer:
+        return viewer.export_html(
+            result, path, fps=fps, speed=speed, loop=loop, autoplay=autoplay, pose_time=pose_time
+        )
