@@ -21,6 +21,7 @@ __all__ = [
     "SimulationInterrupted",
     "SingularDecoupling",
     "StepLimitError",
+    "SweepInterrupted",
     "URDFError",
     "UnknownFrame",
     "UnknownRobot",
@@ -161,6 +162,29 @@ class SimulationInterrupted(KeyboardInterrupt):
     def __init__(self, message: str, result: Any = None) -> None:
         super().__init__(message)
         self.result = result
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep (:func:`~elastic_pin.sweeps.sweep`) stopped by Ctrl-C, with the points that had
+    finished.
+
+    A subclass of :class:`KeyboardInterrupt` only, like :class:`SimulationInterrupted`: ``except
+    Exception`` does not swallow it. No point starts after the interrupt, the points that were
+    running are abandoned, and the finished ones (successful or failed) are kept: written to the
+    store when the sweep has one, so that the same sweep run again with that store goes on
+    from there.
+
+    Attributes:
+        dataset: The sweep's :class:`xarray.Dataset` over the whole grid: the finished points
+            as a completed sweep gives them, every other point with ``status`` ``"interrupted"``
+            and missing outputs (NaN, ``""`` for a string).
+        store: The store's folder (:class:`pathlib.Path`), or ``None`` for a sweep without one.
+    """
+
+    def __init__(self, message: str, dataset: Any = None, store: Any = None) -> None:
+        super().__init__(message)
+        self.dataset = dataset
+        self.store = store
 
 
 class MissingDependency(ElasticPinError, ImportError):

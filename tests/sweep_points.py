@@ -4,6 +4,7 @@ tests' folder is on ``sys.path`` under pytest, and spawned workers inherit ``sys
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -36,3 +37,27 @@ def threads(x: float) -> dict[str, object]:
 def ragged(x: float) -> dict[str, object]:
     """Outputs whose shape depends on the point (refused at all but the first)."""
     return {"v": np.zeros(int(x))}
+
+
+def marked(x: float, log: str, seconds: float) -> dict[str, object]:
+    """``2 x`` after ``seconds`` of sleep, appending ``start x time`` and ``end x time`` (wall
+    clock [s]) to the file ``log`` around it."""
+    with Path(log).open("a") as file:
+        file.write(f"start {x!r} {time.time()!r}\n")
+    time.sleep(seconds)
+    with Path(log).open("a") as file:
+        file.write(f"end {x!r} {time.time()!r}\n")
+    return {"y": 2.0 * x}
+
+
+def interrupting(x: float, log: str, at: float) -> dict[str, object]:
+    """``2 x``, appending ``x`` to the file ``log``; at ``x == at`` a Ctrl-C
+    (``KeyboardInterrupt``) the first time only (the log records it as ``interrupt``)."""
+    path = Path(log)
+    earlier = path.read_text().split() if path.exists() else []
+    with path.open("a") as file:
+        file.write(f"{x!r}\n")
+        if x == at and "interrupt" not in earlier:
+            file.write("interrupt\n")
+            raise KeyboardInterrupt
+    return {"y": 2.0 * x}

@@ -125,7 +125,8 @@ def simulate_batch(
 
     Raises:
         InvalidArgument: Bad shapes or options (before anything runs).
-        SimulationInterrupted: Ctrl-C, with the batch so far as ``.result``.
+        SimulationInterrupted: Ctrl-C, with the batch so far as ``.result`` (its arrays end
+            at the last sample reached).
     """
     xs0 = np.asarray(x0, dtype=float) if not isinstance(x0, np.ndarray) else x0
     if xs0.ndim != 2:
@@ -216,7 +217,11 @@ def simulate_batch(
     except KeyboardInterrupt as exc:
         for i in np.flatnonzero(run.active):
             run.stop(i, "interrupted", f"interrupted (KeyboardInterrupt) at t = {clock[k]:.6g} s")
-        partial = run.result(times, X, U, F, integrator.name, n_samples + 1, "")
+        # The record up to the last sample reached (copies), not the whole allocation:
+        # building the result from every row of a long run took seconds after the Ctrl-C.
+        reached = max(1, int(run.samples.max()))
+        X, U, F = (np.array(a[:, :reached]) for a in (X, U, F))
+        partial = run.result(times[:reached], X, U, F, integrator.name, reached, "")
         raise SimulationInterrupted(
             f"batch interrupted at t = {clock[k]:.6g} s", result=partial
         ) from exc

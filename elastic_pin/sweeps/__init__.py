@@ -8,7 +8,8 @@ xarray, zarr, dask distributed), imported only when a sweep runs. The parts:
 :mod:`~elastic_pin.sweeps.grid` (the grid and the dataset), :mod:`~elastic_pin.sweeps.local`
 and :mod:`~elastic_pin.sweeps.dask_runner` (where the points run),
 :mod:`~elastic_pin.sweeps.store` (the zarr store), :mod:`~elastic_pin.sweeps.progress` (the
-progress bar) and :mod:`~elastic_pin.sweeps.examples` (a run function to start from).
+progress bar), :mod:`~elastic_pin.sweeps.interrupt` (Ctrl-C) and
+:mod:`~elastic_pin.sweeps.examples` (a run function to start from).
 """
 
 from __future__ import annotations
@@ -16,14 +17,16 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from ..errors import InvalidArgument, MissingDependency
+from ..errors import InvalidArgument, MissingDependency, SweepInterrupted
 from .grid import Grid, Layout, Outcome, check_layout, layout_of, to_dataset
+from .interrupt import InterruptGuard
 from .local import check_picklable, default_workers, run_local, run_name
 from .progress import SweepProgress
-from .worker import THREADS_VARIABLE
+from .worker import INTERRUPTED, THREADS_VARIABLE
 
 __all__ = ["THREADS_VARIABLE", "sweep"]
 
@@ -98,7 +101,16 @@ def sweep(
     With ``store`` (a directory) each finished point is written to a zarr store as it arrives
     (by this process), whole or not at all; a later sweep with the same store, grid and run
     function reads those points back instead of running them, and refuses a store made for
-    another grid or run function. Failed points are not stored: a rerun runs them again.
+    another grid or run function. Failed points are not stored: a rerun runs them again. A
+    stored point that cannot be read back (a file of it deleted or corrupted, its dtype or
+    shape changed on disk) is an error point of this sweep, its ``error`` naming the point and
+    the problem, and is moved aside in the store (``points/.unreadable-*``), so that a rerun
+    runs it again; the other points are unaffected.
+
+    Ctrl-C stops the sweep: no point starts after it, the running points are abandoned (local
+    workers stop them; Dask tasks already running finish unread), the points that finished
+    are kept (and stored), and :class:`~elastic_pin.errors.SweepInterrupted` is raised with
+    them as its ``dataset``; the same sweep with the same store then runs only the rest.
 
     Args:
         run: The function of one point, called as ``run(**point)``.
@@ -127,6 +139,8 @@ def sweep(
             not the store of this sweep.
         MissingDependency: xarray, zarr (with ``store``) or distributed (with ``client``) is
             not installed.
+        SweepInterrupted: Ctrl-C (a ``KeyboardInterrupt``, not an ``Exception``), with the
+            finished points as ``.dataset`` (the others have ``status`` ``"interrupted"``).
     """
     if not callable(run):
         raise InvalidArgument(f"`run` must be callable, got {type(run).__name__}")
@@ -148,38 +162,89 @@ def sweep(
         from .store import PointStore
 
         point_store = PointStore(store, points, name)
-        for index in point_store.done():
-            outcome = point_store.read(index)
-            if layout is None:
-                layout = layout_of(outcome.values)
-            check_layout(outcome.values, layout)
-            outcomes[index] = outcome
+        layout = _read_store(point_store, outcomes)
     bar = SweepProgress(points.size, skipped=len(outcomes), enabled=progress)
+    bar.failed = sum(o.status != "ok" for o in outcomes.values())
     bar.start()
+    guard = InterruptGuard()
 
     def finished(index: int, outcome: Outcome) -> None:
         nonlocal layout
-        if outcome.status == "ok":
-            try:
-                clash = sorted(set(outcome.values) & set(points.names))
-                if clash:
-                    raise InvalidArgument(f"outputs {clash} have the names of grid parameters")
-                if layout is None:
-                    layout = layout_of(outcome.values)
-                check_layout(outcome.values, layout)
-            except InvalidArgument as exc:
-                outcome = Outcome.failure(exc)
-        if outcome.status == "ok" and point_store is not None:
-            point_store.write(index, outcome)
-        outcomes[index] = outcome
-        bar.advance(outcome.status == "ok")
+        with guard.shielded():  # a Ctrl-C waits until the point is stored and counted
+            if outcome.status == "ok":
+                try:
+                    clash = sorted(set(outcome.values) & set(points.names))
+                    if clash:
+                        raise InvalidArgument(f"outputs {clash} have the names of grid parameters")
+                    if layout is None:
+                        layout = layout_of(outcome.values)
+                    check_layout(outcome.values, layout)
+                except InvalidArgument as exc:
+                    outcome = Outcome.failure(exc)
+            if outcome.status == "ok" and point_store is not None:
+                point_store.write(index, outcome)
+            outcomes[index] = outcome
+            bar.advance(outcome.status == "ok")
 
     todo = [(i, p) for i, p in points.points() if i not in outcomes]
-    if client is None:
-        run_local(run, todo, n_workers, threads, finished)
-    else:
-        from .dask_runner import run_dask
-
-        run_dask(client, run, todo, threads, finished)
     attrs = {"run": name, "order": "C: the first grid name varies slowest"}
+    try:
+        with guard:
+            if client is None:
+                run_local(run, todo, n_workers, threads, finished)
+            else:
+                from .dask_runner import run_dask
+
+                run_dask(client, run, todo, threads, finished)
+    except KeyboardInterrupt as exc:
+        where = None if point_store is None else point_store.path
+        partial = {i: outcomes.get(i, Outcome(INTERRUPTED)) for i in range(points.size)}
+        failed = sum(o.status == "error" for o in outcomes.values())
+        message = (
+            f"sweep interrupted with {len(outcomes)} of {points.size} points finished "
+            f"({failed} failed)"
+        )
+        if where is not None:
+            message += f"; they are in the store {str(where)!r}: the same sweep goes on from there"
+        raise SweepInterrupted(
+            message, dataset=to_dataset(points, partial, layout, attrs), store=where
+        ) from exc
     return to_dataset(points, outcomes, layout, attrs)
+
+
+def _read_store(point_store: Any, outcomes: dict[int, Outcome]) -> Layout | None:
+    """Read the points of ``point_store`` into ``outcomes``; return their layout.
+
+    The layout is the one most stored points share. A point that cannot be read, or whose
+    outputs have another layout, becomes an error point (its message names it and the
+    problem) and is moved aside, so that the next sweep with this store runs it again.
+    """
+    stored: dict[int, Outcome] = {}
+    for index in point_store.done():
+        try:
+            stored[index] = point_store.read(index)
+        except InvalidArgument as exc:
+            outcomes[index] = _set_aside(point_store, index, exc)
+    if not stored:
+        return None
+    layouts = {index: layout_of(o.values) for index, o in stored.items()}
+    counts = Counter(repr(sorted(v.items())) for v in layouts.values())
+    common = counts.most_common(1)[0][0]
+    layout = next(v for v in layouts.values() if repr(sorted(v.items())) == common)
+    for index, outcome in stored.items():
+        try:
+            check_layout(outcome.values, layout)
+        except InvalidArgument as exc:
+            outcomes[index] = _set_aside(
+                point_store, index, point_store.unreadable(index, str(exc))
+            )
+            continue
+        outcomes[index] = outcome
+    return layout
+
+
+def _set_aside(point_store: Any, index: int, exc: InvalidArgument) -> Outcome:
+    target = point_store.set_aside(index)
+    return Outcome.failure(
+        InvalidArgument(f"{exc}; moved to {target.name}, the next sweep with this store runs it")
+    )

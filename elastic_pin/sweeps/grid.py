@@ -199,7 +199,9 @@ def to_dataset(
     import xarray as xr
 
     size = grid.size
-    status = np.array([outcomes[i].status for i in range(size)], dtype="U5").reshape(grid.shape)
+    statuses = [outcomes[i].status for i in range(size)]
+    width = max(5, *map(len, statuses))  # "ok", "error"; "interrupted" in a partial sweep
+    status = np.array(statuses, dtype=f"U{width}").reshape(grid.shape)
     error = np.array([outcomes[i].error for i in range(size)], dtype=str).reshape(grid.shape)
     failed = status != "ok"
     data_vars: dict[str, Any] = {}

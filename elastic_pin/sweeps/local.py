@@ -3,7 +3,8 @@
 :func:`run_local` sends the points to a :class:`concurrent.futures.ProcessPoolExecutor` whose
 workers are started with the ``spawn`` method (a fresh interpreter: safe with OpenMP and
 threads of the parent, unlike ``fork``) and whose initializer sets ``ELASTIC_PIN_THREADS``;
-the outcomes are handed to a callback as they arrive. With one worker the points run in this
+the outcomes are handed to a callback as they arrive, and a Ctrl-C stops the workers (no point
+starts after it) and keeps the finished points. With one worker the points run in this
 process instead, one after the other. :func:`check_picklable` refuses, before any process
 starts, a run function the workers could not receive.
 """
@@ -11,6 +12,7 @@ starts, a run function the workers could not receive.
 from __future__ import annotations
 
 import functools
+import itertools
 import multiprocessing
 import os
 import pickle
@@ -22,7 +24,7 @@ from typing import Any
 
 from ..errors import InvalidArgument
 from .grid import Outcome
-from .worker import init_worker, run_point, run_point_here
+from .worker import INTERRUPTED, init_worker, run_point, run_point_here
 
 __all__ = ["check_picklable", "default_workers", "run_local", "run_name"]
 
@@ -77,6 +79,15 @@ def check_picklable(run: object) -> None:
         raise InvalidArgument(f"{advice}: {exc}") from None
 
 
+def _outcome(future: Future[Outcome]) -> Outcome:
+    try:
+        return future.result()
+    except BrokenProcessPool as exc:
+        return Outcome("error", f"BrokenProcessPool: {exc} {_DIED}")
+    except Exception as exc:  # the point or its outcome did not (un)pickle
+        return Outcome.failure(exc)
+
+
 def run_local(
     run: Callable[..., Mapping[str, Any]],
     points: Iterable[tuple[int, dict[str, Any]]],
@@ -85,6 +96,12 @@ def run_local(
     on_outcome: Callable[[int, Outcome], None],
 ) -> None:
     """Run the points on ``workers`` local processes (in this process when ``workers`` is 1).
+
+    At most two points per worker are handed to the pool at a time. On Ctrl-C
+    (``KeyboardInterrupt`` here, or a point that a Ctrl-C stopped in its worker) no further
+    point starts: the workers are told to stop (their running points are abandoned), the
+    points that had finished are still handed to ``on_outcome``, and the
+    ``KeyboardInterrupt`` is raised without waiting for the workers to exit.
 
     Args:
         run: The run function (checked with :func:`check_picklable` when processes are used).
@@ -95,6 +112,7 @@ def run_local(
 
     Raises:
         InvalidArgument: ``run`` cannot be sent to worker processes.
+        KeyboardInterrupt: Ctrl-C.
     """
     todo = list(points)
     if not todo:
@@ -105,28 +123,43 @@ def run_local(
         return
     check_picklable(run)
     context = multiprocessing.get_context("spawn")
+    stop = context.Event()
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(todo)),
         mp_context=context,
         initializer=init_worker,
-        initargs=(threads,),
+        initargs=(threads, stop),
     )
+    queue = iter(todo)
+    pending: dict[Future[Outcome], int] = {}
+
+    def submit(count: int) -> None:
+        for index, point in itertools.islice(queue, count):
+            pending[pool.submit(run_point, run, point, threads)] = index
+
     try:
-        pending: dict[Future[Outcome], int] = {
-            pool.submit(run_point, run, point, threads): index for index, point in todo
-        }
+        submit(2 * workers)
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in sorted(done, key=pending.__getitem__):
-                index = pending.pop(future)
-                try:
-                    outcome = future.result()
-                except BrokenProcessPool as exc:
-                    outcome = Outcome("error", f"BrokenProcessPool: {exc} {_DIED}")
-                except Exception as exc:  # the point or its outcome did not (un)pickle
-                    outcome = Outcome.failure(exc)
-                on_outcome(index, outcome)
+                outcome = _outcome(future)
+                if outcome.status == INTERRUPTED:
+                    raise KeyboardInterrupt
+                on_outcome(pending.pop(future), outcome)
+                submit(1)
+    except KeyboardInterrupt:
+        stop.set()
+        for future in pending:
+            future.cancel()
+        for future, index in sorted(pending.items(), key=lambda item: item[1]):
+            if future.done() and not future.cancelled() and future.exception() is None:
+                outcome = future.result()
+                if outcome.status != INTERRUPTED:
+                    on_outcome(index, outcome)
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
     except BaseException:
+        stop.set()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)

@@ -7,12 +7,16 @@ holding one zarr array per numeric output (flattened; its shape and dtype in the
 attributes) and the string outputs as attributes. A point is written under a temporary name
 and renamed into place when complete, so an interrupted sweep leaves each point either whole
 or absent (leftover temporary groups are removed when the store is opened again). Only
-successful points are stored: a failed point is run again by the next sweep.
+successful points are stored: a failed point is run again by the next sweep. A stored point
+that cannot be read back as the point it should hold (a file deleted or corrupted, a dtype or
+shape changed on disk) is moved aside as ``points/.unreadable-<index>-<tag>``, kept for
+inspection, and so is run again by the next sweep.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import uuid
@@ -30,6 +34,7 @@ __all__ = ["FORMAT_VERSION", "PointStore"]
 FORMAT_VERSION = 1
 _KEY = "elastic_pin_sweep"
 _PARTIAL = ".partial-"
+_UNREADABLE = ".unreadable-"
 
 
 def _zarr() -> Any:
@@ -89,24 +94,63 @@ class PointStore:
             shutil.rmtree(leftover, ignore_errors=True)
 
     def done(self) -> list[int]:
-        """Flat indices of the points stored, ascending."""
+        """Flat indices of the points stored, ascending (folders of the grid's points only)."""
         return sorted(
-            int(p.name) for p in self._points.iterdir() if p.is_dir() and p.name.isdigit()
+            int(p.name)
+            for p in self._points.iterdir()
+            if p.is_dir() and p.name.isdigit() and int(p.name) < self.grid.size
         )
 
     def read(self, index: int) -> Outcome:
-        """The stored outcome of point ``index`` (status ``"ok"``)."""
+        """The stored outcome of point ``index`` (status ``"ok"``).
+
+        Raises:
+            InvalidArgument: The point's folder cannot be read as the point this store holds
+                (a file missing or corrupt, attributes, a dtype or a shape changed on disk);
+                the message names the point and the problem.
+        """
+        try:
+            return Outcome("ok", "", self._read(index))
+        except Exception as exc:
+            raise self.unreadable(index, f"{type(exc).__name__}: {exc}") from exc
+
+    def unreadable(self, index: int, problem: str) -> InvalidArgument:
+        """The error saying that stored point ``index`` cannot be used, and why."""
+        where = ", ".join(f"{k}={v!r}" for k, v in self.grid.point(index).items())
+        return InvalidArgument(
+            f"`store` {str(self.path)!r}: stored point {index} ({where}) cannot be read: {problem}"
+        )
+
+    def _read(self, index: int) -> dict[str, np.ndarray]:
         zarr = _zarr()
         group_path = self._points / str(index)
         attrs = dict(zarr.open_group(str(group_path), mode="r").attrs)
+        if json.loads(json.dumps(attrs.get("point"))) != self.grid.point(index):
+            raise ValueError(f"it records the point {attrs.get('point')!r}")
+        outputs, strings = attrs["outputs"], attrs["strings"]
         values: dict[str, np.ndarray] = {}
-        for key, (shape, dtype) in attrs["outputs"].items():
+        for key, (shape, dtype) in outputs.items():
+            shape = tuple(int(s) for s in shape)
             if dtype == "str":
-                values[key] = np.array(attrs["strings"][key])
-            else:
-                flat = zarr.open_array(str(group_path / key), mode="r")[...]
-                values[key] = np.asarray(flat, dtype=dtype).reshape(shape)
-        return Outcome("ok", "", values)
+                if not isinstance(strings[key], str):
+                    raise ValueError(f"string output {key!r} holds {strings[key]!r}")
+                values[key] = np.array(strings[key])
+                continue
+            array = zarr.open_array(str(group_path / key), mode="r")
+            if array.dtype != np.dtype(dtype) or array.shape != (math.prod(shape),):
+                raise ValueError(
+                    f"output {key!r} is stored with dtype {array.dtype} and shape "
+                    f"{array.shape}, its attributes say {np.dtype(dtype)} and {shape}"
+                )
+            values[key] = np.asarray(array[...]).reshape(shape)
+        return values
+
+    def set_aside(self, index: int) -> Path:
+        """Move the folder of stored point ``index`` out of the way (it no longer counts as
+        stored, so the next sweep runs the point again); returns where it went."""
+        target = self._points / f"{_UNREADABLE}{index}-{uuid.uuid4().hex[:8]}"
+        os.replace(self._points / str(index), target)
+        return target
 
     def write(self, index: int, outcome: Outcome) -> None:
         """Store a successful point (whole, or not at all: see the module docstring)."""
