@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
 
-__all__ = ["Interval", "cross", "dot", "matmul", "matvec", "stack"]
+__all__ = ["Interval", "cross", "dot", "matmul", "matvec", "reciprocal", "stack"]
 
 _U = 2.0**-53  # unit roundoff of binary64
 _TRIG_WIDEN = 4e-16  # a few ulps of any value in [-1, 1]
@@ -200,6 +200,19 @@ def matmul(A: Interval, B: Interval) -> Interval:
     radius = absAm @ Br + Ar @ (np.abs(Bm) + Br) + gamma * (absAm @ np.abs(Bm))
     radius = radius * (1.0 + gamma) + 1e-300
     return Interval(_down(center - radius), _up(center + radius))
+
+
+def reciprocal(x: Interval) -> Interval:
+    """Enclosure of 1/x entrywise (outward rounded); (−∞, ∞) where the interval holds 0.
+
+    ``reciprocal(Interval.point(k))`` encloses the exact 1/k of a float k (the float 1/k alone
+    is the rounded value, not an enclosure).
+    """
+    lo, hi = x.lo, x.hi
+    with np.errstate(all="ignore"):
+        r_lo, r_hi = _down(1.0 / hi), _up(1.0 / lo)
+    zero = (lo <= 0.0) & (hi >= 0.0)
+    return Interval(np.where(zero, -np.inf, r_lo), np.where(zero, np.inf, r_hi))
 
 
 def dot(u: Interval, v: Interval) -> Interval:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .intervals import Interval, stack
+from .intervals import Interval, reciprocal, stack
 
 __all__ = ["rate_map", "rpy_angles"]
 
@@ -55,12 +55,6 @@ def rpy_angles(R: Interval) -> tuple[Interval, np.ndarray]:
     return stack([roll, pitch, yaw]), np.asarray(ok & ok_r & ok_y)
 
 
-def _reciprocal_positive(x: Interval) -> Interval:
-    """1/x for intervals with lo > 0 (outward rounded)."""
-    with np.errstate(all="ignore"):
-        return Interval(np.nextafter(1.0 / x.hi, -np.inf), np.nextafter(1.0 / x.lo, np.inf))
-
-
 def rate_map(rpy: Interval) -> tuple[Interval, Interval, Interval]:
     """E⁻¹, ∂E⁻¹/∂p and ∂E⁻¹/∂y, each ``(B, 3, 3)``, over angle enclosures ``(B, 3)`` with a
     pitch inside (−π/2, π/2) (module docstring); elsewhere the entries may be infinite."""
@@ -72,7 +66,7 @@ def _rate_map(rpy: Interval) -> tuple[Interval, Interval, Interval]:
     p, y = rpy[..., 1], rpy[..., 2]
     cp = Interval(np.maximum(p.cos().lo, 1e-300), p.cos().hi)
     sp, cy, sy = p.sin(), y.cos(), y.sin()
-    ic = _reciprocal_positive(cp)
+    ic = reciprocal(cp)
     tp = sp * ic
     zero = Interval.point(np.zeros(p.shape))
     one = Interval.point(np.ones(p.shape))
