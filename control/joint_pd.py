@@ -69,6 +69,11 @@ class JointPD(GravityCompensatedLaw):
         self._eye = np.eye(n)
         self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
 
+    @property
+    def x_d(self) -> FloatArray:
+        """q_d in [rad], the target of the task map x(q) = q, shape ``(n,)``, read-only."""
+        return self.q_d
+
     def target_pose(self, t: float) -> FloatArray:
         """Tool pose at q_d, shape ``(6,)`` (for viewers)."""
         del t

@@ -223,9 +223,9 @@ def test_laws_outside_the_certified_family_are_refused(two_link: ep.ElasticJoint
     static = control.JointPD(two_link, Q_D, 30.0, 5.0, gravity="static")
     with pytest.raises(InvalidArgument, match="`controller`"):
         analysis.certify_equilibria(two_link, static, *BOX)
-    # A task row that is neither a tool position nor a roll-pitch-yaw angle row.
+    # A declared task component that is neither a tool position nor a roll-pitch-yaw angle.
     law = control.CartesianCompliance(two_link, two_link.arm.tool_pose(Q_D)[[0, 2]], 100.0, 2.0)
-    law.task_error = lambda t, q: (np.zeros(2), np.ones((2, 2)))  # type: ignore[method-assign]
+    law.task = (0, 7)
     with pytest.raises(InvalidArgument, match="position components"):
         analysis.certify_equilibria(two_link, law, *BOX)
 

@@ -20,8 +20,10 @@
 - :func:`lyapunov`: V of eq. 18 / 35 with P(q_d, θ_d) subtracted, whose rate along the closed
   loop is −θ̇ᵀK_Dθ̇ (eqs. 22, 36) minus the mechanical damping losses (:mod:`.lyapunov_function`).
 
-The laws are taken through the :class:`RegulationLaw` protocol (:mod:`.laws`): the analysis
-never imports ``elastic_pin.control``, whose ``CartesianCompliance`` and ``JointPD`` satisfy it.
+The laws are taken through the :class:`RegulationLaw` protocol (:mod:`.laws`; the certified
+search also needs the declared task and target of :class:`DeclaredTaskLaw`, which it checks
+against the law's output): the analysis never imports ``elastic_pin.control``, whose
+``CartesianCompliance`` and ``JointPD`` satisfy both.
 Every analysis uses the smooth, friction-free model: viscous damping is in it, dry friction
 (``joint_friction``, ``motor_friction``) only in the simulator.
 """
@@ -53,7 +55,13 @@ from .gravity_bound import (
     gravity_hessian_rate_bounds,
     gravity_lipschitz,
 )
-from .laws import GRAVITY_MODES, RegulationLaw, as_regulation_law
+from .laws import (
+    GRAVITY_MODES,
+    DeclaredTaskLaw,
+    RegulationLaw,
+    as_declared_task_law,
+    as_regulation_law,
+)
 from .lyapunov_function import LyapunovHessian, lyapunov, lyapunov_hessian, shaping_potential
 from .uniqueness import UniquenessMargin, uniqueness_margin
 
@@ -62,6 +70,7 @@ __all__ = [
     "BoxGravityBound",
     "CertifiedEquilibria",
     "CertifiedRoot",
+    "DeclaredTaskLaw",
     "Equilibrium",
     "EquilibriumSearch",
     "GravityBound",
@@ -70,6 +79,7 @@ __all__ = [
     "NullSpaceStiffness",
     "RegulationLaw",
     "UniquenessMargin",
+    "as_declared_task_law",
     "as_regulation_law",
     "assert_unique_equilibrium",
     "box_gravity_bound",

@@ -5,7 +5,10 @@ The unknowns are the link positions q (θ eliminated by the rest relation Cθ = 
 Zollo et al. 2005 eqs. 8-9; F in :mod:`.equilibrium_residual`, for the joint-space law and
 the Cartesian law on tool position and roll-pitch-yaw components, with constant or on-line
 gravity; boxes near the RPY singularity or the ±π wrap of the angles are left undecided,
-:mod:`.pose_residual`). A box X is
+:mod:`.pose_residual`). F is built from what the law declares (its task components, gains,
+targets and gravity mode: :class:`~.laws.DeclaredTaskLaw`) and, before any box is examined,
+compared with the law's own torques at points of the box; a law whose output disagrees with
+its declaration is refused, as is a batch of laws: one law is certified at a time. A box X is
 *excluded* (no equilibrium in it) when 0 ∉ F(X) for the interval enclosure F(X), or
 0 ∉ F(c) + F'(X)(X − c) (mean-value form, c the midpoint), or the Krawczyk image misses X.
 It holds *exactly one* equilibrium when the Krawczyk operator
@@ -15,7 +18,8 @@ It holds *exactly one* equilibrium when the Krawczyk operator
 lies in the interior of X (Krawczyk 1969, Moore's uniqueness theorem); the root is then in
 K(X) ∩ X. Undecided boxes are bisected along their widest side. A small undecided box is also
 tried by ε-inflation: Newton from its centre (floats), then the Krawczyk test on a box around
-the Newton point that contains the small box, so that a root on a bisection face is proven too;
+the Newton point (its ends rounded outward) checked to contain the small box, so that a root
+on a bisection face is proven too;
 boxes inside a proven root box need no further work (their only equilibrium is that root). The
 partition is rigorous in floating point (outward rounding, :mod:`.intervals`); what is not
 proven is said: boxes left when ``max_boxes`` is spent, or narrower than ``min_width``, are
@@ -35,12 +39,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_vector, count, positive_scalar
-from ..errors import InvalidArgument
+from ..errors import ElasticPinError, InvalidArgument
 from ..models.elastic_joint import ElasticJointRobot
 from .equilibria import closed_loop_eigenvalues
 from .equilibrium_residual import CartesianLawResidual, JointLawResidual, law_residual
 from .intervals import Interval, matmul, matvec
-from .laws import RegulationLaw, as_regulation_law
+from .laws import DeclaredTaskLaw, as_declared_task_law
 
 __all__ = [
     "CertifiedEquilibria",
@@ -150,22 +154,24 @@ def _krawczyk(res: _Residual, X: Interval) -> tuple[np.ndarray, np.ndarray, Inte
 def _newton(res: _Residual, q0: FloatArray, iters: int = 30) -> FloatArray | None:
     q = q0.copy()
     for _ in range(iters):
-        F = res.value(q)
         try:
-            step = np.linalg.solve(res.jacobian(q), F)
-        except np.linalg.LinAlgError:
+            step = np.linalg.solve(res.jacobian(q), res.value(q))
+        except (np.linalg.LinAlgError, ElasticPinError):  # singular, or at the RPY singularity
             return None
         q = q - step
         if not np.all(np.isfinite(q)):
             return None
         if float(np.max(np.abs(step))) < 1e-13 * (1.0 + float(np.max(np.abs(q)))):
             return q
-    return q if float(np.max(np.abs(res.value(q)))) < 1e-9 else None
+    try:
+        return q if float(np.max(np.abs(res.value(q)))) < 1e-9 else None
+    except ElasticPinError:
+        return None
 
 
 def certify_equilibria(
     robot: ElasticJointRobot,
-    controller: RegulationLaw,
+    controller: DeclaredTaskLaw,
     lower: ArrayLike,
     upper: ArrayLike,
     *,
@@ -178,7 +184,7 @@ def certify_equilibria(
 
     Args:
         robot: The elastic-joint robot (a tree of revolute joints).
-        controller: A :class:`~elastic_pin.analysis.RegulationLaw` with constant or on-line
+        controller: A :class:`~elastic_pin.analysis.DeclaredTaskLaw` with constant or on-line
             gravity compensation: joint-space (``control.JointPD``) or Cartesian on tool
             position and roll-pitch-yaw components (``control.CartesianCompliance``; boxes
             whose enclosure may reach pitch = ±π/2 or the ±π wrap stay undecided).
@@ -190,15 +196,21 @@ def certify_equilibria(
 
     Returns:
         The :class:`CertifiedEquilibria`.
+
+    Raises:
+        InvalidArgument: Naming ``controller``: a batched law, a law without ``task`` and
+            ``x_d``, a task outside the certified family, the ``"static"`` gravity mode, or
+            declared data that disagree with the law's output at points of the box
+            (:func:`~.equilibrium_residual.check_law_output`); or a bad box or option.
     """
     start = time.perf_counter()
-    law = as_regulation_law(controller)
-    res = law_residual(robot, law)
+    law = as_declared_task_law(controller)
     n = robot.n
     lo = as_vector("lower", lower, n)
     hi = as_vector("upper", upper, n)
     if np.any(lo >= hi):
         raise InvalidArgument(f"`lower` {lo} must be below `upper` {hi}")
+    res = law_residual(robot, law, lo, hi)
     budget = count("max_boxes", max_boxes)
     min_w = positive_scalar("min_width", min_width)
     chunk = count("batch", batch)
@@ -303,12 +315,20 @@ def _inflate(
     hi: FloatArray,
     proven: _Proven,
 ) -> bool:
-    """ε-inflation: prove a root in a box around Newton's point that contains [lo, hi]."""
+    """ε-inflation: prove a root in a box around Newton's point that contains [lo, hi].
+
+    P = [z − w, z + w] with w = hi − lo, its ends rounded outward (one ulp each way), and
+    checked to contain [lo, hi]: the caller drops [lo, hi] as covered by P.
+    """
     z = _newton(res, 0.5 * (lo + hi))
     if z is None or not np.all((z >= lo) & (z <= hi)):
         return False
     w = hi - lo
-    P = Interval((z - w)[None, :], (z + w)[None, :])
+    P_lo = np.nextafter(z - w, -np.inf)
+    P_hi = np.nextafter(z + w, np.inf)
+    if not np.all((P_lo <= lo) & (hi <= P_hi)):
+        return False
+    P = Interval(P_lo[None, :], P_hi[None, :])
     _, unique, K = _krawczyk(res, P)
     if not bool(unique[0]) or _overlaps_any(P.lo[0], P.hi[0], proven):
         return False
@@ -325,7 +345,7 @@ def _inflate(
 
 def _root(
     robot: ElasticJointRobot,
-    law: RegulationLaw,
+    law: DeclaredTaskLaw,
     res: _Residual,
     enc_lo: FloatArray,
     enc_hi: FloatArray,
@@ -351,7 +371,7 @@ def _root(
 
 def assert_unique_equilibrium(
     robot: ElasticJointRobot,
-    controller: RegulationLaw,
+    controller: DeclaredTaskLaw,
     lower: ArrayLike,
     upper: ArrayLike,
     **options: float,
@@ -360,7 +380,7 @@ def assert_unique_equilibrium(
 
     Args:
         robot: The elastic-joint robot.
-        controller: A :class:`~elastic_pin.analysis.RegulationLaw` (as
+        controller: A :class:`~elastic_pin.analysis.DeclaredTaskLaw` (as
             :func:`certify_equilibria` takes it).
         lower: Box lower corner in [rad], ``(n,)``.
         upper: Box upper corner in [rad], ``(n,)``.

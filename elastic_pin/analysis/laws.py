@@ -7,13 +7,15 @@ compensation, u = Jᵀ(θ̃)K_P e(θ̃) − K_D θ̇ + g_c (eqs. 6, 26), whose d
 equilibria (eqs. 8-9, 27-28) and its Lyapunov function (eqs. 18, 35) read the law's gains,
 target, task map and gravity mode, which this protocol names. The analysis takes laws through
 it and never imports the controllers: ``elastic_pin.control.CartesianCompliance`` and
-``JointPD`` satisfy it structurally, and so can a user's law.
+``JointPD`` satisfy it structurally, and so can a user's law. :func:`as_regulation_law` checks
+that an object is one such law (not a batch of laws, nor a law with batched gains or targets).
 """
 
 from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
@@ -21,7 +23,13 @@ from ..errors import InvalidArgument
 from ..models.base import Measurement
 from ..models.elastic_joint import ElasticJointRobot
 
-__all__ = ["GRAVITY_MODES", "RegulationLaw", "as_regulation_law"]
+__all__ = [
+    "GRAVITY_MODES",
+    "DeclaredTaskLaw",
+    "RegulationLaw",
+    "as_declared_task_law",
+    "as_regulation_law",
+]
 
 #: The gravity compensation modes a :class:`RegulationLaw` may report.
 GRAVITY_MODES = ("constant", "online", "static")
@@ -96,15 +104,40 @@ class RegulationLaw(Protocol):
         ...
 
 
-# The protocol's members in declaration order, for the error message.
-_MEMBERS = (
-    *(
-        name
-        for name, value in vars(RegulationLaw).items()
-        if isinstance(value, property) or (callable(value) and not name.startswith("_"))
-    ),
-    "__call__",
-)
+@runtime_checkable
+class DeclaredTaskLaw(RegulationLaw, Protocol):
+    """A :class:`RegulationLaw` that also declares its task map and target, as
+    :func:`~elastic_pin.analysis.certify_equilibria` needs them (it builds the equilibrium
+    equations from them and checks them against the law's output).
+    ``control.CartesianCompliance`` and ``control.JointPD`` satisfy it.
+    """
+
+    @property
+    def task(self) -> tuple[int, ...] | None:
+        """The controlled pose components, indices into ``[x, y, z, roll, pitch, yaw]``
+        (``(m,)``), or ``None`` for a joint-space law (task map x(q) = q)."""
+        ...
+
+    @property
+    def x_d(self) -> FloatArray:
+        """The desired task components at ``t_end`` in [m] and [rad], shape ``(m,)`` (q_d for
+        a joint-space law)."""
+        ...
+
+
+def _members(protocol: type) -> tuple[str, ...]:
+    """The protocol's members in declaration order (base first), for the error message."""
+    names: list[str] = []
+    for cls in reversed(protocol.__mro__):
+        for name, value in vars(cls).items():
+            public = isinstance(value, property) or (callable(value) and not name.startswith("_"))
+            if public and name not in names:
+                names.append(name)
+    return (*names, "__call__")
+
+
+_MEMBERS = _members(RegulationLaw)
+_DECLARED_MEMBERS = _members(DeclaredTaskLaw)
 
 
 def as_regulation_law(controller: object, name: str = "controller") -> RegulationLaw:
@@ -112,9 +145,15 @@ def as_regulation_law(controller: object, name: str = "controller") -> Regulatio
     :class:`~elastic_pin.errors.InvalidArgument`.
 
     Raises:
-        InvalidArgument: A member of the protocol is missing (named in the message), or the
-            law is for a robot that is not an elastic-joint robot.
+        InvalidArgument: A batched law (``control.ControllerBatch``, or gains and targets with
+            a batch axis: the analysis takes one law), a member of the protocol missing (named
+            in the message), or a law for a robot that is not an elastic-joint robot.
     """
+    if getattr(controller, "batched", False) is True:
+        raise InvalidArgument(
+            f"`{name}` must be one law: the analysis takes a single regulation law, got a "
+            f"batched law ({type(controller).__name__}); analyse its members one by one"
+        )
     if not isinstance(controller, RegulationLaw):
         missing = [member for member in _MEMBERS if not hasattr(controller, member)]
         raise InvalidArgument(
@@ -126,4 +165,46 @@ def as_regulation_law(controller: object, name: str = "controller") -> Regulatio
             f"`{name}` must act on an ElasticJointRobot, got one for "
             f"{type(controller.robot).__name__}"
         )
+    _check_single(controller, name)
     return controller
+
+
+def as_declared_task_law(controller: object, name: str = "controller") -> DeclaredTaskLaw:
+    """``controller`` if it satisfies :class:`DeclaredTaskLaw`, else
+    :class:`~elastic_pin.errors.InvalidArgument` (as :func:`as_regulation_law`, and naming a
+    missing ``task`` or ``x_d``)."""
+    law = as_regulation_law(controller, name)
+    if not isinstance(law, DeclaredTaskLaw):
+        missing = [member for member in _DECLARED_MEMBERS if not hasattr(law, member)]
+        raise InvalidArgument(
+            f"`{name}` must declare its task map and target (`task`, `x_d`) for this analysis, "
+            f"got {type(controller).__name__} without {missing}"
+        )
+    return law
+
+
+def _check_single(law: RegulationLaw, name: str) -> None:
+    """Refuse gains and targets of the wrong shape (a batch axis among them)."""
+    n = law.robot.n
+    shapes = {"q_d": (n,), "theta_d": (n,), "g_d": (n,), "K_D": (n, n)}
+    K_P = np.shape(law.K_P)
+    m = K_P[-1] if K_P else 0  # a law that does not declare its task: K_P square, (m, m)
+    if hasattr(law, "task"):
+        task = law.task
+        try:
+            m = n if task is None else len(tuple(task))
+        except TypeError:
+            raise InvalidArgument(
+                f"`{name}`.task must be None or a sequence of pose indices, got {task!r}"
+            ) from None
+    shapes["K_P"] = (m, m)
+    if hasattr(law, "x_d"):
+        shapes["x_d"] = (m,)
+    for member, shape in shapes.items():
+        got = np.shape(getattr(law, member))
+        if got != shape:
+            batched = len(got) > len(shape)
+            why = ": a law with batched gains or targets is refused, the analysis takes one law"
+            raise InvalidArgument(
+                f"`{name}`.{member} must have shape {shape}, got {got}" + (why if batched else "")
+            )

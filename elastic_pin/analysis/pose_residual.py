@@ -50,7 +50,7 @@ class PoseRows:
     _S: FloatArray
     _x_d: FloatArray
     _K_P: FloatArray
-    _kinv: FloatArray
+    _kinv_iv: Interval
     _g_d: FloatArray
 
     def _enclose_pose(
@@ -100,7 +100,8 @@ class PoseRows:
                 )
                 if Gt is not None:
                     inner = inner + Gt
-                D = Interval.point(np.eye(n)) + Interval.point(self._kinv[:, None]) * G
+                kinv = Interval(self._kinv_iv.lo[:, None], self._kinv_iv.hi[:, None])
+                D = Interval.point(np.eye(n)) + kinv * G
                 dF = matmul(inner, D) - G
         bad = ~ok
         F = Interval(np.where(bad[:, None], -np.inf, F.lo), np.where(bad[:, None], np.inf, F.hi))
