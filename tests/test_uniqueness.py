@@ -161,3 +161,20 @@ def test_positive_margin_of_a_joint_space_law_is_global() -> None:
     assert margin.scope == "global" and margin.margin > 0
     eqs = analysis.find_equilibria(pd.robot, pd, lower=[-6.0, -6.0], upper=[6.0, 6.0], starts=60)
     assert len(eqs) == 1 and np.allclose(eqs[0].q, pd.q_d, atol=1e-9)
+
+
+def test_a_box_bound_proves_the_on_line_law_unique_only_near_q_d() -> None:
+    # With a box's α the mean-value argument bounds g(θ̃) − g(q_d) only while θ̃ stays in the
+    # box, which q in the box does not guarantee: on-line compensation gets "local"; constant
+    # compensation (no θ̃ in the argument) keeps "in that box", read as "global".
+    robot = ep.load_robot("two_link")
+    q_d = np.array([0.3, 0.5])
+    box = analysis.box_gravity_bound(robot.arm, q_d - 0.2, q_d + 0.2, max_cells=64, samples=10)
+    whole = analysis.certified_gravity_bound(robot.arm)
+    assert box.certified < whole
+    online = control.JointPD(robot, q_d, 30.0, 5.0, gravity="online")
+    constant = control.JointPD(robot, q_d, 30.0, 5.0, gravity="constant")
+    assert analysis.uniqueness_margin(robot, online).scope == "global"
+    assert analysis.uniqueness_margin(robot, online, alpha=box.certified).scope == "local"
+    assert analysis.uniqueness_margin(robot, online, alpha=whole).scope == "global"
+    assert analysis.uniqueness_margin(robot, constant, alpha=box.certified).scope == "global"

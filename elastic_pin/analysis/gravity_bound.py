@@ -6,7 +6,8 @@ gives a sampled lower estimate and a certified upper bound computed from the kin
 and the masses alone (:func:`certified_gravity_bound`, derivation in the docstring of
 :func:`gravity_lipschitz`). :func:`box_gravity_bound` bounds ‖∂g/∂q‖ over a box of joint space
 only, from ∂g/∂q at the centres of cells and a certified bound of its rate ∂³U_g/∂q³: the α
-that decides uniqueness among the equilibria in that box, smaller than the whole space's.
+that decides uniqueness among the equilibria in that box (with constant compensation; with
+on-line compensation only near q_d), smaller than the whole space's.
 """
 
 from __future__ import annotations
@@ -217,7 +218,10 @@ def box_gravity_bound(
     relative), and at most :func:`certified_gravity_bound`. α of a convex box is what
     :func:`~elastic_pin.analysis.uniqueness_margin` and
     :func:`~elastic_pin.analysis.joint_space_margin` need to prove uniqueness among the
-    equilibria inside the box (the mean-value inequality on the segment joining two of them).
+    equilibria inside the box (the mean-value inequality on the segment joining two of them);
+    for on-line compensation the segment to θ̃ = q + K⁻¹(g(q) − g(q_d)) must lie in the box
+    too, which is not guaranteed, and the margin then proves q_d isolated only (its ``scope``
+    is ``"local"``).
 
     Args:
         arm: The arm.

@@ -37,8 +37,10 @@ class UniquenessMargin:
         redundant: Whether the task has fewer components than the arm has joints.
         note: Why the condition cannot hold, when it cannot.
         scope: What a positive margin proves. ``"global"`` for a joint-space law (no other
-            equilibrium anywhere), ``"local"`` for a task-space law ((q_d, θ_d) is isolated,
-            other equilibria may exist away from it), ``"none"`` for a redundant task.
+            equilibrium anywhere; with a box's ``alpha`` and constant compensation, none other
+            in that box), ``"local"`` for a task-space law, and for the on-line joint-space
+            law with a box's ``alpha`` ((q_d, θ_d) is isolated, other equilibria may exist
+            away from it), ``"none"`` for a redundant task.
     """
 
     lambda_min: float
@@ -82,7 +84,12 @@ def uniqueness_margin(
 
     All on the smooth, friction-free model without joint stops; α bounds ‖∂g/∂q‖ over all of
     joint space unless a smaller ``alpha`` (e.g. :func:`~elastic_pin.analysis.box_gravity_bound`
-    over a convex box) is passed, in which case "global" reads "in that box".
+    over a convex box holding q_d) is passed. Then the argument holds only where the
+    mean-value inequality does, on segments inside the box: with constant compensation
+    "global" reads "among the equilibria in that box" (the segment from q_d to q); with on-line
+    compensation it also needs θ̃ = q + K⁻¹(g(q) − g(q_d)) in the box, which q in the box does
+    not guarantee, so the scope is ``"local"`` (q_d isolated: near q_d, θ̃ stays in the box),
+    unless ``alpha`` is at least the certified bound over all joint space.
 
     Args:
         robot: The robot the law runs on.
@@ -109,7 +116,15 @@ def uniqueness_margin(
             "uniqueness is not guaranteed by Zollo eq. 16 for a redundant arm"
         )
         lam = max(lam, 0.0) if lam > -1e-9 * np.abs(Kbar).max() else lam
-    scope = "none" if redundant else ("global" if is_joint_space_law(law) else "local")
+    if redundant:
+        scope = "none"
+    elif not is_joint_space_law(law):
+        scope = "local"
+    elif alpha is None or law.gravity != "online":
+        scope = "global"
+    else:
+        # A box's α bounds g(θ̃) − g(q_d) only while θ̃ stays in the box (docstring).
+        scope = "global" if a >= certified_gravity_bound(robot.arm) else "local"
     return UniquenessMargin(
         lambda_min=lam, alpha=a, margin=lam - a, redundant=redundant, note=note, scope=scope
     )
