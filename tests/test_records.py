@@ -218,3 +218,32 @@ def test_truncation_follows_every_per_sample_field() -> None:
     cut = truncated(ext, 4, "stopped")
     assert cut.peak.tolist() == [0.0, 1.0, 2.0, 3.0] and cut.events.tolist() == [0.0, 1.0, 2.0]
     assert cut.x.shape == (4, robot.nx) and cut.message == "stopped"
+
+
+def test_a_record_prints_as_a_short_summary() -> None:
+    """print(result) says what the record is (samples, span, outcome, robot), not its arrays."""
+    robot, x0 = two_link()
+    whole = ep.simulate(robot, None, x0, 9.999)
+    assert len(whole.time) == 10000
+    text = repr(whole)
+    assert len(text) < 500 and text.count("\n") <= 3 and str(whole) == text
+    for part in ("10000 samples", "t = 0 to 9.999 s", "success=True", whole.message, "two_link"):
+        assert part in text, part
+    with pytest.raises(ep.ControllerError) as err:
+        ep.simulate(robot, Push(robot.nu, at=0.02, error=RuntimeError("x" * 2000)), x0, 0.05)
+    partial = err.value.result
+    text = repr(partial)
+    assert len(text) < 500 and "20 samples" in text and "success=False" in text
+    assert partial.message[:60] in text and "..." in text
+    empty = ep.SimulationResult(
+        robot,
+        time=np.zeros(0),
+        x=np.zeros((0, robot.nx)),
+        u=np.zeros((0, robot.nu)),
+        contact_force=np.zeros((0, 3)),
+        method="rk4",
+        step=1e-4,
+        success=False,
+        message="no sample completed",
+    )
+    assert repr(empty).startswith("SimulationResult(0 samples, no time,")

@@ -3,16 +3,21 @@ checked, no pickle anywhere in the file."""
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import json
+import os
 import shutil
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import elastic_pin as ep
+from elastic_pin.simulation import record_rules
 
 
 def short_run(robot: ep.ActuatedRobot, x0: np.ndarray, **kwargs) -> ep.SimulationResult:
@@ -192,8 +197,6 @@ def test_a_changed_urdf_is_noticed(tmp_path: Path) -> None:
 
 
 def test_object_arrays_are_refused_not_pickled(tmp_path: Path) -> None:
-    import dataclasses
-
     robot, x0 = start("two_link")
     res = short_run(robot, x0)
     odd = dataclasses.replace(res, u=np.array([object()] * len(res.time), dtype=object))
@@ -253,3 +256,198 @@ def test_motor_limits_are_recorded_and_rebuilt(tmp_path: Path) -> None:
     ep.simulate(bundled, None, bundled.rest_state([0.3, 0.5]), 0.01).save(tmp_path / "b.npz")
     with pytest.raises(ep.InvalidArgument, match="motor_torque_limit"):
         ep.load_result(tmp_path / "b.npz")
+
+
+# -- every constructor field survives the record ----------------------------------------------
+
+
+def constructor_fields(cls: type) -> dict[str, inspect.Parameter]:
+    return {k: p for k, p in inspect.signature(cls.__init__).parameters.items() if k != "self"}
+
+
+FRICTION = {
+    "coulomb": [0.1, 0.2],
+    "static": [0.3, 0.25],
+    "stribeck_velocity": 0.05,
+    "viscous": 0.01,
+}
+
+
+def elastic_arguments() -> dict[str, Any]:
+    """Every argument of ElasticJointRobot away from its default (a 4-joint cut of Dexter,
+    another tool frame, a cable coupling)."""
+    arm = ep.load_arm("dexter", "link4", joints=["joint1", "joint2", "joint3", "joint4"])
+    coupling = np.eye(4) + np.diag([0.4, -0.3, 0.2], k=1)
+    return {
+        "arm": arm,
+        "stiffness": [400.0, 350.0, 300.0, 0.1 + 0.2],
+        "motor_inertia": [0.05, 0.04, 0.03, 0.02],
+        "motor_damping": [0.1, 0.2, 0.3, 0.4],
+        "link_damping": [0.5, 0.6, 0.7, 0.8],
+        "coupling": coupling,
+        "name": "my_sea",
+        "joint_friction": ep.Friction(**{k: np.resize(v, 4) for k, v in FRICTION.items()}),
+        "motor_friction": ep.Friction(coulomb=0.05, viscous=[0.01, 0.02, 0.03, 0.04]),
+    }
+
+
+def antagonistic_arguments() -> dict[str, Any]:
+    """Every argument of AntagonisticRobot away from its default (two_link's elbow frame as
+    the tool, one spring law per joint)."""
+    return {
+        "arm": ep.load_arm("two_link", "link2"),
+        "spring": [ep.ExponentialSpring(k=1500.0, b=9.0), ep.SinhSpring(k=50.0, a=40.0)],
+        "motor_radius": [0.02, 0.025],
+        "joint_radius": [0.04, 0.045],
+        "motor_inertia": [0.02, 0.03, 0.025, 0.035],
+        "motor_damping": [0.01, 0.02, 0.03, 0.04],
+        "link_damping": [0.3, 0.2],
+        "name": "my_vsa",
+        "joint_friction": ep.Friction(**FRICTION),
+        "motor_friction": ep.Friction(coulomb=0.02, static=0.03),
+    }
+
+
+def same_parameter(name: str, a: Any, b: Any) -> None:
+    if isinstance(a, ep.Arm):
+        for attr in ("name", "urdf_path", "tool_frame", "kept_joints", "joint_names"):
+            assert getattr(a, attr) == getattr(b, attr), f"arm.{attr}"
+        assert a.model.nv == b.model.nv
+    elif isinstance(a, ep.Friction):
+        for attr in ("coulomb", "static", "stribeck_velocity", "viscous"):
+            np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr), err_msg=attr)
+    elif isinstance(a, ep.TransmissionElement):
+        assert type(a) is type(b), name
+        assert repr(a) == repr(b), name
+        np.testing.assert_array_equal(a.working_range.lower, b.working_range.lower)
+        np.testing.assert_array_equal(a.working_range.upper, b.working_range.upper)
+    elif a is None or isinstance(a, str):
+        assert a == b, name
+    else:
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=name)
+
+
+# The attribute each constructor argument is kept in, where its name differs.
+ATTRIBUTE = {"stiffness": "joint_stiffness"}
+
+
+@pytest.mark.parametrize(
+    ("cls", "arguments", "q0", "extra"),
+    [
+        (ep.ElasticJointRobot, elastic_arguments, [0.1, 0.3, -0.2, 0.4], ()),
+        (ep.AntagonisticRobot, antagonistic_arguments, [0.3, 0.5], ([20.0, 10.0],)),
+    ],
+)
+def test_every_constructor_field_round_trips(
+    cls: type, arguments: Any, q0: list[float], extra: tuple[Any, ...], tmp_path: Path
+) -> None:
+    """Each argument of the constructor set away from its default comes back equal, and the
+    loaded robot continues the run as the original does. A constructor argument added later
+    fails here until the record holds it (and this test sets it)."""
+    given = arguments()
+    fields = constructor_fields(cls)
+    assert set(given) == set(fields), "set every constructor argument in this test"
+    for key, p in fields.items():
+        if p.default is not inspect.Parameter.empty:
+            assert given[key] is not p.default and not np.array_equal(
+                np.asarray(given[key], dtype=object), np.asarray(p.default, dtype=object)
+            ), key
+    robot = cls(**given)
+    robot.set_motor_limits(np.linspace(4.0, 5.0, robot.nu), np.linspace(30.0, 40.0, robot.nu))
+    res = short_run(robot, robot.rest_state(q0, *extra))
+    back = ep.load_result(res.save(tmp_path / "built.npz"))
+    assert_same_record(res, back)
+    loaded = back.robot
+    assert type(loaded) is cls and loaded is not robot and loaded.spec is None
+    for key in fields:
+        attribute = ATTRIBUTE.get(key, key)
+        same_parameter(key, getattr(robot, attribute), getattr(loaded, attribute))
+    for limit in ("motor_torque_limit", "motor_speed_limit"):
+        np.testing.assert_array_equal(getattr(robot, limit), getattr(loaded, limit))
+    x, u = res.x[-1], res.u[-1] + 0.3
+    assert np.array_equal(loaded.dynamics(x, u), robot.dynamics(x, u))
+    again = ep.continue_simulation(back, None, 0.07)
+    ahead = ep.continue_simulation(res, None, 0.07)
+    assert np.array_equal(again.x, ahead.x)
+
+
+# -- the rules of a saved record ---------------------------------------------------------------
+
+
+def test_every_field_of_a_result_has_a_saving_rule() -> None:
+    """A field added to SimulationResult needs its rule in storage, or it is not checked."""
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    arrays = {
+        f.name for f in dataclasses.fields(res) if isinstance(getattr(res, f.name), np.ndarray)
+    }
+    assert arrays == {m.name for m in record_rules.ARRAY_MEMBERS}
+    others = (
+        {f.name for f in dataclasses.fields(res)}
+        - arrays
+        - {"robot", "integrator", "joint_limits"}
+    )
+    assert others == set(record_rules.SCALAR_FIELDS)
+
+
+def test_a_record_that_would_not_load_is_not_saved(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    x = res.x.copy()
+    x[5, 0] = np.nan
+    nan = dataclasses.replace(res, x=x)
+    with pytest.raises(ep.InvalidArgument, match=r"`result` cannot be saved: `x` is not finite"):
+        nan.save(tmp_path / "nan.npz")
+    short = dataclasses.replace(res, u=res.u[:-1])
+    with pytest.raises(ep.InvalidArgument, match=r"`u` has shape \(50, 2\)"):
+        short.save(tmp_path / "short.npz")
+    odd = dataclasses.replace(res, success="yes")
+    with pytest.raises(ep.InvalidArgument, match="`success` must be true or false"):
+        odd.save(tmp_path / "odd.npz")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- where a result is saved --------------------------------------------------------------------
+
+
+def test_saving_to_a_directory_is_refused(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    with pytest.raises(ep.InvalidArgument, match=rf"`path` '{tmp_path}' is a directory"):
+        res.save(tmp_path)
+    assert not Path(f"{tmp_path}.npz").exists()
+    (tmp_path / "out.npz").mkdir()
+    with pytest.raises(ep.InvalidArgument, match=r"out\.npz' is a directory"):
+        res.save(tmp_path / "out")
+    with pytest.raises(ep.InvalidArgument, match=r"`path` '.*new/' is a directory"):
+        res.save(f"{tmp_path}/new/")
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    with pytest.raises(ep.InvalidArgument, match=r"pipe\.npz' is a FIFO.*not replaced"):
+        res.save(fifo)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz", "pipe.npz"]
+
+
+def test_saving_into_a_missing_folder_names_the_path_and_the_folder(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    asked = tmp_path / "missing" / "deeper" / "run.npz"
+    with pytest.raises(ep.InvalidArgument) as err:
+        res.save(asked)
+    message = str(err.value)
+    assert (
+        str(asked) in message and f"{tmp_path / 'missing' / 'deeper'}' does not exist" in message
+    )
+    assert list(tmp_path.iterdir()) == []  # no folder made, no temporary file left
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ep.InvalidArgument, match=r"its folder '.*file' is not a directory"):
+        res.save(tmp_path / "file" / "run.npz")
+
+
+def test_the_suffix_rule_is_kept(tmp_path: Path) -> None:
+    robot, x0 = start("two_link")
+    res = short_run(robot, x0)
+    assert res.save(tmp_path / "run") == tmp_path / "run.npz"
+    assert res.save(tmp_path / "run.dat") == tmp_path / "run.dat.npz"
+    assert res.save(tmp_path / "run.npz") == tmp_path / "run.npz"  # replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.dat.npz", "run.npz"]

@@ -102,13 +102,26 @@ class SimulationResult:
         if math.isnan(self.min_step) and not math.isnan(self.step):
             object.__setattr__(self, "min_step", self.step)
 
+    def __repr__(self) -> str:
+        """A summary, not the arrays: samples, time span, outcome, robot, method."""
+        n = len(self.time)
+        span = f"t = {float(self.time[0]):g} to {float(self.time[-1]):g} s" if n else "no time"
+        message = self.message if len(self.message) <= 120 else self.message[:117] + "..."
+        return (
+            f"SimulationResult({n} samples, {span}, dt_control = {self.dt_control:g} s, "
+            f"success={self.success}, message={message!r}, robot={self.robot.name!r} "
+            f"({type(self.robot).__name__}, nx = {self.robot.nx}, nu = {self.robot.nu}), "
+            f"method={self.method!r})"
+        )
+
     def save(self, path: str | Path) -> Path:
         """Write the record to one ``.npz`` file: every array, and JSON metadata (the robot
         and its parameters, the integrator, versions) as its member ``metadata.json``; no
         pickle. :func:`~elastic_pin.simulation.storage.load_result` reads it back.
 
         Args:
-            path: The file; ``.npz`` is appended when it has another suffix.
+            path: The file; ``.npz`` is appended when it has another suffix. Its folder must
+                exist; a directory is refused (name the file in it).
 
         Returns:
             The path written.

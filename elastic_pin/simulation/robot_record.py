@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import short_repr
 from ..arm import Arm, load_arm, robot_names
 from ..errors import ElasticPinError, InvalidArgument
 from ..models.antagonistic import AntagonisticRobot
@@ -101,8 +102,37 @@ class RobotRecord:
         }
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> RobotRecord:
-        """The record from :meth:`as_json`'s data."""
+    def from_json(cls, data: Any, where: str = "`robot`") -> RobotRecord:
+        """The record from :meth:`as_json`'s data, its entries' types checked.
+
+        Args:
+            data: The JSON data.
+            where: What the data is, to start the messages with.
+
+        Raises:
+            InvalidArgument: An entry is missing or of the wrong type (the message names it).
+        """
+        if not isinstance(data, dict):
+            raise InvalidArgument(f"{where} must be a JSON object, got {short_repr(data)}")
+        wanted: dict[str, tuple[type, ...]] = {
+            "kind": (str,),
+            "name": (str,),
+            "parameters": (dict, type(None)),
+            "origin": (dict,),
+            "unsupported": (str,),
+        }
+        for key, types in wanted.items():
+            if key not in data and key != "unsupported":
+                raise InvalidArgument(f"{where}: `{key}` is missing")
+            if key in data and not isinstance(data[key], types):
+                raise InvalidArgument(f"{where}: `{key}` is {short_repr(data[key])}")
+        if data["kind"] not in _KINDS:
+            raise InvalidArgument(f"{where}: `kind` {data['kind']!r} is not one of {_KINDS}")
+        how = data["origin"].get("how")
+        if how not in _ORIGINS:
+            raise InvalidArgument(
+                f"{where}: `origin.how` {short_repr(how)} is not one of {_ORIGINS}"
+            )
         return cls(
             kind=data["kind"],
             name=data["name"],
@@ -110,6 +140,11 @@ class RobotRecord:
             origin=data["origin"],
             unsupported=data.get("unsupported", ""),
         )
+
+
+#: The model classes a record can name, and the ways a robot can have been made.
+_KINDS = ("ElasticJointRobot", "AntagonisticRobot")
+_ORIGINS = ("bundled", "parameter_file", "urdf", "code")
 
 
 class _NotDescribable(Exception):
@@ -374,7 +409,8 @@ def rebuild_robot(record: RobotRecord, where: str) -> ActuatedRobot:
     how = "`load_result(path, robot=...)` with the robot built as before"
     if record.unsupported:
         raise InvalidArgument(
-            f"{where}: cannot rebuild robot {record.name!r}: {record.unsupported}; load it with "
+            f"{where}: cannot rebuild the recorded `robot` {record.name!r}: {record.unsupported}; "
+            f"load it with "
             f"{how} (its recorded parameters are checked where they exist), or read the arrays "
             "with numpy.load"
         )
@@ -393,8 +429,14 @@ def rebuild_robot(record: RobotRecord, where: str) -> ActuatedRobot:
             robot = _from_code_record(record)
     except ElasticPinError as exc:
         raise InvalidArgument(
-            f"{where}: cannot rebuild robot {record.name!r} ({origin['how']}): {exc}; load it "
-            f"with {how}"
+            f"{where}: cannot rebuild the recorded `robot` {record.name!r} ({origin['how']}): "
+            f"{exc}; load it with {how}"
+        ) from exc
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        # A record that this library did not write (edited, truncated, another program's).
+        raise InvalidArgument(
+            f"{where}: the recorded `robot` {record.name!r} is malformed "
+            f"({type(exc).__name__}: {exc}); load it with {how}"
         ) from exc
     try:
         check_robot(robot, record)

@@ -8,9 +8,13 @@ versions, the robot (name, parameters and origin, :mod:`~elastic_pin.simulation.
 the integrator option object's fields, the sampling period, the other fields of the result
 (method, step, success, message) and the state and input labels. One file keeps the arrays and
 their description together (nothing to lose or mix up when results are copied around), and the
-metadata stays readable by any zip tool (``unzip -p run.npz metadata.json``). Nothing is
-pickled: ``numpy.load(path, allow_pickle=False)`` reads every member, and object arrays are
-refused when saving.
+metadata stays readable by any zip tool (``unzip -p run.npz metadata.json``). A saved file is
+data from anywhere, so loading trusts nothing in it: only a regular file is opened (checked
+before and after opening), its size and every member's decompressed size are bounded
+(:data:`MAX_FILE_SIZE`, :data:`MAX_MEMBER_SIZE`), nothing is unpickled, and the record read
+must follow the same rules as the record saved (:mod:`~elastic_pin.simulation.record_rules`):
+dtypes, shapes against the sample count and the robot's sizes, finite values. The bounded
+reading itself is :mod:`~elastic_pin.simulation.bounded_zip`.
 """
 
 from __future__ import annotations
@@ -21,17 +25,34 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from .._validation import short_repr
 from .._version import __version__
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
-from .exponential import Exponential
-from .integrators import RK4, Adaptive, Integrator
+from .bounded_zip import (
+    BoundedArchive,
+    file_kind,
+    positive_size,
+    read_npy,
+)
+from .record_rules import (
+    ARRAY_MEMBERS,
+    SCALAR_FIELDS,
+    SPECIAL_FIELDS,
+    check_record,
+    integrator_from,
+    integrator_json,
+    joint_limits_from,
+    joint_limits_json,
+    required_fields,
+)
 from .result import SimulationResult
 from .robot_record import (
     RobotRecord,
@@ -41,9 +62,18 @@ from .robot_record import (
     rebuild_robot,
     to_json,
 )
-from .stops import JointStops
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "METADATA", "load_result", "read_metadata", "save_result"]
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "MAX_FILE_SIZE",
+    "MAX_MEMBER_SIZE",
+    "MAX_METADATA_SIZE",
+    "METADATA",
+    "load_result",
+    "read_metadata",
+    "save_result",
+]
 
 #: What ``metadata.json`` calls the file format (its ``"format"`` entry).
 FORMAT = "elastic-pin simulation result"
@@ -51,58 +81,72 @@ FORMAT = "elastic-pin simulation result"
 FORMAT_VERSION = 1
 #: Name of the JSON member of the archive.
 METADATA = "metadata.json"
-
-_INTEGRATORS: dict[str, type[RK4] | type[Adaptive] | type[Exponential]] = {
-    "rk4": RK4,
-    "adaptive": Adaptive,
-    "exponential": Exponential,
-}
-# Fields stored in their own metadata entries.
-_SPECIAL = ("robot", "integrator", "joint_limits")
+#: Largest file :func:`load_result` opens by default, and the most it decompresses from all
+#: members together [bytes] (4 GiB).
+MAX_FILE_SIZE = 4 << 30
+#: Largest decompressed array member :func:`load_result` reads by default [bytes] (1 GiB: a
+#: 32-entry state, Dexter's, sampled at 1 kHz for 70 minutes; two_link's 8 for 4.6 hours).
+MAX_MEMBER_SIZE = 1 << 30
+#: Largest ``metadata.json`` read [bytes] (16 MiB; a record's metadata is a few kB).
+MAX_METADATA_SIZE = 16 << 20
 
 
 def _npz_path(path: str | os.PathLike[str]) -> Path:
-    target = Path(path).expanduser()
-    return target if target.suffix == ".npz" else target.with_name(target.name + ".npz")
-
-
-def _integrator_json(integrator: Integrator | None) -> dict[str, Any] | None:
-    if integrator is None:
-        return None
-    return {"name": integrator.name, **to_json(dataclasses.asdict(integrator))}
-
-
-def _integrator_from(data: dict[str, Any] | None) -> Integrator | None:
-    if data is None:
-        return None
-    fields = {k: from_json(v) for k, v in data.items() if k != "name"}
-    return _INTEGRATORS[data["name"]](**fields)
-
-
-def _joint_limits_json(joint_limits: str | JointStops | None) -> Any:
-    if joint_limits is None or isinstance(joint_limits, str):
-        return joint_limits
-    return {"stops": to_json(dataclasses.asdict(joint_limits))}
-
-
-def _joint_limits_from(data: Any) -> str | JointStops | None:
-    if data is None or isinstance(data, str):
-        return data
-    fields = {k: from_json(v) for k, v in data["stops"].items()}
-    return JointStops(**fields)
+    """The file :func:`save_result` writes for ``path``, checked before anything is written."""
+    try:
+        raw = os.fspath(path)
+    except TypeError:
+        raise InvalidArgument(f"`path` must be a file name, got {short_repr(path)}") from None
+    if not isinstance(raw, str) or not raw:
+        raise InvalidArgument(f"`path` must be a non-empty file name, got {short_repr(path)}")
+    target = Path(raw).expanduser()
+    if raw.endswith(("/", os.sep)) or target.is_dir():
+        raise InvalidArgument(
+            f"`path` {raw!r} is a directory: name the file to write in it, e.g. "
+            f"{str(target / 'run.npz')!r}"
+        )
+    if target.suffix != ".npz":
+        target = target.with_name(target.name + ".npz")
+    parent = target.parent
+    if not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise InvalidArgument(
+            f"`path` {raw!r}: its folder {str(parent)!r} {what} (save does not create folders)"
+        )
+    try:
+        kind = file_kind(os.stat(target).st_mode)
+    except FileNotFoundError:
+        kind = None
+    except OSError as exc:
+        raise InvalidArgument(f"`path` {str(target)!r} cannot be written: {exc}") from exc
+    if kind is not None:
+        raise InvalidArgument(
+            f"`path` {str(target)!r} is {kind}, not a regular file; it is not replaced"
+        )
+    return target
 
 
 def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
     """Write ``result`` to ``path`` (``.npz`` appended when missing); see the module docstring.
 
     The file is written to a temporary name beside ``path`` first and then renamed, so that a
-    failure never leaves a half-written file in its place.
+    failure never leaves a half-written file in its place. The record must follow the rules
+    :func:`load_result` checks (:mod:`~elastic_pin.simulation.record_rules`), so that every
+    file written can be read back.
+
+    Args:
+        result: The record.
+        path: The file to write; ``.npz`` is appended when it has another suffix. Its folder
+            must exist (it is not created); an existing file of that name is replaced.
 
     Returns:
         The path written.
 
     Raises:
-        InvalidArgument: A field holds an object array or a value JSON cannot represent.
+        InvalidArgument: ``path`` is a directory, or its folder does not exist (checked before
+            anything is written), or it cannot be written; a field holds an object array, a
+            value JSON cannot represent or breaks the rules above (non-finite states, shapes
+            that do not fit the robot).
     """
     if not isinstance(result, SimulationResult):
         raise InvalidArgument(f"`result` must be a SimulationResult, got {type(result).__name__}")
@@ -110,7 +154,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
     arrays: dict[str, np.ndarray] = {}
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(result):
-        if f.name in _SPECIAL:
+        if f.name in SPECIAL_FIELDS:
             continue
         value = getattr(result, f.name)
         if isinstance(value, np.ndarray):
@@ -124,6 +168,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
                 fields[f.name] = to_json(value)
             except InvalidArgument as exc:
                 raise InvalidArgument(f"`result.{f.name}` cannot be saved: {exc}") from exc
+    check_record(arrays, fields, result.robot, "`result` cannot be saved")
     time = result.time
     metadata = {
         "format": FORMAT,
@@ -133,8 +178,8 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
         "numpy_version": np.__version__,
         "saved": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": describe_robot(result.robot).as_json(),
-        "integrator": _integrator_json(result.integrator),
-        "joint_limits": _joint_limits_json(result.joint_limits),
+        "integrator": integrator_json(result.integrator),
+        "joint_limits": joint_limits_json(result.joint_limits),
         "t0": to_json(time[0]) if len(time) else None,
         "dt": to_json(result.dt_control),
         "samples": len(time),
@@ -144,48 +189,126 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
         "input_labels": list(result.input_labels),
     }
     text = json.dumps(metadata, indent=1, allow_nan=False)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, scratch = tempfile.mkstemp(suffix=".npz", prefix=f".{target.name}.", dir=target.parent)
+    scratch: str | None = None
     try:
+        fd, scratch = tempfile.mkstemp(suffix=".npz", prefix=f".{target.name}.", dir=target.parent)
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, **arrays)  # type: ignore[arg-type]
         with zipfile.ZipFile(scratch, "a") as archive:
             archive.writestr(METADATA, text)
         os.replace(scratch, target)
-    except BaseException:
-        Path(scratch).unlink(missing_ok=True)
-        raise
+    except OSError as exc:
+        raise InvalidArgument(
+            f"`path` {str(target)!r} cannot be written: {exc.strerror or exc}"
+        ) from exc
+    finally:
+        if scratch is not None and os.path.lexists(scratch):
+            Path(scratch).unlink(missing_ok=True)
     return target
 
 
-def read_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The parsed ``metadata.json`` of a saved result.
+# -- loading ---------------------------------------------------------------------------------
 
-    Raises:
-        InvalidArgument: Not a saved elastic-pin result, or one of a later format version.
-    """
-    source = Path(path).expanduser()
-    try:
-        with zipfile.ZipFile(source) as archive:
-            text = archive.read(METADATA).decode("utf-8")
-        metadata = json.loads(text)
-    except (OSError, KeyError, zipfile.BadZipFile, UnicodeDecodeError, ValueError) as exc:
+
+def _archive(source: Path, max_file_size: int) -> BoundedArchive:
+    return BoundedArchive(source, max_file_size, "a saved elastic-pin result")
+
+
+def _metadata_of(archive: BoundedArchive) -> dict[str, Any]:
+    shown = archive.shown
+    if METADATA not in archive.names():
         raise InvalidArgument(
-            f"`path` {str(source)!r} is not a saved elastic-pin result ({exc})"
+            f"`path` {shown} is not a saved elastic-pin result (it has no `{METADATA}`)"
+        )
+    blob = archive.read(METADATA, MAX_METADATA_SIZE, "MAX_METADATA_SIZE")
+    try:
+        metadata = json.loads(blob.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise InvalidArgument(
+            f"`path` {shown} is not a saved elastic-pin result (`{METADATA}`: {exc})"
         ) from exc
     if not isinstance(metadata, dict) or metadata.get("format") != FORMAT:
-        raise InvalidArgument(f"`path` {str(source)!r} is not a saved elastic-pin result")
+        raise InvalidArgument(f"`path` {shown} is not a saved elastic-pin result")
     version = metadata.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise InvalidArgument(
-            f"`path` {str(source)!r} has format version {version!r}; this release reads up to "
+            f"`path` {shown} has format version {version!r}; this release reads up to "
             f"{FORMAT_VERSION}: a newer file needs a newer elastic-pin"
         )
     return metadata
 
 
+def read_metadata(
+    path: str | os.PathLike[str], *, max_file_size: int = MAX_FILE_SIZE
+) -> dict[str, Any]:
+    """The parsed ``metadata.json`` of a saved result (at most :data:`MAX_METADATA_SIZE`
+    bytes; the file is checked as :func:`load_result` checks it).
+
+    Raises:
+        InvalidArgument: Not a regular file, over ``max_file_size`` bytes, not a saved
+            elastic-pin result, or one of a later format version.
+    """
+    source = Path(path).expanduser()
+    with _archive(source, positive_size("max_file_size", max_file_size)) as archive:
+        return _metadata_of(archive)
+
+
+def _entry(metadata: Mapping[str, Any], key: str, kind: type, shown: str) -> Any:
+    if key not in metadata:
+        raise InvalidArgument(f"{shown}: `{key}` is missing from `{METADATA}`")
+    value = metadata[key]
+    if not isinstance(value, kind):
+        raise InvalidArgument(
+            f"{shown}: `{key}` in `{METADATA}` must be a {kind.__name__}, got {short_repr(value)}"
+        )
+    return value
+
+
+def _robot_for(record_data: Any, robot: ActuatedRobot | None, shown: str) -> ActuatedRobot:
+    record = RobotRecord.from_json(record_data, f"{shown}: `robot`")
+    if robot is None:
+        return rebuild_robot(record, shown)
+    if not isinstance(robot, ActuatedRobot):
+        raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
+    check_robot(robot, record)
+    return robot
+
+
+def _arrays_of(
+    archive: BoundedArchive, listed: Mapping[str, Any], max_member_size: int, shown: str
+) -> dict[str, np.ndarray]:
+    """The array members this release knows (a later release's are left in the file), each
+    checked against its entry in the metadata."""
+    arrays: dict[str, np.ndarray] = {}
+    missing = sorted((required_fields() & {m.name for m in ARRAY_MEMBERS}) - set(listed))
+    if missing:
+        raise InvalidArgument(
+            f"{shown}: `{missing[0]}` is missing (not in `{METADATA}`'s `arrays`)"
+        )
+    for member in ARRAY_MEMBERS:
+        if member.name not in listed:
+            continue
+        data = archive.read(f"{member.name}.npy", max_member_size, "`max_member_size`")
+        value = read_npy(data, member.name, shown)
+        del data
+        entry = listed[member.name]
+        declared = entry if isinstance(entry, dict) else {}
+        actual = {"dtype": value.dtype.str, "shape": list(value.shape)}
+        if {k: declared.get(k) for k in actual} != actual:
+            raise InvalidArgument(
+                f"{shown}: `{member.name}` is declared in `{METADATA}` as {short_repr(entry)}, "
+                f"the member holds dtype {actual['dtype']} and shape {tuple(value.shape)}"
+            )
+        arrays[member.name] = value
+    return arrays
+
+
 def load_result(
-    path: str | os.PathLike[str], robot: ActuatedRobot | None = None
+    path: str | os.PathLike[str],
+    robot: ActuatedRobot | None = None,
+    *,
+    max_file_size: int = MAX_FILE_SIZE,
+    max_member_size: int = MAX_MEMBER_SIZE,
 ) -> SimulationResult:
     """Read a result written by :meth:`~elastic_pin.simulation.result.SimulationResult.save`.
 
@@ -194,46 +317,59 @@ def load_result(
     the file has moved; its URDF must still exist), one built in code from its URDF and its
     recorded constants; the rebuilt robot's parameters are checked against the recorded ones.
 
+    The file is not trusted. Only a regular file is opened (a directory, device, FIFO or
+    socket is refused before it is opened, and the opened file is checked again); a member
+    is refused when it declares or decompresses to more than ``max_member_size`` bytes, and
+    all of them together may not decompress to more than ``max_file_size``; nothing is
+    unpickled. The record read must follow the rules a saved one follows
+    (:mod:`~elastic_pin.simulation.record_rules`): real floating-point arrays of the shapes
+    the sample count and the robot give, finite, ``time`` increasing, ``success`` a bool, a
+    known integrator and joint-limit entry. Every failure is an
+    :class:`~elastic_pin.errors.InvalidArgument` naming the path and the member.
+
     Args:
         path: The ``.npz`` file.
         robot: The robot to attach instead of rebuilding one (needed when the record cannot
             be rebuilt, e.g. an arm built from a bare ``pin.Model`` or a user-defined spring
             law); it is checked against the recorded parameters.
+        max_file_size: Largest file read, and most bytes decompressed from all its members
+            together [bytes]; default :data:`MAX_FILE_SIZE` (4 GiB).
+        max_member_size: Largest decompressed array member read [bytes]; default
+            :data:`MAX_MEMBER_SIZE` (1 GiB, 70 minutes of a 32-entry state at 1 kHz). Raise
+            it to read longer records.
 
     Raises:
-        InvalidArgument: Not a saved result; the robot cannot be rebuilt (the message says why
-            and how to pass one); or ``robot`` differs from the recorded one.
+        InvalidArgument: Not a regular file, over a size bound, not a saved result, or a
+            record that breaks the rules above (the message names the member); the robot
+            cannot be rebuilt (the message says why and how to pass one); or ``robot`` differs
+            from the recorded one.
     """
+    file_bound = positive_size("max_file_size", max_file_size)
+    member_bound = positive_size("max_member_size", max_member_size)
     source = Path(path).expanduser()
-    metadata = read_metadata(source)
-    record = RobotRecord.from_json(metadata["robot"])
-    if robot is None:
-        robot = rebuild_robot(record, str(source))
-    else:
-        if not isinstance(robot, ActuatedRobot):
-            raise InvalidArgument(
-                f"`robot` must be an elastic-pin robot, got {type(robot).__name__}"
-            )
-        check_robot(robot, record)
-    with np.load(source, allow_pickle=False) as archive:
-        arrays = {name: archive[name] for name in metadata["arrays"]}
-    known = {f.name: f for f in dataclasses.fields(SimulationResult)}
-    values: dict[str, Any] = {}
-    for name, value in {**metadata["fields"], **arrays}.items():
-        if name not in known:
+    with _archive(source, file_bound) as archive:
+        shown = archive.shown
+        metadata = _metadata_of(archive)
+        fields = dict(_entry(metadata, "fields", dict, shown))
+        listed = _entry(metadata, "arrays", dict, shown)
+        robot = _robot_for(_entry(metadata, "robot", dict, shown), robot, shown)
+        arrays = _arrays_of(archive, listed, member_bound, shown)
+    check_record(arrays, fields, robot, shown)
+    samples = metadata.get("samples")
+    if samples != len(arrays["time"]):
+        raise InvalidArgument(
+            f"{shown}: `samples` in `{METADATA}` is {short_repr(samples)}, `time` holds "
+            f"{len(arrays['time'])}"
+        )
+    values: dict[str, Any] = dict(arrays)
+    known = {f.name for f in dataclasses.fields(SimulationResult)}
+    for name, value in fields.items():
+        if name not in known or name in SPECIAL_FIELDS:
             continue  # a field of a later release: kept in the file, not in this object
-        wanted = known[name].type
-        is_float = isinstance(wanted, str) and wanted.split(" ")[0] == "float"
-        values[name] = float(from_json(value)) if is_float and value is not None else value
-    result = SimulationResult(
+        values[name] = float(from_json(value)) if SCALAR_FIELDS.get(name) == "step" else value
+    return SimulationResult(
         robot=robot,
-        integrator=_integrator_from(metadata["integrator"]),
-        joint_limits=_joint_limits_from(metadata.get("joint_limits")),
+        integrator=integrator_from(metadata.get("integrator"), shown),
+        joint_limits=joint_limits_from(metadata.get("joint_limits"), shown),
         **values,
     )
-    if result.x.shape[1:] != (robot.nx,) or result.u.shape[1:] != (robot.nu,):
-        raise InvalidArgument(
-            f"{source}: the states {result.x.shape} or inputs {result.u.shape} do not fit robot "
-            f"{robot.name!r} (nx = {robot.nx}, nu = {robot.nu})"
-        )
-    return result

@@ -1,0 +1,226 @@
+"""Reading a zip file from anywhere within bounds: regular files only, sizes capped, no pickle.
+
+A path can name a device (``/dev/zero`` reads without end), a FIFO (opening it blocks), a
+directory or a socket: :func:`open_regular` refuses each from ``os.stat`` before opening and
+checks the opened descriptor again (``os.fstat``), so that a file swapped in between is caught,
+and bounds the file's size. :class:`BoundedArchive` reads a member only when the size its
+central directory declares is within a bound, and stops decompressing at that size (a zip bomb,
+or a header that understates its member, is refused naming the member); the bytes read from all
+members together are bounded too. :func:`read_npy` parses a ``.npy`` member without pickle,
+checking its header's shape against the bytes before anything of that shape is allocated.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import stat
+import zipfile
+import zlib
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from ..errors import InvalidArgument
+
+__all__ = ["BoundedArchive", "file_kind", "open_regular", "positive_size", "read_npy"]
+
+# Decompressed bytes read from a member at a time.
+_CHUNK = 1 << 20
+
+
+def file_kind(mode: int) -> str | None:
+    """What a file of ``st_mode`` ``mode`` is when it is not a regular file (``None`` when it
+    is one): ``"a directory"``, ``"a character device"``, ``"a FIFO (named pipe)"``, ..."""
+    if stat.S_ISREG(mode):
+        return None
+    kinds = (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((text for test, text in kinds if test(mode)), "not a regular file")
+
+
+def positive_size(name: str, value: object) -> int:
+    """``value`` as a positive number of bytes (argument ``name``).
+
+    Raises:
+        InvalidArgument: Not a positive integer.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value <= 0:
+        raise InvalidArgument(f"`{name}` must be a positive number of bytes, got {value!r}")
+    return int(value)
+
+
+def _shown(source: Path) -> str:
+    """``source`` for messages, with where a symbolic link leads."""
+    real = os.path.realpath(source)
+    if real == os.path.abspath(source):
+        return repr(str(source))
+    return f"{str(source)!r} (→ {real!r})"
+
+
+def _check_file(source: Path, info: os.stat_result, max_file_size: int) -> None:
+    kind = file_kind(info.st_mode)
+    if kind is not None:
+        raise InvalidArgument(f"`path` {_shown(source)} is {kind}, not a regular file")
+    if info.st_size > max_file_size:
+        raise InvalidArgument(
+            f"`path` {_shown(source)} has {info.st_size} bytes, over `max_file_size` = "
+            f"{max_file_size} bytes (raise it to read a larger file)"
+        )
+
+
+def open_regular(source: Path, max_file_size: int, what: str = "a file") -> BinaryIO:
+    """``source`` opened for reading, refused unless it is a regular file of at most
+    ``max_file_size`` bytes: checked on the path (symbolic links followed) before it is
+    opened, so that a FIFO or a device is never opened, and again on the open descriptor, so
+    that a file swapped in between is caught.
+
+    Args:
+        source: The path.
+        max_file_size: Largest size accepted [bytes].
+        what: What the file should be, for the message when it does not exist.
+
+    Raises:
+        InvalidArgument: Missing, unreadable, not a regular file, or too large.
+    """
+    try:
+        _check_file(source, os.stat(source), max_file_size)
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+        fd = os.open(source, flags | getattr(os, "O_BINARY", 0))
+    except FileNotFoundError:
+        raise InvalidArgument(f"`path` {str(source)!r} is not {what}: it does not exist") from None
+    except OSError as exc:
+        raise InvalidArgument(f"`path` {str(source)!r} cannot be read: {exc}") from exc
+    try:
+        _check_file(source, os.fstat(fd), max_file_size)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+class BoundedArchive:
+    """A zip file opened with :func:`open_regular`, its members read within bounds.
+
+    Use it as a context manager (``with BoundedArchive(path, ...) as archive:``).
+
+    Args:
+        source: The file.
+        max_file_size: Largest file accepted, and the most bytes decompressed from all its
+            members together [bytes].
+        what: What the file should be (``"a saved elastic-pin result"``), for the messages.
+
+    Attributes:
+        shown: The path as messages show it.
+        budget: Bytes that members may still decompress to.
+        zip: The open :class:`zipfile.ZipFile`.
+    """
+
+    def __init__(self, source: Path, max_file_size: int, what: str = "a zip file") -> None:
+        self.shown = _shown(source)
+        self.budget = max_file_size
+        self._file = open_regular(source, max_file_size, what)
+        try:
+            self.zip = zipfile.ZipFile(self._file)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as exc:
+            self._file.close()
+            raise InvalidArgument(
+                f"`path` {self.shown} is not {what} (not a zip file: {exc})"
+            ) from exc
+
+    def __enter__(self) -> BoundedArchive:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.zip.close()
+        self._file.close()
+
+    def names(self) -> list[str]:
+        """The members' names, from the central directory."""
+        return self.zip.namelist()
+
+    def read(self, member: str, bound: int, bound_name: str) -> bytes:
+        """Member ``member``'s bytes, refused (naming it) when it is missing, when it declares
+        or decompresses to more than ``bound`` bytes (the argument ``bound_name``) or to more
+        than the file's remaining budget, or when its data is damaged."""
+        try:
+            info = self.zip.getinfo(member)
+        except KeyError:
+            raise InvalidArgument(f"{self.shown}: member `{member}` is missing") from None
+        limit = min(bound, self.budget)
+        if info.file_size > limit:
+            over = bound_name if bound <= self.budget else "`max_file_size` (all members)"
+            raise InvalidArgument(
+                f"{self.shown}: member `{member}` declares {info.file_size} bytes, over "
+                f"{over} = {limit} bytes; not read"
+            )
+        chunks: list[bytes] = []
+        size = 0
+        try:
+            with self.zip.open(info) as stream:
+                # The declared size is only a claim: read one byte past it at most, in chunks.
+                while chunk := stream.read(min(_CHUNK, info.file_size - size + 1)):
+                    size += len(chunk)
+                    if size > info.file_size:
+                        raise InvalidArgument(
+                            f"{self.shown}: member `{member}` decompresses to more than the "
+                            f"{info.file_size} bytes it declares; not read"
+                        )
+                    chunks.append(chunk)
+        except (
+            zipfile.BadZipFile,
+            zlib.error,
+            EOFError,
+            OSError,
+            NotImplementedError,
+            RuntimeError,  # an encrypted member
+        ) as exc:
+            raise InvalidArgument(
+                f"{self.shown}: member `{member}` cannot be read ({exc})"
+            ) from exc
+        if size != info.file_size:
+            raise InvalidArgument(
+                f"{self.shown}: member `{member}` holds {size} bytes, it declares {info.file_size}"
+            )
+        self.budget -= size
+        return b"".join(chunks)
+
+
+def read_npy(data: bytes, name: str, shown: str) -> np.ndarray:
+    """The array in ``data``, the bytes of the ``.npy`` member for field ``name`` of the file
+    ``shown``: its header is checked against the bytes before anything of its declared shape is
+    allocated, and nothing is unpickled.
+
+    Raises:
+        InvalidArgument: Not a ``.npy`` of format 1.0 or 2.0, an object array, or a header whose
+            shape and dtype do not match the bytes.
+    """
+    stream = io.BytesIO(data)
+    try:
+        version = np.lib.format.read_magic(stream)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(stream)
+        elif version == (2, 0):
+            shape, _, dtype = np.lib.format.read_array_header_2_0(stream)
+        else:
+            raise ValueError(f"npy format version {version} is not read")
+    except (ValueError, EOFError, SyntaxError) as exc:
+        raise InvalidArgument(
+            f"{shown}: member `{name}.npy` is not a NumPy array ({exc})"
+        ) from exc
+    if dtype.hasobject:
+        raise InvalidArgument(f"{shown}: `{name}` is an object array, which is not read (pickle)")
+    held = len(data) - stream.tell()
+    if math.prod(shape) * dtype.itemsize != held:
+        raise InvalidArgument(
+            f"{shown}: `{name}` declares shape {tuple(shape)} of {dtype.str}, but its member "
+            f"holds {held} bytes of data"
+        )
+    return np.load(io.BytesIO(data), allow_pickle=False)
