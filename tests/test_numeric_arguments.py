@@ -230,3 +230,46 @@ def test_a_filter_bandwidth_above_nyquist_is_refused(build: Callable[[float], ob
         r"of the sampling period `dt` 0\.001 s",
     ):
         build(3200.0)
+
+
+# -- constants whose frequency no float run can resolve ---------------------------------------
+@pytest.mark.parametrize("method", ["rk4", "exponential", "adaptive"])
+@pytest.mark.parametrize(
+    ("stiffness", "inertia"), [(1e300, 0.1), (1e150, 1e-150)], ids=["K=1e300", "K/B=1e300"]
+)
+def test_a_frequency_needing_absurd_step_counts_is_refused_before_the_run(
+    stiffness: float, inertia: float, method: str
+) -> None:
+    robot = elastic(stiffness=stiffness, motor_inertia=inertia)
+    law = control.JointPD(robot, Q_D, 100.0, 10.0)
+    with pytest.raises(
+        ep.InvalidArgument,
+        match=r"stiffness and inertias give a plant frequency ω = .* need .* steps per control "
+        r"period `dt_control` 0\.001 s, more than `max_substeps` 1000: check `stiffness` and "
+        r"`motor_inertia`",
+    ):
+        ep.simulate(robot, law, robot.rest_state(Q_D), 0.002, method=method)
+
+
+def test_a_motor_inertia_of_1e_300_is_refused_by_the_step_rule() -> None:
+    robot = elastic(stiffness=1000.0, motor_inertia=1e-300)
+    with pytest.raises(ep.InvalidArgument, match=r"ω = 3\.162e\+151 rad/s"):
+        ep.simulate(robot, control.JointPD(robot, Q_D, 100.0, 10.0), robot.rest_state(Q_D), 0.002)
+
+
+def test_a_pinned_step_needing_absurd_step_counts_is_refused() -> None:
+    with pytest.raises(ep.InvalidArgument, match=r"`step` 1e-300 s needs 1e\+297 steps"):
+        ep.simulate(ROBOT, None, ROBOT.rest_state(Q_D), 0.002, method=ep.RK4(step=1e-300))
+
+
+def test_more_steps_are_allowed_when_asked_for() -> None:
+    robot = elastic(stiffness=1e9, motor_inertia=0.1)  # ω ≈ 2.3e5 rad/s: ~1800 steps in 4 ms
+    x0 = robot.rest_state(Q_D)
+    with pytest.raises(ep.InvalidArgument, match="`max_substeps` 1000"):
+        ep.simulate(robot, None, x0, 0.004, 4e-3)
+    assert ep.simulate(robot, None, x0, 0.004, 4e-3, method=ep.RK4(max_substeps=2000)).success
+
+
+def test_stiffness_over_inertia_overflowing_a_float_is_refused_when_built() -> None:
+    with pytest.raises(ep.InvalidArgument, match=r"`stiffness` \[1\.e\+300 1\.e\+300\] over "):
+        elastic(stiffness=1e300, motor_inertia=1e-300)

@@ -395,9 +395,12 @@ class ActuatedRobot(ABC):
         """Largest eigenvalue modulus of the linearized dynamics at ``x`` in [rad/s].
 
         For the undamped elastic system this is the stiffest natural frequency; the fixed-step
-        integrator chooses its step from it.
+        integrator chooses its step from it. ``inf`` when the linearization overflows (constants
+        such as a stiffness of 1e300), which the integrators refuse.
         """
         A = self.linearize(x).A
+        if not np.all(np.isfinite(A)):  # overflowing constants: no finite frequency
+            return math.inf
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
     def _aba_derivatives(

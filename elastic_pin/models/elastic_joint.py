@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_matrix, as_vector, per_joint
+from .._validation import FloatArray, as_matrix, as_vector, per_joint, short_repr
 from ..arm import Arm
 from ..errors import ElasticPinError, InvalidArgument
 from .base import ActuatedRobot, Linearization
@@ -98,7 +98,8 @@ class ElasticJointRobot(ActuatedRobot):
         self._C = C
         self._Cinv = np.linalg.inv(C)
         K = np.diag(self.joint_stiffness)
-        Binv = np.diag(1.0 / self.motor_inertia)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            Binv = np.diag(1.0 / self.motor_inertia)
         # Everything in ẋ that is linear in x, laid out so one product gives
         # [q̇, τ_link (fed to ABA), θ̇, θ̈ without u].
         L = np.zeros((self.nx, self.nx))
@@ -108,9 +109,16 @@ class ElasticJointRobot(ActuatedRobot):
         L[dq, dq] = -np.diag(self.link_damping)
         L[dq, th] = K @ C
         L[th, dth] = np.eye(n)
-        L[dth, q] = Binv @ C.T @ K
-        L[dth, th] = -Binv @ C.T @ K @ C
-        L[dth, dth] = -Binv @ np.diag(self.motor_damping)
+        with np.errstate(over="ignore", invalid="ignore"):
+            L[dth, q] = Binv @ C.T @ K
+            L[dth, th] = -Binv @ C.T @ K @ C
+            L[dth, dth] = -Binv @ np.diag(self.motor_damping)
+        if not np.all(np.isfinite(L)):  # e.g. K = 1e300 over B = 1e-300
+            raise InvalidArgument(
+                f"`stiffness` {short_repr(self.joint_stiffness)} over `motor_inertia` "
+                f"{short_repr(self.motor_inertia)} (with `motor_damping` and `coupling`) "
+                "overflows the motor dynamics B⁻¹CᵀK: not a float; use SI units"
+            )
         L.setflags(write=False)
         self._L = L
         self._inv_b = 1.0 / self.motor_inertia

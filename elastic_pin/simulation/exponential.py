@@ -109,8 +109,9 @@ class Exponential(FixedStep):
         step: A fixed step bound in [s] that replaces the one from ``step_ratio``; the step used
             is dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here,
             so that ``method=result.integrator`` continues a run with the very same step.
-        max_substeps: Most RK4 steps per control period that a stiff contact or an engaged
-            joint stop may ask for in a refined period.
+        max_substeps: Most steps per control period: of this method for the link frequency
+            (more are refused before the run), and of RK4 in a period refined for a stiff
+            contact or an engaged joint stop.
         scheme: ``"hochbruck-ostermann"`` (five stages, stiff order 4) or ``"krogstad"``
             (Krogstad's four stages, classical order 4, stiff order 3 with the fourth-order
             conditions in a weakened form): one ABA call less per step, as accurate per call at

@@ -82,9 +82,10 @@ class RK4(FixedStep):
             at the initial state is then not consulted); the step used is
             dt/ceil(dt/step). A result's ``integrator`` carries the step it ran with here, so
             that ``method=result.integrator`` continues a run with the very same step.
-        max_substeps: Most steps per control period that a stiff contact or an engaged joint
-            stop may ask for (:mod:`~elastic_pin.simulation.contact_step`); a run that needs
-            more stops with an error naming the step it needs.
+        max_substeps: Most steps per control period: a plant whose own frequency needs more
+            is refused before the run, and a stiff contact or an engaged joint stop that asks
+            for more (:mod:`~elastic_pin.simulation.contact_step`) stops it, with an error
+            naming the step it needs.
 
     RK4 stays the default of ``simulate``. The exponential method
     (:class:`~elastic_pin.simulation.exponential.Exponential`, ``method="exponential"``) was
@@ -121,6 +122,9 @@ class RK4(FixedStep):
 class Adaptive:
     """scipy's adaptive DOP853 (order 8), restarted at every control sample.
 
+    A plant that the default :class:`RK4` would need more than its ``max_substeps`` steps per
+    control period for is refused as there: an explicit method needs about as many.
+
     Attributes:
         rtol: Relative tolerance.
         atol: Absolute tolerance.
@@ -137,7 +141,8 @@ class Adaptive:
 
     def stepper(self, plant: Plant) -> tuple[Stepper, float]:
         """The stepper over one period ``plant.dt``; the step size is ``nan`` (it adapts)."""
-        robot, _, dt, external = plant
+        robot, x0, dt, external = plant
+        RK4().substeps(robot, x0, dt)  # InvalidArgument for a plant too stiff for the period
         rhs = robot.state_derivative
         rtol, atol = self.rtol, self.atol
 

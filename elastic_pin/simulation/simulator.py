@@ -148,6 +148,9 @@ def simulate(
             in which a stop or a contact acts (:mod:`~elastic_pin.simulation.periods`).
 
     Raises:
+        InvalidArgument: An argument is not a real number or array of them, has the wrong
+            shape or sign, or the robot's frequency (its stiffness over its inertias) needs
+            more integrator steps per control period than ``max_substeps`` allows.
         SimulationDiverged: The state became non-finite or ran away (time and state given).
         ControllerError: The controller or the sensor model raised (chained as
             ``__cause__``), or the controller returned a wrong shape or non-finite torques.
