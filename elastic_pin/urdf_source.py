@@ -25,18 +25,26 @@ rewritten to an absolute path that was checked, or replaced by a simple shape. T
   uniform density with the same mass and principal moments, in the principal axes), or the
   link's own primitive collision shape for a visual, or a 2 cm sphere for a massless link; one
   :class:`~elastic_pin.errors.MeshFallbackWarning` lists them all when the file is read.
-- **XML**: documents with a ``<!DOCTYPE`` are refused (a URDF needs none; this rules out
-  entity expansion whatever the XML parser).
+- **XML**: every XML file read here, the URDF and each Collada mesh, goes through
+  :func:`checked_xml`: decoded as an XML parser decodes it (byte order mark, then the
+  declaration's encoding), refused if it has a document type declaration or an entity
+  declaration in any spelling (so no entity can expand, internal or external, whatever the
+  parser that reads the file later), then parsed by a parser that refuses them too. A Collada
+  mesh with a ``<!DOCTYPE`` is drawn as a simple shape. :func:`check_mesh` tells whether an
+  accepted mesh still passes (the viewer asks again just before it reads the files).
 - **Tree**: :func:`~elastic_pin.urdf_tree.normalize_tree` checks the kinematic tree (one parent
-  per link, no loop, nonzero axes, ...) with messages that name the joint or link at fault, and
-  rewrites continuous joints as revolute joints whose limits become infinite after parsing.
+  per link, no loop, nonzero axes, ordered limits, finite non-negative masses, ...) with messages
+  that name the joint or link at fault, and rewrites continuous joints as revolute joints whose
+  limits become infinite after parsing.
 """
 
 from __future__ import annotations
 
+import codecs
 import functools
 import math
 import os
+import re
 import stat
 import warnings
 import xml.etree.ElementTree as ET
@@ -44,6 +52,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import unquote, urlparse
+from xml.parsers import expat
 
 import numpy as np
 import pinocchio as pin
@@ -57,6 +66,8 @@ __all__ = [
     "DEFAULT_MAX_LINKS",
     "MeshReference",
     "URDFSource",
+    "check_mesh",
+    "checked_xml",
     "read_urdf",
 ]
 
@@ -70,6 +81,43 @@ DEFAULT_MAX_JOINTS = 200
 _FALLBACK_SPHERE_RADIUS = 0.02  # [m], for a link with no mass to size a box from
 _BOX_SIDE_LIMITS = (0.005, 5.0)  # [m], keeps a box from a degenerate inertia visible and sane
 _PRIMITIVES = ("box", "cylinder", "sphere")
+
+# Byte order marks and, without one, the first bytes of "<?xm" (XML 1.0 appendix F); the UTF-32
+# marks before the UTF-16 ones they begin with. Expat reads the UTF-16 ones alike, and no UTF-32.
+_BOMS = (
+    (b"\x00\x00\xfe\xff", "utf-32-be"),
+    (b"\xff\xfe\x00\x00", "utf-32-le"),
+    (b"\xef\xbb\xbf", "utf-8"),
+    (b"\xfe\xff", "utf-16-be"),
+    (b"\xff\xfe", "utf-16-le"),
+)
+_UNMARKED = (
+    (b"\x00\x00\x00<", "utf-32-be"),
+    (b"<\x00\x00\x00", "utf-32-le"),
+    (b"\x00<", "utf-16-be"),
+    (b"<\x00", "utf-16-le"),
+)
+_XML_SPACE = "[ \t\r\n]"
+_DECLARATION = re.compile(
+    f"<\\?xml{_XML_SPACE}+version{_XML_SPACE}*={_XML_SPACE}*(?:\"[^\"]*\"|'[^']*')"
+    f"(?:{_XML_SPACE}+encoding{_XML_SPACE}*={_XML_SPACE}*(?:\"([^\"]*)\"|'([^']*)'))?"
+)
+# Markup that only a document type declaration holds, in any case and with any space after
+# "<!" (expat accepts only "<!DOCTYPE", other parsers are laxer). Found even in a comment.
+_DTD_MARKUP = re.compile(r"<!\s*(DOCTYPE|ENTITY|ELEMENT|ATTLIST|NOTATION)", re.IGNORECASE)
+# Deepest element nesting accepted: a URDF needs 5 levels, a Collada scene a few dozen, and
+# ElementTree's serializer recurses once per level (Python's stack allows about 1000).
+_MAX_DEPTH = 256
+_EXPAT_REFUSED = (
+    "StartDoctypeDeclHandler",
+    "EntityDeclHandler",
+    "UnparsedEntityDeclHandler",
+    "NotationDeclHandler",
+    "ElementDeclHandler",
+    "AttlistDeclHandler",
+    "ExternalEntityRefHandler",
+    "SkippedEntityHandler",
+)
 
 
 @dataclass(frozen=True)
@@ -156,8 +204,9 @@ def read_urdf(
 
     Raises:
         URDFError: The file is not a regular file, exceeds a limit (the message says which
-            keyword raises it), is not well-formed XML, has a ``<!DOCTYPE``, is no
-            ``<robot>``, or its kinematic tree is broken (see
+            keyword raises it), is refused by :func:`checked_xml` (not well-formed, a
+            ``<!DOCTYPE`` or ``<!ENTITY``, an encoding it contradicts), is no ``<robot>``, or
+            its kinematic tree, joint limits or inertias are broken (see
             :func:`~elastic_pin.urdf_tree.normalize_tree`).
         InvalidArgument: A limit is not a positive integer, or a package directory does not
             exist.
@@ -179,15 +228,7 @@ def read_urdf(
         data = fh.read(max_file_size + 1)
     if len(data) > max_file_size:  # the file grew while it was read
         raise URDFError(_over(file, "is larger", "max_file_size", max_file_size))
-    if b"<!DOCTYPE" in data:
-        raise URDFError(
-            f"URDF file {file} declares a <!DOCTYPE>; URDF needs none and elastic-pin refuses "
-            "document type declarations (entity expansion)"
-        )
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise URDFError(f"cannot parse URDF file {file}: {exc}") from exc
+    root = checked_xml(data, f"URDF file {file}")
     if root.tag != "robot":
         raise URDFError(f"URDF file {file}: the root element is <{root.tag}>, not <robot>")
     links = root.findall("link")
@@ -245,6 +286,132 @@ def read_urdf(
         allow_external_meshes=bool(allow_external_meshes),
         continuous_joints=continuous,
     )
+
+
+class _Refused(Exception):
+    """Raised inside the expat handlers: the document declares what checked_xml refuses."""
+
+
+def checked_xml(data: bytes, source: str) -> ET.Element:
+    """Parse an XML document that may come from anyone, refusing DTDs and entities.
+
+    The bytes are decoded as an XML parser decodes them: a byte order mark (UTF-8, UTF-16 or
+    UTF-32, either byte order) or else the first bytes of ``<?xml`` (XML 1.0 appendix F) give
+    the family, then the XML declaration's ``encoding`` (which must agree with a mark); UTF-8
+    without either. The text is refused if it holds ``<!DOCTYPE``, ``<!ENTITY``,
+    ``<!ELEMENT``, ``<!ATTLIST`` or ``<!NOTATION`` in any case and with any space after the
+    ``<!`` (even in a comment: no URDF or mesh needs them, and a reader laxer than expat might
+    act on them), in the decoded text and in the bytes read as Latin-1 (what a reader that
+    ignores the declaration sees), and is then parsed by expat with every DTD handler raising,
+    so no entity is declared, expanded or fetched. Comments and processing instructions are dropped, as
+    :func:`xml.etree.ElementTree.fromstring` drops them.
+
+    Args:
+        data: The file's bytes.
+        source: What the messages call the document, e.g. ``"URDF file robot.urdf"``.
+
+    Returns:
+        The root element (namespaced tags as ``{uri}name``, as ElementTree writes them).
+
+    Raises:
+        URDFError: The bytes are not text in the encoding they declare, the declaration
+            contradicts the byte order mark, the text has a document type or entity
+            declaration, nests elements deeper than 256 levels, or is not well-formed XML. The
+            message starts with ``source``.
+    """
+    text = _decoded_xml(data, source)
+    for view in (text, data.decode("latin-1")):  # also as raw bytes, for readers that guess
+        match = _DTD_MARKUP.search(view)
+        if match is not None:
+            raise URDFError(
+                f"{source} has a document type declaration ({match.group(0)!r}); elastic-pin "
+                "refuses <!DOCTYPE> and <!ENTITY> in every XML file it reads, so that no "
+                "entity can expand or read another file (a URDF or a Collada mesh needs none)"
+            )
+    return _parse_xml(text, source)
+
+
+def _decoded_xml(data: bytes, source: str) -> str:
+    family, start = None, 0
+    for mark, name in _BOMS:
+        if data.startswith(mark):
+            family, start = name, len(mark)
+            break
+    else:
+        for first, name in _UNMARKED:
+            if data.startswith(first):
+                family = name
+                break
+    head = data[start : start + 1024].decode(family or "latin-1", errors="replace")
+    declaration = _DECLARATION.match(head)
+    declared = None if declaration is None else (declaration.group(1) or declaration.group(2))
+    encoding = family or "utf-8"
+    if declared is not None:
+        try:
+            named = codecs.lookup(declared).name
+        except LookupError:
+            raise URDFError(
+                f"{source} declares the encoding {declared!r}, which Python does not know"
+            ) from None
+        wide = named.startswith(("utf-16", "utf-32"))
+        if family is None and not wide:
+            encoding = named
+        elif family is None or not (named == family or family.startswith(named + "-")):
+            told = "its byte order mark says" if start else "its first bytes are"
+            raise URDFError(
+                f"{source} declares the encoding {declared!r}, but {told} "
+                f"{(family or 'utf-8').upper()}; the two must agree"
+            )
+    try:
+        text = data[start:].decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise URDFError(f"{source} is not valid {encoding.upper()} text: {exc}") from exc
+    return text.removeprefix("\ufeff")
+
+
+def _parse_xml(text: str, source: str) -> ET.Element:
+    builder = ET.TreeBuilder()
+    parser = expat.ParserCreate(namespace_separator="}")
+    parser.buffer_text = True
+    parser.buffer_size = 2**20  # [characters]: a mesh's long number lists in few calls
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    depth = 0
+
+    def refuse(*args: object) -> None:
+        del args
+        raise _Refused
+
+    def start(name: str, attributes: dict[str, str]) -> None:
+        nonlocal depth
+        depth += 1
+        if depth > _MAX_DEPTH:
+            raise URDFError(f"{source} nests elements deeper than {_MAX_DEPTH} levels")
+        builder.start(_xml_name(name), {_xml_name(k): v for k, v in attributes.items()})
+
+    def end(name: str) -> None:
+        nonlocal depth
+        depth -= 1
+        builder.end(_xml_name(name))
+
+    for handler in _EXPAT_REFUSED:
+        setattr(parser, handler, refuse)
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.CharacterDataHandler = builder.data
+    try:
+        parser.Parse(text, True)
+    except _Refused:
+        raise URDFError(
+            f"{source} has a document type or entity declaration; elastic-pin refuses them in "
+            "every XML file it reads"
+        ) from None
+    except expat.ExpatError as exc:
+        raise URDFError(f"cannot parse {source}: {exc}") from exc
+    return builder.close()
+
+
+def _xml_name(name: str) -> str:
+    return "{" + name if "}" in name else name
 
 
 def _over(file: Path, what: str, keyword: str, limit: int) -> str:
@@ -312,7 +479,7 @@ def _resolve(
             continue
         if not real.is_file():
             return refuse(f"{real} is not a regular file")
-        problem = _companion_files(real, roots, allow_external)
+        problem = check_mesh(real, roots, allow_external)
         if problem is not None:
             return refuse(problem)
         return MeshReference(link, element, filename, real)
@@ -326,56 +493,91 @@ def _resolve(
     )
 
 
-def _companion_files(mesh: Path, roots: Sequence[Path], allow_external: bool) -> str | None:
-    """Why a mesh's companion files (Collada textures, Wavefront materials) refuse it, if so."""
-    info = mesh.stat()
-    return _checked_companions(mesh, info.st_mtime_ns, info.st_size, tuple(roots), allow_external)
+def check_mesh(path: Path, roots: Sequence[Path], allow_external: bool = False) -> str | None:
+    """Why the mesh file ``path`` is refused, or ``None`` when it may be read and embedded.
+
+    The test :func:`read_urdf` applies to a resolved mesh, run again on what the file is now:
+    ``path`` must be its own resolved path (no link leads elsewhere since), lie inside
+    ``roots`` unless ``allow_external``, be a regular file, and its companion files must pass
+    too: a Collada mesh must pass :func:`checked_xml` (no ``<!DOCTYPE``, no entity) and its
+    texture images, a Wavefront mesh its material libraries, the folder test. The viewer asks
+    this just before Pinocchio's viewer reads the files, so a mesh changed after loading is
+    not read. The answer is cached per file identity (device, inode, size, modification and
+    change times), so asking again costs a ``stat``.
+
+    Args:
+        path: The mesh file, as :class:`MeshReference` ``path`` gives it.
+        roots: The folders meshes may come from (:attr:`URDFSource.roots`).
+        allow_external: Lift the folder test (``allow_external_meshes``).
+
+    Returns:
+        The reason for refusing the mesh, or ``None``.
+    """
+    real = Path(path).resolve()
+    if real != Path(path):
+        return f"it now leads to {real}"
+    if not allow_external and not _inside(real, roots):
+        return f"{real} lies outside the URDF's folder and package_dirs"
+    try:
+        info = real.stat()
+    except OSError as exc:
+        return f"cannot read it: {exc}"
+    if not stat.S_ISREG(info.st_mode):
+        return f"{real} is not a regular file"
+    identity = (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns, info.st_ctime_ns)
+    names = _companion_names(real, identity)
+    if isinstance(names, str):
+        return names
+    for name in names:
+        given = Path(name)
+        companion = (given if given.is_absolute() else real.parent / given).resolve()
+        if not allow_external and not _inside(companion, roots):
+            return f"it refers to {companion}, outside the URDF's folder and package_dirs"
+        if real.suffix.lower() == ".dae" and not companion.is_file():
+            return f"its texture {companion} is not a regular file"
+        if companion.exists() and not companion.is_file():
+            return f"it refers to {companion}, not a regular file"
+    return None
 
 
 @functools.lru_cache(maxsize=1024)
-def _checked_companions(
-    mesh: Path, mtime_ns: int, size: int, roots: tuple[Path, ...], allow_external: bool
-) -> str | None:
-    # Cached on the file's modification time and size: a Collada mesh is parsed once per
-    # process, not at every load of the arm (panda: 20 ms for its 10 MB of meshes).
-    del mtime_ns, size
+def _companion_names(mesh: Path, identity: tuple[int, ...]) -> tuple[str, ...] | str:
+    """The files a mesh refers to (Collada textures, Wavefront materials), or why it is refused.
+
+    Cached on the file's identity: a Collada mesh is parsed once per process, not at every
+    load of the arm (panda: 20 ms for its 10 MB of meshes); the change time is part of it since
+    a writer can set the modification time back but not the change time. Where the names lead
+    is checked afresh by :func:`check_mesh` each time (a texture may become a link).
+    """
+    del identity
     suffix = mesh.suffix.lower()
     if suffix == ".dae":
-        data = mesh.read_bytes()
-        if b"library_images" not in data:  # no textures: spare the XML parse
-            return None
         try:
-            tree = ET.fromstring(data)
-        except ET.ParseError as exc:
-            return f"cannot read the Collada file: {exc}"
+            tree = checked_xml(mesh.read_bytes(), "the Collada file")
+        except OSError as exc:
+            return f"cannot read it: {exc}"
+        except URDFError as exc:
+            return str(exc)
         # Pinocchio's meshcat visualizer embeds every <init_from> under <library_images>,
         # taken relative to the mesh's folder.
-        names = [
+        return tuple(
             (e.text or "").strip()
             for images in tree.iter()
             if images.tag.endswith("library_images")
             for e in images.iter()
             if e.tag.endswith("init_from")
-        ]
-    elif suffix == ".obj":
-        with mesh.open("rb") as fh:
-            names = [
-                line.split(None, 1)[1].decode("utf-8", "replace").strip()
-                for line in fh
-                if line.startswith(b"mtllib") and len(line.split(None, 1)) == 2
-            ]
-    else:
-        return None
-    for name in names:
-        given = Path(name)
-        real = (given if given.is_absolute() else mesh.parent / given).resolve()
-        if not allow_external and not _inside(real, roots):
-            return f"it refers to {real}, outside the URDF's folder and package_dirs"
-        if suffix == ".dae" and not real.is_file():
-            return f"its texture {real} is not a regular file"
-        if real.exists() and not real.is_file():
-            return f"it refers to {real}, not a regular file"
-    return None
+        )
+    if suffix == ".obj":
+        try:
+            with mesh.open("rb") as fh:
+                return tuple(
+                    line.split(None, 1)[1].decode("utf-8", "replace").strip()
+                    for line in fh
+                    if line.startswith(b"mtllib") and len(line.split(None, 1)) == 2
+                )
+        except OSError as exc:
+            return f"cannot read it: {exc}"
+    return ()
 
 
 def _replace_with_primitive(link: ET.Element, node: ET.Element) -> None:

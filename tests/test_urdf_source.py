@@ -79,14 +79,16 @@ def page_bytes(html: str) -> bytes:
 
 
 def leaks(html: str, text: str) -> bool:
-    """Whether ``text`` is in the page: plain, base64 at any alignment, or in its commands."""
+    """Whether ``text`` is in the page: plain or base64 at any alignment, in the page's text or
+    in its decoded scene commands (which carry textures as base64 data URIs)."""
     data = page_bytes(html)
     if text.encode() in data:
         return True
+    commands = data.decode("latin-1")
     for shift in range(3):
         encoded = base64.b64encode(b"\0" * shift + text.encode()).decode()
         core = encoded[4 * ((shift + 2) // 3) : -4]  # the part no neighbour byte changes
-        if core in html:
+        if core in html or core in commands:
             return True
     return False
 

@@ -2,10 +2,12 @@
 
 :func:`visual_geometry` builds a ``pin.GeometryModel`` for ``arm.model`` from the URDF text that
 :func:`~elastic_pin.urdf_source.read_urdf` checked when the arm was loaded (so the only mesh
-files it opens are those that passed the folder rules), reduced like the arm when joints were
-locked. Arms built without a URDF, edited after loading, or whose mesh files cannot be read as
-meshes are drawn by :func:`stick_geometry`: spheres at the joints, cylinders along the links
-and to the tool frame (the last case with a :class:`~elastic_pin.errors.MeshFallbackWarning`).
+files it opens are those that passed the folder and XML rules, checked again here with
+:func:`~elastic_pin.urdf_source.check_mesh` in case a file changed since), reduced like the arm
+when joints were locked. Arms built without a URDF, edited after loading, or whose mesh files
+no longer pass or cannot be read as meshes are drawn by :func:`stick_geometry`: spheres at the
+joints, cylinders along the links and to the tool frame (the last cases with a
+:class:`~elastic_pin.errors.MeshFallbackWarning`).
 :func:`ghost_geometry` derives the ghost's geometry from the links'.
 """
 
@@ -19,6 +21,7 @@ import pinocchio as pin
 from .._validation import FloatArray
 from ..arm import Arm
 from ..errors import MeshFallbackWarning
+from ..urdf_source import check_mesh
 
 __all__ = ["ghost_geometry", "stick_geometry", "visual_geometry"]
 
@@ -30,8 +33,11 @@ def visual_geometry(arm: Arm, *, stacklevel: int = 1) -> pin.GeometryModel:
 
     The URDF is the text :func:`~elastic_pin.urdf_source.read_urdf` checked when the arm was
     loaded: its meshes are absolute paths inside the allowed folders or primitives, so nothing
-    else is opened here. A mesh file that exists but cannot be read as a mesh makes the whole
-    arm fall back to sticks, with a warning, rather than failing after a simulation.
+    else is opened here. Each mesh is checked again (:func:`~elastic_pin.urdf_source.check_mesh`,
+    a ``stat`` when unchanged): one that no longer passes (replaced by a link, given a
+    ``<!DOCTYPE`` or a texture outside) makes the whole arm fall back to sticks, with a
+    warning, and so does a mesh file that exists but cannot be read as a mesh, rather than
+    failing after a simulation.
 
     Args:
         arm: The arm.
@@ -41,6 +47,20 @@ def visual_geometry(arm: Arm, *, stacklevel: int = 1) -> pin.GeometryModel:
     source = arm.urdf_source
     if source is None:
         return stick_geometry(arm)
+    for mesh in source.meshes:
+        if mesh.path is None or mesh.element != "visual":
+            continue
+        reason = check_mesh(mesh.path, source.roots, source.allow_external_meshes)
+        if reason is not None:
+            warnings.warn(
+                MeshFallbackWarning(
+                    f"arm {arm.name!r}: mesh {mesh.filename!r} of {source.path} changed since "
+                    f"the arm was loaded and is refused now ({reason}); drawing the arm as "
+                    "sticks"
+                ),
+                stacklevel=stacklevel + 1,
+            )
+            return stick_geometry(arm)
     try:
         full = pin.buildModelFromXML(source.xml)
         geom = pin.buildGeomFromUrdfString(full, source.xml, pin.GeometryType.VISUAL)
