@@ -35,7 +35,7 @@ from .urdf_source import (
     URDFSource,
     read_urdf,
 )
-from .urdf_tree import build_model, check_inertia, refuse_free_joints
+from .urdf_tree import build_model, check_body_inertias, check_inertia, refuse_free_joints
 
 __all__ = [
     "Arm",
@@ -188,7 +188,10 @@ def load_arm(
         UnknownRobot: No such name or file.
         URDFError: The file is over a limit or cannot be parsed; its tree is broken (a link
             with two parents, a loop, a zero axis: the message names the joint or link); it
-            has a floating or planar joint, no moving joint, or joints that move no inertia.
+            has a floating or planar joint, no moving joint, or joints that move no inertia;
+            a joint's limits have lower > upper; a link's mass is negative or not finite; or a
+            moving body's inertia is not that of a rigid body (the message names the links and
+            the principal moments).
         UnknownFrame: ``tool_frame`` is not a frame of the model.
     """
     name = str(name_or_path)
@@ -236,13 +239,15 @@ def load_arm(
             f"URDF file {path} has no moving joint (all its links are joined by fixed joints): "
             "elastic-pin models arms with at least one revolute, continuous or prismatic joint"
         )
-    return Arm(
+    arm = Arm(
         model,
         tool_frame=tool_frame if tool_frame is not None else default_tool,
         name=label,
         urdf_source=source,
         kept_joints=keep,
     )
+    check_body_inertias(arm.model, path)
+    return arm
 
 
 def _as_list(dirs: Sequence[str | os.PathLike[str]] | str | os.PathLike[str]) -> list[Any]:

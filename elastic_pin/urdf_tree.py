@@ -6,7 +6,8 @@ joint into a unit-circle joint with two coordinates (cos q, sin q) per velocity.
 here run on the URDF text before it is parsed and on the model just after:
 
 - :func:`normalize_tree` checks the tree (unique names, joints naming existing links, one parent
-  per link, no loop, one root, a known type and a nonzero finite axis per joint) and rewrites
+  per link, no loop, one root, a known type and a nonzero finite axis per joint, position
+  limits with lower ≤ upper, finite non-negative masses and finite inertias) and rewrites
   every continuous joint as a revolute joint with placeholder limits of ±1e300;
 - :func:`build_model` parses the text and sets those joints' position limits to ±∞ (and their
   effort and velocity limits to ∞ where the URDF gave none, as Pinocchio does for continuous
@@ -14,8 +15,10 @@ here run on the URDF text before it is parsed and on the model just after:
   nq = nv and the dynamics equal those of Pinocchio's continuous joint under
   q ↔ (cos q, sin q) exactly;
 - :func:`refuse_free_joints` refuses floating and planar joints by name (elastic-pin models
-  fixed-base arms), and :func:`check_inertia` explains a singular inertia matrix M(q) by the
-  joints that move no inertia and the links they carry.
+  fixed-base arms), :func:`check_inertia` explains a singular inertia matrix M(q) by the
+  joints that move no inertia and the links they carry, and :func:`check_body_inertias`
+  refuses a moving body whose inertia no rigid body has (a negative principal moment, or one
+  above the sum of the other two), naming its links and the moments.
 """
 
 from __future__ import annotations
@@ -31,7 +34,13 @@ import pinocchio as pin
 
 from .errors import URDFError
 
-__all__ = ["build_model", "check_inertia", "normalize_tree", "refuse_free_joints"]
+__all__ = [
+    "build_model",
+    "check_body_inertias",
+    "check_inertia",
+    "normalize_tree",
+    "refuse_free_joints",
+]
 
 # What urdfdom can parse for "unbounded" (it refuses "inf"); build_model turns it into ±∞.
 _UNBOUNDED = 1e300
@@ -46,6 +55,13 @@ _MOST_NAMES = 12  # names listed in one message before "and N more"
 # "moves no inertia": far below a real link (a 1 g finger 1 mm from its axis against 2.5 kg·m²
 # is 4e-10 of it), far above crba's round-off (1e-16).
 _NO_INERTIA = 1e-12
+# A body's principal moments may miss the physical bounds (≥ 0, each ≤ the sum of the other
+# two) by this fraction of their sum: files print 6 significant digits, whose rounding moves
+# the moments of a body at a bound (a thin disc, Izz = Ixx + Iyy) by up to 5e-7 of the largest.
+_MOMENT_ROUNDING = 1e-6
+# ... or by the moment of the body's mass at this distance from its centre [m]: nothing at the
+# scale of a robot (icub's point-mass links carry moments of 1e-18 kg·m² with round-off 1e-20).
+_MOMENT_LENGTH = 1e-6
 
 
 def _names(items: Sequence[str]) -> str:
@@ -68,9 +84,11 @@ def normalize_tree(root: ET.Element, file: Path) -> tuple[str, ...]:
 
     Raises:
         URDFError: No links; duplicate link or joint names; a joint without a name, a parent or
-            a child, naming a link that does not exist, of an unknown type, or with a zero or
-            non-finite axis; a link with two parent joints; a loop; links not connected to the
-            root.
+            a child, naming a link that does not exist, of an unknown type, with a zero or
+            non-finite axis, or (revolute or prismatic) with position limits that are not
+            numbers or have lower > upper; a link with two parent joints; a loop; links not
+            connected to the root; a link whose mass is negative or not a finite number, or
+            whose inertia has an entry that is not a finite number.
     """
     if not root.get("name"):
         root.set("name", file.stem)
@@ -113,7 +131,11 @@ def normalize_tree(root: ET.Element, file: Path) -> tuple[str, ...]:
         parent_of[child] = (name, parent)
         if kind in _AXIS_TYPES:
             _check_axis(file, joint, name)
+        if kind in ("revolute", "prismatic"):
+            _check_limits(file, joint, name)
     _check_connected(file, links, parent_of)
+    for node in root.findall("link"):
+        _check_inertial(file, node)
     continuous = []
     for joint in joints:
         if joint.get("type") == "continuous":
@@ -149,6 +171,61 @@ def _check_axis(file: Path, joint: ET.Element, name: str) -> None:
             f"URDF file {file}: joint {name!r} has the zero axis xyz={text!r}, so it moves "
             'nothing; give its direction (for example xyz="0 0 1"), or make it fixed'
         )
+
+
+def _number(text: str | None) -> float | None:
+    try:
+        return float(text if text is not None else "0")
+    except ValueError:
+        return None
+
+
+def _check_limits(file: Path, joint: ET.Element, name: str) -> None:
+    limit = joint.find("limit")
+    if limit is None:
+        return  # urdfdom names the missing <limit> of a revolute or prismatic joint
+    texts = {end: limit.get(end, "0") for end in ("lower", "upper")}
+    values = {end: _number(text) for end, text in texts.items()}
+    for end, value in values.items():
+        if value is None or math.isnan(value):
+            raise URDFError(
+                f"URDF file {file}: joint {name!r} has <limit {end}={texts[end]!r}>, which is "
+                "not a number"
+            )
+    lower, upper = values["lower"], values["upper"]
+    assert lower is not None and upper is not None
+    if lower > upper:
+        raise URDFError(
+            f"URDF file {file}: joint {name!r} has <limit lower={texts['lower']!r} "
+            f"upper={texts['upper']!r}>, lower above upper; the joint could be nowhere (swap "
+            "them if they were written in the wrong order)"
+        )
+
+
+def _check_inertial(file: Path, link: ET.Element) -> None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    name = link.get("name", "")
+    mass = inertial.find("mass")
+    text = "0" if mass is None else mass.get("value", "0")
+    value = _number(text)
+    if value is None or not math.isfinite(value) or value < 0.0:
+        raise URDFError(
+            f"URDF file {file}: link {name!r} has <mass value={text!r}>; a mass is a finite "
+            "number ≥ 0 [kg]"
+        )
+    inertia = inertial.find("inertia")
+    if inertia is None:
+        return
+    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        entry = inertia.get(key, "0")
+        number = _number(entry)
+        if number is None or not math.isfinite(number):
+            raise URDFError(
+                f"URDF file {file}: link {name!r} has <inertia {key}={entry!r}>; inertia "
+                "entries are finite numbers [kg·m²]"
+            )
 
 
 def _check_connected(file: Path, links: list[str], parent_of: dict[str, tuple[str, str]]) -> None:
@@ -295,6 +372,54 @@ def check_inertia(model: pin.Model, data: pin.Data, label: str) -> None:
         f"{_names(dependent)} move the links together along one direction (for example two "
         "joints on the same axis with nothing of mass between them); remove or lock one of them"
     )
+
+
+def check_body_inertias(model: pin.Model, file: Path) -> None:
+    """Refuse a body the arm moves whose rotational inertia no rigid body has.
+
+    Checked on the model as simulated, after fixed joints merged their links into one body and
+    locked joints their subtrees: a placeholder inertia on a sensor fixed to the base, or one
+    that a heavier link it is fixed to absorbs, does not enter M(q) and passes. The inertia of
+    each moving body about its centre of mass must have principal moments ≥ 0, each at most
+    the sum of the other two (the triangle inequality: I₁ + I₂ − I₃ = 2∫x₃² dm ≥ 0), within a
+    rounding tolerance of 1e-6 of their sum plus the moment of the body's mass at 1 µm.
+
+    Args:
+        model: The arm's model (reduced to the arm's joints).
+        file: The URDF file, for the messages.
+
+    Raises:
+        URDFError: A body's principal moments break a bound; the message names the joint, the
+            links of the body, the moments [kg·m²] and the bound.
+    """
+    for joint in range(1, model.njoints):
+        inertia = model.inertias[joint]
+        C = np.array(inertia.inertia, dtype=float)
+        moments = np.linalg.eigvalsh((C + C.T) / 2.0)
+        total = float(np.sum(moments))
+        slack = _MOMENT_ROUNDING * max(total, 0.0) + float(inertia.mass) * _MOMENT_LENGTH**2
+        small, largest = float(moments[0]), float(moments[2])
+        if small < -slack:
+            problem = f"the moment {small:.6g} is negative"
+        elif largest > total - largest + slack:
+            problem = (
+                f"the moment {largest:.6g} exceeds the sum of the other two, {total - largest:.6g}"
+            )
+        else:
+            continue
+        links = sorted(
+            frame.name
+            for frame in model.frames
+            if frame.type == pin.FrameType.BODY and frame.parentJoint == joint
+        )
+        shown = ", ".join(f"{m:.6g}" for m in moments)
+        raise URDFError(
+            f"URDF file {file}: the body that joint {model.names[joint]!r} moves (links "
+            f"{_names(links)}) has principal moments of inertia [{shown}] kg·m² about its "
+            f"centre of mass, and {problem}: no rigid body has that inertia (principal moments "
+            "are ≥ 0 and each is at most the sum of the other two). Correct the <inertia> of "
+            "those links"
+        )
 
 
 def _mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:

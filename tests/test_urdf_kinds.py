@@ -294,6 +294,92 @@ def test_a_robot_without_a_name_takes_the_files(tmp_path: Path) -> None:
     assert ep.load_arm(path).model.name == "probe"
 
 
+# -- joint limits and inertias ---------------------------------------------------------------
+def body(name: str, mass: str = "1", **inertia: str) -> str:
+    """A link whose <inertial> has ``mass`` and the given entries (the others zero)."""
+    entries = " ".join(
+        f'{k}="{inertia.get(k, "0")}"' for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+    )
+    return (
+        f'<link name="{name}"><inertial><origin xyz="0.1 0 0"/><mass value="{mass}"/>'
+        f"<inertia {entries}/></inertial>{BOX}</link>"
+    )
+
+
+def test_joint_limits_lower_above_upper_are_named(tmp_path: Path) -> None:
+    limits = '<limit lower="1.5" upper="-1.5" effort="10" velocity="3"/>'
+    path = write(
+        tmp_path, link("base"), link("l1"), link("l2"), joint("j1", "base", "l1"),
+        joint("elbow", "l1", "l2", "prismatic").replace(
+            '<limit lower="-1" upper="1" effort="10" velocity="3"/>', limits
+        ),
+    )  # fmt: skip
+    with pytest.raises(ep.URDFError, match=r"joint 'elbow'.*lower='1.5' upper='-1.5'.*above"):
+        ep.load_arm(path)
+    path.write_text(path.read_text().replace('lower="1.5"', 'lower="nan"'))
+    with pytest.raises(ep.URDFError, match=r"joint 'elbow' has <limit lower='nan'>"):
+        ep.load_arm(path)
+    # Equal limits are a joint held in place (example-robot-data has them): accepted.
+    path.write_text(path.read_text().replace('lower="nan"', 'lower="-1.5"'))
+    assert ep.load_arm(path).nv == 2
+
+
+@pytest.mark.parametrize(
+    ("inertial", "match"),
+    [
+        (body("l1", "-2", ixx="0.01", iyy="0.01", izz="0.01"), r"link 'l1' has <mass value='-2'>"),
+        (body("l1", "nan", ixx="0.01", iyy="0.01", izz="0.01"), r"<mass value='nan'>"),
+        (body("l1", "1", ixx="0.01", iyy="inf", izz="0.01"), r"link 'l1' has <inertia iyy='inf'>"),
+        (body("l1", "1", ixx="-0.01", iyy="0.01", izz="0.01"),
+         r"joint 'j1' moves \(links \['l1'\]\) has principal moments of inertia "
+         r"\[-0.01, 0.01, 0.01\] kg·m².*-0.01 is negative"),
+        (body("l1", "1", ixx="0.001", iyy="0.001", izz="0.01"),
+         r"\['l1'\].*\[0.001, 0.001, 0.01\].*0.01 exceeds the sum of the other two, 0.002"),
+        # Off-diagonal terms too large for the diagonal: a negative principal moment.
+        (body("l1", "1", ixx="0.01", iyy="0.01", izz="0.01", ixy="0.02"), "is negative"),
+    ],
+)  # fmt: skip
+def test_impossible_masses_and_inertias_are_named(
+    tmp_path: Path, inertial: str, match: str
+) -> None:
+    path = write(tmp_path, link("base"), inertial, joint("j1", "base", "l1"))
+    with pytest.raises(ep.URDFError, match=match) as info:
+        ep.load_arm(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "moments",
+    [
+        # A thin disc at the bound, as a file with 6 significant digits writes it.
+        {"ixx": "0.00333333", "iyy": "0.00333333", "izz": "0.00666667"},
+        # A point mass with round-off: moments of 1e-20 kg·m², one slightly negative.
+        {"ixx": "-1e-20", "iyy": "1e-20", "izz": "1e-20"},
+    ],
+)
+def test_inertias_at_a_bound_within_rounding_load(tmp_path: Path, moments: dict[str, str]) -> None:
+    path = write(tmp_path, link("base"), body("l1", "2", **moments), joint("j1", "base", "l1"))
+    assert ep.load_arm(path).nv == 1
+
+
+def test_an_impossible_inertia_absorbed_by_a_fixed_joint_loads(tmp_path: Path) -> None:
+    # A sensor with a placeholder inertia, fixed to a heavier link: the body the joint moves
+    # is physical, and so are the dynamics (example-robot-data's pr2 and tiago have such).
+    sensor = body("sensor", "0.01", ixx="0.001", iyy="0.001", izz="0.01")
+    path = write(
+        tmp_path, link("base"), link("l1", mass=5.0, inertia=0.5), sensor,
+        joint("j1", "base", "l1"), joint("mount", "l1", "sensor", "fixed", limit=False),
+    )  # fmt: skip
+    assert ep.load_arm(path).nv == 1
+    # Moving the sensor on its own joint makes its inertia that of a body the arm moves.
+    path = write(
+        tmp_path, link("base"), link("l1", mass=5.0, inertia=0.5), sensor,
+        joint("j1", "base", "l1"), joint("pan", "l1", "sensor"),
+    )  # fmt: skip
+    with pytest.raises(ep.URDFError, match=r"joint 'pan' moves \(links \['sensor'\]\)"):
+        ep.load_arm(path)
+
+
 # -- example-robot-data ----------------------------------------------------------------------
 # The files that do not load, and why: none of them describes a fixed-base arm that could be
 # simulated as written.
@@ -305,6 +391,9 @@ NOT_ARMS = {
     # the joints; without them (joints=...) the robots load.
     "romeo_description/urdf/romeo.urdf": "move no inertia",
     "romeo_description/urdf/romeo_laas_small.urdf": "move no inertia",
+    # Two right-arm links whose largest principal moment of inertia is five times the sum of
+    # the other two: no rigid body has that inertia.
+    "romeo_description/urdf/romeo_small.urdf": "RShoulderYaw.*exceeds the sum of the other two",
 }
 FILES = sorted(str(p.relative_to(ERD)) for p in ERD.rglob("*.urdf"))
 
@@ -314,8 +403,8 @@ def test_example_robot_data_has_the_files_this_test_lists() -> None:
 
 
 def test_every_well_formed_example_robot_data_urdf_loads() -> None:
-    """64 of the 69 files load as written (57 before continuous joints were read), in ~1.5 s
-    with their meshes resolved; the other five fail with the reason listed above."""
+    """63 of the 69 files load as written (57 before continuous joints were read), in ~1.5 s
+    with their meshes resolved; the other six fail with the reason listed above."""
     start = time.perf_counter()
     loaded = []
     for relative in FILES:
@@ -328,12 +417,12 @@ def test_every_well_formed_example_robot_data_urdf_loads() -> None:
             arm = ep.load_arm(ERD / relative)
         assert arm.model.nq == arm.nv > 0
         loaded.append(relative)
-    assert len(loaded) == 64
+    assert len(loaded) == 63
     assert time.perf_counter() - start < 20.0
 
 
 @pytest.mark.filterwarnings("ignore::elastic_pin.MeshFallbackWarning")
-def test_romeo_loads_without_its_massless_fingers() -> None:
+def test_romeo_names_its_massless_fingers_then_its_impossible_inertias() -> None:
     path = ERD / "romeo_description/urdf/romeo_laas_small.urdf"
     with pytest.raises(ep.URDFError) as info:
         ep.load_arm(path)
@@ -341,4 +430,9 @@ def test_romeo_loads_without_its_massless_fingers() -> None:
     assert "['l_gripper', 'r_gripper']" in str(info.value)
     names = list(pin.buildModelFromUrdf(str(path)).names)[1:]
     keep = [n for n in names if n not in ("l_gripper_joint", "r_gripper_joint")]
-    assert ep.load_arm(path, joints=keep).nv == len(names) - 2
+    # Without the fingers, the legs and the left arm carry inertias no rigid body has (a
+    # negative principal moment in the hips); the right arm's are physical and it loads.
+    with pytest.raises(ep.URDFError, match=r"'LHipPitch_joint'.*-0\.00272042 is negative"):
+        ep.load_arm(path, joints=keep)
+    right_arm = [n for n in names if n.startswith(("RShoulder", "RElbow", "RWrist"))]
+    assert ep.load_arm(path, joints=right_arm).nv == 7
