@@ -33,6 +33,8 @@ def _rest_imbalance(robot: ep.ElasticJointRobot, law, q: np.ndarray) -> float:
     """Max |ẋ| of the simulated system at the rest state of q under the law's own torque."""
     x = robot.rest_state(q)
     u = law(law.t_end, robot.measure(x))
+    # The law's torque is the one the arm needs to rest there.
+    assert np.allclose(u, robot.rest_torque(q), rtol=0, atol=1e-9)
     return float(np.max(np.abs(robot.dynamics(x, u))))
 
 

@@ -188,7 +188,7 @@ def _check_single(law: RegulationLaw, name: str) -> None:
     n = law.robot.n
     shapes = {"q_d": (n,), "theta_d": (n,), "g_d": (n,), "K_D": (n, n)}
     K_P = np.shape(law.K_P)
-    m = K_P[-1] if K_P else 0  # a law that does not declare its task: K_P square, (m, m)
+    m = K_P[-1] if K_P else 1  # a law that does not declare its task: K_P square, (m, m)
     if hasattr(law, "task"):
         task = law.task
         try:
