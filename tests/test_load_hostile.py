@@ -209,6 +209,25 @@ def test_a_npy_header_that_overstates_the_array_is_refused(genuine: Path, tmp_pa
     assert "refused:" in out and "`x`" in out and "(100000000000, 8)" in out
 
 
+def test_a_directory_of_many_members_is_refused_before_it_is_parsed(
+    genuine: Path, tmp_path: Path
+) -> None:
+    """Each member costs Python objects when the directory is parsed: 5000 empty ones are
+    refused from the count the end record declares."""
+    content = members(genuine)
+    content.update({f"pad{i}": b"" for i in range(5000)})
+    crowded = write_zip(tmp_path / "crowded.npz", content)
+    with pytest.raises(ep.InvalidArgument, match=r"crowded\.npz.*declares 5008 members.*1024"):
+        ep.load_result(crowded)
+
+
+def test_a_zip64_directory_of_many_members_is_refused(tmp_path: Path) -> None:
+    """Over 65535 members the count is in the zip64 end record: it is read there."""
+    crowded = write_zip(tmp_path / "zip64.npz", {f"p{i}": b"" for i in range(70000)})
+    with pytest.raises(ep.InvalidArgument, match=r"declares 70000 members in a directory of 3"):
+        ep.load_result(crowded)
+
+
 def test_not_a_zip_is_named(tmp_path: Path) -> None:
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a zip at all" * 10)

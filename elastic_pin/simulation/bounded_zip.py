@@ -6,7 +6,8 @@ checks the opened descriptor again (``os.fstat``), so that a file swapped in bet
 and bounds the file's size. :class:`BoundedArchive` reads a member only when the size its
 central directory declares is within a bound, and stops decompressing at that size (a zip bomb,
 or a header that understates its member, is refused naming the member); the bytes read from all
-members together are bounded too. :func:`read_npy` parses a ``.npy`` member without pickle,
+members together are bounded too, and so are the member count and the central directory's
+size, before the directory is parsed. :func:`read_npy` parses a ``.npy`` member without pickle,
 checking its header's shape against the bytes before anything of that shape is allocated.
 """
 
@@ -16,6 +17,7 @@ import io
 import math
 import os
 import stat
+import struct
 import zipfile
 import zlib
 from pathlib import Path
@@ -25,10 +27,27 @@ import numpy as np
 
 from ..errors import InvalidArgument
 
-__all__ = ["BoundedArchive", "file_kind", "open_regular", "positive_size", "read_npy"]
+__all__ = [
+    "MAX_DIRECTORY_SIZE",
+    "MAX_MEMBERS",
+    "BoundedArchive",
+    "directory_extent",
+    "file_kind",
+    "open_regular",
+    "positive_size",
+    "read_npy",
+]
 
 # Decompressed bytes read from a member at a time.
 _CHUNK = 1 << 20
+#: Most members a :class:`BoundedArchive` accepts, and the largest central directory [bytes]:
+#: checked from the end-of-directory record before the directory is parsed (each member
+#: costs Python objects, so a file of tiny entries would otherwise fill the memory).
+MAX_MEMBERS = 1024
+MAX_DIRECTORY_SIZE = 16 << 20
+_EOCD = struct.Struct("<4s4H2LH")  # end of central directory record
+_ZIP64_LOCATOR = struct.Struct("<4sLQL")
+_ZIP64_EOCD = struct.Struct("<4sQ2H2L4Q")
 
 
 def file_kind(mode: int) -> str | None:
@@ -106,6 +125,32 @@ def open_regular(source: Path, max_file_size: int, what: str = "a file") -> Bina
         raise
 
 
+def directory_extent(fh: BinaryIO) -> tuple[int, int] | None:
+    """The member count and the size [bytes] of the central directory that the end record of
+    the zip file ``fh`` declares (its zip64 record when it has one), read from the file's last
+    64 kB; ``None`` when there is no end record (not a zip file)."""
+    fh.seek(0, os.SEEK_END)
+    size = fh.tell()
+    tail_start = max(0, size - (_EOCD.size + 0xFFFF))
+    fh.seek(tail_start)
+    tail = fh.read()
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) - at < _EOCD.size:
+        return None
+    fields = _EOCD.unpack_from(tail, at)
+    count, directory = fields[4], fields[5]
+    locator = at - _ZIP64_LOCATOR.size
+    if locator >= 0 and tail[locator : locator + 4] == b"PK\x06\x07":
+        offset = _ZIP64_LOCATOR.unpack_from(tail, locator)[2]
+        fh.seek(offset)
+        record = fh.read(_ZIP64_EOCD.size)
+        if len(record) == _ZIP64_EOCD.size and record[:4] == b"PK\x06\x06":
+            zip64 = _ZIP64_EOCD.unpack(record)
+            count, directory = zip64[7], zip64[8]
+    fh.seek(0)
+    return count, directory
+
+
 class BoundedArchive:
     """A zip file opened with :func:`open_regular`, its members read within bounds.
 
@@ -128,7 +173,17 @@ class BoundedArchive:
         self.budget = max_file_size
         self._file = open_regular(source, max_file_size, what)
         try:
+            extent = directory_extent(self._file)
+            if extent is not None and (extent[0] > MAX_MEMBERS or extent[1] > MAX_DIRECTORY_SIZE):
+                raise InvalidArgument(
+                    f"`path` {self.shown} declares {extent[0]} members in a directory of "
+                    f"{extent[1]} bytes, over {MAX_MEMBERS} members or {MAX_DIRECTORY_SIZE} "
+                    "bytes; not read"
+                )
             self.zip = zipfile.ZipFile(self._file)
+        except InvalidArgument:
+            self._file.close()
+            raise
         except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as exc:
             self._file.close()
             raise InvalidArgument(
