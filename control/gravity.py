@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin._validation import FloatArray, as_vector, count, positive_scalar
 from elastic_pin.errors import ElasticPinError, InvalidArgument
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
@@ -71,8 +71,8 @@ class StaticLinkEstimate:
 
     def __init__(self, robot: ElasticJointRobot, tol: float = 1e-10, max_iter: int = 50) -> None:
         self._kinv = 1.0 / robot.joint_stiffness
-        self._tol = tol
-        self._max_iter = max_iter
+        self._tol = positive_scalar("tol", tol)
+        self._max_iter = count("max_iter", max_iter, minimum=1)
         self._last: FloatArray | None = None
 
     def __call__(

@@ -128,6 +128,25 @@ CASES = {
     "vsa.dynamics x": Case("x", lambda v: VSA.dynamics(v), 0, (6 * N,)),
     "vsa.dynamics u": Case("u", lambda v: VSA.dynamics(np.zeros(6 * N), v), 0, (2 * N,), True),
     "robot.rest_state q": Case("q", lambda v: ROBOT.rest_state(v), 0, (N,)),
+    "robot.dynamics wrench": Case(
+        "wrench", lambda v: ROBOT.dynamics(np.zeros(4 * N), None, v), 0, (6,), True
+    ),
+    "vsa.rest_state stiffness": Case(
+        "stiffness", lambda v: VSA.rest_state(Q_D, v), 60, per_joint=True
+    ),
+    "QuinticLine x_start": Case("x_start", lambda v: control.QuinticLine(v, Q_D, 1.0), 0, (N,)),
+    "QuinticLine t_start": Case("t_start", lambda v: control.QuinticLine(Q_D, Q_D, 1.0, v), 0),
+    "Sinusoid amplitude": Case("amplitude", lambda v: control.Sinusoid(v, 1.0), 1, (N,)),
+    "FilteredSteps bandwidth": Case(
+        "bandwidth", lambda v: control.FilteredSteps(Q_D, [1.0], [Q_D], bandwidth=v), 5
+    ),
+    "StateVariableFilter dt": Case("dt", lambda v: control.StateVariableFilter(1, v, 1.0), 1),
+    "StateVariableFilter bandwidth": Case(
+        "bandwidth", lambda v: control.StateVariableFilter(1, 1e-3, v), 100
+    ),
+    "FilteredSensors noise": Case(
+        "noise", lambda v: control.FilteredSensors(ROBOT, 1e-3, 100.0, noise=v), 0
+    ),
     "ElasticWall stiffness": Case(
         "stiffness", lambda v: ep.ElasticWall([0.5, 0, 0], [-1, 0, 0], stiffness=v), 1000
     ),
