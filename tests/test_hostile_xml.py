@@ -253,7 +253,8 @@ def test_a_latin1_file_with_a_doctype_is_refused(tmp_path: Path) -> None:
         (b'<?xml version="1.0" encoding="utf-16"?><robot/>', "must agree"),
         (b'<?xml version="1.0" encoding="klingon"?><robot/>', "klingon"),
         ('<?xml version="1.0"?><robot name="é"/>'.encode("latin-1"), "not valid UTF-8"),
-        (b"<robot>" + b"<a>" * 300 + b"</a>" * 300 + b"</robot>", "deeper than 256"),
+        # 5000 levels were a RecursionError when the checked text was written out again.
+        (b"<robot>" + b"<a>" * 5000 + b"</a>" * 5000 + b"</robot>", "deeper than 256"),
         (b"<robot name='&n;'/>", "undefined entity"),
     ],
 )
