@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 
 import elastic_pin as ep
+from elastic_pin import control
 from elastic_pin.simulation import record_rules
 
 
@@ -451,3 +452,30 @@ def test_the_suffix_rule_is_kept(tmp_path: Path) -> None:
     assert res.save(tmp_path / "run.dat") == tmp_path / "run.dat.npz"
     assert res.save(tmp_path / "run.npz") == tmp_path / "run.npz"  # replaced
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.dat.npz", "run.npz"]
+
+
+def test_what_failed_runs_keep_saves_and_loads(tmp_path: Path) -> None:
+    """A diverged run's partial record and the members of a batch that diverged, passed a
+    joint limit or whose controller raised are cut after their last completed sample (no NaN
+    rows): each is saved and loaded back bit for bit under the rules a loaded file meets."""
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state([0.1, 0.2])
+
+    def wild(t: float, m: ep.Measurement) -> np.ndarray:
+        return 5e3 * m.theta  # positive feedback: the state runs away
+
+    def broken(t: float, m: ep.Measurement) -> np.ndarray:
+        if t > 0.05:
+            raise ZeroDivisionError("no")
+        return np.zeros(2)
+
+    reach = control.JointPD(robot, [0.3, robot.arm.upper_limits[1] + 0.5], 200.0, 8.0)
+    kwargs: dict[str, Any] = {"joint_limits": "error", "divergence_limit": 100.0}
+    with pytest.raises(ep.SimulationDiverged) as err:
+        ep.simulate(robot, wild, x0, 0.3, **kwargs)
+    batch = ep.simulate_batch(robot, [wild, reach, broken], np.array([x0] * 3), 0.3, **kwargs)
+    assert batch.status.tolist() == ["diverged", "error", "error"]
+    for i, partial in enumerate([err.value.result, *batch]):
+        assert partial.success is False and 0 < len(partial.time) < 301
+        back = ep.load_result(partial.save(tmp_path / f"failed{i}.npz"))
+        assert_same_record(partial, back)
