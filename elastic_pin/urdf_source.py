@@ -303,8 +303,8 @@ def checked_xml(data: bytes, source: str) -> ET.Element:
     ``<!`` (even in a comment: no URDF or mesh needs them, and a reader laxer than expat might
     act on them), in the decoded text and in the bytes read as Latin-1 (what a reader that
     ignores the declaration sees), and is then parsed by expat with every DTD handler raising,
-    so no entity is declared, expanded or fetched. Comments and processing instructions are dropped, as
-    :func:`xml.etree.ElementTree.fromstring` drops them.
+    so no entity is declared, expanded or fetched. Comments and processing instructions are
+    dropped, as :func:`xml.etree.ElementTree.fromstring` drops them.
 
     Args:
         data: The file's bytes.
