@@ -19,7 +19,7 @@ import os
 import sys
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidArgument, MissingDependency, SweepInterrupted
 from .grid import Grid, Layout, Outcome, check_layout, layout_of, to_dataset
@@ -27,6 +27,9 @@ from .interrupt import InterruptGuard
 from .local import check_picklable, default_workers, run_local, run_name
 from .progress import SweepProgress
 from .worker import INTERRUPTED, THREADS_VARIABLE
+
+if TYPE_CHECKING:
+    from .store import PointStore
 
 __all__ = ["THREADS_VARIABLE", "sweep"]
 
@@ -212,7 +215,7 @@ def sweep(
     return to_dataset(points, outcomes, layout, attrs)
 
 
-def _read_store(point_store: Any, outcomes: dict[int, Outcome]) -> Layout | None:
+def _read_store(point_store: PointStore, outcomes: dict[int, Outcome]) -> Layout | None:
     """Read the points of ``point_store`` into ``outcomes``; return their layout.
 
     The layout is the one most stored points share. A point that cannot be read, or whose
@@ -232,18 +235,20 @@ def _read_store(point_store: Any, outcomes: dict[int, Outcome]) -> Layout | None
     common = counts.most_common(1)[0][0]
     layout = next(v for v in layouts.values() if repr(sorted(v.items())) == common)
     for index, outcome in stored.items():
-        try:
-            check_layout(outcome.values, layout)
-        except InvalidArgument as exc:
+        if layouts[index] != layout:
+            problem = (
+                f"its outputs have the shapes and dtypes {layouts[index]}, the other stored "
+                f"points {layout}"
+            )
             outcomes[index] = _set_aside(
-                point_store, index, point_store.unreadable(index, str(exc))
+                point_store, index, point_store.unreadable(index, problem)
             )
             continue
         outcomes[index] = outcome
     return layout
 
 
-def _set_aside(point_store: Any, index: int, exc: InvalidArgument) -> Outcome:
+def _set_aside(point_store: PointStore, index: int, exc: InvalidArgument) -> Outcome:
     target = point_store.set_aside(index)
     return Outcome.failure(
         InvalidArgument(f"{exc}; moved to {target.name}, the next sweep with this store runs it")

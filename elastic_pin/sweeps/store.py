@@ -4,7 +4,8 @@ Layout of the store (a directory): a zarr group whose attribute ``elastic_pin_sw
 the format version, the run function's name and the grid (name → values), and a subgroup
 ``points`` with one group per finished point, named by its flat index (C order of the grid),
 holding one zarr array per numeric output (flattened; its shape and dtype in the group's
-attributes) and the string outputs as attributes. A point is written under a temporary name
+attributes; compressed with a checksum, so that a corrupted chunk cannot be read as other
+numbers) and the string outputs as attributes. A point is written under a temporary name
 and renamed into place when complete, so an interrupted sweep leaves each point either whole
 or absent (leftover temporary groups are removed when the store is opened again). Only
 successful points are stored: a failed point is run again by the next sweep. A stored point
@@ -41,6 +42,27 @@ def _zarr() -> Any:
     import zarr
 
     return zarr
+
+
+def _create_array(zarr: Any, path: Path, flat: np.ndarray) -> Any:
+    """A new zarr array for ``flat``, in one chunk, compressed with a checksum (a corrupted
+    chunk is then an error when read, not other numbers); zarr 3 or 2."""
+    shape, chunks = flat.shape, (max(1, flat.size),)
+    if hasattr(zarr, "create_array"):  # zarr 3
+        codec = zarr.codecs.ZstdCodec(level=0, checksum=True)
+        return zarr.create_array(
+            str(path), shape=shape, chunks=chunks, dtype=flat.dtype, compressors=codec
+        )
+    from numcodecs import Zstd
+
+    return zarr.open_array(
+        str(path),
+        mode="w",
+        shape=shape,
+        chunks=chunks,
+        dtype=flat.dtype,
+        compressor=Zstd(level=0, checksum=True),
+    )
 
 
 class PointStore:
@@ -142,6 +164,8 @@ class PointStore:
                     f"output {key!r} is stored with dtype {array.dtype} and shape "
                     f"{array.shape}, its attributes say {np.dtype(dtype)} and {shape}"
                 )
+            if array.nchunks_initialized != array.nchunks:  # zarr reads a missing one as 0
+                raise ValueError(f"output {key!r} has lost its data (a chunk file is missing)")
             values[key] = np.asarray(array[...]).reshape(shape)
         return values
 
@@ -164,13 +188,7 @@ class PointStore:
                 strings[key] = str(value)
                 continue
             flat = value.reshape(-1)
-            array = zarr.open_array(
-                str(partial / key),
-                mode="w",
-                shape=flat.shape,
-                chunks=(max(1, flat.size),),
-                dtype=flat.dtype,
-            )
+            array = _create_array(zarr, partial / key, flat)
             array[...] = flat
         group.attrs.update(
             {
