@@ -25,8 +25,14 @@ def short_repr(value: object) -> str:
     ``...``; strings are quoted, and anything else (bools, objects, mixed lists) prints as its
     ``repr``.
     """
-    text = repr(value)
-    if not isinstance(value, str | bytes) and not _holds_bool(value):
+    plain = _plain_nesting(value)
+    if plain is None:
+        return f"a {type(value).__name__} nested more than {MAX_DIMS} levels deep"
+    try:
+        text = repr(value)
+    except RecursionError:  # a container nested without bound (a dict of dicts of ...)
+        return f"a {type(value).__name__} nested too deep to print"
+    if plain and not isinstance(value, str | bytes):
         try:
             arr = np.asarray(value)
         except (TypeError, ValueError):  # ragged nesting: its repr says it
@@ -40,11 +46,24 @@ def short_repr(value: object) -> str:
 REAL_KINDS = frozenset("iuf")
 
 
-def _holds_bool(value: object) -> bool:
-    """Whether a (nested) list or tuple holds a bool: NumPy would make ``[1, True]`` ints."""
-    if isinstance(value, list | tuple):
-        return any(_holds_bool(v) for v in value)
-    return isinstance(value, bool | np.bool_)
+#: Most axes of an array (NumPy's limit): deeper nested lists are refused unread.
+MAX_DIMS = 64
+
+
+def _plain_nesting(value: object) -> bool | None:
+    """For (nested) lists and tuples: ``None`` if they nest deeper than :data:`MAX_DIMS`, else
+    whether they hold no bool (NumPy would make ``[1, True]`` ints). Found without recursion."""
+    stack: list[tuple[object, int]] = [(value, 0)]
+    plain = True
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, list | tuple):
+            if depth >= MAX_DIMS:
+                return None
+            stack.extend((v, depth + 1) for v in item)
+        elif isinstance(item, bool | np.bool_):
+            plain = False
+    return plain
 
 
 def float_array(name: str, value: object, expected: str = "a numeric array") -> FloatArray:
@@ -73,7 +92,7 @@ def _numeric(name: str, value: object, expected: str, kinds: frozenset[str]) -> 
     arr: np.ndarray
     if isinstance(value, np.ndarray):
         arr = value
-    elif isinstance(value, str | bytes) or _holds_bool(value):
+    elif isinstance(value, str | bytes) or not _plain_nesting(value):
         raise InvalidArgument(f"`{name}` must be {expected}, got {short_repr(value)}")
     else:
         try:

@@ -292,3 +292,12 @@ def test_more_steps_are_allowed_when_asked_for() -> None:
 def test_stiffness_over_inertia_overflowing_a_float_is_refused_when_built() -> None:
     with pytest.raises(ep.InvalidArgument, match=r"`stiffness` \[1\.e\+300 1\.e\+300\] over "):
         elastic(stiffness=1e300, motor_inertia=1e-300)
+
+
+@pytest.mark.parametrize("container", [list, dict])
+def test_a_value_nested_without_bound_is_refused_unread(container: type) -> None:
+    deep: object = []
+    for _ in range(100_000):
+        deep = [deep] if container is list else {"a": deep}
+    with pytest.raises(ep.InvalidArgument, match=r"`x0` must be a numeric array, got a .* nested"):
+        ep.simulate(ROBOT, None, deep, 0.002)
