@@ -142,3 +142,14 @@ def test_a_folder_of_no_grid_point_is_ignored(tmp_path: Path) -> None:
     again = ep.sweep(sweep_points.arithmetic, GRID, store=store, workers=1, progress=False)
     assert (again["status"].values == "ok").all()
     assert np.array_equal(again["table"].values, first["table"].values)
+
+
+def test_outputs_of_zeros_read_back_from_the_store(tmp_path: Path) -> None:
+    # zarr leaves out chunks of the fill value unless told otherwise: those are written too,
+    # so that a missing chunk means a loss, not zeros.
+    store, grid = tmp_path / "sweep.zarr", {"x": [0.0], "name": ["a"]}
+    first = ep.sweep(sweep_points.arithmetic, grid, store=store, workers=1, progress=False)
+    assert not first["table"].values.any()
+    again = ep.sweep(sweep_points.arithmetic, grid, store=store, workers=1, progress=False)
+    assert again["status"].values.tolist() == [["ok"]]
+    assert np.array_equal(again["table"].values, first["table"].values)

@@ -36,6 +36,8 @@ FORMAT_VERSION = 1
 _KEY = "elastic_pin_sweep"
 _PARTIAL = ".partial-"
 _UNREADABLE = ".unreadable-"
+# The attribute of a stored point whose every chunk was written (a missing one is a loss).
+_ALL_CHUNKS = "all_chunks"
 
 
 def _zarr() -> Any:
@@ -51,7 +53,12 @@ def _create_array(zarr: Any, path: Path, flat: np.ndarray) -> Any:
     if hasattr(zarr, "create_array"):  # zarr 3
         codec = zarr.codecs.ZstdCodec(level=0, checksum=True)
         return zarr.create_array(
-            str(path), shape=shape, chunks=chunks, dtype=flat.dtype, compressors=codec
+            str(path),
+            shape=shape,
+            chunks=chunks,
+            dtype=flat.dtype,
+            compressors=codec,
+            config={"write_empty_chunks": True},  # zeros too: a missing chunk is then a loss
         )
     from numcodecs import Zstd
 
@@ -62,6 +69,7 @@ def _create_array(zarr: Any, path: Path, flat: np.ndarray) -> Any:
         chunks=chunks,
         dtype=flat.dtype,
         compressor=Zstd(level=0, checksum=True),
+        write_empty_chunks=True,
     )
 
 
@@ -164,7 +172,9 @@ class PointStore:
                     f"output {key!r} is stored with dtype {array.dtype} and shape "
                     f"{array.shape}, its attributes say {np.dtype(dtype)} and {shape}"
                 )
-            if array.nchunks_initialized != array.nchunks:  # zarr reads a missing one as 0
+            # zarr reads a missing chunk as zeros; points stored before every chunk was
+            # written (zeros were left out) say nothing of theirs.
+            if attrs.get(_ALL_CHUNKS) and array.nchunks_initialized != array.nchunks:
                 raise ValueError(f"output {key!r} has lost its data (a chunk file is missing)")
             values[key] = np.asarray(array[...]).reshape(shape)
         return values
@@ -195,6 +205,7 @@ class PointStore:
                 "point": self.grid.point(index),
                 "outputs": {k: [list(s), d] for k, (s, d) in layout.items()},
                 "strings": strings,
+                _ALL_CHUNKS: True,
             }
         )
         final = self._points / str(index)
