@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from elastic_pin._validation import FloatArray, as_vector
+from elastic_pin._validation import FloatArray, as_vector, real_number
 from elastic_pin.arm import rpy_rate_map
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.base import Measurement
@@ -106,7 +106,7 @@ class CartesianCompliance(GravityCompensatedLaw):
         if q_d is None:
             start = np.zeros(n) if q_guess is None else as_vector("q_guess", q_guess, n)
             q_d = solve_ik(arm, x_final, start, task=self.task).q
-        self.t_end = 0.0 if t_end is None else float(t_end)
+        self.t_end = 0.0 if t_end is None else real_number("t_end", t_end)
         GravityCompensatedLaw.__init__(self, robot, as_vector("q_d", q_d, n), gravity, KP, KD)
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7

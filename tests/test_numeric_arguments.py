@@ -108,6 +108,13 @@ CASES = {
         2,
         per_joint=True,
     ),
+    "CartesianCompliance t_end": Case(
+        "t_end",
+        lambda v: control.CartesianCompliance(
+            ROBOT, lambda t: X_D, 500.0, 2.0, Q_D, task=[0, 2], t_end=v
+        ),
+        1,
+    ),
     "FeedbackGains position": Case(
         "position", lambda v: control.FeedbackGains(v, STIFFNESS_GAINS), POSITION_GAINS, (N, 4)
     ),
