@@ -259,6 +259,55 @@ def test_friction_never_adds_energy() -> None:
     assert np.all(res.x[-1000:] == res.x[-1])
 
 
+def test_sliding_friction_torque_is_friction_sliding_torque() -> None:
+    """While every link and motor slides, the friction the simulated motion shows, the mass
+    times the acceleration the friction-free model lacks, M(q)(q̈ − q̈_free) for the links and
+    B(θ̈ − θ̈_free) for the motors, is ``Friction.sliding_torque(v, sign v)`` of each: Coulomb,
+    the Stribeck rise e^{−(v/v_s)²} and the viscous part, with their signs."""
+    base = ep.load_robot("two_link")
+    assert isinstance(base, ep.ElasticJointRobot)
+    joint = ep.Friction(coulomb=[0.8, 0.3], static=[1.6, 0.6], stribeck_velocity=0.6, viscous=0.2)
+    motor = ep.Friction(coulomb=0.2, static=0.5, stribeck_velocity=0.8, viscous=[0.05, 0.1])
+    robot = ep.ElasticJointRobot(
+        base.arm,
+        base.joint_stiffness,
+        base.motor_inertia,
+        joint_friction=joint,
+        motor_friction=motor,
+    )
+    dt = 1e-3
+    # From rest on the springs, links and motors set moving together: a smooth motion (the
+    # stencil's error is then far below the friction torques, 2e-5 N·m).
+    q0, _, theta0, _ = robot.split(robot.rest_state([0.3, 0.5]))
+    x0 = robot.state(q0, [1.5, -1.2], theta0, [1.5, -1.2])
+    res = ep.simulate(robot, None, x0, t_final=0.5, dt_control=dt)
+    v = np.hstack([res.x[:, 2:4], res.x[:, 6:8]])  # link and motor velocities
+    # Accelerations by the five-point stencil (error O(dt⁴)) where every coordinate slides
+    # the same way over the stencil.
+    acc = (-v[4:] + 8 * v[3:-1] - 8 * v[1:-3] + v[:-4]) / (12 * dt)
+    k = np.arange(2, len(v) - 2)
+    window = np.stack([v[k + j] for j in range(-2, 3)])
+    sliding = (np.abs(window).min(axis=0) > 0.05).all(axis=1)
+    sliding &= (np.sign(window) == np.sign(v[k])).all(axis=(0, 2))
+    assert sliding.sum() > 100
+    B = np.diag(robot.motor_inertia)
+    checked = 0
+    for i in k[sliding][::10]:
+        x = res.x[i]
+        free = robot.dynamics(x, np.zeros(robot.nu))
+        q, dq, _, dtheta = robot.split(x)
+        a = acc[i - 2]
+        link = robot.arm.mass_matrix(q) @ (a[:2] - free[2:4])
+        rotor = B @ (a[2:] - free[6:8])
+        assert link == pytest.approx(joint.sliding_torque(dq, np.sign(dq)), abs=1e-4)
+        assert rotor == pytest.approx(motor.sliding_torque(dtheta, np.sign(dtheta)), abs=1e-4)
+        checked += 1
+    assert checked > 10
+    # The states cover the Stribeck region: the law's exponential part matters there.
+    stribeck = np.exp(-((v[k[sliding], :2] / 0.6) ** 2))
+    assert stribeck.max() > 0.9 and stribeck.min() < 0.05
+
+
 # -- equivalence without friction --------------------------------------------------------------
 def test_zero_or_disabled_friction_is_the_frictionless_run_bit_for_bit() -> None:
     base = ep.load_robot("two_link")

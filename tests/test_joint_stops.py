@@ -14,6 +14,7 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
+from elastic_pin.simulation import stops
 from elastic_pin.simulation.stops import StopTorques
 
 G_TORQUE = 9.81 * 0.25  # m g l_c of the one-link pendulum [N·m]
@@ -322,3 +323,44 @@ def test_joint_limits_error_mode_holds_with_friction() -> None:
     assert len(partial.time) == first_beyond  # every sample before the first one beyond
     with pytest.raises(ep.JointLimitError, match="joint2"):  # already beyond at t = 0
         ep.simulate(robot, law, robot.rest_state(np.array([0.3, 3.2])), 0.1, joint_limits="error")
+
+
+def two_link_arm(tmp_path: Path, joint2_limits: tuple[float, float] | None = None) -> ep.Arm:
+    """The bundled two-link arm, with joint 2's limits replaced when given."""
+    source = Path(str(ep.robot_spec("two_link").source)).with_suffix(".urdf")
+    text = source.read_text()
+    if joint2_limits is not None:
+        old = 'lower="-3.141592653589793" upper="3.141592653589793" effort="20"'
+        assert text.count(old) == 1
+        lo, hi = joint2_limits
+        text = text.replace(old, f'lower="{lo}" upper="{hi}" effort="20"')
+    path = tmp_path / "two_link.urdf"
+    path.write_text(text)
+    return ep.load_arm(path)
+
+
+def effective_inertias(q2: np.ndarray) -> np.ndarray:
+    """1/(M⁻¹)_ii of the two-link arm in closed form (its URDF: m1 = 2, m2 = 1 kg, l = 0.5 m,
+    rods): with c = cos q2, M11 = 1/2 + c/4, M12 = 1/12 + c/8, M22 = 1/12, so that
+    M11 − M12²/M22 = 5/12 − 3c²/16 and M22 − M12²/M11 = 1/12 − (1/12 + c/8)²/(1/2 + c/4)."""
+    c = np.cos(q2)
+    m11, m12, m22 = 0.5 + c / 4, 1 / 12 + c / 8, 1 / 12
+    return np.stack([m11 - m12**2 / m22, m22 - m12**2 / m11], axis=-1)
+
+
+def test_stops_are_sized_from_the_smallest_effective_inertia(tmp_path: Path) -> None:
+    """Both minima over q2 are at q2 = 0 (c = 1): [11/48, 11/432] kg·m², at the neutral
+    configuration, which the search includes; with joint 2 limited to [1, 3] rad, joint 1's
+    is at q2 = 3, which only the configurations drawn within the limits approach (joint 2's
+    at q2 = 1, the neutral configuration clipped to the limits)."""
+    free = stops.smallest_effective_inertia(two_link_arm(tmp_path))
+    assert free == pytest.approx([11 / 48, 11 / 432], rel=1e-12)
+    limited = stops.smallest_effective_inertia(two_link_arm(tmp_path, (1.0, 3.0)))
+    dense = effective_inertias(np.linspace(1.0, 3.0, 20001)).min(axis=0)
+    assert np.all(limited >= dense * (1 - 1e-12)) and limited == pytest.approx(dense, rel=0.03)
+    neutral = effective_inertias(np.array(1.0))
+    assert limited[0] < 0.7 * neutral[0] and limited[1] == pytest.approx(neutral[1], rel=1e-12)
+    # The stops' default stiffness has the floor m_i·(100 rad/s)² for soft transmissions.
+    soft = ep.ElasticJointRobot(two_link_arm(tmp_path), stiffness=1.0, motor_inertia=0.05)
+    k = stops.default_stop_stiffness(soft, soft.rest_state([0.0, 0.0]), 25.0)
+    assert k == pytest.approx(np.array([11 / 48, 11 / 432]) * stops.MIN_STOP_FREQUENCY**2)
