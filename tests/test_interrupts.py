@@ -178,7 +178,9 @@ def test_ctrl_c_stops_a_sweep_keeps_and_stores_the_finished_points(
     assert (ds["status"].values == "ok").all()
 
 
-def test_ctrl_c_in_a_sweep_in_this_process(tmp_path: Path) -> None:
+def test_ctrl_c_in_a_sweep_in_this_process(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     pytest.importorskip("zarr", reason="the sweep extra (Python 3.11+)")
     import sweep_points
 
@@ -186,7 +188,9 @@ def test_ctrl_c_in_a_sweep_in_this_process(tmp_path: Path) -> None:
     run = functools.partial(sweep_points.interrupting, log=str(log), at=3.0)
     grid = {"x": [float(i) for i in range(8)]}
     with pytest.raises(ep.SweepInterrupted) as info:
-        ep.sweep(run, grid, store=store, workers=1, progress=False)
+        ep.sweep(run, grid, store=store, workers=1)
+    last = capsys.readouterr().err.splitlines()[-1]
+    assert "] 3/8 points, 0 failed" in last and last.endswith(", interrupted")
     exc = info.value
     assert isinstance(exc, KeyboardInterrupt) and not isinstance(exc, Exception)
     assert isinstance(exc.__cause__, KeyboardInterrupt)

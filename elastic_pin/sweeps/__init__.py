@@ -200,6 +200,7 @@ def sweep(
 
                 run_dask(client, run, todo, threads, finished)
     except KeyboardInterrupt as exc:
+        bar.interrupted()
         where = None if point_store is None else point_store.path
         partial = {i: outcomes.get(i, Outcome(INTERRUPTED)) for i in range(points.size)}
         failed = sum(o.status == "error" for o in outcomes.values())

@@ -90,6 +90,15 @@ class SweepProgress:
         self.failed += not ok
         self._write(final=self.done >= self.total)
 
+    def interrupted(self) -> None:
+        """Write the last report of a sweep stopped by Ctrl-C (ending the terminal's line)."""
+        if not self.enabled:
+            return
+        text = f"{self.line()}, interrupted"
+        if self.stream.isatty():
+            text = "\r" + text + "\x1b[K"
+        print(text, file=self.stream, flush=True)
+
     def _write(self, final: bool) -> None:
         if not self.enabled:
             return
