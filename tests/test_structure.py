@@ -23,6 +23,9 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     (
         "arm",
         (
+            "elastic_pin.safe_xml",
+            "elastic_pin.mesh_files",
+            "elastic_pin.fallback_shapes",
             "elastic_pin.urdf_source",
             "elastic_pin.urdf_tree",
             "elastic_pin.arm",
