@@ -20,14 +20,12 @@ class is the public API (Pinocchio's ``display(q)`` and ``play(...)``); the scen
 
 from __future__ import annotations
 
-import functools
-import inspect
 import math
 import os
 import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, ParamSpec, TypeVar
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -40,8 +38,11 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from ..simulation import SimulationResult
 from .camera import frame_points
+from .options import checked_call, keyword_names, refuse_unknown
+from .output import output_file, write_file
 from .poses import colour_range
 from .robot_quantities import joint_stiffness
+from .samples import checked_state, interpolate_samples, replay_samples
 from .scene import PARTS, RobotScene, SceneRecorder, connect
 from .server import LiveServer, start_server
 
@@ -49,90 +50,6 @@ __all__ = ["PARTS", "TargetLike", "Viewer", "export_html"]
 
 #: A target tool pose ``[x, y, z, roll, pitch, yaw]`` (6,), or a function of time giving it.
 TargetLike = ArrayLike | Callable[[float], ArrayLike]
-
-_P = ParamSpec("_P")
-_R = TypeVar("_R")
-
-
-def _keyword_names(function: Callable[..., Any]) -> list[str]:
-    """The arguments of ``function`` a caller may give by name, in order (not ``self``)."""
-    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    return [
-        p.name
-        for p in inspect.signature(function).parameters.values()
-        if p.kind in kinds and p.name != "self"
-    ]
-
-
-def _refuse_unknown(where: str, given: Iterable[str], accepted: list[str]) -> None:
-    """Raise :class:`InvalidArgument` naming the names of ``given`` not in ``accepted``."""
-    unknown = [f"`{name}`" for name in given if name not in accepted]
-    if len(unknown) == 1:
-        raise InvalidArgument(
-            f"{unknown[0]} is not an option of {where}; its options are {', '.join(accepted)}"
-        )
-    if unknown:
-        raise InvalidArgument(
-            f"{', '.join(unknown)} are not options of {where}; its options are "
-            f"{', '.join(accepted)}"
-        )
-
-
-def _checked_call(function: Callable[_P, _R]) -> Callable[_P, _R]:
-    """``function``, raising :class:`InvalidArgument` for a call that does not fit its signature.
-
-    Python would raise a bare ``TypeError`` ("unexpected keyword argument"); this names the
-    unknown option and lists the accepted ones, before the function runs.
-    """
-    signature = inspect.signature(function)
-    where = function.__qualname__.removesuffix(".__init__")
-    accepted = _keyword_names(function)
-    by_position = [
-        p.name
-        for p in signature.parameters.values()
-        if p.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD and p.name != "self"
-    ]
-    by_name = [name for name in accepted if name not in by_position]
-    takes = ", ".join(by_position) + (f", then by name {', '.join(by_name)}" if by_name else "")
-
-    @functools.wraps(function)
-    def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
-        try:
-            signature.bind(*args, **kwargs)
-        except TypeError as exc:
-            _refuse_unknown(where, kwargs, accepted)
-            reason = str(exc).replace("'", "`")
-            raise InvalidArgument(f"{where}(...): {reason}; it takes {takes}") from None
-        return function(*args, **kwargs)
-
-    return checked
-
-
-def _output_file(path: object) -> Path:
-    """``path`` as a file to write, checked before any work is done.
-
-    Refused: a folder, anything else that is not a regular file, and a path under a file. Its
-    missing folders are created when it is written (as ``result.save`` and the plots do).
-    """
-    if not isinstance(path, str | os.PathLike):
-        raise InvalidArgument(f"`path` must be a str or os.PathLike, got {type(path).__name__}")
-    out = Path(path)
-    if out.is_dir():
-        example = str(out / "replay.html")
-        raise InvalidArgument(
-            f"`path` must be a file to write, got the folder {str(out)!r}; name a file in it, "
-            f"e.g. {example!r}"
-        )
-    if out.exists() and not out.is_file():
-        raise InvalidArgument(f"`path` {str(out)!r} exists and is not a regular file")
-    for folder in out.parents:
-        if folder.is_dir():
-            break
-        if folder.exists() or folder.is_symlink():
-            raise InvalidArgument(
-                f"`path` {str(out)!r} lies under {str(folder)!r}, which is not a folder"
-            )
-    return out
 
 
 class Viewer:
@@ -173,7 +90,7 @@ class Viewer:
             message lists the accepted ones); raised before any server is started.
     """
 
-    @_checked_call
+    @checked_call
     def __init__(
         self,
         robot: ActuatedRobot | Arm,
@@ -193,16 +110,7 @@ class Viewer:
         grid: bool = False,
         title: str | None = None,
     ) -> None:
-        if isinstance(robot, Arm):
-            self.robot: ActuatedRobot | None = None
-            self.arm = robot
-        elif isinstance(robot, ActuatedRobot):
-            self.robot = robot
-            self.arm = robot.arm
-        else:
-            raise InvalidArgument(
-                f"`robot` must be an elastic-pin robot or Arm, got {type(robot).__name__}"
-            )
+        self.robot, self.arm = _robot_and_arm(robot)
         if background not in ("light", "meshcat"):
             raise InvalidArgument(f"`background` must be 'light' or 'meshcat', got {background!r}")
         scale = float(deflection_scale)
@@ -219,19 +127,10 @@ class Viewer:
         name = self.arm.name if self.robot is None else self.robot.name
         self.title = title if title is not None else f"elastic-pin: {name}"
 
-        live_window: Any = None  # a LiveServer of ours, or a ViewerWindow of the user's
-        if live and zmq_url is not None:
-            live_window = connect(zmq_url)
-        elif live:
-            live_window = start_server()
-            print(f"elastic-pin: live viewer at {live_window.web_url}", file=sys.stderr)
-        elif zmq_url is not None or open:
-            raise InvalidArgument("`zmq_url` and `open` need `live=True`")
-        if live_window is not None and open:
-            live_window.open()
-        self._window = SceneRecorder(live_window, self.title)
+        self._window = SceneRecorder(_live_window(live, zmq_url, open), self.title)
         try:
-            # stacklevel 2: a mesh fallback warning points at the caller of Viewer(...).
+            # stacklevel 3: a mesh fallback warning points at the caller of Viewer(...), past
+            # the frame of the checked_call wrapper.
             self._scene = RobotScene(
                 self._window,
                 self.arm,
@@ -243,7 +142,7 @@ class Viewer:
                 target=target_at,
                 background=background,
                 grid=grid,
-                stacklevel=2,
+                stacklevel=3,
             )
             self.vis = self._scene.vis
             self._scene.stiffness_range = fixed_range
@@ -282,7 +181,7 @@ class Viewer:
         """Point the camera looks at in world coordinates [m], shape ``(3,)``."""
         return self._camera_target.copy()
 
-    @_checked_call
+    @checked_call
     def set_camera(self, position: ArrayLike, target: ArrayLike) -> None:
         """Place the camera at ``position`` looking at ``target`` (world frame, [m], z up)."""
         p = as_vector("position", position, 3)
@@ -293,14 +192,14 @@ class Viewer:
         self._camera_position = p
         self._camera_target = c
 
-    @_checked_call
+    @checked_call
     def set_visible(self, part: str, visible: bool) -> None:
         """Show or hide a part of the scene: one of :data:`PARTS`."""
         if part not in PARTS:
             raise InvalidArgument(f"`part` must be one of {PARTS}, got {part!r}")
         self._scene.set_visible(part, visible)
 
-    @_checked_call
+    @checked_call
     def display(
         self, x: ArrayLike, *, t: float = 0.0, contact_force: ArrayLike | None = None
     ) -> None:
@@ -314,7 +213,7 @@ class Viewer:
                 environment at this state.
         """
         scene = self._scene
-        xv = _state(self.robot, self.arm, x, "x")
+        xv = checked_state(self.robot, self.arm, x, "x")
         force = None if contact_force is None else as_vector("contact_force", contact_force, 3)
         if force is None and scene.walls:
             force = scene.contact_force(xv)
@@ -327,7 +226,7 @@ class Viewer:
         scene.update_legend()
         scene.show(scene.poses(xv, float(t), force))
 
-    @_checked_call
+    @checked_call
     def play(
         self,
         result: SimulationResult | ArrayLike,
@@ -356,7 +255,7 @@ class Viewer:
                 playing; default: the start.
         """
         scene = self._scene
-        times, states, forces = _samples(self.robot, self.arm, result, dt)
+        times, states, forces = replay_samples(self.robot, self.arm, result, dt)
         if forces is not None and not scene.has_contact and bool(np.any(forces != 0.0)):
             scene.add_contact_arrow()  # a result with contact draws the arrow
         if not scene.has_contact:
@@ -369,8 +268,8 @@ class Viewer:
         span = float(times[-1] - times[0])
         n_frames = max(1, math.floor(span * fps / speed + 1e-9) + 1)
         frame_times = times[0] + np.arange(n_frames) * speed / fps
-        frame_states = _interpolate(frame_times, times, states)
-        frame_forces = None if forces is None else _interpolate(frame_times, times, forces)
+        frame_states = interpolate_samples(frame_times, times, states)
+        frame_forces = None if forces is None else interpolate_samples(frame_times, times, forces)
         if scene.variable_stiffness and self.robot is not None and not self._range_fixed:
             S = np.array([joint_stiffness(self.robot, x) for x in frame_states])
             scene.stiffness_range = colour_range(float(S.min()), float(S.max()))
@@ -399,7 +298,7 @@ class Viewer:
         """The current scene (with its replay, if any) as one self-contained HTML page."""
         return self._window.get_scene()
 
-    @_checked_call
+    @checked_call
     def export_html(
         self,
         result: SimulationResult | ArrayLike,
@@ -423,11 +322,11 @@ class Viewer:
                 regular file or lies under a file: raised before the replay is built.
         """
         own = ["result", "path", "dt"]
-        play = [name for name in _keyword_names(Viewer.play) if name not in own]
-        _refuse_unknown("Viewer.export_html", play_options, own + play)
-        out = _output_file(path)
+        play = [name for name in keyword_names(Viewer.play) if name not in own]
+        refuse_unknown("Viewer.export_html", play_options, own + play)
+        out = output_file(path)
         self.play(result, dt, **play_options)
-        _write(out, self.static_html())
+        write_file(out, self.static_html())
         return out
 
     def close(self) -> None:
@@ -447,42 +346,31 @@ class Viewer:
             self._scene.place_walls(framing.target, framing.radius)
 
 
-def _state(robot: ActuatedRobot | None, arm: Arm, x: ArrayLike, name: str) -> FloatArray:
-    """A state of ``robot`` (nx,) or link positions of ``arm`` (n,), checked."""
-    arr = np.asarray(x, dtype=float)
-    n = arm.nv
-    if robot is not None and arr.shape == (robot.nx,):
-        return robot.check_state(arr, name)
-    if arr.shape == (n,):
-        return as_vector(name, arr, n)
-    sizes = f"({robot.nx},) or ({n},)" if robot is not None else f"({n},)"
-    raise InvalidArgument(f"`{name}` must have shape {sizes}, got shape {arr.shape}")
+def _robot_and_arm(robot: object) -> tuple[ActuatedRobot | None, Arm]:
+    """The robot drawn (``None`` for a rigid arm alone) and its arm."""
+    if isinstance(robot, Arm):
+        return None, robot
+    if isinstance(robot, ActuatedRobot):
+        return robot, robot.arm
+    raise InvalidArgument(
+        f"`robot` must be an elastic-pin robot or Arm, got {type(robot).__name__}"
+    )
 
 
-def _samples(
-    robot: ActuatedRobot | None, arm: Arm, result: SimulationResult | ArrayLike, dt: float | None
-) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """Times, states and contact forces (``None`` for arrays of states) of a replay."""
-    if isinstance(result, SimulationResult):
-        if robot is not None and result.robot.nx != robot.nx:
-            raise InvalidArgument(
-                f"`result` is of a robot with {result.robot.nx} states, the viewer's has "
-                f"{robot.nx}"
-            )
-        times = np.asarray(result.time, dtype=np.float64)
-        states = np.asarray(result.x, dtype=np.float64)
-        return times, states, np.asarray(result.contact_force, dtype=np.float64)
-    if dt is None:
-        raise InvalidArgument("`dt` is needed when `result` is an array of states")
-    step = positive_scalar("dt", dt)
-    arr = np.asarray(result, dtype=float)
-    if arr.ndim != 2 or arr.shape[0] < 1:
-        raise InvalidArgument(f"`result` must be an (N, nx) or (N, n) array, got {arr.shape}")
-    _state(robot, arm, arr[0], "result[0]")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidArgument("`result` must be finite")
-    times = step * np.arange(arr.shape[0], dtype=np.float64)
-    return times, np.asarray(arr, dtype=np.float64), None
+def _live_window(live: bool, zmq_url: str | None, open_page: bool) -> Any:
+    """The live window to stream to: a LiveServer of ours, a ViewerWindow of the user's (with
+    ``zmq_url``), or ``None`` offline; its page opened in the browser with ``open_page``."""
+    live_window: Any = None
+    if live and zmq_url is not None:
+        live_window = connect(zmq_url)
+    elif live:
+        live_window = start_server()
+        print(f"elastic-pin: live viewer at {live_window.web_url}", file=sys.stderr)
+    elif zmq_url is not None or open_page:
+        raise InvalidArgument("`zmq_url` and `open` need `live=True`")
+    if live_window is not None and open_page:
+        live_window.open()
+    return live_window
 
 
 def _target_function(
@@ -511,21 +399,6 @@ def _target_function(
     return lambda t: pose
 
 
-def _write(out: Path, text: str) -> None:
-    """Write ``text`` to ``out``, creating its missing folders."""
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InvalidArgument(f"`path` {str(out)!r} cannot be written: {exc}") from exc
-
-
-def _interpolate(at: FloatArray, times: FloatArray, values: FloatArray) -> FloatArray:
-    if len(times) == 1:
-        return np.repeat(values[:1], len(at), axis=0)
-    return np.column_stack([np.interp(at, times, values[:, i]) for i in range(values.shape[1])])
-
-
 def _range(value: tuple[float, float]) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in value)
@@ -538,7 +411,7 @@ def _range(value: tuple[float, float]) -> tuple[float, float]:
     return lo, hi
 
 
-@_checked_call
+@checked_call
 def export_html(
     result: SimulationResult,
     path: str | os.PathLike[str],
@@ -581,10 +454,10 @@ def export_html(
             f"`result` must be a SimulationResult, got {type(result).__name__}; use "
             "Viewer.export_html for arrays of states"
         )
-    own = _keyword_names(export_html)
-    others = [name for name in _keyword_names(Viewer) if name not in own and name != "robot"]
-    _refuse_unknown("export_html", viewer_options, own + others)
-    _output_file(path)
+    own = keyword_names(export_html)
+    others = [name for name in keyword_names(Viewer) if name not in own and name != "robot"]
+    refuse_unknown("export_html", viewer_options, own + others)
+    output_file(path)
     with Viewer(
         result.robot,
         environment=environment,
