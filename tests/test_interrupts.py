@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sweep_points
 
 import elastic_pin as ep
 
@@ -97,7 +98,7 @@ SWEEP = """
 
     if __name__ == "__main__":
         log, store, client = sys.argv[1], sys.argv[2], None
-        run = functools.partial(sweep_points.marked, log=log, seconds=0.15)
+        run = functools.partial(sweep_points.marked, log=log, seconds=0.2)
         grid = {"x": [float(i) for i in range(16)]}
         if sys.argv[3] == "dask":
             from distributed import Client, LocalCluster
@@ -137,7 +138,7 @@ def interrupt_mid_point(proc: subprocess.Popen[str], log: Path, finished: int) -
         seen = events(log)
         if sum(kind == "end" for kind, _, _ in seen) >= finished:
             quiet = time.time() - seen[-1][2]
-            if 0.05 <= quiet <= 0.08 and seen[-1][0] == "start":
+            if 0.05 <= quiet <= 0.1 and seen[-1][0] == "start":
                 sent = time.time()
                 proc.send_signal(signal.SIGINT)
                 return sent
@@ -170,7 +171,7 @@ def test_ctrl_c_stops_a_sweep_keeps_and_stores_the_finished_points(
     assert f"{len(ok)} of 16 points finished" in lines["message"]
     # The same sweep with the same store runs only the rest.
     before = len(seen)
-    run = functools.partial(__import__("sweep_points").marked, log=str(log), seconds=0.15)
+    run = functools.partial(sweep_points.marked, log=str(log), seconds=0.2)
     ds = ep.sweep(run, {"x": [float(i) for i in range(16)]}, store=store, workers=1)
     again = sorted(x for kind, x, _ in events(log)[before:] if kind == "start")
     assert again == sorted(set(range(16)) - set(ok))
@@ -182,8 +183,6 @@ def test_ctrl_c_in_a_sweep_in_this_process(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     pytest.importorskip("zarr", reason="the sweep extra (Python 3.11+)")
-    import sweep_points
-
     log, store = tmp_path / "calls.txt", tmp_path / "sweep.zarr"
     run = functools.partial(sweep_points.interrupting, log=str(log), at=3.0)
     grid = {"x": [float(i) for i in range(8)]}
