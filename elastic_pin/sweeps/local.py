@@ -149,14 +149,12 @@ def run_local(
                 submit(1)
     except KeyboardInterrupt:
         stop.set()
-        for future in pending:
-            future.cancel()
+        pool.shutdown(wait=False, cancel_futures=True)
         for future, index in sorted(pending.items(), key=lambda item: item[1]):
             if future.done() and not future.cancelled() and future.exception() is None:
                 outcome = future.result()
                 if outcome.status != INTERRUPTED:
                     on_outcome(index, outcome)
-        pool.shutdown(wait=False, cancel_futures=True)
         raise
     except BaseException:
         stop.set()
