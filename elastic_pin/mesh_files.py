@@ -23,9 +23,14 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 from .errors import URDFError
+from .regular_files import read_bounded
 from .safe_xml import checked_xml
 
-__all__ = ["MeshReference", "check_mesh", "is_inside", "resolve_mesh"]
+__all__ = ["MAX_COLLADA_BYTES", "MeshReference", "check_mesh", "is_inside", "resolve_mesh"]
+
+#: Largest Collada mesh whose texture names are read [bytes] (example-robot-data's largest is
+#: 11 MB); a larger one is drawn as a simple shape.
+MAX_COLLADA_BYTES = 256 * 2**20
 
 
 @dataclass(frozen=True)
@@ -183,9 +188,14 @@ def _companion_names(mesh: Path, identity: tuple[int, ...]) -> tuple[str, ...] |
     suffix = mesh.suffix.lower()
     if suffix == ".dae":
         try:
-            tree = checked_xml(mesh.read_bytes(), "the Collada file")
-        except OSError as exc:
-            return f"cannot read it: {exc}"
+            data = read_bounded(
+                mesh,
+                MAX_COLLADA_BYTES,
+                label="the Collada file",
+                limit=f"{MAX_COLLADA_BYTES} bytes",
+                error=URDFError,
+            )
+            tree = checked_xml(data, "the Collada file")
         except URDFError as exc:
             return str(exc)
         # Pinocchio's meshcat visualizer embeds every <init_from> under <library_images>,

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import difflib
 import json
-import os
-import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, NoReturn
 
 from .errors import ParameterFileError
+from .regular_files import read_bounded
 from .schema_types import (
     MAX_NESTING,
     REASON,
@@ -388,11 +387,7 @@ def validate_robot_file(data: object, source: str | Path) -> None:
     """
     ctx = Context(str(source))
     if nesting_depth(data, MAX_NESTING) > MAX_NESTING:
-        raise ParameterFileError(
-            f"parameter file {source}: arrays and objects nest more than {MAX_NESTING} levels "
-            "deep (the format uses 4)",
-            source=str(source),
-        )
+        raise _too_deep(source)
     if not isinstance(data, dict):
         ctx.fail(None, data, "must be a JSON object")
     readable = ", ".join(str(v) for v in sorted(SCHEMAS))
@@ -413,8 +408,15 @@ def validate_robot_file(data: object, source: str | Path) -> None:
     SCHEMAS[version].validate(data, ctx.source)
 
 
-#: Largest parameter file read [bytes]; the bundled ones are under 25 kB.
-MAX_FILE_BYTES = 1 << 20
+def _too_deep(source: str | Path) -> ParameterFileError:
+    return ParameterFileError(
+        f"parameter file {source}: arrays and objects nest more than {MAX_NESTING} levels "
+        "deep (the format uses 4)",
+        source=str(source),
+    )
+
+
+MAX_FILE_BYTES = 1 << 20  #: Largest parameter file read [bytes]; the bundled ones are < 25 kB.
 
 
 def read_robot_file(path: str | Path) -> dict[str, Any]:
@@ -452,38 +454,22 @@ def read_robot_file(path: str | Path) -> dict[str, Any]:
         return seen
 
     try:
-        text = _read_bounded(Path(path), source)
-        data = json.loads(text, object_pairs_hook=no_repeats)
+        raw = read_bounded(
+            path,
+            MAX_FILE_BYTES,
+            label=f"parameter file {source}",
+            limit=f"{MAX_FILE_BYTES} bytes: larger than any parameter file",
+            error=lambda message: ParameterFileError(message, source=source),
+        )
+        data = json.loads(raw.decode("utf-8"), object_pairs_hook=no_repeats)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ParameterFileError(
             f"parameter file {source} cannot be read as JSON: {exc}", source=source
         ) from exc
     except RecursionError as exc:  # the decoder nests one call per level
-        raise ParameterFileError(
-            f"parameter file {source}: arrays and objects nest more than {MAX_NESTING} levels "
-            "deep (the format uses 4)",
-            source=source,
-        ) from exc
+        raise _too_deep(source) from exc
     validate_robot_file(data, source)
     return data
-
-
-def _read_bounded(path: Path, source: str) -> str:
-    """The text of a regular file of at most :data:`MAX_FILE_BYTES` (a FIFO or a device is
-    refused before it is read: it could block or never end)."""
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    with os.fdopen(fd, "rb") as file:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise ParameterFileError(
-                f"parameter file {source} is not a regular file", source=source
-            )
-        raw = file.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise ParameterFileError(
-            f"parameter file {source} is larger than {MAX_FILE_BYTES} bytes: not a parameter file",
-            source=source,
-        )
-    return raw.decode("utf-8")
 
 
 def check_joint_names(

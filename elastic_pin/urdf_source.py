@@ -38,7 +38,6 @@ importable from here.
 from __future__ import annotations
 
 import os
-import stat
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
@@ -48,6 +47,7 @@ from pathlib import Path
 from .errors import InvalidArgument, MeshFallbackWarning, URDFError
 from .fallback_shapes import replace_with_primitive
 from .mesh_files import MeshReference, check_mesh, resolve_mesh
+from .regular_files import read_bounded
 from .safe_xml import checked_xml
 from .urdf_tree import normalize_tree
 
@@ -147,18 +147,13 @@ def read_urdf(
     max_file_size = _limit("max_file_size", max_file_size)
     file = Path(path).expanduser()
     dirs = _package_dirs(package_dirs)
-    try:
-        info = file.stat()
-    except OSError as exc:
-        raise URDFError(f"cannot read URDF file {file}: {exc}") from exc
-    if not stat.S_ISREG(info.st_mode):
-        raise URDFError(f"URDF file {file} is not a regular file")
-    if info.st_size > max_file_size:
-        raise URDFError(_over(file, f"is {info.st_size} bytes", "max_file_size", max_file_size))
-    with file.open("rb") as fh:
-        data = fh.read(max_file_size + 1)
-    if len(data) > max_file_size:  # the file grew while it was read
-        raise URDFError(_over(file, "is larger", "max_file_size", max_file_size))
+    data = read_bounded(
+        file,
+        max_file_size,
+        label=f"URDF file {file}",
+        limit=_over_limit("max_file_size", max_file_size),
+        error=URDFError,
+    )
     root = checked_xml(data, f"URDF file {file}")
     if root.tag != "robot":
         raise URDFError(f"URDF file {file}: the root element is <{root.tag}>, not <robot>")
@@ -219,12 +214,15 @@ def read_urdf(
     )
 
 
-def _over(file: Path, what: str, keyword: str, limit: int) -> str:
+def _over_limit(keyword: str, limit: int) -> str:
     return (
-        f"URDF file {file} {what}, over the limit {keyword}={limit} that keeps Pinocchio's "
-        f"parser and memory safe; pass a larger {keyword}= to load_arm (or read_urdf) if you "
-        "trust the file and have the memory"
+        f"the limit {keyword}={limit} that keeps Pinocchio's parser and memory safe; pass a "
+        f"larger {keyword}= to load_arm (or read_urdf) if you trust the file and have the memory"
     )
+
+
+def _over(file: Path, what: str, keyword: str, limit: int) -> str:
+    return f"URDF file {file} {what}, over {_over_limit(keyword, limit)}"
 
 
 def _package_dirs(values: Iterable[str | os.PathLike[str]]) -> tuple[Path, ...]:

@@ -19,7 +19,15 @@ import elastic_pin as ep
 # analysis (which takes control laws through a protocol of its own) never imports the
 # controllers, and nothing in the core imports the presentation.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("foundation", ("elastic_pin.errors", "elastic_pin._validation", "elastic_pin._version")),
+    (
+        "foundation",
+        (
+            "elastic_pin.errors",
+            "elastic_pin._validation",
+            "elastic_pin._version",
+            "elastic_pin.regular_files",
+        ),
+    ),
     (
         "arm",
         (

@@ -57,6 +57,6 @@ def test_a_parameter_file_over_the_size_bound_is_refused_unread(tmp_path: Path) 
     with path.open("w") as f:  # sparse: 64 MiB of nothing, then the object
         f.seek(64 << 20)
         f.write("{}")
-    with pytest.raises(ep.ParameterFileError, match="larger than 1048576 bytes") as info:
+    with pytest.raises(ep.ParameterFileError, match="over 1048576 bytes") as info:
         ep.load_robot(path)
     assert info.value.source == str(path)

@@ -1,14 +1,13 @@
 """Reading a zip file from anywhere within bounds: regular files only, sizes capped, no pickle.
 
-A path can name a device (``/dev/zero`` reads without end), a FIFO (opening it blocks), a
-directory or a socket: :func:`open_regular` refuses each from ``os.stat`` before opening and
-checks the opened descriptor again (``os.fstat``), so that a file swapped in between is caught,
-and bounds the file's size. :class:`BoundedArchive` reads a member only when the size its
-central directory declares is within a bound, and stops decompressing at that size (a zip bomb,
-or a header that understates its member, is refused naming the member); the bytes read from all
-members together are bounded too, and so are the member count and the central directory's
-size, before the directory is parsed. :func:`read_npy` parses a ``.npy`` member without pickle,
-checking its header's shape against the bytes before anything of that shape is allocated.
+The file is opened with :func:`~elastic_pin.regular_files.open_regular` (regular files only,
+checked before and after opening, its size bounded). :class:`BoundedArchive` reads a member
+only when the size its central directory declares is within a bound, and stops decompressing
+at that size (a zip bomb, or a header that understates its member, is refused naming the
+member); the bytes read from all members together are bounded too, and so are the member count
+and the central directory's size, before the directory is parsed. :func:`read_npy` parses a
+``.npy`` member without pickle, checking its header's shape against the bytes before anything
+of that shape is allocated.
 """
 
 from __future__ import annotations
@@ -16,7 +15,6 @@ from __future__ import annotations
 import io
 import math
 import os
-import stat
 import struct
 import zipfile
 import zlib
@@ -26,14 +24,13 @@ from typing import BinaryIO
 import numpy as np
 
 from ..errors import InvalidArgument
+from ..regular_files import describe_path, open_regular
 
 __all__ = [
     "MAX_DIRECTORY_SIZE",
     "MAX_MEMBERS",
     "BoundedArchive",
     "directory_extent",
-    "file_kind",
-    "open_regular",
     "positive_size",
     "read_npy",
 ]
@@ -50,21 +47,6 @@ _ZIP64_LOCATOR = struct.Struct("<4sLQL")
 _ZIP64_EOCD = struct.Struct("<4sQ2H2L4Q")
 
 
-def file_kind(mode: int) -> str | None:
-    """What a file of ``st_mode`` ``mode`` is when it is not a regular file (``None`` when it
-    is one): ``"a directory"``, ``"a character device"``, ``"a FIFO (named pipe)"``, ..."""
-    if stat.S_ISREG(mode):
-        return None
-    kinds = (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISSOCK, "a socket"),
-    )
-    return next((text for test, text in kinds if test(mode)), "not a regular file")
-
-
 def positive_size(name: str, value: object) -> int:
     """``value`` as a positive number of bytes (argument ``name``).
 
@@ -74,55 +56,6 @@ def positive_size(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value <= 0:
         raise InvalidArgument(f"`{name}` must be a positive number of bytes, got {value!r}")
     return int(value)
-
-
-def _shown(source: Path) -> str:
-    """``source`` for messages, with where a symbolic link leads."""
-    real = os.path.realpath(source)
-    if real == os.path.abspath(source):
-        return repr(str(source))
-    return f"{str(source)!r} (→ {real!r})"
-
-
-def _check_file(source: Path, info: os.stat_result, max_file_size: int) -> None:
-    kind = file_kind(info.st_mode)
-    if kind is not None:
-        raise InvalidArgument(f"`path` {_shown(source)} is {kind}, not a regular file")
-    if info.st_size > max_file_size:
-        raise InvalidArgument(
-            f"`path` {_shown(source)} has {info.st_size} bytes, over `max_file_size` = "
-            f"{max_file_size} bytes (raise it to read a larger file)"
-        )
-
-
-def open_regular(source: Path, max_file_size: int, what: str = "a file") -> BinaryIO:
-    """``source`` opened for reading, refused unless it is a regular file of at most
-    ``max_file_size`` bytes: checked on the path (symbolic links followed) before it is
-    opened, so that a FIFO or a device is never opened, and again on the open descriptor, so
-    that a file swapped in between is caught.
-
-    Args:
-        source: The path.
-        max_file_size: Largest size accepted [bytes].
-        what: What the file should be, for the message when it does not exist.
-
-    Raises:
-        InvalidArgument: Missing, unreadable, not a regular file, or too large.
-    """
-    try:
-        _check_file(source, os.stat(source), max_file_size)
-        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
-        fd = os.open(source, flags | getattr(os, "O_BINARY", 0))
-    except FileNotFoundError:
-        raise InvalidArgument(f"`path` {str(source)!r} is not {what}: it does not exist") from None
-    except OSError as exc:
-        raise InvalidArgument(f"`path` {str(source)!r} cannot be read: {exc}") from exc
-    try:
-        _check_file(source, os.fstat(fd), max_file_size)
-        return os.fdopen(fd, "rb")
-    except BaseException:
-        os.close(fd)
-        raise
 
 
 def directory_extent(fh: BinaryIO) -> tuple[int, int] | None:
@@ -152,7 +85,8 @@ def directory_extent(fh: BinaryIO) -> tuple[int, int] | None:
 
 
 class BoundedArchive:
-    """A zip file opened with :func:`open_regular`, its members read within bounds.
+    """A zip file opened with :func:`~elastic_pin.regular_files.open_regular`, its members
+    read within bounds.
 
     Use it as a context manager (``with BoundedArchive(path, ...) as archive:``).
 
@@ -169,9 +103,15 @@ class BoundedArchive:
     """
 
     def __init__(self, source: Path, max_file_size: int, what: str = "a zip file") -> None:
-        self.shown = _shown(source)
+        self.shown = describe_path(source)
         self.budget = max_file_size
-        self._file = open_regular(source, max_file_size, what)
+        self._file = open_regular(
+            source,
+            max_file_size,
+            label=f"`path` {self.shown}",
+            limit=f"`max_file_size` = {max_file_size} bytes (raise it to read a larger file)",
+            expected=what,
+        )
         try:
             extent = directory_extent(self._file)
             if extent is not None and (extent[0] > MAX_MEMBERS or extent[1] > MAX_DIRECTORY_SIZE):

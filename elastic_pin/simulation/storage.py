@@ -36,12 +36,8 @@ from .._validation import short_repr
 from .._version import __version__
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
-from .bounded_zip import (
-    BoundedArchive,
-    file_kind,
-    positive_size,
-    read_npy,
-)
+from ..regular_files import file_kind
+from .bounded_zip import BoundedArchive, positive_size, read_npy
 from .record_rules import (
     ARRAY_MEMBERS,
     SCALAR_FIELDS,
