@@ -58,6 +58,9 @@ class Case(NamedTuple):
 
 CASES = {
     "simulate x0": Case("x0", lambda v: ep.simulate(ROBOT, None, v, 0.002), 0, (4 * N,)),
+    "simulate_batch x0": Case(
+        "x0", lambda v: ep.simulate_batch(ROBOT, None, v, 0.002), 0, (2, 4 * N)
+    ),
     "simulate t_final": Case("t_final", lambda v: ep.simulate(ROBOT, None, [0] * 8, v, 0.5), 1),
     "simulate dt_control": Case(
         "dt_control", lambda v: ep.simulate(ROBOT, None, [0] * 8, 2, v), 1

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
-from .._validation import count, nonnegative_scalar, positive_scalar
+from .._validation import count, float_array, nonnegative_scalar, positive_scalar
 from ..environment import Environment, as_environments
 from ..errors import InvalidArgument, SimulationInterrupted
 from ..models.base import ActuatedRobot
@@ -45,7 +45,7 @@ from .integrators import RK4, Adaptive, integrator_from
 from .protocols import SensorModel, reset_if_stateful
 from .records import sample_times
 from .saturation import saturation_from
-from .simulator import MAX_RECORD_BYTES, ControlLaw, _progress
+from .simulator import MAX_RECORD_BYTES, ControlLaw, progress_reporter
 from .stops import JointStops
 
 __all__ = ["default_threads", "simulate_batch"]
@@ -128,7 +128,7 @@ def simulate_batch(
         SimulationInterrupted: Ctrl-C, with the batch so far as ``.result`` (its arrays end
             at the last sample reached).
     """
-    xs0 = np.asarray(x0, dtype=float) if not isinstance(x0, np.ndarray) else x0
+    xs0 = float_array("x0", x0)
     if xs0.ndim != 2:
         raise InvalidArgument(f"`x0` must have shape (B, nx), got shape {np.shape(x0)}")
     size = xs0.shape[0]
@@ -167,7 +167,7 @@ def simulate_batch(
     saturations = [saturation_from(r, torque_limit) for r in robots]
     saturated = any(s is not None for s in saturations)
     steppers = member_steppers(robots, xs, dt, integrator, envs, joint_limits, friction, t0)
-    report = _progress(progress, t0)
+    report = progress_reporter(progress, t0)
     run = BatchRun(
         robots, steppers, envs, dt, threads, limit_state, on_range_violation, integrator
     )

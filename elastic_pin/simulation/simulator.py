@@ -53,7 +53,13 @@ from .stops import (
     stop_torque_function,
 )
 
-__all__ = ["MAX_RECORD_BYTES", "pinned_step", "simulate", "stick_slip_advance"]
+__all__ = [
+    "MAX_RECORD_BYTES",
+    "pinned_step",
+    "progress_reporter",
+    "simulate",
+    "stick_slip_advance",
+]
 
 #: Largest record a run may allocate in [bytes], for the times, states, inputs and contact forces.
 MAX_RECORD_BYTES = 4 * 2**30
@@ -194,7 +200,7 @@ def simulate(
     saturate = saturation_from(robot, torque_limit)
     envs = as_environments(environment)
     external = external_torque_function(robot, envs)
-    report = _progress(progress, t0)
+    report = progress_reporter(progress, t0)
     if not isinstance(friction, bool):
         raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
     plant = Plant(robot, x, dt, external)
@@ -402,9 +408,19 @@ def _command(
     return u
 
 
-def _progress(
+def progress_reporter(
     progress: bool | Callable[[float, float], None], t0: float = 0.0
 ) -> Callable[[float, float], None] | None:
+    """The progress callback of a run's ``progress=`` option (shared by single runs and batches).
+
+    Args:
+        progress: ``True`` for lines on stderr at every tenth of the run, ``False`` for none, or
+            the user's own callback ``f(t, t_final)``, returned as it is.
+        t0: Start time of the run [s] (a continued run reports tenths of its own span).
+
+    Returns:
+        The callback ``report(t, t_final)``, or ``None`` when nothing is to be reported.
+    """
     if callable(progress):
         return progress
     if not progress:
