@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray
 from .errors import InvalidArgument, MissingDependency
+from .regular_files import make_parent, output_path
 from .simulation import SimulationResult
 from .viz.robot_quantities import (
     has_variable_stiffness,
@@ -339,9 +340,14 @@ def _title(result: SimulationResult, what: str, title: str | None) -> str:
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) -> Path:
-    """Write ``fig`` as PNG (the folder is created); returns the path."""
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``fig`` as PNG (missing folders are made); returns the path.
+
+    Raises:
+        InvalidArgument: ``path`` is a folder, a device or FIFO, or lies under a file
+            (:func:`~elastic_pin.regular_files.output_path`).
+    """
+    out = output_path(path, example="figure.png")
+    make_parent(out)
     fig.savefig(out, dpi=dpi, format="png")
     return out
 

@@ -1,4 +1,5 @@
-"""Reading a file that a caller names, within bounds: regular files only, sizes capped.
+"""Files a caller names: read within bounds (regular files only, sizes capped), written only
+where a regular file can be.
 
 A path can name a device (``/dev/zero`` reads without end), a FIFO (opening it blocks), a
 directory or a socket. :func:`open_regular` refuses each from ``os.stat`` before the file is
@@ -11,6 +12,10 @@ goes through here: URDFs (:func:`~elastic_pin.urdf_source.read_urdf`), robot par
 (:func:`~elastic_pin.mesh_files.check_mesh`) and saved results
 (:func:`~elastic_pin.simulation.storage.load_result`). Each caller names the file its own way
 and raises its own error class (``URDFError``, ``ParameterFileError``, ``InvalidArgument``).
+Every file the library writes to a caller's path (saved results, exported viewer pages, plots)
+is checked first by :func:`output_path`, before any work is done (a folder, a device or a FIFO,
+or a path under a file is refused, naming the path), and its missing folders are made by
+:func:`make_parent`.
 """
 
 from __future__ import annotations
@@ -23,7 +28,14 @@ from typing import BinaryIO
 
 from .errors import InvalidArgument
 
-__all__ = ["describe_path", "file_kind", "open_regular", "read_bounded"]
+__all__ = [
+    "describe_path",
+    "file_kind",
+    "make_parent",
+    "open_regular",
+    "output_path",
+    "read_bounded",
+]
 
 
 def file_kind(mode: int) -> str | None:
@@ -137,3 +149,68 @@ def read_bounded(
     if len(data) > max_size:
         raise error(f"{label} grew while it was read, over {limit}")
     return data
+
+
+def output_path(path: object, example: str = "out.dat") -> Path:
+    """``path`` as a file to write, checked before any work is done.
+
+    Refused: a name that is not a str or path, or is empty; a folder (or a name ending with a
+    separator); an existing file that is not a regular file (a FIFO or a device is never
+    replaced); a path under something that is not a folder. Missing folders are allowed: the
+    writer makes them (:func:`make_parent`).
+
+    Args:
+        path: The file to write.
+        example: A file name to suggest in the message when ``path`` is a folder.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path` (``~`` expanded).
+
+    Raises:
+        InvalidArgument: ``path`` cannot become a regular file; the message names it.
+    """
+    try:
+        raw = os.fspath(path)  # type: ignore[call-overload]
+    except TypeError:
+        raise InvalidArgument(
+            f"`path` must be a str or os.PathLike, got {type(path).__name__}"
+        ) from None
+    if not isinstance(raw, str) or not raw:
+        raise InvalidArgument(f"`path` must be a non-empty file name, got {raw!r}")
+    out = Path(raw).expanduser()
+    if raw.endswith(("/", os.sep)) or out.is_dir():
+        raise InvalidArgument(
+            f"`path` {raw!r} is a directory: name the file to write in it, e.g. "
+            f"{str(out / example)!r}"
+        )
+    try:
+        kind = file_kind(os.stat(out).st_mode)
+    except (FileNotFoundError, NotADirectoryError):  # missing, or under a file: see below
+        kind = None
+    except OSError as exc:
+        raise InvalidArgument(f"`path` {str(out)!r} cannot be written: {exc}") from exc
+    if kind is not None:
+        raise InvalidArgument(f"`path` {str(out)!r} is {kind}, not a regular file; not replaced")
+    for folder in out.parents:
+        if folder.is_dir():
+            break
+        if folder.exists() or folder.is_symlink():
+            raise InvalidArgument(
+                f"`path` {str(out)!r} lies under {str(folder)!r}, which is not a folder"
+            )
+    return out
+
+
+def make_parent(out: Path) -> None:
+    """Make the missing folders above ``out`` (a path :func:`output_path` accepted).
+
+    Raises:
+        InvalidArgument: A folder cannot be made; the message names ``out``.
+    """
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidArgument(
+            f"`path` {str(out)!r} cannot be written: its folder {str(out.parent)!r} cannot be "
+            f"made ({exc})"
+        ) from exc

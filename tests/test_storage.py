@@ -429,20 +429,21 @@ def test_saving_to_a_directory_is_refused(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.npz", "pipe.npz"]
 
 
-def test_saving_into_a_missing_folder_names_the_path_and_the_folder(tmp_path: Path) -> None:
+def test_saving_makes_missing_folders_and_refuses_a_path_under_a_file(tmp_path: Path) -> None:
+    """One rule for every file the library writes (results, viewer pages, plots): missing
+    folders are made; a path under a file is refused, naming the path asked for, before any
+    temporary file is made."""
     robot, x0 = start("two_link")
     res = short_run(robot, x0)
     asked = tmp_path / "missing" / "deeper" / "run.npz"
-    with pytest.raises(ep.InvalidArgument) as err:
-        res.save(asked)
-    message = str(err.value)
-    assert (
-        str(asked) in message and f"{tmp_path / 'missing' / 'deeper'}' does not exist" in message
-    )
-    assert list(tmp_path.iterdir()) == []  # no folder made, no temporary file left
+    assert res.save(asked) == asked
+    assert ep.load_result(asked).time.shape == res.time.shape
     (tmp_path / "file").write_text("x")
-    with pytest.raises(ep.InvalidArgument, match=r"its folder '.*file' is not a directory"):
+    with pytest.raises(ep.InvalidArgument) as err:
         res.save(tmp_path / "file" / "run.npz")
+    message = str(err.value)
+    assert str(tmp_path / "file" / "run.npz") in message and "which is not a folder" in message
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "missing"]
 
 
 def test_the_suffix_rule_is_kept(tmp_path: Path) -> None:

@@ -36,7 +36,7 @@ from .._validation import short_repr
 from .._version import __version__
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
-from ..regular_files import file_kind
+from ..regular_files import make_parent, output_path
 from .bounded_zip import BoundedArchive, positive_size, read_npy
 from .record_rules import (
     ARRAY_MEMBERS,
@@ -89,36 +89,9 @@ MAX_METADATA_SIZE = 16 << 20
 
 def _npz_path(path: str | os.PathLike[str]) -> Path:
     """The file :func:`save_result` writes for ``path``, checked before anything is written."""
-    try:
-        raw = os.fspath(path)
-    except TypeError:
-        raise InvalidArgument(f"`path` must be a file name, got {short_repr(path)}") from None
-    if not isinstance(raw, str) or not raw:
-        raise InvalidArgument(f"`path` must be a non-empty file name, got {short_repr(path)}")
-    target = Path(raw).expanduser()
-    if raw.endswith(("/", os.sep)) or target.is_dir():
-        raise InvalidArgument(
-            f"`path` {raw!r} is a directory: name the file to write in it, e.g. "
-            f"{str(target / 'run.npz')!r}"
-        )
+    target = output_path(path, example="run.npz")
     if target.suffix != ".npz":
-        target = target.with_name(target.name + ".npz")
-    parent = target.parent
-    if not parent.is_dir():
-        what = "is not a directory" if parent.exists() else "does not exist"
-        raise InvalidArgument(
-            f"`path` {raw!r}: its folder {str(parent)!r} {what} (save does not create folders)"
-        )
-    try:
-        kind = file_kind(os.stat(target).st_mode)
-    except FileNotFoundError:
-        kind = None
-    except OSError as exc:
-        raise InvalidArgument(f"`path` {str(target)!r} cannot be written: {exc}") from exc
-    if kind is not None:
-        raise InvalidArgument(
-            f"`path` {str(target)!r} is {kind}, not a regular file; it is not replaced"
-        )
+        target = output_path(target.with_name(target.name + ".npz"))
     return target
 
 
@@ -132,17 +105,17 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
 
     Args:
         result: The record.
-        path: The file to write; ``.npz`` is appended when it has another suffix. Its folder
-            must exist (it is not created); an existing file of that name is replaced.
+        path: The file to write; ``.npz`` is appended when it has another suffix. Missing
+            folders are made; an existing regular file of that name is replaced.
 
     Returns:
         The path written.
 
     Raises:
-        InvalidArgument: ``path`` is a directory, or its folder does not exist (checked before
-            anything is written), or it cannot be written; a field holds an object array, a
-            value JSON cannot represent or breaks the rules above (non-finite states, shapes
-            that do not fit the robot).
+        InvalidArgument: ``path`` is a directory, a device or FIFO, or lies under a file
+            (checked before anything is written), or it cannot be written; a field holds an
+            object array, a value JSON cannot represent or breaks the rules above (non-finite
+            states, shapes that do not fit the robot).
     """
     if not isinstance(result, SimulationResult):
         raise InvalidArgument(f"`result` must be a SimulationResult, got {type(result).__name__}")
@@ -186,6 +159,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
     }
     text = json.dumps(metadata, indent=1, allow_nan=False)
     scratch: str | None = None
+    make_parent(target)
     try:
         fd, scratch = tempfile.mkstemp(suffix=".npz", prefix=f".{target.name}.", dir=target.parent)
         with os.fdopen(fd, "wb") as fh:
