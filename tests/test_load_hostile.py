@@ -43,8 +43,13 @@ def run_isolated(body: str, timeout: float = 60.0) -> str:
         f"resource.setrlimit(resource.RLIMIT_AS, ({ISOLATED_MEMORY}, {ISOLATED_MEMORY}))\n"
         "import elastic_pin as ep\n" + textwrap.dedent(body)
     )
+    # From the tests' folder, so that the child imports the installed package, not a checkout.
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=Path(__file__).parent,
     )
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout
