@@ -99,7 +99,7 @@ class BoundedArchive:
     Attributes:
         shown: The path as messages show it.
         budget: Bytes that members may still decompress to.
-        zip: The open :class:`zipfile.ZipFile`.
+        zip: The open ``zipfile.ZipFile``.
     """
 
     def __init__(self, source: Path, max_file_size: int, what: str = "a zip file") -> None:
