@@ -24,6 +24,7 @@ __all__ = [
     "SweepInterrupted",
     "URDFError",
     "UnknownFrame",
+    "UnknownOption",
     "UnknownRobot",
     "WorkingRangeError",
 ]
@@ -52,6 +53,15 @@ class UnknownRobot(InvalidArgument):
 
 class UnknownFrame(InvalidArgument):
     """A frame name does not exist in the model."""
+
+
+class UnknownOption(InvalidArgument, TypeError):
+    """A call names an option its function does not take, or passes too many or too few
+    positional arguments. The message names the option and lists the accepted ones.
+
+    Also a :class:`TypeError`, as Python's own refusal of such a call is, so that
+    ``except TypeError`` around the call keeps working.
+    """
 
 
 class URDFError(InvalidArgument):

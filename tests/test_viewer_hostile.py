@@ -201,6 +201,7 @@ def test_an_unknown_viewer_option_is_named_before_a_server_starts(
     with pytest.raises(ep.InvalidArgument, match=r"`colour`.*deflection_scale") as info:
         ep.Viewer(robot, live=True, colour="red")  # type: ignore[call-arg]
     assert "background" in str(info.value)  # the accepted options are listed
+    assert isinstance(info.value, ep.UnknownOption) and isinstance(info.value, TypeError)
     assert "live viewer at" not in capfd.readouterr().err  # no server was started
     with pytest.raises(ep.InvalidArgument, match="positional"):
         ep.Viewer(robot, None)  # type: ignore[call-arg]

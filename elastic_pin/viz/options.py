@@ -3,9 +3,10 @@
 The viewer's functions take many keyword options, and a misspelt one would otherwise be a bare
 ``TypeError`` from Python, or worse, go unnoticed through a ``**options`` pass-through.
 :func:`checked_call` wraps a function so that a call that does not fit its signature raises
-:class:`~elastic_pin.errors.InvalidArgument` naming the unknown option and listing the accepted
-ones; :func:`refuse_unknown` is the same check for the names a ``**options`` argument received,
-and :func:`keyword_names` lists what a function accepts by name.
+:class:`~elastic_pin.errors.UnknownOption` (an ``InvalidArgument`` and a ``TypeError``) naming
+the unknown option and listing the accepted ones; :func:`refuse_unknown` is the same check for
+the names a ``**options`` argument received, and :func:`keyword_names` lists what a function
+accepts by name.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import inspect
 from collections.abc import Callable, Iterable
 from typing import Any, ParamSpec, TypeVar
 
-from ..errors import InvalidArgument
+from ..errors import UnknownOption
 
 __all__ = ["Params", "Returned", "checked_call", "keyword_names", "refuse_unknown"]
 
@@ -43,7 +44,8 @@ def keyword_names(function: Callable[..., Any]) -> list[str]:
 
 
 def refuse_unknown(where: str, given: Iterable[str], accepted: list[str]) -> None:
-    """Raise :class:`InvalidArgument` naming the names of ``given`` not in ``accepted``.
+    """Raise :class:`~elastic_pin.errors.UnknownOption` naming those of ``given`` not in
+    ``accepted``.
 
     Returns quietly when every name is accepted.
 
@@ -53,22 +55,23 @@ def refuse_unknown(where: str, given: Iterable[str], accepted: list[str]) -> Non
         accepted: The option names the callee takes, listed in the message.
 
     Raises:
-        InvalidArgument: ``given`` holds a name not in ``accepted``.
+        UnknownOption: ``given`` holds a name not in ``accepted``.
     """
     unknown = [f"`{name}`" for name in given if name not in accepted]
     if len(unknown) == 1:
-        raise InvalidArgument(
+        raise UnknownOption(
             f"{unknown[0]} is not an option of {where}; its options are {', '.join(accepted)}"
         )
     if unknown:
-        raise InvalidArgument(
+        raise UnknownOption(
             f"{', '.join(unknown)} are not options of {where}; its options are "
             f"{', '.join(accepted)}"
         )
 
 
 def checked_call(function: Callable[Params, Returned]) -> Callable[Params, Returned]:
-    """``function``, raising :class:`InvalidArgument` for a call that does not fit its signature.
+    """``function``, raising :class:`~elastic_pin.errors.UnknownOption` for a call that does
+    not fit its signature.
 
     Python would raise a bare ``TypeError`` ("unexpected keyword argument"); this names the
     unknown option and lists the accepted ones, before the function runs. The wrapper adds one
@@ -98,7 +101,7 @@ def checked_call(function: Callable[Params, Returned]) -> Callable[Params, Retur
         except TypeError as exc:
             refuse_unknown(where, kwargs, accepted)
             reason = str(exc).replace("'", "`")
-            raise InvalidArgument(f"{where}(...): {reason}; it takes {takes}") from None
+            raise UnknownOption(f"{where}(...): {reason}; it takes {takes}") from None
         return function(*args, **kwargs)
 
     return checked
