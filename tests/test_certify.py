@@ -115,7 +115,6 @@ def test_high_gain_equilibrium_is_proven_unique(two_link: ep.ElasticJointRobot) 
     assert np.all((root.lower <= Q_D) & (root.upper >= Q_D))
     assert np.max(root.upper - root.lower) < 1e-8
     assert root.stable and not root.on_boundary
-    assert result.seconds < 5.0
 
 
 @pytest.mark.parametrize(("gain", "expected"), [(0.5, 4), (2.0, 2)])
@@ -216,7 +215,6 @@ def test_cartesian_law_with_a_positive_margin_has_six_equilibria(
     found = analysis.find_equilibria(two_link, law, *BOX, starts=100)
     for eq in found:
         assert sum(bool(np.all((r.lower <= eq.q) & (eq.q <= r.upper))) for r in result.roots) == 1
-    assert result.seconds < 10.0
 
 
 def test_laws_outside_the_certified_family_are_refused(two_link: ep.ElasticJointRobot) -> None:

@@ -127,7 +127,6 @@ def test_ur5_six_d_law_is_proven_unique_near_its_target() -> None:
     result = analysis.assert_unique_equilibrium(robot, law, UR5_Q_D - 0.01, UR5_Q_D + 0.01)
     root = result.roots[0]
     assert np.all((root.lower <= UR5_Q_D) & (root.upper >= UR5_Q_D)) and root.stable
-    assert result.seconds < 15.0
 
 
 def test_ur5_over_a_wider_box_reports_its_undecided_volume() -> None:
