@@ -22,9 +22,9 @@ import elastic_pin as ep
 #: (label, simulate keywords) of the rows.
 METHODS: list[tuple[str, dict[str, object]]] = [
     ("rk4 (default)", {}),
-    ("rk4, max_step=5e-4", {"max_step": 5e-4}),
-    ("rk4, max_step=2e-4", {"max_step": 2e-4}),
-    ("rk4, max_step=1e-4", {"max_step": 1e-4}),
+    ("rk4, max_step=5e-4", {"method": ep.RK4(max_step=5e-4)}),
+    ("rk4, max_step=2e-4", {"method": ep.RK4(max_step=2e-4)}),
+    ("rk4, max_step=1e-4", {"method": ep.RK4(max_step=1e-4)}),
     ("adaptive (default tolerances)", {"method": "adaptive"}),
 ]
 
@@ -47,9 +47,7 @@ def measure() -> list[dict[str, object]]:
         None,
         x0,
         2.0,
-        method="adaptive",
-        rtol=1e-13,
-        atol=1e-14,
+        method=ep.Adaptive(rtol=1e-13, atol=1e-14),
         joint_limits="ignore",
     )
     e0 = robot.energy(x0)

@@ -75,8 +75,8 @@ def measure(quick: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, robot, x0, t_final in cases():
         t = 0.2 if quick else t_final
-        exact = {"rtol": 1e-13, "atol": 1e-14, "joint_limits": "ignore"}
-        ref = ep.simulate(robot, None, x0, t, DT, method="adaptive", **exact)  # type: ignore[arg-type]
+        exact = ep.Adaptive(rtol=1e-13, atol=1e-14)
+        ref = ep.simulate(robot, None, x0, t, DT, method=exact, joint_limits="ignore")
         e_ref = np.array([robot.energy(x) for x in ref.x])
         n = robot.n
         q = np.ascontiguousarray(x0[:n]).copy()

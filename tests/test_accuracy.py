@@ -19,9 +19,9 @@ import elastic_pin as ep
 README = Path(__file__).resolve().parent.parent / "README.md"
 ROWS = {
     "`rk4` (default)": {},
-    "`rk4`, `max_step=5e-4`": {"max_step": 5e-4},
-    "`rk4`, `max_step=2e-4`": {"max_step": 2e-4},
-    "`rk4`, `max_step=1e-4`": {"max_step": 1e-4},
+    "`rk4`, `max_step=5e-4`": {"method": ep.RK4(max_step=5e-4)},
+    "`rk4`, `max_step=2e-4`": {"method": ep.RK4(max_step=2e-4)},
+    "`rk4`, `max_step=1e-4`": {"method": ep.RK4(max_step=1e-4)},
     '`method="adaptive"`': {"method": "adaptive"},
 }
 
@@ -51,9 +51,7 @@ def test_the_readme_accuracy_table_is_current() -> None:
         None,
         x0,
         2.0,
-        method="adaptive",
-        rtol=1e-13,
-        atol=1e-14,
+        method=ep.Adaptive(rtol=1e-13, atol=1e-14),
         joint_limits="ignore",
     )
     e0, elastic0 = robot.energy(x0), robot.elastic_potential(x0)

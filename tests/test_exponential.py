@@ -120,7 +120,7 @@ def test_fourth_order_on_two_link() -> None:
     more accurate than RK4's."""
     robot, x0 = sea_two_link()
     kw = {"joint_limits": "ignore"}
-    ref = ep.simulate(robot, None, x0, 1.0, method="adaptive", rtol=1e-13, atol=1e-14, **kw)
+    ref = ep.simulate(robot, None, x0, 1.0, method=ep.Adaptive(rtol=1e-13, atol=1e-14), **kw)
     errors = []
     for h in (1e-3, 5e-4, 2.5e-4):
         res = ep.simulate(robot, None, x0, 1.0, method=ep.Exponential(step=h), **kw)
@@ -150,7 +150,7 @@ def test_dexter_needs_fewer_aba_calls_than_rk4_at_better_accuracy() -> None:
     robot = ep.load_robot("dexter")
     x0 = robot.rest_state(ep.robot_spec("dexter").start_configuration)
     kw = {"joint_limits": "ignore"}
-    ref = ep.simulate(robot, None, x0, 0.2, method="adaptive", rtol=1e-13, atol=1e-14, **kw)
+    ref = ep.simulate(robot, None, x0, 0.2, method=ep.Adaptive(rtol=1e-13, atol=1e-14), **kw)
     exp = ep.simulate(robot, None, x0, 0.2, method="exponential", **kw)
     rk4 = ep.simulate(robot, None, x0, 0.2, **kw)
     assert round(1e-3 / exp.step) == 3 and round(1e-3 / rk4.step) == 5
@@ -203,7 +203,7 @@ def test_wall_contact_agrees_with_rk4(one_link_path) -> None:
     )
     push = lambda t, m: np.array([3.0])  # noqa: E731
     exp = ep.simulate(robot, push, x0, 0.4, environment=wall, method="exponential")
-    fine = ep.simulate(robot, push, x0, 0.4, environment=wall, max_step=1e-4)
+    fine = ep.simulate(robot, push, x0, 0.4, environment=wall, method=ep.RK4(max_step=1e-4))
     rk4 = ep.simulate(robot, push, x0, 0.4, environment=wall)
     assert exp.min_step == rk4.min_step < exp.step  # the contact periods were refined alike
     # Measured 8.4e-6 and 1.0e-5 rad from the fine run.
@@ -251,11 +251,10 @@ def test_saved_results_load_with_their_integrator(tmp_path: Path) -> None:
 
 
 def test_options_and_refusals(two_link_vsa) -> None:
-    assert integrator_from("exponential", step_ratio=0.3, max_step=1e-4) == ep.Exponential(
-        step_ratio=0.3, max_step=1e-4
-    )
-    with pytest.raises(ep.InvalidArgument, match=r"\['rtol'\] apply to method='adaptive'"):
-        integrator_from("exponential", rtol=1e-8)
+    assert integrator_from("exponential") == ep.Exponential()
+    robot, x0 = sea_two_link()
+    with pytest.raises(ep.InvalidArgument, match=r"pass method=ep.Exponential\(step_ratio=0.3\)"):
+        ep.simulate(robot, None, x0, 0.01, method="exponential", step_ratio=0.3)
     with pytest.raises(ep.InvalidArgument, match="step_ratio"):
         ep.Exponential(step_ratio=0.0)
     with pytest.raises(ep.InvalidArgument, match=r"`scheme` must be one of .*'rk4'"):

@@ -72,7 +72,7 @@ def test_energy_dissipated_by_the_stop_is_non_negative(limited_arm) -> None:
     x0 = robot.state([0.3], [3.0], [0.3], [3.0])
     for zeta in (0.0, 0.5, 1.0):
         stops = ep.JointStops(stiffness=3e3, damping_ratio=zeta)
-        res = ep.simulate(robot, None, x0, 1.0, joint_limits=stops, step_ratio=0.2)
+        res = ep.simulate(robot, None, x0, 1.0, joint_limits=stops, method=ep.RK4(step_ratio=0.2))
         assert len(res.joint_limit_contacts) >= 2
         free = np.all(res.at_joint_limit == 0, axis=1)
         E = res.energy[free]
@@ -148,7 +148,7 @@ def test_halving_the_step_ratio_refines_the_bounce_at_rk4_order(limited_arm, zet
     x0 = robot.state([0.4], [2.0], [0.4], [2.0])
     stops = ep.JointStops(stiffness=2e3, damping_ratio=zeta)
     ends = [
-        ep.simulate(robot, None, x0, 0.2, 1e-2, step_ratio=r, joint_limits=stops)
+        ep.simulate(robot, None, x0, 0.2, 1e-2, method=ep.RK4(step_ratio=r), joint_limits=stops)
         for r in (0.4, 0.2, 0.1, 0.05)
     ]
     assert ends[0].min_step < ends[0].step  # the bounce was refined
@@ -238,7 +238,9 @@ def test_adaptive_method_agrees_on_the_bounce(limited_arm) -> None:
     x0 = robot.state([0.4], [2.0], [0.4], [2.0])
     stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
     ref = ep.simulate(robot, None, x0, 0.2, 1e-2, method="adaptive", joint_limits=stops)
-    rk4 = ep.simulate(robot, None, x0, 0.2, 1e-2, step_ratio=0.05, joint_limits=stops)
+    rk4 = ep.simulate(
+        robot, None, x0, 0.2, 1e-2, method=ep.RK4(step_ratio=0.05), joint_limits=stops
+    )
     assert np.abs(rk4.x[-1] - ref.x[-1]).max() < 1e-6
     (contact,) = ref.joint_limit_contacts
     assert contact.max_penetration == pytest.approx(
@@ -288,7 +290,7 @@ def test_stops_with_friction_refine_the_step_and_converge() -> None:
     reference = ep.simulate(robot, law, x0, 0.3, method="adaptive", joint_limits=stops)
     errors, final = [], []
     for ratio in (0.5, 0.125, 0.03125):
-        run = ep.simulate(robot, law, x0, 0.3, step_ratio=ratio, joint_limits=stops)
+        run = ep.simulate(robot, law, x0, 0.3, method=ep.RK4(step_ratio=ratio), joint_limits=stops)
         assert run.joint_limit_contacts and run.joint_limit_contacts[0].joint == "joint2"
         errors.append(float(np.abs(run.q - reference.q).max()))
         final.append(float(np.abs(run.q[-1] - reference.q[-1]).max()))

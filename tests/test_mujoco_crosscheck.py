@@ -87,9 +87,7 @@ def test_free_motion_agrees_with_mujoco(name: str, mj_step: float, t_final: floa
         x0,
         t_final=t_final,
         dt_control=dt,
-        method="adaptive",
-        rtol=1e-11,
-        atol=1e-12,
+        method=ep.Adaptive(rtol=1e-11, atol=1e-12),
         joint_limits="ignore",
     )
 

@@ -43,9 +43,7 @@ def test_energy_conserved_on_adaptive_path(name: str) -> None:
         moving_start(robot, name),
         t_final=5.0,
         dt_control=1e-2,
-        method="adaptive",
-        rtol=1e-12,
-        atol=1e-12,
+        method=ep.Adaptive(rtol=1e-12, atol=1e-12),
         joint_limits="ignore",  # the free swing passes the joint limits; stops would dissipate
     )
     drift = np.max(np.abs(res.energy - res.energy[0])) / oscillating_energy(res)
@@ -64,7 +62,7 @@ def test_energy_drift_of_fixed_step_within_rk4_bound(name: str, step_ratio) -> N
     """
     robot = conservative(name)
     x0 = moving_start(robot, name)
-    kwargs = {} if step_ratio is None else {"step_ratio": step_ratio}
+    kwargs = {} if step_ratio is None else {"method": ep.RK4(step_ratio=step_ratio)}
     # The free swing passes the joint limits, where damped stops would dissipate energy.
     res = ep.simulate(robot, None, x0, t_final=5.0, joint_limits="ignore", **kwargs)
     omega = robot.highest_frequency(x0)
@@ -266,9 +264,9 @@ def test_sampled_loop_matches_the_exact_zero_order_hold_solution(one_link_path) 
     rk4_tol = 1.0 * omega * (omega * h) ** 4 / 120 * np.abs(exact_x).max()
     assert rk4_tol < 1e-5
     for method, tol in (("adaptive", 1e-9), ("rk4", rk4_tol)):
-        kw = {"max_step": h} if method == "rk4" else {}
+        integrator = ep.RK4(max_step=h) if method == "rk4" else method
         res = ep.simulate(
-            robot, controller, x0, t_final=1.0, dt_control=dt, method=method, sensors=sensors, **kw
+            robot, controller, x0, t_final=1.0, dt_control=dt, method=integrator, sensors=sensors
         )
         assert np.max(np.abs(res.x - exact_x)) < tol, method
 
@@ -279,14 +277,15 @@ def test_rk4_converges_at_fourth_order() -> None:
         robot = conservative(name)
         x0 = moving_start(robot, name)
         t_final = 0.05
-        ref = ep.simulate(
-            robot, None, x0, t_final, dt_control=t_final, method="adaptive", rtol=1e-13, atol=1e-14
-        ).x[-1]
+        exact = ep.Adaptive(rtol=1e-13, atol=1e-14)
+        ref = ep.simulate(robot, None, x0, t_final, dt_control=t_final, method=exact).x[-1]
         h = 1e-3 if name == "two_link" else 1e-4
         errors = [
             np.max(
                 np.abs(
-                    ep.simulate(robot, None, x0, t_final, dt_control=t_final, max_step=step).x[-1]
+                    ep.simulate(
+                        robot, None, x0, t_final, dt_control=t_final, method=ep.RK4(max_step=step)
+                    ).x[-1]
                     - ref
                 )
             )
@@ -347,19 +346,21 @@ def test_integrator_option_objects_and_their_shorthands() -> None:
     robot = ep.load_robot("two_link")
     q0 = ep.robot_spec("two_link").start_configuration
     x0 = robot.state(q0, theta=q0)
-    short = ep.simulate(robot, None, x0, 0.05, 1e-3, step_ratio=1.1)
-    full = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.RK4(step_ratio=1.1))
+    # The names are shorthands for the option objects with their defaults.
+    short = ep.simulate(robot, None, x0, 0.05, 1e-3, method="rk4")
+    full = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.RK4())
     assert np.array_equal(short.x, full.x) and short.step == full.step
     assert full.method == "rk4"
-    adaptive = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.Adaptive(rtol=1e-8))
-    same = ep.simulate(robot, None, x0, 0.05, 1e-3, method="adaptive", rtol=1e-8)
+    adaptive = ep.simulate(robot, None, x0, 0.05, 1e-3, method=ep.Adaptive())
+    same = ep.simulate(robot, None, x0, 0.05, 1e-3, method="adaptive")
     assert np.array_equal(adaptive.x, same.x) and adaptive.method == "adaptive"
     assert np.isnan(adaptive.step)
-    # Each option object carries its own keywords; mixing them up is an error.
+    # Integrator settings are fields of the option objects only: as keywords of the run they
+    # are refused, naming the object that takes them.
     for kwargs, message in (
-        ({"method": ep.RK4(), "step_ratio": 1.0}, "give \\['step_ratio'\\] inside it"),
-        ({"method": "rk4", "rtol": 1e-8}, "apply to method='adaptive'"),
-        ({"method": "adaptive", "max_step": 1e-4}, "apply to method='rk4'"),
+        ({"method": ep.RK4(), "step_ratio": 1.0}, r"pass method=ep.RK4\(step_ratio=1.0\)"),
+        ({"method": "rk4", "rtol": 1e-8}, r"pass method=ep.Adaptive\(rtol=1e-08\)"),
+        ({"method": "adaptive", "max_step": 1e-4}, r"option of ep.RK4 and ep.Exponential"),
         ({"method": "euler"}, "`method` must be"),
     ):
         with pytest.raises(ep.InvalidArgument, match=message):

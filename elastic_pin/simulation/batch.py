@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
-from .._validation import count, float_array, nonnegative_scalar, positive_scalar
-from ..environment import Environment, as_environments
+from .._validation import count, float_array
+from ..environment import Environment
 from ..errors import InvalidArgument, SimulationInterrupted
 from ..models.base import ActuatedRobot
 from .batch_members import (
@@ -41,11 +41,12 @@ from .batch_result import BatchResult
 from .batch_run import BatchRun
 from .contact import contact_force
 from .exponential import Exponential
-from .integrators import RK4, Adaptive, integrator_from
+from .integrators import RK4, Adaptive
+from .messages import finished_message
 from .protocols import SensorModel, reset_if_stateful
-from .records import sample_times
+from .run_options import refuse_keywords, run_options
 from .saturation import saturation_from
-from .simulator import MAX_RECORD_BYTES, ControlLaw, progress_reporter
+from .simulator import ControlLaw
 from .stops import JointStops
 
 __all__ = ["default_threads", "simulate_batch"]
@@ -85,12 +86,16 @@ def simulate_batch(
     friction: bool = True,
     joint_limits: str | JointStops = "stop",
     threads: int | None = None,
+    **unknown: object,
 ) -> BatchResult:
     """Simulate B runs together; member i is the run ``simulate`` makes of its input.
 
     With a fixed-step method every member equals ``simulate`` on the same robot, controller
-    and initial state to round-off (tested to 1e-12). The arguments are those of
-    :func:`~elastic_pin.simulation.simulate`, with a leading member axis:
+    and initial state to round-off (tested to 1e-12), and a member that stops has the message
+    and the record that ``simulate``'s error carries. The arguments are those of
+    :func:`~elastic_pin.simulation.simulate` (the same names, defaults and order, checked by
+    the same function, :func:`~elastic_pin.simulation.run_options.run_options`), with a
+    leading member axis, and ``threads``:
 
     Args:
         robot: One robot for every member, or a sequence of B robots on one arm (the same
@@ -118,6 +123,8 @@ def simulate_batch(
         friction: Apply the robots' dry friction (those members step on their own).
         joint_limits: As for ``simulate``.
         threads: Threads of the parallel Pinocchio calls (default :func:`default_threads`).
+        **unknown: Refused as by ``simulate`` (the integrator settings ``step_ratio``,
+            ``max_step``, ``rtol``, ``atol`` are fields of the ``method`` object).
 
     Returns:
         The :class:`~elastic_pin.simulation.batch_result.BatchResult`; ``result[i]`` is
@@ -128,6 +135,7 @@ def simulate_batch(
         SimulationInterrupted: Ctrl-C, with the batch so far as ``.result`` (its arrays end
             at the last sample reached).
     """
+    refuse_keywords(simulate_batch, unknown, method)
     xs0 = float_array("x0", x0)
     if xs0.ndim != 2:
         raise InvalidArgument(f"`x0` must have shape (B, nx), got shape {np.shape(x0)}")
@@ -138,45 +146,35 @@ def simulate_batch(
         [r.check_state(x, f"x0[{i}]") for i, (r, x) in enumerate(zip(robots, xs0, strict=True))]
     )
     first = robots[0]
-    t_final = positive_scalar("t_final", t_final)
-    dt = positive_scalar("dt_control", dt_control)
-    t0 = nonnegative_scalar("t0", t0)
-    if not t_final > t0:
-        raise InvalidArgument(f"`t_final` {t_final:g} must be after `t0` {t0:g}")
-    n_samples = round((t_final - t0) / dt)
-    if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise InvalidArgument(f"`t_final` {t_final} must be `t0` plus a multiple of `dt` {dt}")
-    record = size * (n_samples + 1) * (first.nx + first.nu + 4 + 2 * first.n) * 8
-    if record > MAX_RECORD_BYTES:
-        raise InvalidArgument(
-            f"{size} members over {n_samples + 1} samples record {record / 2**30:.1f} GiB "
-            f"(limit {MAX_RECORD_BYTES / 2**30:.0f} GiB): run fewer members or shorter pieces"
-        )
-    if on_range_violation not in ("error", "warn"):
-        raise InvalidArgument(
-            f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
-        )
-    if not isinstance(friction, bool):
-        raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
-    limit_state = positive_scalar("divergence_limit", divergence_limit)
+    opts = run_options(
+        t_final=t_final,
+        dt_control=dt_control,
+        environment=environment,
+        method=method,
+        divergence_limit=divergence_limit,
+        on_range_violation=on_range_violation,
+        progress=progress,
+        reset=reset,
+        t0=t0,
+        friction=friction,
+        joint_limits=joint_limits,
+        row_floats=first.nx + first.nu + 4 + 2 * first.n,
+        members=size,
+    )
+    t_final, dt, t0, n_samples, times = opts.t_final, opts.dt, opts.t0, opts.n_samples, opts.times
+    integrator, envs, report = opts.integrator, opts.envs, opts.report
     threads = default_threads() if threads is None else count("threads", threads, minimum=1)
-    integrator = integrator_from(method)
-    envs = as_environments(environment)
     sense = BatchSensors(robots, sensors)
     controllers = None if controller is None else as_members(controller, size, "controller")
     saturations = [saturation_from(r, torque_limit) for r in robots]
     saturated = any(s is not None for s in saturations)
     steppers = member_steppers(robots, xs, dt, integrator, envs, joint_limits, friction, t0)
-    report = progress_reporter(progress, t0)
-    run = BatchRun(
-        robots, steppers, envs, dt, threads, limit_state, on_range_violation, integrator
-    )
+    run = BatchRun(robots, steppers, opts, threads)
     if reset:
         for c in [controller] if controllers is None else controllers:
             reset_if_stateful(c)
         sense.reset()
 
-    times = sample_times(t0, dt, n_samples)
     clock = times.tolist()
     # Rows after a member's last sample become NaN when the result is built.
     X = np.empty((size, n_samples + 1, first.nx))
@@ -216,23 +214,15 @@ def simulate_batch(
                 report(clock[k + 1], t_final)
     except KeyboardInterrupt as exc:
         for i in np.flatnonzero(run.active):
-            run.stop(i, "interrupted", f"interrupted (KeyboardInterrupt) at t = {clock[k]:.6g} s")
+            run.fail(i, exc, clock[k])
         # The record up to the last sample reached (copies), not the whole allocation:
         # building the result from every row of a long run took seconds after the Ctrl-C.
         reached = max(1, int(run.samples.max()))
         X, U, F = (np.array(a[:, :reached]) for a in (X, U, F))
-        partial = run.result(times[:reached], X, U, F, integrator.name, reached, "")
+        partial = run.result(reached, X, U, F, "")
         raise SimulationInterrupted(
             f"batch interrupted at t = {clock[k]:.6g} s", result=partial
         ) from exc
     finally:
         blas.restore_original_limits()
-    return run.result(
-        times,
-        X,
-        U,
-        F,
-        integrator.name,
-        n_samples + 1,
-        f"reached t_final = {t_final:g} s ({n_samples} samples)",
-    )
+    return run.result(n_samples + 1, X, U, F, finished_message(t_final, n_samples))

@@ -11,7 +11,6 @@ the same input (cut after the last completed sample when the member stopped earl
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,7 +20,6 @@ import numpy as np
 from .._validation import FloatArray
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
-from .records import truncated
 from .result import SimulationResult
 
 __all__ = ["STATUSES", "BatchResult"]
@@ -111,18 +109,6 @@ class BatchResult:
             f"BatchResult({len(self)} members, {len(self.time)} samples to "
             f"t = {float(self.time[-1]):g} s: {ended})"
         )
-
-
-def member_result(
-    record: SimulationResult, samples: int, n_samples: int, success: bool, message: str
-) -> SimulationResult:
-    """Member record ``record`` (allocated for ``n_samples`` samples) as its run's result:
-    whole when it finished, else cut after its ``samples`` completed samples."""
-    if success:
-        return dataclasses.replace(record, success=True, message=message)
-    if samples >= n_samples:
-        return dataclasses.replace(record, success=False, message=message)
-    return truncated(record, samples, message)
 
 
 def stacked(members: list[SimulationResult], name: str, n_samples: int, fill: Any) -> np.ndarray:

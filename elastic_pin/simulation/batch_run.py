@@ -20,17 +20,19 @@ from typing import Any
 import numpy as np
 
 from .._validation import FloatArray
-from ..environment import Environment
 from ..errors import ElasticPinError, InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 from .batch_free import FreePass, MapsFunction
 from .batch_members import BatchSensors
-from .batch_result import BatchResult, member_result, stacked
+from .batch_result import BatchResult, stacked
 from .contact import ClearanceScreen, external_torque_function
 from .exponential import Exponential, exponential_maps_many
+from .messages import controller_error, non_finite_torques, range_error, stopped_message
 from .periods import complete_period, sample_records
 from .result import SimulationResult
-from .simulator import _command
+from .run_options import RunOptions
+from .run_result import ended_result, run_result
+from .simulator import controller_command
 
 __all__ = ["BatchRun", "MemberReader"]
 
@@ -61,28 +63,23 @@ class BatchRun:
     Args:
         robots: The members' robots.
         steppers: Their steppers (:func:`~elastic_pin.simulation.batch_members.member_steppers`).
-        envs: The environments.
-        dt: The control period [s].
+        options: The batch's checked keywords (its environments, period, sample times,
+            divergence test, working-range rule and integrator).
         threads: Threads of the parallel ABA calls.
-        limit_state: A state entry beyond this magnitude stops the member (divergence).
-        on_range_violation: ``"error"`` or ``"warn"``.
-        integrator: The option object (its stage maps for the batch's free pass).
     """
 
     def __init__(
         self,
         robots: list[ActuatedRobot],
         steppers: list[Any],
-        envs: list[Environment],
-        dt: float,
+        options: RunOptions,
         threads: int,
-        limit_state: float,
-        on_range_violation: str,
-        integrator: object = None,
     ) -> None:
         size = len(robots)
+        envs, dt, integrator = options.envs, options.dt, options.integrator
         self.robots, self.steppers, self.envs, self.dt = robots, steppers, envs, dt
-        self.threads, self.limit, self.on_range = threads, limit_state, on_range_violation
+        self.times, self.divergence = options.times, options.divergence
+        self.threads, self.on_range = threads, options.on_range_violation
         self.active = np.ones(size, dtype=bool)
         #: Whether no member has stopped (the loop's fast path).
         self.all_active = True
@@ -136,10 +133,15 @@ class BatchRun:
             self.status[i] = status
             self.message[i] = message
 
-    def fail(self, i: int | np.integer, exc: BaseException) -> None:
-        """Stop member ``i`` for the library error ``exc``."""
-        status = "diverged" if isinstance(exc, SimulationDiverged) else "error"
-        self.stop(i, status, f"{type(exc).__name__}: {exc}")
+    def fail(self, i: int | np.integer, exc: BaseException, t: float) -> None:
+        """Stop member ``i`` for the library error (or the interrupt) ``exc`` in the sample at
+        ``t`` [s], with the message a single run's record gets
+        (:func:`~elastic_pin.simulation.messages.stopped_message`)."""
+        if isinstance(exc, KeyboardInterrupt):
+            status = "interrupted"
+        else:
+            status = "diverged" if isinstance(exc, SimulationDiverged) else "error"
+        self.stop(i, status, stopped_message(exc, t, int(self.samples[i]), self.times))
 
     def check_range(self, t: float, x: FloatArray) -> None:
         """Stop (or warn about) the members whose transmissions left their working range."""
@@ -149,11 +151,11 @@ class BatchRun:
             violation = self.robots[i].working_range_violation(x[i])
             if violation is None:
                 continue
-            message = f"at t = {t:.6g} s: {violation}"
+            error = range_error(t, violation)
             if self.on_range == "error":
-                self.stop(i, "error", f"WorkingRangeError: {message}")
+                self.fail(i, error, t)
             elif not self.warned:
-                warnings.warn(f"member {i}: {message}", RuntimeWarning, stacklevel=3)
+                warnings.warn(f"member {i}: {error}", RuntimeWarning, stacklevel=3)
                 self.warned = True
 
     def commands(
@@ -172,9 +174,9 @@ class BatchRun:
             u = np.zeros((size, nu))
             for i in np.flatnonzero(self.active):
                 try:
-                    u[i] = _command(controllers[i], MemberReader(sense, i), t, x[i], nu)
+                    u[i] = controller_command(controllers[i], MemberReader(sense, i), t, x[i], nu)
                 except ElasticPinError as exc:
-                    self.fail(i, exc)
+                    self.fail(i, exc, t)
             return u
         try:
             raw = controller(t, sense.batch(t, x))
@@ -183,13 +185,9 @@ class BatchRun:
             members = getattr(controller, "members", None)
             if members is not None and len(members) == size:
                 return self.commands(controller, list(members), sense, t, x)
+            error = controller_error("the batched controller", exc, t)
             for i in np.flatnonzero(self.active):
-                self.stop(
-                    i,
-                    "error",
-                    f"ControllerError: the batched controller raised "
-                    f"{type(exc).__name__} at t = {t:.6g} s: {exc}",
-                )
+                self.fail(i, error, t)
             return np.zeros((size, nu))
         if u.shape != (size, nu):
             raise InvalidArgument(
@@ -200,11 +198,7 @@ class BatchRun:
             return u
         bad = ~np.isfinite(u).all(axis=1) & self.active
         for i in np.flatnonzero(bad):
-            self.stop(
-                i,
-                "error",
-                f"ControllerError: controller returned non-finite torques {u[i]} at t = {t:.6g} s",
-            )
+            self.fail(i, non_finite_torques(u[i], t), t)
         return u
 
     def advance(self, x: FloatArray, w: FloatArray, t: float, t_next: float) -> FloatArray:
@@ -219,16 +213,11 @@ class BatchRun:
                 try:
                     x_next[i] = self.steppers[i].advance(x[i], w[i], t)
                 except ElasticPinError as exc:
-                    self.fail(i, exc)
-        if not np.abs(x_next).max() <= self.limit:  # one reduction while all are bounded
-            runaway = ~(np.abs(x_next).max(axis=1) <= self.limit) & self.active
-            for i in np.flatnonzero(runaway):
-                self.stop(
-                    i,
-                    "diverged",
-                    f"SimulationDiverged: simulation diverged at t = {t_next:.6g} s: state "
-                    f"{np.array2string(x_next[i], precision=4)} (limit {self.limit:g})",
-                )
+                    self.fail(i, exc, t)
+        test = self.divergence
+        if not test.bounded(x_next):  # one dot product while all are bounded
+            for i in np.flatnonzero(test.runaway(x_next) & self.active):
+                self.fail(i, test.error(t_next, x_next[i]), t)
         if not self.all_active:
             keep = ~self.active
             x_next[keep] = x[keep]
@@ -272,7 +261,7 @@ class BatchRun:
                     bool(contact[j]),
                 )
             except ElasticPinError as exc:
-                self.fail(i, exc)
+                self.fail(i, exc, t)
 
     def _contact(self, step: Any, idx: np.ndarray) -> np.ndarray:
         """Which members' nodes touch an environment; the members that cannot (their joints
@@ -292,16 +281,13 @@ class BatchRun:
         return out
 
     def result(
-        self,
-        times: FloatArray,
-        X: FloatArray,
-        U: FloatArray,
-        F: FloatArray,
-        method: str,
-        n_samples: int,
-        finished: str,
+        self, n_samples: int, X: FloatArray, U: FloatArray, F: FloatArray, finished: str
     ) -> BatchResult:
-        """The batch's record (members still running count as finished)."""
+        """The batch's record over its first ``n_samples`` sample times (the arrays ``X``,
+        ``U``, ``F`` hold them); members still running count as finished, with the message
+        ``finished``. Each member is built as a single run's result
+        (:mod:`~elastic_pin.simulation.run_result`)."""
+        times = self.times[:n_samples]
         members: list[SimulationResult] = []
         after = np.arange(X.shape[1])[None, :] >= self.samples[:, None]
         X[after] = np.nan
@@ -309,26 +295,22 @@ class BatchRun:
         bases = sample_records(self.robots[0], X, F, self.samples)
         for i, (robot, st) in enumerate(zip(self.robots, self.steppers, strict=True)):
             done = int(self.samples[i])
-            steps = st.record(robot, X[i], F[i], done, bases[i])
             ok = self.status[i] == "ok"
             if ok:
                 self.message[i] = finished
-            record = SimulationResult(
-                robot=robot,
-                time=times,
-                x=X[i],
-                u=U[i],
-                contact_force=F[i],
-                method=method,
-                step=st.step,
-                success=ok,
-                message=str(self.message[i]),
-                dt_control=self.dt,
+            record = run_result(
+                robot,
+                times,
+                X[i],
+                U[i],
+                F[i],
                 integrator=st.integrator,
+                step=st.step,
+                dt=self.dt,
                 joint_limits=st.joint_limits,
-                **steps._asdict(),
+                steps=st.record(robot, X[i], F[i], done, bases[i]),
             )
-            members.append(member_result(record, done, n_samples, ok, str(self.message[i])))
+            members.append(ended_result(record, done, bool(ok), str(self.message[i])))
         return BatchResult(
             robots=tuple(self.robots),
             time=times,

@@ -165,65 +165,32 @@ class Adaptive:
 Integrator = RK4 | Adaptive | Exponential
 
 
-def integrator_from(
-    method: str | Integrator,
-    *,
-    step_ratio: float | None = None,
-    max_step: float | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-) -> Integrator:
-    """The option object for ``simulate(method=...)`` and its integrator keywords.
+def integrator_from(method: str | Integrator) -> Integrator:
+    """The option object of ``simulate(method=...)``: the object itself, or the default object
+    of a name (``"rk4"``, ``"exponential"``, ``"adaptive"``).
 
-    A name (``"rk4"``, ``"exponential"``, ``"adaptive"``) takes the keywords that belong to
-    it; an option object carries its own, and then none may be given separately.
-
-    Args:
-        method: The name or the option object.
-        step_ratio: For ``"rk4"`` and ``"exponential"``.
-        max_step: For ``"rk4"`` and ``"exponential"`` [s].
-        rtol: For ``"adaptive"``.
-        atol: For ``"adaptive"``.
-
-    Returns:
-        The option object.
+    Integrator settings (``step_ratio``, ``max_step``, ``rtol``, ``atol``, ...) are fields of
+    the option objects, e.g. ``method=RK4(step_ratio=1.1)``.
 
     Raises:
-        InvalidArgument: An unknown method, or keywords that do not belong to it.
+        InvalidArgument: An unknown method.
     """
-    given = {
-        k: v
-        for k, v in (
-            ("step_ratio", step_ratio),
-            ("max_step", max_step),
-            ("rtol", rtol),
-            ("atol", atol),
-        )
-        if v is not None
-    }
     if isinstance(method, RK4 | Adaptive | Exponential):
-        if given:
-            raise InvalidArgument(
-                f"`method` {method!r} carries its own options; give {sorted(given)} inside it"
-            )
         return method
-    if method in ("rk4", "exponential"):
-        foreign = sorted(set(given) & {"rtol", "atol"})
-        if foreign:
-            raise InvalidArgument(f"{foreign} apply to method='adaptive', not {method!r}")
-        fixed = RK4 if method == "rk4" else Exponential
-        return fixed(**given)  # type: ignore[arg-type]
-    if method == "adaptive":
-        foreign = sorted(set(given) & {"step_ratio", "max_step"})
-        if foreign:
-            raise InvalidArgument(
-                f"{foreign} apply to method='rk4' or 'exponential', not 'adaptive'"
-            )
-        return Adaptive(**given)
+    if isinstance(method, str) and method in _NAMED:
+        return _NAMED[method]()
     raise InvalidArgument(
         "`method` must be 'rk4', 'exponential', 'adaptive', RK4(...), Exponential(...) or "
         f"Adaptive(...), got {method!r}"
     )
+
+
+#: The option object of each method name, built with its defaults.
+_NAMED: dict[str, type[RK4] | type[Adaptive] | type[Exponential]] = {
+    "rk4": RK4,
+    "exponential": Exponential,
+    "adaptive": Adaptive,
+}
 
 
 def _rk4(

@@ -22,6 +22,7 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..errors import ElasticPinError, InvalidArgument, SimulationInterrupted
+from .messages import kept_message, stopped_message
 from .result import SimulationResult
 
 __all__ = ["attach_partial", "concatenate", "per_sample_fields", "sample_times", "truncated"]
@@ -76,16 +77,10 @@ def attach_partial(
     The first ``done`` samples of ``record`` become the error's ``.result``. A
     ``KeyboardInterrupt`` becomes :class:`~elastic_pin.errors.SimulationInterrupted` (raise it
     ``from exc``); any other exception is returned itself, with ``.result`` set (and, when it
-    is not an elastic-pin error, a note saying where the record is).
+    is not an elastic-pin error, a note saying where the record is); the message is
+    :func:`~elastic_pin.simulation.messages.stopped_message`, as a batch member's.
     """
-    if done:
-        kept = f"{done} samples kept, up to t = {float(record.time[done - 1]):.6g} s"
-    else:
-        kept = "no sample completed"
-    if isinstance(exc, KeyboardInterrupt):
-        message = f"interrupted (KeyboardInterrupt) at t = {t:.6g} s ({kept})"
-    else:
-        message = f"stopped at t = {t:.6g} s by {type(exc).__name__}: {exc} ({kept})"
+    message = stopped_message(exc, t, done, record.time)
     partial = truncated(record, done, message)
     if isinstance(exc, KeyboardInterrupt):
         return SimulationInterrupted(f"simulation {message}", result=partial)
@@ -95,6 +90,7 @@ def attach_partial(
         return exc
     add_note = getattr(exc, "add_note", None)  # Python >= 3.11
     if not isinstance(exc, ElasticPinError) and add_note is not None:
+        kept = kept_message(done, record.time)
         add_note(f"elastic-pin: the simulation record up to here is in `.result` ({kept})")
     return exc
 

@@ -14,7 +14,6 @@ what it computed: the error carries the record up to the last completed sample a
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import replace
@@ -22,25 +21,22 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import (
-    FloatArray,
-    float_array,
-    nonnegative_scalar,
-    positive_scalar,
-    short_repr,
-)
-from ..environment import Environment, as_environments
-from ..errors import ControllerError, InvalidArgument, SimulationDiverged, WorkingRangeError
+from .._validation import FloatArray, float_array, short_repr
+from ..environment import Environment
+from ..errors import ControllerError, InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
 from .contact_step import contact_frequency
 from .exponential import Exponential
 from .friction_stepper import friction_stepper
-from .integrators import RK4, Integrator, Plant, integrator_from
+from .integrators import RK4, Integrator, Plant
+from .messages import controller_error, finished_message, non_finite_torques, range_error
 from .periods import period_stepper, sample_record
 from .protocols import Controller, SensorModel, reset_if_stateful
-from .records import attach_partial, sample_times
+from .records import attach_partial
 from .result import SimulationResult
+from .run_options import refuse_keywords, run_options
+from .run_result import run_result
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stick_slip import has_friction
@@ -54,15 +50,12 @@ from .stops import (
 )
 
 __all__ = [
-    "MAX_RECORD_BYTES",
+    "ControlLaw",
+    "controller_command",
     "pinned_step",
-    "progress_reporter",
     "simulate",
     "stick_slip_advance",
 ]
-
-#: Largest record a run may allocate in [bytes], for the times, states, inputs and contact forces.
-MAX_RECORD_BYTES = 4 * 2**30
 
 ControlLaw = Controller | Callable[[float, Measurement], ArrayLike]
 
@@ -84,11 +77,8 @@ def simulate(
     reset: bool = True,
     t0: float = 0.0,
     friction: bool = True,
-    step_ratio: float | None = None,
-    max_step: float | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
     joint_limits: str | JointStops = "stop",
+    **unknown: object,
 ) -> SimulationResult:
     """Simulate ``robot`` under a sampled controller.
 
@@ -141,17 +131,19 @@ def simulate(
             ``robot.motor_friction``) with stick-slip
             (:mod:`~elastic_pin.simulation.stick_slip`); ``False`` simulates without it. Without
             friction, or with all of it zero, the plain integrators run unchanged.
-        step_ratio: Shorthand for ``method=RK4(step_ratio=...)`` (or ``Exponential(...)``
-            with ``method="exponential"``).
-        max_step: Shorthand for ``method=RK4(max_step=...)`` [s] (or ``Exponential(...)``).
-        rtol: Shorthand for ``method=Adaptive(rtol=...)``.
-        atol: Shorthand for ``method=Adaptive(atol=...)``.
         joint_limits: What the arm's position limits do: ``"stop"`` (hard stops, stiff,
             damped and unilateral, with the parameters of
             :class:`~elastic_pin.simulation.stops.JointStops`; pass one to change them),
             ``"error"`` (raise at the first sample beyond a limit) or ``"ignore"``. Joints
             without finite limits have no stops. The step is refined in the control periods
             in which a stop or a contact acts (:mod:`~elastic_pin.simulation.periods`).
+        **unknown: Refused (:class:`~elastic_pin.errors.UnknownOption`): the integrator
+            settings ``step_ratio``, ``max_step``, ``rtol`` and ``atol`` are fields of the
+            ``method`` object, e.g. ``method=ep.RK4(step_ratio=1.1)``, and the message says
+            which.
+
+    The keywords are those of :func:`~elastic_pin.simulation.batch.simulate_batch`, checked
+    by the same function (:func:`~elastic_pin.simulation.run_options.run_options`).
 
     Raises:
         InvalidArgument: An argument is not a real number or array of them, has the wrong
@@ -166,43 +158,29 @@ def simulate(
             ``RK4(max_substeps=...)`` allows.
         SimulationInterrupted: Ctrl-C (a ``KeyboardInterrupt``, not an ``Exception``).
     """
+    refuse_keywords(simulate, unknown, method)
     if not isinstance(robot, ActuatedRobot):
         raise InvalidArgument(f"`robot` must be an elastic-pin robot, got {type(robot).__name__}")
     x = robot.check_state(x0, "x0")
-    t_final = positive_scalar("t_final", t_final)
-    dt = positive_scalar("dt_control", dt_control)
-    t0 = nonnegative_scalar("t0", t0)
-    if not t_final > t0:
-        raise InvalidArgument(f"`t_final` {t_final:g} must be after `t0` {t0:g}")
-    integrator = integrator_from(
-        method, step_ratio=step_ratio, max_step=max_step, rtol=rtol, atol=atol
+    opts = run_options(
+        t_final=t_final,
+        dt_control=dt_control,
+        environment=environment,
+        method=method,
+        divergence_limit=divergence_limit,
+        on_range_violation=on_range_violation,
+        progress=progress,
+        reset=reset,
+        t0=t0,
+        friction=friction,
+        joint_limits=joint_limits,
+        row_floats=robot.nx + robot.nu + 4 + 2 * robot.n,
     )
-    if on_range_violation not in ("error", "warn"):
-        raise InvalidArgument(
-            f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"
-        )
-    limit_state = positive_scalar("divergence_limit", divergence_limit)
-    # (Past 1e150 the square would overflow to inf, which an inf state's norm would pass.)
-    limit_squared = limit_state * limit_state if limit_state < 1e150 else 0.0
-    n_samples = round((t_final - t0) / dt)
-    if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
-        what = "a positive multiple of" if t0 == 0.0 else f"`t0` {t0} plus a positive multiple of"
-        raise InvalidArgument(f"`t_final` {t_final} must be {what} `dt_control` {dt}")
-    # States, inputs, contact forces, and the joint-limit and peak-force records.
-    record = (n_samples + 1) * (robot.nx + robot.nu + 4 + 2 * robot.n) * 8
-    if record > MAX_RECORD_BYTES:
-        raise InvalidArgument(
-            f"`t_final` {t_final:g} s at `dt_control` {dt:g} s records {n_samples + 1} samples, "
-            f"{record / 2**30:.1f} GiB (limit {MAX_RECORD_BYTES / 2**30:.0f} GiB): simulate "
-            "shorter pieces, or sample the controller less often"
-        )
+    t_final, dt, t0, n_samples, times = opts.t_final, opts.dt, opts.t0, opts.n_samples, opts.times
+    integrator, envs, report, divergence = opts.integrator, opts.envs, opts.report, opts.divergence
     sense = sensor_model(robot, sensors)
     saturate = saturation_from(robot, torque_limit)
-    envs = as_environments(environment)
     external = external_torque_function(robot, envs)
-    report = progress_reporter(progress, t0)
-    if not isinstance(friction, bool):
-        raise InvalidArgument(f"`friction` must be True or False, got {friction!r}")
     plant = Plant(robot, x, dt, external)
     stepping = None
     if isinstance(integrator, Exponential):
@@ -216,7 +194,6 @@ def simulate(
         reset_if_stateful(controller)
         reset_if_stateful(sense)
 
-    times: FloatArray = sample_times(t0, dt, n_samples)
     clock = times.tolist()
     xs = np.empty((n_samples + 1, robot.nx))
     us = np.empty((n_samples + 1, robot.nu))
@@ -225,24 +202,23 @@ def simulate(
     stops_used = pinned_joint_limits(robot, x, joint_limits)
 
     def _record(success: bool, message: str) -> SimulationResult:
-        return SimulationResult(
-            robot=robot,
-            time=times,
-            x=xs,
-            u=us,
-            contact_force=forces,
-            method=integrator.name,
-            step=step,
-            success=success,
-            message=message,
-            dt_control=dt,
+        return run_result(
+            robot,
+            times,
+            xs,
+            us,
+            forces,
             integrator=ran_with,
+            step=step,
+            dt=dt,
             joint_limits=stops_used,
-            **(
+            steps=(
                 sample_record(robot, xs, forces, done)
                 if stepping is None
                 else stepping.record(xs, forces, done)
-            )._asdict(),
+            ),
+            success=success,
+            message=message,
         )
 
     u_zero = np.zeros(robot.nu)
@@ -255,14 +231,18 @@ def simulate(
             t = clock[k]
             violation = robot.working_range_violation(x)
             if violation is not None:
-                message = f"at t = {t:.6g} s: {violation}"
+                error = range_error(t, violation)
                 if on_range_violation == "error":
-                    raise WorkingRangeError(message)
+                    raise error
                 if not warned:
-                    warnings.warn(message, RuntimeWarning, stacklevel=2)
+                    warnings.warn(str(error), RuntimeWarning, stacklevel=2)
                     warned = True
             # With no controller nothing reads the measurement: skip building it.
-            u = u_zero if controller is None else _command(controller, sense, t, x, robot.nu)
+            u = (
+                u_zero
+                if controller is None
+                else controller_command(controller, sense, t, x, robot.nu)
+            )
             if saturate is not None:
                 u = saturate(u, x)
             xs[k] = x
@@ -274,17 +254,8 @@ def simulate(
                 break
             w = w_zero if u is u_zero else robot.input_term(u)
             x = advance(x, w, t)
-            # |x|_max <= |x|_2, so a state whose squared norm (one dot product) is within
-            # limit² is within the limit; only the others take the exact test. NaN fails both
-            # comparisons, inf exceeds any limit.
-            if not float(x @ x) <= limit_squared and not float(np.abs(x).max()) <= limit_state:
-                raise SimulationDiverged(
-                    f"simulation diverged at t = {clock[k + 1]:.6g} s: state "
-                    f"{np.array2string(x, precision=4)} (limit {limit_state:g}); check gains, "
-                    "torque limits or the step",
-                    time=clock[k + 1],
-                    state=x,
-                )
+            if not divergence.bounded(x):
+                raise divergence.error(clock[k + 1], x)
             if report is not None:
                 report(clock[k + 1], t_final)
     except (Exception, KeyboardInterrupt) as exc:
@@ -293,7 +264,7 @@ def simulate(
             raise
         raise stopped from exc
 
-    return _record(True, f"reached t_final = {t_final:g} s ({n_samples} samples)")
+    return _record(True, finished_message(t_final, n_samples))
 
 
 def pinned_step(integrator: Integrator, step: float) -> Integrator:
@@ -375,23 +346,24 @@ def _stiff_rate(
     return rate
 
 
-def _command(
+def controller_command(
     controller: ControlLaw, sense: SensorModel, t: float, x: FloatArray, nu: int
 ) -> FloatArray:
-    # What the controller or its sensors raise is a controller error at this instant; the
-    # original stays attached as the cause.
+    """The controller's torques at ``t`` [s] for the state ``x``, checked: shape ``(nu,)``,
+    real and finite (the command of one run, or of one member of a batch).
+
+    Raises:
+        ControllerError: The sensor model or the controller raised (chained as the cause), or
+            the controller returned a wrong shape, non-numeric, complex or non-finite torques.
+    """
     try:
         m = sense(t, x)
     except Exception as exc:
-        raise ControllerError(
-            f"the sensor model raised {type(exc).__name__} at t = {t:.6g} s: {exc}"
-        ) from exc
+        raise controller_error("the sensor model", exc, t) from exc
     try:
         raw = controller(t, m)
     except Exception as exc:
-        raise ControllerError(
-            f"the controller raised {type(exc).__name__} at t = {t:.6g} s: {exc}"
-        ) from exc
+        raise controller_error("the controller", exc, t) from exc
     try:  # the rule of every numeric argument: real numbers only, no strings or bools
         u = float_array("u", raw)
     except InvalidArgument as exc:
@@ -404,42 +376,5 @@ def _command(
             f"controller returned shape {u.shape} at t = {t:.6g} s, expected ({nu},)"
         )
     if not np.all(np.isfinite(u)):
-        raise ControllerError(f"controller returned non-finite torques {u} at t = {t:.6g} s")
+        raise non_finite_torques(u, t)
     return u
-
-
-def progress_reporter(
-    progress: bool | Callable[[float, float], None], t0: float = 0.0
-) -> Callable[[float, float], None] | None:
-    """The progress callback of a run's ``progress=`` option (shared by single runs and batches).
-
-    Args:
-        progress: ``True`` for lines on stderr at every tenth of the run, ``False`` for none, or
-            the user's own callback ``f(t, t_final)``, returned as it is.
-        t0: Start time of the run [s] (a continued run reports tenths of its own span).
-
-    Returns:
-        The callback ``report(t, t_final)``, or ``None`` when nothing is to be reported.
-    """
-    if callable(progress):
-        return progress
-    if not progress:
-        return None
-    state = {"next": 0.1}
-    # On a terminal one line is rewritten in place; redirected, every report is a line of its
-    # own (carriage returns would run the reports together in a log file). A continued run
-    # (t0 > 0) reports tenths of its own span.
-    terminal = sys.stderr.isatty()
-
-    def report(t: float, t_final: float) -> None:
-        if t - t0 >= state["next"] * (t_final - t0) - 1e-12:
-            line = f"  simulated {t:7.3f} / {t_final:.3f} s"
-            if terminal:
-                end = "\n" if t >= t_final - 1e-12 else ""
-                print("\r" + line, end=end, file=sys.stderr, flush=True)
-            else:
-                print(line, file=sys.stderr, flush=True)
-            while state["next"] * (t_final - t0) <= t - t0 + 1e-12:
-                state["next"] += 0.1
-
-    return report
