@@ -10,15 +10,18 @@ from .antagonistic import (
     StiffnessDerivatives,
     StiffnessRange,
 )
-from .base import ActuatedRobot, Linearization, Measurement, StateLayout
+from .base import AbaDerivatives, ActuatedRobot, Linearization, Measurement, StateLayout
 from .elastic_joint import ElasticJointRobot, ElasticJointState
 from .friction import Friction
+from .kinds import BatchDerivative, ModelKind, robot_kinds
 from .variants import robot_variants
 
 __all__ = [
+    "AbaDerivatives",
     "ActuatedRobot",
     "AntagonisticRobot",
     "AntagonisticState",
+    "BatchDerivative",
     "Deflections",
     "ElasticJointRobot",
     "ElasticJointState",
@@ -26,10 +29,12 @@ __all__ = [
     "JointTorqueDerivatives",
     "Linearization",
     "Measurement",
+    "ModelKind",
     "MotorLoads",
     "MotorPositions",
     "StateLayout",
     "StiffnessDerivatives",
     "StiffnessRange",
+    "robot_kinds",
     "robot_variants",
 ]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -27,10 +27,11 @@ from .._validation import FloatArray, as_vector, float_array, per_joint, short_r
 from ..arm import Arm
 from ..errors import InvalidArgument
 from ..transmissions import TransmissionElement, combine_elements
-from .antagonistic_fused import fused_terms
+from .antagonistic_fused import batch_evaluate, fused_terms
 from .antagonistic_presets import AntagonisticPresets, MotorPositions, StiffnessRange
 from .base import ActuatedRobot, Linearization
 from .friction import Friction
+from .kinds import BatchDerivative
 
 _WORLD = pin.Convention.WORLD
 
@@ -191,6 +192,15 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
     """
 
     variable_stiffness = True
+    record_kind = "AntagonisticRobot"
+    variant_parameters = (
+        "spring",
+        "motor_radius",
+        "joint_radius",
+        "motor_inertia",
+        "motor_damping",
+        "link_damping",
+    )
 
     def __init__(
         self,
@@ -206,16 +216,16 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         joint_friction: Friction | None = None,
         motor_friction: Friction | None = None,
     ) -> None:
-        self._attach(arm, name, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta"))
+        self.attach(arm, name, ("q", "dq", "alpha", "dalpha", "beta", "dbeta"), ("alpha", "beta"))
         n = arm.nv
-        self._attach_friction(joint_friction, motor_friction, motor_pairs=n)
+        self.attach_friction(joint_friction, motor_friction, motor_pairs=n)
         self.spring = _joint_element(spring, n)
         self.motor_radius = per_joint("motor_radius", motor_radius, n, positive=True)
         self.joint_radius = per_joint("joint_radius", joint_radius, n, positive=True)
         self.motor_inertia = _per_motor("motor_inertia", motor_inertia, n, positive=True)
         self.motor_damping = _per_motor("motor_damping", motor_damping, n, nonnegative=True)
         self.link_damping = per_joint("link_damping", link_damping, n, nonnegative=True)
-        fused = fused_terms(self)
+        fused = self._fused = fused_terms(self)
         self._E = fused.E
         self._hot_rhs = fused.rhs
         self._hot_dyn = fused.dynamics
@@ -396,6 +406,17 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         dx[n : 2 * n] = aba(model, data, x[:n], x[n : 2 * n], tau, _WORLD)
         return dx
 
+    def batch_derivative(self) -> BatchDerivative:
+        """The fused product of :meth:`state_derivative` for many states (Palli eqs. 1-3, 37-42),
+        the link accelerations left to the caller's ABA."""
+        return BatchDerivative(batch_evaluate(self._fused), True)
+
+    def model_parameters(self) -> dict[str, Any]:
+        """``spring`` and the arrays of ``variant_parameters`` (``motor_inertia`` and
+        ``motor_damping`` per motor, ``(2n,)``)."""
+        arrays = {k: getattr(self, k).copy() for k in self.variant_parameters[1:]}
+        return {"spring": self.spring, **arrays}
+
     def linearize(self, x: ArrayLike, u: ArrayLike | None = None) -> Linearization:
         """Analytic ∂ẋ/∂x and ∂ẋ/∂u (Pinocchio's ABA derivatives and F', chain rule).
 
@@ -409,7 +430,7 @@ class AntagonisticRobot(AntagonisticPresets, ActuatedRobot):
         F, F1 = self.spring.derivatives(eps, 1, check=False)
         rj, rm, jm = self.joint_radius, self.motor_radius, self.motor_inertia
         tau = -rj * (F[0] - F[1]) - self.link_damping * xv[dq]
-        ddq_dq, ddq_dv, Minv = self._aba_derivatives(xv[q], xv[dq], tau)
+        ddq_dq, ddq_dv, Minv = self.aba_derivatives(xv[q], xv[dq], tau)
         S = rj**2 * (F1[0] + F1[1])
         A = np.zeros((self.nx, self.nx))
         A[q, dq] = np.eye(n)

@@ -7,11 +7,13 @@ input. The transmission law's kernel F = s_out·h(s_in·ε) + c_lin·ε + c_0 le
 join L and the scales join E and G, so that one right-hand side costs two small matrix
 products, one ufunc and one ABA call. :func:`fused_terms` builds the matrices and the work
 buffers once per robot; :class:`~elastic_pin.models.antagonistic.AntagonisticRobot` unpacks them
-in ``state_derivative`` and ``dynamics``.
+in ``state_derivative`` and ``dynamics``, and :func:`batch_evaluate` evaluates the same product
+for many states at once (a batch of runs, which then calls ABA for all of them).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -23,7 +25,7 @@ from .._validation import FloatArray
 if TYPE_CHECKING:
     from .antagonistic import AntagonisticRobot
 
-__all__ = ["FusedTerms", "fused_terms"]
+__all__ = ["FusedTerms", "batch_evaluate", "fused_terms"]
 
 
 class FusedTerms(NamedTuple):
@@ -128,3 +130,27 @@ def fused_terms(robot: AntagonisticRobot) -> FusedTerms:
         H=H,
         func=func,
     )
+
+
+def batch_evaluate(terms: FusedTerms) -> Callable[[FloatArray, FloatArray, FloatArray], None]:
+    """``evaluate(xs, ws, out)``: ẋ before ABA of the states ``xs`` ``(B, 6n)`` under the input
+    terms ``ws`` into ``out`` ``(B, 6n)``, as ``H [x; h(E_in x); 1] + w`` per row; the link rows
+    hold the joint torque −φ − D q̇ + w that ABA receives
+    (:class:`~elastic_pin.models.kinds.BatchDerivative`)."""
+    H, E_in, func = terms.H, terms.E_in, terms.func
+    n = H.shape[0] // 6
+    H_b, E_b = H[None], E_in[None]
+    matmul = np.matmul
+
+    def evaluate(xs: FloatArray, ws: FloatArray, out: FloatArray) -> None:
+        rows = xs.shape[0]
+        y = np.zeros((rows, 8 * n + 1))
+        y[:, : 6 * n] = xs
+        y[:, 8 * n] = 1.0
+        if func is not None:
+            z = matmul(E_b, xs[:, :, None])
+            func(z.reshape(rows, 2, n), y[:, 6 * n : 8 * n].reshape(rows, 2, n))
+        matmul(H_b, y[:, :, None], out=out[:, :, None])
+        out += ws
+
+    return evaluate

@@ -7,11 +7,12 @@ names it. :class:`ActuatedRobot` fixes what the simulator, the controllers, the 
 viewer may use: the state layout, ``dynamics(x, u, wrench)`` and its unchecked inner call
 ``state_derivative(x, w, tau_ext)`` with ``w = input_term(u)`` (the dynamics are affine in u),
 ``linearize``, ``energy``, ``joint_torque(x)``, ``stiffness(x)``, ``commanded_link_position(x)``,
-``elastic_potential(x)``, rest states and torques, and the sensor reading handed to controllers
-(:class:`Measurement`). The base implements the state checks, the tool pose, the input term
-u ↦ B⁻¹u on the motor accelerations, the external tool wrench term J(q)ᵀh of Zollo eq. 40, the
-energy ½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + U_g(q) + U_e(x), and the highest natural frequency used to choose
-integration steps.
+``elastic_potential(x)``, rest states and torques, the sensor reading handed to controllers
+(:class:`Measurement`), and what its kind declares for records, parameter studies and batches of
+runs (:class:`~elastic_pin.models.kinds.ModelKind`). The base implements the state checks, the
+tool pose, the input term u ↦ B⁻¹u on the motor accelerations, the external tool wrench term
+J(q)ᵀh of Zollo eq. 40, the energy ½q̇ᵀMq̇ + ½θ̇ᵀBθ̇ + U_g(q) + U_e(x), the arm's ABA
+derivatives, and the highest natural frequency used to choose integration steps.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -29,11 +30,12 @@ from .._validation import FloatArray, as_vector, per_joint
 from ..arm import Arm
 from ..errors import InvalidArgument
 from .friction import Friction, friction_for
+from .kinds import ModelKind
 
 if TYPE_CHECKING:
     from ..robots import RobotSpec
 
-__all__ = ["ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
+__all__ = ["AbaDerivatives", "ActuatedRobot", "Linearization", "Measurement", "StateLayout"]
 
 
 def _is_plain(value: object, size: int) -> bool:
@@ -69,6 +71,20 @@ class Linearization:
 
     A: FloatArray
     B: FloatArray
+
+
+class AbaDerivatives(NamedTuple):
+    """Derivatives of the arm's forward dynamics q̈ = ABA(q, q̇, τ) (Pinocchio's, copied out).
+
+    Attributes:
+        ddq_dq: ∂q̈/∂q, shape ``(n, n)``.
+        ddq_dv: ∂q̈/∂q̇, shape ``(n, n)``.
+        Minv: ∂q̈/∂τ = M(q)⁻¹, shape ``(n, n)``, symmetric.
+    """
+
+    ddq_dq: FloatArray
+    ddq_dv: FloatArray
+    Minv: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,13 +153,15 @@ class StateLayout:
         )
 
 
-class ActuatedRobot(ABC):
+class ActuatedRobot(ModelKind, ABC):
     """Base class of the robot models: an arm, motors, and a flat state vector.
 
-    Subclasses set ``arm``, ``layout`` (a :class:`StateLayout`), ``motor_inertia`` (shape
-    ``(nu,)``, in the order of u) and implement the abstract methods. Everything the rest of the
-    library uses of a robot is in this class: a new actuator design implements it and works
-    with the simulator, the controllers' measurements, the analysis and the viewer.
+    Subclasses call :meth:`attach` (``arm``, ``name``, ``layout``) and
+    :meth:`attach_friction`, set ``motor_inertia`` (shape ``(nu,)``, in the order of u) and
+    implement the abstract methods. Everything the rest of the library uses of a robot is in
+    this class and its base :class:`~elastic_pin.models.kinds.ModelKind`: a new actuator design
+    implements it and works with the simulator, batches of runs, saved results, the
+    controllers' measurements, the analysis and the viewer.
     """
 
     arm: Arm
@@ -164,10 +182,17 @@ class ActuatedRobot(ABC):
     #: ``None`` for a robot built in code; a saved simulation result rebuilds the robot from it.
     spec: RobotSpec | None = None
 
-    def _attach(
+    def attach(
         self, arm: Arm, name: str | None, blocks: tuple[str, ...], motors: tuple[str, ...]
     ) -> None:
-        """Set ``arm``, ``name`` and a ``layout`` of n-entry blocks (for subclass constructors)."""
+        """Set ``arm``, ``name`` and a ``layout`` of n-entry blocks (for subclass constructors).
+
+        Args:
+            arm: The rigid arm.
+            name: Label of the robot; ``None`` for the arm's name.
+            blocks: The state's blocks in order (:meth:`StateLayout.from_blocks`).
+            motors: The motor-position blocks in input order.
+        """
         if not isinstance(arm, Arm):
             raise InvalidArgument(f"`arm` must be an elastic_pin.Arm, got {type(arm).__name__}")
         self.arm = arm
@@ -177,7 +202,7 @@ class ActuatedRobot(ABC):
         self.nx = self.layout.nx
         self.nu = self.layout.nu
 
-    def _attach_friction(
+    def attach_friction(
         self,
         joint_friction: Friction | None,
         motor_friction: Friction | None,
@@ -403,13 +428,11 @@ class ActuatedRobot(ABC):
             return math.inf
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
-    def _aba_derivatives(
-        self, q: FloatArray, dq: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """∂q̈/∂q, ∂q̈/∂q̇ and M⁻¹ of the rigid arm, copied out of ``pin.Data``."""
+    def aba_derivatives(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> AbaDerivatives:
+        """∂q̈/∂q, ∂q̈/∂q̇ and M⁻¹ of the rigid arm at ``(q, q̇, τ)`` (for ``linearize``)."""
         model, data = self.arm.model, self.arm.data
         pin.computeABADerivatives(model, data, q, dq, tau)
         Minv = np.array(data.Minv)
         # Pinocchio fills only the upper triangle of Minv.
         Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        return np.array(data.ddq_dq), np.array(data.ddq_dv), Minv
+        return AbaDerivatives(np.array(data.ddq_dq), np.array(data.ddq_dv), Minv)

@@ -12,7 +12,8 @@ energy). The state is ``x = [q, q̇, θ, θ̇]``. The module also gives the ener
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -66,6 +67,9 @@ class ElasticJointRobot(ActuatedRobot):
             ``None``; simulator only, like ``joint_friction``.
     """
 
+    record_kind = "ElasticJointRobot"
+    variant_parameters = ("stiffness", "motor_inertia", "motor_damping", "link_damping")
+
     def __init__(
         self,
         arm: Arm,
@@ -79,8 +83,8 @@ class ElasticJointRobot(ActuatedRobot):
         joint_friction: Friction | None = None,
         motor_friction: Friction | None = None,
     ) -> None:
-        self._attach(arm, name, ("q", "dq", "theta", "dtheta"), ("theta",))
-        self._attach_friction(joint_friction, motor_friction)
+        self.attach(arm, name, ("q", "dq", "theta", "dtheta"), ("theta",))
+        self.attach_friction(joint_friction, motor_friction)
         n = arm.nv
         self.joint_stiffness = per_joint("stiffness", stiffness, n, positive=True)
         self.motor_inertia = per_joint("motor_inertia", motor_inertia, n, positive=True)
@@ -163,7 +167,40 @@ class ElasticJointRobot(ActuatedRobot):
         """Motor torques u = Cᵀτ_j that deliver the joint-side torques τ_j (same power)."""
         return self._C.T @ as_vector("joint_torque", joint_torque, self.n)
 
+    @property
+    def motor_to_joint_matrix(self) -> FloatArray:
+        """The coupling C, shape ``(n, n)`` (the identity without coupling), read-only copy."""
+        C = self._C.copy()
+        C.setflags(write=False)
+        return C
+
+    def model_parameters(self) -> dict[str, Any]:
+        """``stiffness``, ``motor_inertia``, ``motor_damping``, ``link_damping``, ``coupling``."""
+        return {
+            "stiffness": self.joint_stiffness.copy(),
+            "motor_inertia": self.motor_inertia.copy(),
+            "motor_damping": self.motor_damping.copy(),
+            "link_damping": self.link_damping.copy(),
+            "coupling": None if self.coupling is None else self.coupling.copy(),
+        }
+
     # -- dynamics (Zollo eqs. 1, 2, 40) -------------------------------------------------------
+    @classmethod
+    def batch_input_terms(
+        cls, robots: Sequence[ActuatedRobot]
+    ) -> Callable[[FloatArray], FloatArray]:
+        """Every member's :meth:`input_term` at once, ``(B, n) → (B, 4n)`` (its u·(1/B))."""
+        first = robots[0]
+        n = first.n
+        factor = 1.0 / np.array([r.motor_inertia for r in robots])
+        w = np.zeros((len(robots), first.nx))
+
+        def terms(u: FloatArray) -> FloatArray:
+            w[:, 3 * n :] = u * factor
+            return w
+
+        return terms
+
     def input_term(self, u: FloatArray) -> FloatArray:
         """The input's contribution to ẋ: B⁻¹u on the motor accelerations, shape ``(4n,)``."""
         w = np.zeros(self.nx)
@@ -224,7 +261,7 @@ class ElasticJointRobot(ActuatedRobot):
         n = self.n
         L = self._L
         tau = L[n : 2 * n] @ xv
-        dq_q, dq_v, Minv = self._aba_derivatives(xv[:n], xv[n : 2 * n], tau)
+        dq_q, dq_v, Minv = self.aba_derivatives(xv[:n], xv[n : 2 * n], tau)
         A = L.copy()
         # q̈ = ABA(q, q̇, τ(x)) with τ linear in x: chain rule through ∂q̈/∂τ = M⁻¹.
         A[n : 2 * n] = Minv @ L[n : 2 * n]

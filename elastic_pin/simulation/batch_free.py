@@ -3,19 +3,28 @@
 A batch of runs (:func:`~elastic_pin.simulation.batch.simulate_batch`) advances every member
 over one control period with the free-motion step of its own run (the RK4 step its
 :class:`~elastic_pin.simulation.periods.PeriodStepper` chose), and only then lets each member
-redo the period where a stop or a contact acts. For elastic-joint members (ẋ = L x + w with
-q̈ from ABA, Spong's model) each stage of RK4 or of the exponential method is a fixed linear
-map of z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.integrators.fused_maps`,
-:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`): members that share a robot and
-a step share the maps, so that a stage costs one matrix product per group (of the map's
-non-zero columns: w only on the motor velocities, the accelerations before the stage) and one
-``pin.abaInParallel`` over every member still stepping (members with more substeps per period
-come first, so those still stepping are a prefix). The products sum the single run's terms in
-another order: members agree with their single runs to rounding (1e-12 is what is tested).
-For antagonistic members (Palli eqs. 1-3, 37-42) the right-hand side ẋ = H [x; h(E_in x); 1] + w
-before ABA (:mod:`~elastic_pin.models.antagonistic_fused`) is evaluated for a group in two
-matrix products and one ufunc call, and the RK4 arithmetic is that of the single run. The
-link positions of every node are kept for the joint-stop check, and for contact the node
+redo the period where a stop or a contact acts. The pass asks the model contract how
+(:class:`~elastic_pin.models.kinds.ModelKind`), never the model's type; its ``path`` says which:
+
+- ``"maps"``: models with a ``linear_part()`` (ẋ = L x + w with q̈ from ABA, Spong's model).
+  Each stage of RK4 or of the exponential method is a fixed linear map of
+  z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.integrators.fused_maps`,
+  :func:`~elastic_pin.simulation.exponential_maps.exponential_maps`): members that share a
+  robot and a step share the maps, so that a stage costs one matrix product per group (of the
+  map's non-zero columns: w only on the motor velocities, the accelerations before the stage)
+  and one ``pin.abaInParallel`` over every member still stepping (members with more substeps
+  per period come first, so those still stepping are a prefix). The products sum the single
+  run's terms in another order: members agree with their single runs to rounding (1e-12 is
+  what is tested).
+- ``"link torques"``: models whose ``batch_derivative()`` leaves the link accelerations to the
+  caller (the antagonistic joints' fused product, Palli eqs. 1-3, 37-42,
+  :mod:`~elastic_pin.models.antagonistic_fused`): RK4 with each group's states evaluated in one
+  call and the accelerations of all members in one ``pin.abaInParallel``; the RK4 arithmetic
+  is that of the single run.
+- ``"members"``: any other model, its ``batch_derivative()`` (by default one
+  ``state_derivative`` call per member and stage: the single run's numbers, bit for bit).
+
+The link positions of every node are kept for the joint-stop check, and for contact the node
 velocities too.
 """
 
@@ -28,9 +37,9 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import FloatArray
-from ..models.antagonistic import AntagonisticRobot
-from ..models.antagonistic_fused import fused_terms
+from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
+from ..models.kinds import BatchDerivative, ModelKind
 from .integrators import fused_maps
 
 __all__ = ["FreePass", "FreeStep", "MapsFunction"]
@@ -62,6 +71,22 @@ def _rk4_maps(
         assert L is not None
         out.append(fused_maps(robot, L, h))
     return out
+
+
+def _path(robots: Sequence[ActuatedRobot]) -> tuple[str, list[BatchDerivative]]:
+    """The free pass's path for the groups' robots (see the module docstring), and for the
+    paths other than ``"maps"`` each group's batched right-hand side."""
+    if all(r.linear_part() is not None for r in robots):
+        return "maps", []
+    forms = [r.batch_derivative() for r in robots]
+    if all(f.link_torques for f in forms):
+        return "link torques", forms
+    # Complete derivatives for every group: the general form where a group's leaves ABA out.
+    general = [
+        ModelKind.batch_derivative(r) if f.link_torques else f
+        for r, f in zip(robots, forms, strict=True)
+    ]
+    return "members", general
 
 
 class FreeStep(NamedTuple):
@@ -100,6 +125,8 @@ class FreePass:
 
     Attributes:
         substeps: Steps per period of each member, shape ``(B,)``.
+        path: How the members' right-hand sides are evaluated: ``"maps"``, ``"link torques"``
+            or ``"members"`` (see the module docstring).
     """
 
     def __init__(
@@ -116,7 +143,6 @@ class FreePass:
         self.threads = threads
         self.pool = pin.ModelPool(first.arm.model, threads)
         self.substeps = np.array([round(dt / h) for h in steps], dtype=int)
-        self.antagonistic = isinstance(first, AntagonisticRobot)
         # Members in descending substeps, then by group: those still stepping are a prefix.
         keys: dict[tuple[int, int], int] = {}
         group_of = np.empty(size, dtype=int)
@@ -138,9 +164,15 @@ class FreePass:
         # Rows still stepping at each substep.
         self.active = [int((s_sorted > s).sum()) for s in range(self.s_max)]
         self.h = np.array([steps[i] for i in order])[:, None]
-        if self.antagonistic:
+        self.path, forms = _path([robots[i] for i in member])
+        if maps is not None and self.path != "maps":
+            raise InvalidArgument(
+                "the stage maps of the exponential method need every member's "
+                f"`linear_part()`; robot {first.name!r} has none"
+            )
+        if self.path != "maps":
             self.stages = 4
-            self._terms = [fused_terms(robots[i]) for i in member]  # type: ignore[arg-type]
+            self._evaluate = [f.evaluate for f in forms]
         else:
             make = maps or _rk4_maps
             fused = make([robots[i] for i in member], [steps[i] for i in member])
@@ -154,7 +186,7 @@ class FreePass:
         self._acc = np.zeros((n, size), order="F")
         self._x_end = np.empty((size, nx))
         self._out = np.empty((size, nx))
-        if self.antagonistic:
+        if self.path != "maps":
             return
         # z = [x, w_m, a_1..a_s]: of the input term w only the motor velocities' entries
         # are ever non-zero (``robot.input_term``), so the other columns of the maps are left
@@ -235,7 +267,7 @@ class FreePass:
         terms ``w`` (both ``(B, nx)``, in member order)."""
         if not self._identity:
             x, w = x[self.order], w[self.order]
-        out = self._rhs_pass(x, w) if self.antagonistic else self._fused_pass(x, w)
+        out = self._fused_pass(x, w) if self.path == "maps" else self._rhs_pass(x, w)
         if not self._identity:
             out = np.take(out, self.inverse, axis=0, out=self._out)
         return FreeStep(out, self.q_nodes, self.v_nodes, self.inverse, self.q_columns)
@@ -297,7 +329,7 @@ class FreePass:
         # A member's row keeps the end of its last step.
         return x_end
 
-    # -- antagonistic joints: RK4 on the fused right-hand side ------------------------------
+    # -- the model's batched right-hand side: RK4 ------------------------------------------
     def _rhs(self, rows: int, x: FloatArray, w: FloatArray) -> FloatArray:
         n = self.n
         dx = np.empty((rows, self.nx))
@@ -305,18 +337,11 @@ class FreePass:
             if a >= rows:
                 break
             b = min(b, rows)
-            terms = self._terms[g]
-            y = np.zeros((b - a, 8 * n + 1))
-            y[:, : 6 * n] = x[a:b]
-            y[:, 8 * n] = 1.0
-            if terms.func is not None:
-                z = np.matmul(terms.E_in[None], x[a:b, :, None])
-                terms.func(z.reshape(b - a, 2, n), y[:, 6 * n : 8 * n].reshape(b - a, 2, n))
-            np.matmul(terms.H[None], y[:, :, None], out=dx[a:b, :, None])
-        dx += w[:rows]
-        acc = self._acc[:, :rows]
-        self._aba(rows, x[:, :n].T, x[:, n : 2 * n].T, dx[:, n : 2 * n].T, acc)
-        dx[:, n : 2 * n] = acc.T
+            self._evaluate[g](x[a:b], w[a:b], dx[a:b])
+        if self.path == "link torques":
+            acc = self._acc[:, :rows]
+            self._aba(rows, x[:, :n].T, x[:, n : 2 * n].T, dx[:, n : 2 * n].T, acc)
+            dx[:, n : 2 * n] = acc.T
         return dx
 
     def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:

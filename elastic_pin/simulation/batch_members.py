@@ -24,7 +24,6 @@ from .._validation import FloatArray
 from ..environment import Environment
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
-from ..models.elastic_joint import ElasticJointRobot
 from .contact import external_torque_function
 from .exponential import Exponential, link_frequencies
 from .integrators import RK4, Adaptive, Plant
@@ -167,7 +166,8 @@ def member_steppers(
     out = []
     externals: dict[int, Any] = {}
     if isinstance(integrator, Exponential):
-        integrator.linear_part(robots[0])  # InvalidArgument for robots with nonlinear springs
+        for robot in {id(r): r for r in robots}.values():
+            integrator.linear_part(robot)  # InvalidArgument for robots with nonlinear springs
     mode, _ = joint_limit_options(joint_limits)
     fixed_step = isinstance(integrator, RK4 | Exponential)
     substeps = (
@@ -234,19 +234,9 @@ def _substeps(
 
 def input_terms(robots: list[ActuatedRobot]) -> Callable[[FloatArray], FloatArray]:
     """``W = terms(U)``: every member's ``robot.input_term(u)`` at once, ``(B, nu) -> (B, nx)``,
-    with the arithmetic of the single call (u·(1/B) for elastic joints, u/B otherwise)."""
-    first = robots[0]
-    cols = np.asarray(first.layout.motor_velocities)
-    inertia = np.array([r.motor_inertia for r in robots])
-    elastic = isinstance(first, ElasticJointRobot)
-    factor = 1.0 / inertia if elastic else inertia
-    w = np.zeros((len(robots), first.nx))
-
-    def terms(u: FloatArray) -> FloatArray:
-        w[:, cols] = u * factor if elastic else u / factor
-        return w
-
-    return terms
+    as the members' kind batches it (:meth:`~elastic_pin.models.kinds.ModelKind.batch_input_terms`,
+    the arithmetic of the single call)."""
+    return type(robots[0]).batch_input_terms(robots)
 
 
 def as_members(obj: Any, size: int, what: str) -> list[Any] | None:

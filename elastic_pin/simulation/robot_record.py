@@ -2,15 +2,19 @@
 
 :func:`describe_robot` writes down what defines a robot's dynamics as JSON values: the arm's
 inertial fingerprint (joint names and types, body inertias, joint placements, limits, gravity,
-tool frame) and the model constants (elastic joints: stiffness K, rotor inertia B, damping,
-coupling C; antagonistic joints: the transmission element's law and constants, pulley radii,
-inertia, damping; for both the motor limits and the joint and motor friction). Floats are
-written by ``repr`` (exact round trip), non-finite ones as the strings ``"inf"``, ``"-inf"``,
-``"nan"``. It also records the robot's origin: a bundled name, a
-parameter file (its whole parsed content, so the robot can be rebuilt after the file moved), or
-the URDF and constructor arguments of a robot built in code. :func:`rebuild_robot` builds the
-robot again from that record and :func:`check_robot` proves that a robot has exactly the
-recorded parameters.
+tool frame), the model constants its kind declares
+(:meth:`~elastic_pin.models.kinds.ModelKind.model_parameters`: elastic joints' stiffness K,
+rotor inertia B, damping, coupling C; antagonistic joints' transmission element (its law and
+constants), pulley radii, inertia, damping; any other kind's constructor arguments), and for
+every kind the motor limits and the joint and motor friction. The record names the kind by its
+declared ``record_kind`` (:func:`~elastic_pin.models.kinds.robot_kinds`); a robot whose class
+declares none cannot be saved. Floats are written by ``repr`` (exact round trip), non-finite
+ones as the strings ``"inf"``, ``"-inf"``, ``"nan"``. It also records the robot's origin: a
+bundled name, a parameter file (its whole parsed content, so the robot can be rebuilt after the
+file moved), or the URDF and constructor arguments of a robot built in code.
+:func:`rebuild_robot` builds the robot again from that record (the kind's
+:meth:`~elastic_pin.models.kinds.ModelKind.from_model_parameters`) and :func:`check_robot`
+proves that a robot has exactly the recorded parameters.
 """
 
 from __future__ import annotations
@@ -26,10 +30,9 @@ import numpy as np
 from .._validation import short_repr
 from ..arm import Arm, load_arm, robot_names
 from ..errors import ElasticPinError, InvalidArgument
-from ..models.antagonistic import AntagonisticRobot
 from ..models.base import ActuatedRobot
-from ..models.elastic_joint import ElasticJointRobot
 from ..models.friction import Friction
+from ..models.kinds import robot_kinds
 from ..robots import RobotSpec, load_robot, robot_spec
 from ..transmissions import TransmissionElement
 from ..transmissions.jointwise import JointwiseElement
@@ -74,7 +77,8 @@ class RobotRecord:
     """What a saved result records about its robot.
 
     Attributes:
-        kind: The model class, e.g. ``"ElasticJointRobot"``.
+        kind: The kind's declared ``record_kind``, e.g. ``"ElasticJointRobot"`` (for a class
+            that declares none, its class name: such a record cannot be saved).
         name: The robot's name.
         parameters: Its arm fingerprint and model constants as JSON data; ``None`` when this
             release cannot write them down (see ``unsupported``).
@@ -92,7 +96,16 @@ class RobotRecord:
     unsupported: str = ""
 
     def as_json(self) -> dict[str, Any]:
-        """The record as JSON data."""
+        """The record as JSON data.
+
+        Raises:
+            InvalidArgument: The kind is not a declared one (:func:`robot_kinds`): a file
+                holding the record could never be loaded.
+        """
+        if self.kind not in robot_kinds():
+            raise InvalidArgument(
+                f"a result of robot {self.name!r} cannot be saved: {self.unsupported}"
+            )
         return {
             "kind": self.kind,
             "name": self.name,
@@ -126,8 +139,12 @@ class RobotRecord:
                 raise InvalidArgument(f"{where}: `{key}` is missing")
             if key in data and not isinstance(data[key], types):
                 raise InvalidArgument(f"{where}: `{key}` is {short_repr(data[key])}")
-        if data["kind"] not in _KINDS:
-            raise InvalidArgument(f"{where}: `kind` {data['kind']!r} is not one of {_KINDS}")
+        kinds = robot_kinds()
+        if data["kind"] not in kinds:
+            raise InvalidArgument(
+                f"{where}: `kind` {data['kind']!r} is not one of {sorted(kinds)} (a kind defined "
+                "outside elastic-pin is known once the module defining it is imported)"
+            )
         how = data["origin"].get("how")
         if how not in _ORIGINS:
             raise InvalidArgument(
@@ -142,8 +159,7 @@ class RobotRecord:
         )
 
 
-#: The model classes a record can name, and the ways a robot can have been made.
-_KINDS = ("ElasticJointRobot", "AntagonisticRobot")
+#: The ways a robot can have been made.
 _ORIGINS = ("bundled", "parameter_file", "urdf", "code")
 
 
@@ -236,34 +252,60 @@ def _set_drive_constants(robot: ActuatedRobot, p: dict[str, Any]) -> ActuatedRob
     return robot
 
 
-def _model_constants(robot: ActuatedRobot) -> dict[str, Any]:
-    if type(robot) is ElasticJointRobot:
-        return to_json(
-            {
-                "stiffness": robot.joint_stiffness,
-                "motor_inertia": robot.motor_inertia,
-                "motor_damping": robot.motor_damping,
-                "link_damping": robot.link_damping,
-                "coupling": robot.coupling,
-            }
-        )
-    if type(robot) is AntagonisticRobot:
-        return {
-            "spring": _element(robot.spring),
-            **to_json(
-                {
-                    "motor_radius": robot.motor_radius,
-                    "joint_radius": robot.joint_radius,
-                    "motor_inertia": robot.motor_inertia,
-                    "motor_damping": robot.motor_damping,
-                    "link_damping": robot.link_damping,
-                }
-            ),
-        }
-    raise _NotDescribable(
-        f"it is a {type(robot).__name__}, whose constants this release cannot write down "
-        "(only ElasticJointRobot and AntagonisticRobot)"
+#: What the record holds beside the model parameters (the arm and the drive constants).
+_NOT_MODEL = frozenset(
+    ("arm", "motor_torque_limit", "motor_speed_limit", "joint_friction", "motor_friction")
+)
+
+
+def _encoded(value: Any, where: str) -> Any:
+    """A model parameter as JSON data: transmission elements by law and constants, arrays as
+    lists (:func:`to_json`)."""
+    if isinstance(value, TransmissionElement):
+        return _element(value)
+    if isinstance(value, dict):
+        return {str(k): _encoded(v, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_encoded(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    try:
+        return to_json(value)
+    except InvalidArgument as exc:
+        raise _NotDescribable(f"its parameter `{where}` cannot be written down: {exc}") from exc
+
+
+def _is_numbers(value: Any) -> bool:
+    if isinstance(value, list):
+        return all(_is_numbers(v) for v in value)
+    return (isinstance(value, int | float) and not isinstance(value, bool)) or value in (
+        "inf",
+        "-inf",
+        "nan",
     )
+
+
+def _decoded(value: Any) -> Any:
+    """A model parameter from :func:`_encoded`'s data: lists of numbers as float arrays,
+    transmission elements as elements, everything else as JSON gives it."""
+    if isinstance(value, dict):
+        if "law" in value:
+            return _element_from(value)
+        return {k: _decoded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        if _is_numbers(value):
+            return np.array(from_json(value), dtype=float)
+        return [_decoded(v) for v in value]
+    return from_json(value)
+
+
+def _model_constants(robot: ActuatedRobot) -> dict[str, Any]:
+    parameters = robot.model_parameters()
+    clash = sorted(_NOT_MODEL & set(parameters))
+    if clash:
+        raise _NotDescribable(
+            f"its model_parameters() name {clash}, which the record keeps for the arm and "
+            "the drive constants"
+        )
+    return {str(k): _encoded(v, str(k)) for k, v in parameters.items()}
 
 
 def _bundled_name(spec: RobotSpec) -> str | None:
@@ -294,8 +336,29 @@ def _origin(robot: ActuatedRobot) -> dict[str, Any]:
     }
 
 
+def _kind(robot: ActuatedRobot) -> str | None:
+    return type(robot).declared_kind()
+
+
 def describe_robot(robot: ActuatedRobot) -> RobotRecord:
-    """The record of ``robot``: its parameters and where it came from."""
+    """The record of ``robot``: its parameters and where it came from.
+
+    For a robot whose class declares no ``record_kind`` the record has no parameters and says
+    so in ``unsupported``; saving it (:meth:`RobotRecord.as_json`) raises.
+    """
+    origin = _origin(robot)
+    kind = _kind(robot)
+    if kind is None:
+        name = type(robot).__name__
+        return RobotRecord(
+            name,
+            robot.name,
+            None,
+            origin,
+            f"its class {name} declares no `record_kind` (a name for saved results, with "
+            "`model_parameters()`, its constructor's arguments): declare them to save results "
+            "of this kind (see elastic_pin.models.kinds.ModelKind)",
+        )
     try:
         parameters: dict[str, Any] | None = {
             "arm": _arm_fingerprint(robot.arm),
@@ -304,10 +367,9 @@ def describe_robot(robot: ActuatedRobot) -> RobotRecord:
         unsupported = ""
     except _NotDescribable as exc:
         parameters, unsupported = None, f"the robot cannot be written down: {exc}"
-    origin = _origin(robot)
     if not unsupported and origin["how"] == "code":
         unsupported = "its arm was built in code from a pin.Model, not loaded from a URDF file"
-    return RobotRecord(type(robot).__name__, robot.name, parameters, origin, unsupported)
+    return RobotRecord(kind, robot.name, parameters, origin, unsupported)
 
 
 def _differences(a: Any, b: Any, path: str = "") -> list[str]:
@@ -334,9 +396,11 @@ def check_robot(robot: ActuatedRobot, record: RobotRecord) -> None:
     Raises:
         InvalidArgument: Another model class, or parameters that differ (each named).
     """
-    if type(robot).__name__ != record.kind:
+    kind = _kind(robot)
+    if kind != record.kind:
+        this = type(robot).__name__ if kind is None else kind
         raise InvalidArgument(
-            f"`robot` is a {type(robot).__name__}, the result was simulated with a {record.kind}"
+            f"`robot` is a {this}, the result was simulated with a {record.kind}"
         )
     if record.parameters is None:
         return  # nothing recorded to compare with (the class and the sizes are checked)
@@ -360,28 +424,10 @@ def _from_code_record(record: RobotRecord) -> ActuatedRobot:
         package_dirs=origin["package_dirs"],
     )
     arm.name = origin["arm_name"]
-    if record.kind == "ElasticJointRobot":
-        coupling = p["coupling"]
-        robot: ActuatedRobot = ElasticJointRobot(
-            arm,
-            stiffness=from_json(p["stiffness"]),
-            motor_inertia=from_json(p["motor_inertia"]),
-            motor_damping=from_json(p["motor_damping"]),
-            link_damping=from_json(p["link_damping"]),
-            coupling=None if coupling is None else from_json(coupling),
-            name=record.name,
-            joint_friction=_friction_from(p.get("joint_friction")),
-            motor_friction=_friction_from(p.get("motor_friction")),
-        )
-        return _set_drive_constants(robot, p)
-    robot = AntagonisticRobot(
+    parameters = {k: _decoded(v) for k, v in p.items() if k not in _NOT_MODEL}
+    robot = robot_kinds()[record.kind].from_model_parameters(
         arm,
-        spring=_element_from(p["spring"]),
-        motor_radius=from_json(p["motor_radius"]),
-        joint_radius=from_json(p["joint_radius"]),
-        motor_inertia=from_json(p["motor_inertia"]),
-        motor_damping=from_json(p["motor_damping"]),
-        link_damping=from_json(p["link_damping"]),
+        parameters,
         name=record.name,
         joint_friction=_friction_from(p.get("joint_friction")),
         motor_friction=_friction_from(p.get("motor_friction")),

@@ -8,8 +8,9 @@ applied to every command at its sample, before the zero-order hold:
 - ``"robot"``: the robot's :attr:`~elastic_pin.models.base.ActuatedRobot.motor_torque_limit`
   (peak torques, from the parameter file's ``motor_torque_limit``), and its
   :attr:`~elastic_pin.models.base.ActuatedRobot.motor_speed_limit` when given;
-- ``"urdf"``: the URDF's ``effort`` limits, for robots with one motor per joint and no
-  coupling (the URDF gives joint torques; an unlimited continuous joint stays unlimited).
+- ``"urdf"``: the URDF's ``effort`` limits, for robots whose motors each drive their own joint
+  (:attr:`~elastic_pin.models.kinds.ModelKind.motor_to_joint_matrix` the identity: the URDF
+  gives joint torques; an unlimited continuous joint stays unlimited).
 
 The speed limit is a sampled model of a drive whose voltage is exhausted: a motor whose speed
 ``|θ̇ᵢ|`` is at or beyond its limit ωᵢ at a sample gets no torque in the direction of its motion
@@ -28,7 +29,6 @@ from numpy.typing import NDArray
 from .._validation import FloatArray, per_joint, short_repr
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
-from ..models.elastic_joint import ElasticJointRobot
 
 __all__ = ["Saturation", "saturation_from"]
 
@@ -111,7 +111,16 @@ def _urdf_efforts(robot: ActuatedRobot) -> FloatArray:
             "joints): give each motor's limit, with `motor_torque_limit` in the parameter file "
             f"and torque_limit='robot', or an array of shape ({robot.nu},)"
         )
-    if isinstance(robot, ElasticJointRobot) and robot.coupling is not None:
+    C = robot.motor_to_joint_matrix
+    if C is None:
+        raise InvalidArgument(
+            f"`torque_limit` 'urdf' takes the URDF's effort limits, which are joint torques, "
+            f"but robot {robot.name!r} (a {type(robot).__name__}) does not say that each motor "
+            "drives its own joint (its `motor_to_joint_matrix` is None): give each motor's "
+            "limit, with torque_limit='robot' or an array of shape "
+            f"({robot.nu},)"
+        )
+    if not np.array_equal(C, np.eye(robot.n)):
         raise InvalidArgument(
             f"`torque_limit` 'urdf' takes the URDF's effort limits, which are joint torques, "
             f"but the motors of robot {robot.name!r} are coupled to several joints "
