@@ -170,3 +170,48 @@ def test_an_interrupted_member_says_what_the_interrupted_run_says(two_link) -> N
     partial = batch.value.result
     assert partial.message.tolist() == [ref.message] * 2
     assert partial[0].message == ref.message and len(partial[0].time) == len(ref.time)
+
+
+@pytest.mark.parametrize("method", ["rk4", "exponential", "adaptive"])
+def test_the_loops_never_call_the_checked_dynamics(method: str) -> None:
+    """The public ``robot.dynamics`` checks its arguments; the loops advance the plant through
+    the unchecked inner calls (its cost budget is the public call's alone). A wall and the
+    stops act, so the refined periods run too."""
+    robot = ep.load_robot("two_link")
+    x0 = robot.rest_state([0.1, 0.2])
+
+    def checked(*args: object, **kwargs: object) -> np.ndarray:
+        raise AssertionError("the simulator called robot.dynamics")
+
+    robot.dynamics = checked  # type: ignore[method-assign]
+    law = ep.control.JointPD(robot, [0.3, 3.5], [200.0, 200.0], [5.0, 5.0])  # into a stop
+    wall = ep.ElasticWall(point=[0.0, 0.0, 0.2], normal=[0.0, 0.0, 1.0], stiffness=1e4)
+    single = ep.simulate(robot, law, x0, 0.3, environment=wall, method=method)
+    batch = ep.simulate_batch(robot, law, np.array([x0] * 2), 0.3, environment=wall, method=method)
+    assert single.success and batch.success.all()
+    assert np.abs(single.at_joint_limit).any() and single.peak_contact_force.max() > 0.0
+
+
+@pytest.mark.parametrize(
+    ("returned", "words"),
+    [
+        (lambda m: np.zeros((2, 3)), "returned shape (2, 3) at t = 0 s, expected (2, 2)"),
+        (lambda m: [["1", "2"], ["3", "4"]], "returned a non-numeric command"),
+        (lambda m: np.ones((2, 2)) * 1j, "returned complex torques"),
+    ],
+)
+def test_a_batched_controller_is_held_to_the_single_run_rule(two_link, returned, words) -> None:
+    """A batched controller's wrong shape, strings or complex torques stop every member with
+    the ControllerError a single controller gets (were: an InvalidArgument out of the loop,
+    strings converted to numbers, complex torques cut to their real part)."""
+
+    class Batched:
+        batched = True
+
+        def __call__(self, t: float, m: ep.Measurement) -> object:
+            return returned(m)
+
+    batch = ep.simulate_batch(two_link, Batched(), _x0(two_link), 0.01)
+    assert batch.status.tolist() == ["error"] * 2
+    for message in batch.message:
+        assert "by ControllerError: the batched controller " + words in message, message

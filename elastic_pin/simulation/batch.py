@@ -9,10 +9,12 @@ samples the free-motion RK4 pass of every member is computed together
 then each member whose nodes reach a joint stop or an environment redoes the period on its
 own, exactly as its single run does (:func:`~elastic_pin.simulation.periods.complete_period`).
 Members with dry friction, and every member under the adaptive method, are advanced by their
-own steppers, one after the other. A member that diverges or meets an error
-stops (its status and message say how, its rows after the last completed sample are NaN) and
-the others go on. Threads: ``threads`` (default: the ``ELASTIC_PIN_THREADS`` environment
-variable, else the machine's cores) is the number of threads of the parallel Pinocchio calls;
+own steppers, one after the other. A member that diverges or meets an error stops (its status
+and message say how, its rows after the last completed sample are NaN) and the others go on;
+its message and record are those of the error ``simulate`` raises for it (the keywords, the
+divergence test, the messages and the result builder are the single run's). Threads:
+``threads`` (default: the ``ELASTIC_PIN_THREADS`` environment variable, else the machine's
+cores) is the number of threads of the parallel Pinocchio calls;
 :func:`~elastic_pin.sweeps.sweep` sets ``ELASTIC_PIN_THREADS=1`` in its workers, so that
 workers × threads does not exceed the cores.
 """

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, float_array
 from ..errors import ElasticPinError, InvalidArgument, SimulationDiverged
 from ..models.base import ActuatedRobot
 from .batch_free import FreePass, MapsFunction
@@ -27,7 +27,14 @@ from .batch_members import BatchSensors
 from .batch_result import BatchResult, stacked
 from .contact import ClearanceScreen, external_torque_function
 from .exponential import Exponential, exponential_maps_many
-from .messages import controller_error, non_finite_torques, range_error, stopped_message
+from .messages import (
+    bad_command,
+    controller_error,
+    non_finite_torques,
+    range_error,
+    stopped_message,
+    wrong_shape,
+)
 from .periods import complete_period, sample_records
 from .result import SimulationResult
 from .run_options import RunOptions
@@ -178,28 +185,32 @@ class BatchRun:
                 except ElasticPinError as exc:
                     self.fail(i, exc, t)
             return u
+        who = "the batched controller"
         try:
             raw = controller(t, sense.batch(t, x))
-            u = np.array(raw, dtype=float)
         except Exception as exc:
             members = getattr(controller, "members", None)
             if members is not None and len(members) == size:
                 return self.commands(controller, list(members), sense, t, x)
-            error = controller_error("the batched controller", exc, t)
-            for i in np.flatnonzero(self.active):
-                self.fail(i, error, t)
-            return np.zeros((size, nu))
+            return self._fail_running(controller_error(who, exc, t), t)
+        try:  # the single run's rule: real numbers only, of the right shape
+            u = float_array("u", raw)
+        except InvalidArgument:
+            return self._fail_running(bad_command(who, raw, t), t)
         if u.shape != (size, nu):
-            raise InvalidArgument(
-                f"the batched controller returned shape {u.shape} at t = {t:.6g} s, "
-                f"expected ({size}, {nu})"
-            )
+            return self._fail_running(wrong_shape(who, u.shape, (size, nu), t), t)
         if np.isfinite(u.sum()):  # the common case in one reduction (inf or NaN: look)
             return u
         bad = ~np.isfinite(u).all(axis=1) & self.active
         for i in np.flatnonzero(bad):
             self.fail(i, non_finite_torques(u[i], t), t)
         return u
+
+    def _fail_running(self, error: ElasticPinError, t: float) -> FloatArray:
+        """Stop every running member for ``error`` at ``t``; their (zero) torques."""
+        for i in np.flatnonzero(self.active):
+            self.fail(i, error, t)
+        return np.zeros((len(self.robots), self.robots[0].nu))
 
     def advance(self, x: FloatArray, w: FloatArray, t: float, t_next: float) -> FloatArray:
         """All running members over one period from ``x`` at ``t``; returns the new states
@@ -215,7 +226,7 @@ class BatchRun:
                 except ElasticPinError as exc:
                     self.fail(i, exc, t)
         test = self.divergence
-        if not test.bounded(x_next):  # one dot product while all are bounded
+        if not test.all_bounded(x_next):  # one dot product while all are bounded
             for i in np.flatnonzero(test.runaway(x_next) & self.active):
                 self.fail(i, test.error(t_next, x_next[i]), t)
         if not self.all_active:

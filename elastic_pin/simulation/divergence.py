@@ -2,7 +2,7 @@
 
 A state diverged when one of its entries is not finite or exceeds ``divergence_limit`` in
 magnitude. :class:`DivergenceTest` decides it for one state or for the states of a whole batch
-at once (its cheap test first: |x|_max ≤ |x|_2, so states whose squared norm, one dot product,
+at once (the same cheap test first: |x|_max ≤ |x|_2, so states whose squared norm, one dot product,
 is within limit² are within the limit; only the others take the exact test, member by member),
 and gives the error, with the same message for a run and for a member
 (:func:`~elastic_pin.simulation.messages.diverged_error`).
@@ -33,10 +33,13 @@ class DivergenceTest:
         self._squared = self.limit * self.limit if self.limit < 1e150 else 0.0
 
     def bounded(self, x: FloatArray) -> bool:
-        """Whether every entry of ``x`` (any shape, C-contiguous) is finite and within the
-        limit. NaN fails both comparisons; inf exceeds any limit."""
-        flat = x.reshape(-1)
-        return float(flat @ flat) <= self._squared or float(np.abs(flat).max()) <= self.limit
+        """Whether every entry of the state ``x`` ``(nx,)`` is finite and within the limit.
+        NaN fails both comparisons; inf exceeds any limit."""
+        return float(x @ x) <= self._squared or float(np.abs(x).max()) <= self.limit
+
+    def all_bounded(self, X: FloatArray) -> bool:
+        """:meth:`bounded` for every state of ``X`` ``(B, nx)`` at once."""
+        return self.bounded(X.reshape(-1))
 
     def runaway(self, X: FloatArray) -> np.ndarray:
         """Which rows of the states ``X`` ``(B, nx)`` diverged, shape ``(B,)`` (bool)."""

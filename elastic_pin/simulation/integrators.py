@@ -14,6 +14,10 @@ integrated by one of two methods, chosen by an option object:
   resolves only the link side (:mod:`~elastic_pin.simulation.exponential`).
 - :class:`Adaptive`: scipy's DOP853 with relative and absolute tolerances, for reference
   accuracy.
+
+The settings of a method are fields of its option object only (``RK4(step_ratio=1.1)``); the
+names ``"rk4"``, ``"exponential"`` and ``"adaptive"`` stand for the objects with their defaults
+(:func:`integrator_from`).
 """
 
 from __future__ import annotations

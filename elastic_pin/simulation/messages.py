@@ -4,7 +4,8 @@ Every message that says how a run (or a batch member) stopped is written here on
 run of :func:`~elastic_pin.simulation.simulate` and the same member of
 :func:`~elastic_pin.simulation.simulate_batch` say the same words: the run that reached its end
 (:func:`finished_message`), the errors found at a sample (:func:`range_error`,
-:func:`controller_error`, :func:`non_finite_torques`, the divergence of
+:func:`controller_error`, :func:`bad_command`, :func:`wrong_shape`,
+:func:`non_finite_torques`, the divergence of
 :class:`~elastic_pin.simulation.divergence.DivergenceTest`), and the record's message of a run
 stopped by one of them or by Ctrl-C (:func:`stopped_message`), with the samples it kept.
 """
@@ -15,9 +16,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._validation import short_repr
 from ..errors import ControllerError, SimulationDiverged, WorkingRangeError
 
 __all__ = [
+    "bad_command",
     "controller_error",
     "diverged_error",
     "finished_message",
@@ -25,6 +28,7 @@ __all__ = [
     "non_finite_torques",
     "range_error",
     "stopped_message",
+    "wrong_shape",
 ]
 
 
@@ -66,6 +70,21 @@ def controller_error(what: str, exc: BaseException, t: float) -> ControllerError
 def non_finite_torques(u: np.ndarray, t: float) -> ControllerError:
     """The error of a controller that returned the non-finite torques ``u`` at ``t`` [s]."""
     return ControllerError(f"controller returned non-finite torques {u} at t = {t:.6g} s")
+
+
+def bad_command(who: str, raw: object, t: float) -> ControllerError:
+    """The error of ``who`` (``"controller"``, ``"the batched controller"``) returning ``raw``,
+    not an array of real numbers, at ``t`` [s]."""
+    complex_ = np.iscomplexobj(raw)  # type: ignore[arg-type]
+    what = "complex torques" if complex_ else "a non-numeric command"
+    return ControllerError(f"{who} returned {what} {short_repr(raw)} at t = {t:.6g} s")
+
+
+def wrong_shape(
+    who: str, shape: tuple[int, ...], expected: tuple[int, ...], t: float
+) -> ControllerError:
+    """The error of ``who`` returning torques of ``shape`` instead of ``expected`` at ``t``."""
+    return ControllerError(f"{who} returned shape {shape} at t = {t:.6g} s, expected {expected}")
 
 
 def diverged_error(t: float, x: np.ndarray, limit: float) -> SimulationDiverged:

@@ -8,7 +8,13 @@ positions and velocities). An environment adds the tool force h (Zollo eq. 40) a
 like a load cell. Controllers and sensor pipelines are reset at the start of every run, unless
 the run continues another (``t0``, ``reset=False``). A run that fails after it started keeps
 what it computed: the error carries the record up to the last completed sample as ``.result``
-(:mod:`~elastic_pin.simulation.records`).
+(:mod:`~elastic_pin.simulation.records`). What the run shares with a batch of runs
+(:mod:`~elastic_pin.simulation.batch`) lives once, beside both: the check of the keywords
+(:mod:`~elastic_pin.simulation.run_options`), the divergence test
+(:mod:`~elastic_pin.simulation.divergence`), the end messages
+(:mod:`~elastic_pin.simulation.messages`), the result builder
+(:mod:`~elastic_pin.simulation.run_result`) and the controller's checked command
+(:func:`controller_command`).
 """
 
 from __future__ import annotations
@@ -21,21 +27,28 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, float_array, short_repr
+from .._validation import FloatArray, float_array
 from ..environment import Environment
-from ..errors import ControllerError, InvalidArgument
+from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
 from .contact import contact_force, external_torque_function
 from .contact_step import contact_frequency
 from .exponential import Exponential
 from .friction_stepper import friction_stepper
 from .integrators import RK4, Integrator, Plant
-from .messages import controller_error, finished_message, non_finite_torques, range_error
+from .messages import (
+    bad_command,
+    controller_error,
+    finished_message,
+    non_finite_torques,
+    range_error,
+    wrong_shape,
+)
 from .periods import period_stepper, sample_record
 from .protocols import Controller, SensorModel, reset_if_stateful
 from .records import attach_partial
 from .result import SimulationResult
-from .run_options import refuse_keywords, run_options
+from .run_options import MAX_RECORD_BYTES, progress_reporter, refuse_keywords, run_options
 from .run_result import run_result
 from .saturation import saturation_from
 from .sensors import sensor_model
@@ -50,9 +63,11 @@ from .stops import (
 )
 
 __all__ = [
+    "MAX_RECORD_BYTES",
     "ControlLaw",
     "controller_command",
     "pinned_step",
+    "progress_reporter",
     "simulate",
     "stick_slip_advance",
 ]
@@ -105,7 +120,9 @@ def simulate(
             Runge-Kutta, elastic-joint robots without dry friction), ``"adaptive"`` (DOP853),
             or an option object :class:`~elastic_pin.simulation.integrators.RK4` /
             :class:`~elastic_pin.simulation.exponential.Exponential` /
-            :class:`~elastic_pin.simulation.integrators.Adaptive`.
+            :class:`~elastic_pin.simulation.integrators.Adaptive`, which carries the method's
+            settings (``ep.RK4(step_ratio=1.1, max_step=2e-4)``,
+            ``ep.Adaptive(rtol=1e-8, atol=1e-10)``); a name stands for its defaults.
         sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
             ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
         torque_limit: Motor saturation (:mod:`~elastic_pin.simulation.saturation`): ``None``
@@ -178,6 +195,7 @@ def simulate(
     )
     t_final, dt, t0, n_samples, times = opts.t_final, opts.dt, opts.t0, opts.n_samples, opts.times
     integrator, envs, report, divergence = opts.integrator, opts.envs, opts.report, opts.divergence
+    bounded = divergence.bounded
     sense = sensor_model(robot, sensors)
     saturate = saturation_from(robot, torque_limit)
     external = external_torque_function(robot, envs)
@@ -254,7 +272,7 @@ def simulate(
                 break
             w = w_zero if u is u_zero else robot.input_term(u)
             x = advance(x, w, t)
-            if not divergence.bounded(x):
+            if not bounded(x):
                 raise divergence.error(clock[k + 1], x)
             if report is not None:
                 report(clock[k + 1], t_final)
@@ -367,14 +385,9 @@ def controller_command(
     try:  # the rule of every numeric argument: real numbers only, no strings or bools
         u = float_array("u", raw)
     except InvalidArgument as exc:
-        what = "complex torques" if np.iscomplexobj(raw) else "a non-numeric command"
-        raise ControllerError(
-            f"controller returned {what} {short_repr(raw)} at t = {t:.6g} s"
-        ) from exc
+        raise bad_command("controller", raw, t) from exc
     if u.shape != (nu,):
-        raise ControllerError(
-            f"controller returned shape {u.shape} at t = {t:.6g} s, expected ({nu},)"
-        )
+        raise wrong_shape("controller", u.shape, (nu,), t)
     if not np.all(np.isfinite(u)):
         raise non_finite_torques(u, t)
     return u
