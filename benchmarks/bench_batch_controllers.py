@@ -8,8 +8,10 @@ Run from the repository root::
 
 For B = 1, 16 and 256 members (each with its own gains and target), one step of
 ``control.ControllerBatch(members)(t, m)`` on a batched measurement, divided by B, is set
-beside one call of a single member on its own row (``scalar``) and the bare Pinocchio calls that
-scalar step needs, with the same arguments (``bare``): ``pin.computeGeneralizedGravity`` for
+beside one law called as is on the whole batched measurement (``as is``: every row with that
+law's gains, the call ``ep.simulate_batch`` makes for one stateless law), one call of a single
+member on its own row (``scalar``) and the bare Pinocchio calls that scalar step needs, with
+the same arguments (``bare``): ``pin.computeGeneralizedGravity`` for
 ``JointPD`` with on-line gravity (the constant-gravity law needs none); for
 ``CartesianCompliance`` on Dexter ``pin.computeFrameJacobian`` (with its forward kinematics),
 ``pin.rpy.matrixToRpy``, ``pin.rpy.computeRpyJacobianInverse`` and the gravity; for
@@ -17,12 +19,20 @@ scalar step needs, with the same arguments (``bare``): ``pin.computeGeneralizedG
 ``pin.aba`` (what the Lie derivatives call). Kernels run in rounds in rotating order (see
 ``_timing.py``); values are medians over rounds, ratios medians of per-round ratios. The
 thread count of the batched gravity is ``ELASTIC_PIN_THREADS`` (default: all cores).
+
+A second table runs ``ep.simulate_batch`` of Dexter under ``JointPD`` (constant gravity) at
+1 kHz for B = 256 members, in rotating rounds: one law given as is (the simulator calls it
+once per sample for all members, since it keeps no state), ``ControllerBatch([law] * B)`` (the
+same law in every row) and ``ControllerBatch(members)`` (one law per member); Dexter-s/s is
+members × simulated time / wall time, and ``as is / batch`` the per-round ratio to the first
+ControllerBatch (target: ≥ 0.9).
 """
 
 from __future__ import annotations
 
 import statistics
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -133,8 +143,10 @@ def bench(repeats: int, seconds: float) -> dict[str, Any]:
             batch = control.ControllerBatch(members)
             u = batch(t, m)
             assert np.array_equal(u[0], law(t, row)), name  # the rows are the members' own
+            assert np.array_equal(law(t, m)[0], law(t, row)), name  # one law, batched
             kernels: dict[str, tuple[Callable[..., Any], tuple[Any, ...], int]] = {
                 "batch": (batch, (t, m), size),
+                "as is": (law, (t, m), size),
                 "scalar": (law, (t, row), 1),
             }
             if bare is not None:
@@ -146,6 +158,9 @@ def bench(repeats: int, seconds: float) -> dict[str, Any]:
                     fn, args, per = kernels[k]
                     us[k].append(1e6 * loop_seconds(fn, args, calls[k]) / calls[k] / per)
             row_out = {k: statistics.median(v) for k, v in us.items()}
+            row_out["as_is_over_batch"] = statistics.median(
+                a / b for a, b in zip(us["as is"], us["batch"], strict=True)
+            )
             row_out["batch_over_scalar"] = statistics.median(
                 b / s for b, s in zip(us["batch"], us["scalar"], strict=True)
             )
@@ -160,6 +175,41 @@ def bench(repeats: int, seconds: float) -> dict[str, Any]:
     return out
 
 
+def bench_simulate(rounds: int, t_final: float, size: int = 256) -> dict[str, Any]:
+    """Dexter-s/s of simulate_batch with one law as is and with ControllerBatch, interleaved."""
+    robot = ep.load_robot("dexter")
+    assert isinstance(robot, ep.ElasticJointRobot)
+    q0 = np.asarray(ep.robot_spec("dexter").start_configuration, dtype=float)
+    rng = np.random.default_rng(7)
+    n = robot.n
+    x0 = np.array([robot.rest_state(q0 + 0.05 * rng.standard_normal(n)) for _ in range(size)])
+    law = control.JointPD(robot, q0 + 0.1, np.full(n, 400.0), np.full(n, 20.0))
+    members = [
+        control.JointPD(robot, q0 + 0.1 * rng.standard_normal(n), law.K_P, law.K_D)
+        for _ in range(size)
+    ]
+    cases: dict[str, Any] = {
+        "one JointPD given as is": law,
+        "ControllerBatch([law] * B)": control.ControllerBatch([law] * size),
+        "ControllerBatch(members)": control.ControllerBatch(members),
+    }
+    walls: dict[str, list[float]] = {k: [] for k in cases}
+    for r in range(rounds):
+        for k in rotated(list(cases), r):
+            start = time.perf_counter()
+            ep.simulate_batch(robot, cases[k], x0, t_final, 1e-3)
+            walls[k].append(time.perf_counter() - start)
+    base = walls["ControllerBatch([law] * B)"]
+    out: dict[str, Any] = {"members": size, "t_final": t_final}
+    for k, w in walls.items():
+        out[k] = {
+            "dexter_s_per_wall_s": size * t_final / statistics.median(w),
+            "best": size * t_final / min(w),
+            "over_batch": statistics.median(a / b for a, b in zip(base, w, strict=True)),
+        }
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(__doc__ or "", DEFAULT_JSON, argv)
     repeats, seconds = (3, 0.01) if args.quick else (5, 0.08)
@@ -167,8 +217,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = bench(repeats, seconds)
     print("Batched controller step: µs per member (median of rounds)")
     head = (
-        f"{'law':<38} {'B':>4} {'batch':>8} {'scalar':>8} {'bare':>7} {'batch/scalar':>13}"
-        f" {'batch/bare':>11}"
+        f"{'law':<38} {'B':>4} {'batch':>8} {'as is':>8} {'scalar':>8} {'bare':>7}"
+        f" {'batch/scalar':>13} {'batch/bare':>11}"
     )
     print(head)
     print("-" * len(head))
@@ -177,10 +227,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             bare = f"{r['bare']:>7.2f}" if "bare" in r else f"{'-':>7}"
             ratio = f"{r['batch_over_bare']:>10.2f}x" if "bare" in r else f"{'-':>11}"
             print(
-                f"{name:<38} {size:>4} {r['batch']:>8.2f} {r['scalar']:>8.2f} {bare} "
+                f"{name:<38} {size:>4} {r['batch']:>8.2f} {r['as is']:>8.2f} {r['scalar']:>8.2f}"
+                f" {bare} "
                 f"{r['batch_over_scalar']:>12.2f}x {ratio}"
             )
-    write_json(args.json, {"meta": info, "batch_controllers": results})
+    sim = bench_simulate(3, 0.1 if args.quick else 1.0)
+    print()
+    print(
+        f"ep.simulate_batch, Dexter under JointPD at 1 kHz, B = {sim['members']}, "
+        f"T = {sim['t_final']} s: Dexter-s/s (median of rounds, best)"
+    )
+    for k in ("one JointPD given as is", "ControllerBatch([law] * B)", "ControllerBatch(members)"):
+        r = sim[k]
+        ok = "ok" if r["over_batch"] >= 0.9 else "MISSED"
+        mark = f"  {r['over_batch']:.2f}x the batch, target >= 0.9: {ok}" if "as is" in k else ""
+        print(f"  {k:<28} {r['dexter_s_per_wall_s']:>7.1f} {r['best']:>7.1f}{mark}")
+    write_json(args.json, {"meta": info, "batch_controllers": results, "simulate_batch": sim})
     return 0
 
 

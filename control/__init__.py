@@ -17,6 +17,11 @@ robot's sensors give (a :class:`elastic_pin.Measurement`) and returns motor torq
   filters (:class:`StateVariableFilter`, :class:`FilteredSensors`) of Palli §VI;
 - :class:`ControllerBatch`: B controllers called as one on a batched measurement (rows of
   ``(B, …)`` arrays), vectorized over the batch for the three laws above.
+
+Each law is written once: it takes one measurement (arrays ``(n,)``) or a batch (``(B, n)``,
+every row with its gains), and ``Law.stack(members)`` is the same law over B members' own
+gains and targets, what :class:`ControllerBatch` calls. A law without state between samples
+says so (``stateless``): the simulator then calls one law for a whole batch of runs.
 """
 
 if __name__ != "elastic_pin.control":
@@ -32,7 +37,8 @@ from typing import TYPE_CHECKING
 
 from .batch import ControllerBatch
 from .compliance import CartesianCompliance
-from .feedback_linearization import FeedbackGains, FeedbackLinearization, TrackingErrors
+from .feedback_gains import FeedbackGains, TrackingErrors
+from .feedback_linearization import FeedbackLinearization
 from .filters import FilteredSensors, StateVariableFilter
 from .gravity import GravityCompensation
 from .ik import IKResult, default_task, solve_ik, task_error, track_path

@@ -14,7 +14,9 @@ Jacobian J(·) of the task components evaluated at θ̃ (the arm's, with the rat
 Only motor positions and velocities are used. The task may be any m ≤ 6 pose components; x_d
 may be constant or a function of time (q_d is then the inverse kinematics of x_d at the end
 time, as the paper takes q_d = q_d(T)). Coupled (cable-driven) robots are handled in joint
-coordinates θ_j = Cθ with u = Cᵀτ_j.
+coordinates θ_j = Cθ with u = Cᵀτ_j. One law serves one measurement or a batch of B (every row
+with its gains and target); :meth:`CartesianCompliance.stack` makes the law of B members with
+their own, the same equations over a member axis.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix, read_only, wrap_angle
-from .batch import batched_call
+from .batching import Gain, check_batched, is_batch, matvec, member_error, vecmat
 from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
 
@@ -108,33 +110,89 @@ class CartesianCompliance(GravityCompensatedLaw):
             q_d = solve_ik(arm, x_final, start, task=self.task).q
         self.t_end = 0.0 if t_end is None else real_number("t_end", t_end)
         GravityCompensatedLaw.__init__(self, robot, as_vector("q_d", q_d, n), gravity, KP, KD)
-        self._torque_g = self.compensation.torque
-        self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
-        self._model = arm.model
-        self._data = arm.model.createData()  # the controller's own workspace
-        self._frame = arm.tool_frame_id
-        self._nv = arm.nv
-        self._C = robot.coupling
         self._rows = list(self.task)
         self._angle_rows = [k for k, i in enumerate(self.task) if i >= 3]
-        self._needs_rpy = bool(self._angle_rows)
         # The law in 6-D form: K_P embedded on the task rows (zero elsewhere), x_d likewise.
         S = np.zeros((m, 6))
         S[np.arange(m), self._rows] = 1.0
-        self._KP6 = S.T @ self.K_P @ S
-        self._x_d6 = S.T @ self._x_d_const
-        # Diagonal gains act elementwise (cheaper than a matrix product in the hot path).
-        self._kp6 = np.diag(self._KP6).copy() if _is_diagonal(self._KP6) else None
-        self._kd = np.diag(self.K_D).copy() if _is_diagonal(self.K_D) else None
-        self._KP3 = np.ascontiguousarray(self._KP6[:3, :3])
-        self._pose = np.empty(6)  # work buffer of [p, rpy] at θ̃
-        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
+        self._prepare(robot.coupling, S.T @ self.K_P @ S, S.T @ self._x_d_const)
+        self._model = arm.model
+        self._data = arm.model.createData()  # the controller's own workspace
+        self._frame = arm.tool_frame_id
         # On-line compensation g(θ̃) called directly in the law's own workspace (the call of
         # GravityCompensation.torque, without its dispatch).
         self._online = self.compensation.mode == "online"
         self._g_const = self.compensation.target_gravity if gravity == "constant" else None
-        if not self._needs_rpy and any(i >= 3 for i in self.task):  # pragma: no cover
-            raise AssertionError("task rows and angle rows disagree")
+
+    size: int | None = None
+    _moving: tuple[tuple[int, CartesianCompliance], ...] = ()
+    # A stack's per-member kinematics (each member's model, workspace and tool frame).
+    _models: list[pin.Model]
+    _datas: list[pin.Data]
+    _frames: list[int]
+
+    @classmethod
+    def stack(
+        cls, members: Sequence[CartesianCompliance], threads: int | None = None
+    ) -> CartesianCompliance | None:
+        """The law of B members as one: row i of its torques is member i's answer to row i.
+
+        Per member (a loop, Pinocchio has no batched form): ``pin.computeFrameJacobian`` at θ̃
+        (it runs the forward kinematics), for a task with angles ``pin.rpy.matrixToRpy`` and
+        the rate map, and x_d(t) of the members whose target moves. Over the batch: errors,
+        angle wrapping, K_P e, E⁻ᵀ, Jᵀf, damping, gravity and coupling.
+
+        Args:
+            members: The laws (any mix of gravity modes and targets).
+            threads: Threads of the batched on-line gravity.
+
+        Returns:
+            The stacked law (:attr:`size` B), or ``None`` when the members differ in n or
+            task components, or some are coupled and some not.
+        """
+        first = members[0]
+        if len({law.robot.n for law in members}) != 1 or any(
+            tuple(law.task) != tuple(first.task) for law in members
+        ):
+            return None
+        couplings = [law.robot.coupling for law in members]
+        if any(C is None for C in couplings) and not all(C is None for C in couplings):
+            return None
+        law = cls.stacked(members, threads)
+        assert isinstance(law, cls)
+        law.task, law.t_end = first.task, first.t_end
+        law._rows, law._angle_rows = first._rows, first._angle_rows
+        law._x_d_fun = None
+        law._x_d_const = read_only(np.array([c.x_d for c in members]))
+        law._prepare(
+            None if couplings[0] is None else np.array(couplings),
+            np.array([c._KP6 for c in members]),
+            np.array([c._x_d6 for c in members]),
+        )
+        law._moving = tuple((i, c) for i, c in enumerate(members) if c._x_d_fun is not None)
+        law._models = [c._model for c in members]
+        workspaces: dict[int, Any] = {}  # one pin.Data per distinct model (called in turn)
+        law._datas = [workspaces.setdefault(id(md), md.createData()) for md in law._models]
+        law._frames = [c._frame for c in members]
+        law._model, law._data, law._frame = first._model, law._datas[0], first._frame
+        law._online, law._g_const = False, None
+        law.size = len(members)
+        return law
+
+    def _prepare(self, C: FloatArray | None, KP6: FloatArray, x_d6: FloatArray) -> None:
+        """The law's products from its gains, 6-D target and coupling (one law's, stacked)."""
+        self._torque_g = self.compensation.torque
+        self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
+        self._n = self.robot.n
+        self._C = C
+        self._CT = None if C is None else np.swapaxes(C, -1, -2)  # a view, as C.T
+        self._needs_rpy = bool(self._angle_rows)
+        self._KP6, self._x_d6 = KP6, x_d6
+        gain = Gain(KP6)
+        self._kp6 = gain.diagonal  # diagonal gains act elementwise (cheaper than a product)
+        self._KP3 = np.ascontiguousarray(KP6[..., :3, :3])
+        self._kd = Gain(self._K_D)
+        self._pose = np.empty(KP6.shape[:-1])  # work buffer of [p, rpy] at θ̃
 
     # -- references ----------------------------------------------------------------------------
     def target(self, t: float) -> FloatArray:
@@ -182,62 +240,109 @@ class CartesianCompliance(GravityCompensatedLaw):
         """Motor torques u in [N·m], shape ``(n,)`` (eqs. 6 / 26); ``(B, n)`` when batched.
 
         A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, n)``)
-        is served by ``ControllerBatch([self] * B)``: every row with this law's gains and
-        target.
+        gets every row with this law's gains and target (a :meth:`stack`: row i with member
+        i's).
 
         Raises:
             InvalidArgument: No motor velocities; the tool at pitch ±π/2 with angles in the
-                task; or a batched measurement with ``gravity="static"`` (its warm start is
-                per run: use a :class:`~elastic_pin.control.ControllerBatch` of one law per
-                run).
+                task; a batched measurement of the wrong shape, or one with
+                ``gravity="static"`` (its warm start is per run: use a
+                :class:`~elastic_pin.control.ControllerBatch` of one law per run).
         """
-        if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m, self._batches)
-        if m.dtheta is None:
+        single = not is_batch(m) and self.size is None
+        if not single:
+            m = check_batched(m, self.size, self._n, self._n, ("dtheta",))
+        elif m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
-        C = self._C
-        theta_j = m.theta if C is None else C.dot(m.theta)
-        dtheta_j = m.dtheta if C is None else C.dot(m.dtheta)
+        C, dtheta = self._C, m.dtheta
+        assert dtheta is not None
+        theta_j = m.theta if C is None else matvec(C, m.theta)
+        dtheta_j = dtheta if C is None else matvec(C, dtheta)
         theta_tilde = theta_j - self._bias
-        model, data, frame = self._model, self._data, self._frame
-        # One kinematics pass at θ̃: joint placements, tool placement and Jacobian. The small
-        # products use ndarray.dot (the same BLAS call as ``@``, with less call overhead).
-        J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
-        oMf = data.oMf[frame]
-        target = self._x_d6 if self._x_d_fun is None else self._target6(t)
+        # One kinematics pass at θ̃ per row: joint placements, tool placement and Jacobian.
+        J, pose, Einv = (
+            self._kinematics(theta_tilde) if not single else self._kinematics1(theta_tilde)
+        )
+        target = self._target6(t)
         if self._needs_rpy:
-            rpy = pin.rpy.matrixToRpy(oMf.rotation)
-            pose = self._pose
-            pose[:3] = oMf.translation
-            pose[3:] = rpy
             e = target - pose
-            er, ep, ey = e[3], e[4], e[5]
-            if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely: wrap angles
-                e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
-            f = self._kp6 * e if self._kp6 is not None else self._KP6.dot(e)
+            if single:
+                er, ep, ey = e[3], e[4], e[5]
+                if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely
+                    e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
+            elif np.abs(e[:, 3:]).max() > np.pi:  # rarely: wrap the angles of those rows
+                wrap = (np.abs(e[:, 3:]) > np.pi).any(axis=1)
+                e[wrap, 3:] = (e[wrap, 3:] + np.pi) % (2.0 * np.pi) - np.pi
+            f = self._kp6 * e if self._kp6 is not None else matvec(self._KP6, e)
             # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
-            f[3:] = rpy_rate_map(rpy).T.dot(f[3:])
+            f[..., 3:] = matvec(np.swapaxes(Einv, -1, -2), f[..., 3:])
         else:
-            f = self._KP3.dot(target[:3] - oMf.translation)
-            J = J[:3]
-        tau = f.dot(J)
-        tau -= self._kd * dtheta_j if self._kd is not None else self._K_D.dot(dtheta_j)
-        if self._online:
-            tau += pin.computeGeneralizedGravity(model, data, theta_tilde)
-        elif self._g_const is not None:
+            f = matvec(self._KP3, target[..., :3] - pose[..., :3])
+            J = J[..., :3, :]
+        tau = vecmat(f, J)
+        tau -= self._kd(dtheta_j)
+        if single and self._online:
+            tau += pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
+        elif single and self._g_const is not None:
             tau += self._g_const
         else:
             tau += self._torque_g(theta_j, theta_tilde)
-        return tau if C is None else C.T.dot(tau)
+        return tau if self._CT is None else matvec(self._CT, tau)
+
+    def _kinematics1(self, theta_tilde: FloatArray) -> tuple[FloatArray, FloatArray, Any]:
+        """J ``(6, n)``, pose [p, rpy] ``(6,)`` and E⁻¹ ``(3, 3)`` (or ``None``) at one θ̃."""
+        model, data, frame = self._model, self._data, self._frame
+        J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
+        oMf = data.oMf[frame]
+        pose = self._pose
+        pose[:3] = oMf.translation
+        if not self._needs_rpy:
+            return J, pose, None
+        rpy = pin.rpy.matrixToRpy(oMf.rotation)
+        pose[3:] = rpy
+        return J, pose, rpy_rate_map(rpy)
+
+    def _kinematics(self, theta_tilde: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """J ``(B, 6, n)``, poses ``(B, 6)`` and E⁻¹ ``(B, 3, 3)`` at the rows of θ̃."""
+        B = theta_tilde.shape[0]
+        J, pose, Einv = np.empty((B, 6, self._n)), np.empty((B, 6)), np.empty((B, 3, 3))
+        stacked = self.size is not None
+        model, data, frame = self._model, self._data, self._frame
+        lwa, needs_rpy = pin.LOCAL_WORLD_ALIGNED, self._needs_rpy
+        for i in range(B):
+            if stacked:
+                model, data, frame = self._models[i], self._datas[i], self._frames[i]
+            J[i] = pin.computeFrameJacobian(model, data, theta_tilde[i], frame, lwa)
+            oMf = data.oMf[frame]
+            pose[i, :3] = oMf.translation
+            if needs_rpy:
+                rpy = pin.rpy.matrixToRpy(oMf.rotation)
+                pose[i, 3:] = rpy
+                try:
+                    Einv[i] = rpy_rate_map(rpy)
+                except Exception as exc:
+                    raise member_error(i, exc) from exc
+        return J, pose, Einv
 
     def _target6(self, t: float) -> FloatArray:
-        if self._x_d_fun is None:
+        """x_d(t) on the 6-D pose rows, ``(6,)`` (``(B, 6)`` for a stack)."""
+        if self._x_d_fun is not None:
+            x6 = np.zeros(6)
+            x6[self._rows] = self._x_d_fun(t)
+            return x6
+        if not self._moving:
             return self._x_d6
-        x6 = np.zeros(6)
-        x6[self._rows] = self._x_d_fun(t)
+        x6 = self._x_d6.copy()
+        for i, law in self._moving:
+            try:
+                x6[i] = law._target6(t)
+            except Exception as exc:
+                raise member_error(i, exc) from exc
         return x6
 
     def __repr__(self) -> str:
+        if self.size is not None:
+            return f"CartesianCompliance.stack({self.size} members, task={self.task})"
         return (
             f"CartesianCompliance(gravity={self.gravity!r}, task={self.task}, "
             f"K_P={np.diag(self.K_P)})"

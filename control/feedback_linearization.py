@@ -7,33 +7,35 @@ v_q = q_d⁽⁴⁾ + K₃(q_d⁽³⁾ − L_f³h) + K₂(q̈_d − L_f²h) + K�
 v_S = S̈_d + K₁ˢ(Ṡ_d − L_f h_S) + K₀ˢ(S_d − S), with diagonal gains that make
 λ⁴ + K₃λ³ + K₂λ² + K₁λ + K₀ and λ² + K₁ˢλ + K₀ˢ Hurwitz (eqs. 32-33), so that the errors
 e = q_d − q and e_S = S_d − S obey those linear equations exactly. Gains come from poles or
-from the CARE of the integrator chains with diagonal weights (:class:`FeedbackGains`). The
-Lie derivatives are those of :mod:`elastic_pin.higher_order`, evaluated at the measured (or
-estimated) state; Q is inverted joint by joint in closed form, and a singular Q raises
-:class:`~elastic_pin.errors.SingularDecoupling` instead of returning a huge torque. The law
-linearizes the smooth, friction-free model: viscous damping is in it, dry friction
-(``joint_friction``, ``motor_friction``) only in the simulator, where it is a disturbance; so
-are the simulator's joint stops (:mod:`elastic_pin.simulation.stops`): while a stop acts the
-errors leave the designed dynamics.
+from the CARE of the integrator chains with diagonal weights (:class:`FeedbackGains`, in
+:mod:`.feedback_gains`). The Lie derivatives are those of :mod:`elastic_pin.higher_order`,
+evaluated at the measured (or estimated) state; Q is inverted joint by joint in closed form,
+and a singular Q raises :class:`~elastic_pin.errors.SingularDecoupling` instead of returning a
+huge torque. The law linearizes the smooth, friction-free model: viscous damping is in it,
+dry friction (``joint_friction``, ``motor_friction``) only in the simulator, where it is a
+disturbance; so are the simulator's joint stops (:mod:`elastic_pin.simulation.stops`): while a
+stop acts the errors leave the designed dynamics. One law serves one measurement or a batch of
+B (every row with its gains and references); :meth:`FeedbackLinearization.stack` makes the law
+of B members with their own, the same outer law and solve over a member axis.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import solve_continuous_are
 
-from elastic_pin._validation import FloatArray, complex_array, float_array, short_repr
+from elastic_pin._validation import FloatArray, short_repr
 from elastic_pin.errors import InvalidArgument
 from elastic_pin.models.antagonistic import AntagonisticRobot
 from elastic_pin.models.base import Measurement
 from elastic_pin.models.output_dynamics import AntagonisticOutputDynamics, LieDerivatives
 
-from .batch import batched_call
+from .batching import check_batched, is_batch, matvec, member_error
+from .feedback_gains import FeedbackGains, TrackingErrors, companion_matrix
 from .references import Reference, as_reference
 
 _F64 = np.dtype(np.float64)
@@ -43,192 +45,6 @@ __all__ = ["FeedbackGains", "FeedbackLinearization", "TrackingErrors", "companio
 #: Derivatives the references must be continuous up to (Palli §IV, after eq. 33).
 POSITION_CONTINUITY = 4
 STIFFNESS_CONTINUITY = 2
-
-
-def companion_matrix(coefficients: ArrayLike) -> FloatArray:
-    """The error-dynamics matrix of e⁽ʳ⁾ + K_{r−1}e⁽ʳ⁻¹⁾ + … + K₀e = 0 for [e, ė, …, e⁽ʳ⁻¹⁾].
-
-    Args:
-        coefficients: [K₀, …, K_{r−1}], shape ``(r,)``.
-    """
-    k = float_array("coefficients", coefficients)
-    r = k.size
-    A = np.zeros((r, r))
-    A[np.arange(r - 1), np.arange(1, r)] = 1.0
-    A[-1] = -k
-    return A
-
-
-def _per_joint_rows(name: str, value: ArrayLike, n: int, width: int) -> FloatArray:
-    arr = float_array(name, value, f"a number or an array of shape ({width},) or ({n}, {width})")
-    if arr.ndim == 0:
-        arr = np.full(width, float(arr))
-    if arr.shape == (width,):
-        arr = np.broadcast_to(arr, (n, width)).copy()
-    if arr.shape != (n, width) or not np.all(np.isfinite(arr)):
-        raise InvalidArgument(
-            f"`{name}` must be finite with shape ({width},) (all joints) or ({n}, {width}), got "
-            f"{short_repr(value)}"
-        )
-    return arr
-
-
-@dataclass(frozen=True)
-class FeedbackGains:
-    """Diagonal gains of the outer linear law (Palli eqs. 30-33, 36).
-
-    Attributes:
-        position: [K₀, K₁, K₂, K₃] per joint, shape ``(n, 4)``, units [1/s⁴], …, [1/s].
-        stiffness: [K₀ˢ, K₁ˢ] per joint, shape ``(n, 2)``, [1/s²], [1/s].
-    """
-
-    position: FloatArray
-    stiffness: FloatArray
-
-    def __post_init__(self) -> None:
-        pos = float_array("position", self.position, "an (n, 4) array of gains")
-        stiff = float_array("stiffness", self.stiffness, "an (n, 2) array of gains")
-        if pos.ndim != 2 or pos.shape[1] != 4 or stiff.shape != (pos.shape[0], 2):
-            raise InvalidArgument(
-                f"`position` must have shape (n, 4) and `stiffness` (n, 2), got {pos.shape} and "
-                f"{stiff.shape}"
-            )
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(stiff))):
-            raise InvalidArgument("gains must be finite")
-        pos.flags.writeable = stiff.flags.writeable = False  # a law precomputes from them
-        object.__setattr__(self, "position", pos)
-        object.__setattr__(self, "stiffness", stiff)
-        for label, rows in (("position", pos), ("stiffness", stiff)):
-            for i, row in enumerate(rows):
-                poles = np.linalg.eigvals(companion_matrix(row))
-                if not np.all(poles.real < 0.0):
-                    raise InvalidArgument(
-                        f"`{label}` gains of joint {i} {short_repr(row)} are not Hurwitz (eqs. "
-                        f"32-33): closed-loop poles {short_repr(poles)}"
-                    )
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.position.shape[0])
-
-    @property
-    def position_poles(self) -> np.ndarray:
-        """Roots of λ⁴ + K₃λ³ + K₂λ² + K₁λ + K₀ per joint, shape ``(n, 4)``, complex [1/s]."""
-        return np.array([np.sort_complex(np.roots([1.0, *row[::-1]])) for row in self.position])
-
-    @property
-    def stiffness_poles(self) -> np.ndarray:
-        """Roots of λ² + K₁ˢλ + K₀ˢ per joint, shape ``(n, 2)``, complex [1/s]."""
-        return np.array([np.sort_complex(np.roots([1.0, *row[::-1]])) for row in self.stiffness])
-
-    @classmethod
-    def from_poles(
-        cls, n: int, position_poles: ArrayLike, stiffness_poles: ArrayLike
-    ) -> FeedbackGains:
-        """Gains whose error equations have the given poles (eigenvalue assignment).
-
-        Args:
-            n: Number of joints.
-            position_poles: Four poles in [1/s] with negative real part (complex ones in
-                conjugate pairs), shape ``(4,)`` for all joints or ``(n, 4)``.
-            stiffness_poles: Two poles, shape ``(2,)`` or ``(n, 2)``.
-        """
-        rows = []
-        for name, poles, width in (
-            ("position_poles", position_poles, 4),
-            ("stiffness_poles", stiffness_poles, 2),
-        ):
-            p = complex_array(
-                name, poles, f"an array of poles of shape ({width},) or ({n}, {width})"
-            )
-            if p.shape == (width,):
-                p = np.broadcast_to(p, (n, width))
-            if p.shape != (n, width) or not np.all(np.isfinite(p)):
-                raise InvalidArgument(
-                    f"`{name}` must have shape ({width},) or ({n}, {width}), got "
-                    f"{short_repr(poles)}"
-                )
-            coef = []
-            for row in p:
-                c = np.poly(row)
-                if np.max(np.abs(c.imag)) > 1e-9 * np.max(np.abs(c)):
-                    raise InvalidArgument(
-                        f"`{name}` {short_repr(row)}: complex poles must come in conjugate pairs"
-                    )
-                coef.append(c.real[1:][::-1])  # [K₀, …, K_{r−1}]
-            rows.append(np.array(coef))
-        return cls(position=rows[0], stiffness=rows[1])
-
-    @classmethod
-    def from_care(
-        cls,
-        n: int,
-        position_weights: ArrayLike,
-        stiffness_weights: ArrayLike,
-        position_input_weight: ArrayLike = 1.0,
-        stiffness_input_weight: ArrayLike = 1.0,
-    ) -> FeedbackGains:
-        """LQR gains of each integrator chain from the CARE with diagonal weights (Palli §IV).
-
-        For the chain ż = A z + B v of eqs. 24-28 restricted to one joint (z = [e, ė, ë, e⁽³⁾]
-        or [e_S, ė_S]), K = R⁻¹BᵀP with AᵀP + PA − PBR⁻¹BᵀP + W = 0, W = diag(weights).
-
-        Args:
-            n: Number of joints.
-            position_weights: Diagonal of W for [e, ė, ë, e⁽³⁾], non-negative with a positive
-                first entry, shape ``(4,)`` or ``(n, 4)``.
-            stiffness_weights: Diagonal of W for [e_S, ė_S], shape ``(2,)`` or ``(n, 2)``.
-            position_input_weight: R of the position chains, positive, scalar or ``(n,)``.
-            stiffness_input_weight: R of the stiffness chains, positive, scalar or ``(n,)``.
-        """
-        rows = []
-        for name, weights, rname, r, width in (
-            (
-                "position_weights",
-                position_weights,
-                "position_input_weight",
-                position_input_weight,
-                4,
-            ),
-            (
-                "stiffness_weights",
-                stiffness_weights,
-                "stiffness_input_weight",
-                stiffness_input_weight,
-                2,
-            ),
-        ):
-            W = _per_joint_rows(name, weights, n, width)
-            if np.any(W < 0.0) or np.any(W[:, 0] <= 0.0):
-                raise InvalidArgument(
-                    f"`{name}` must be non-negative with a positive first entry (the error "
-                    f"itself), got {short_repr(weights)}"
-                )
-            R = np.broadcast_to(float_array(rname, r, "a positive number or array"), (n,))
-            if not np.all(np.isfinite(R)) or np.any(R <= 0.0):
-                raise InvalidArgument(f"`{rname}` must be positive, got {short_repr(r)}")
-            A = companion_matrix(np.zeros(width))
-            B = np.zeros((width, 1))
-            B[-1, 0] = 1.0
-            gains = []
-            for w, ri in zip(W, R, strict=True):
-                P = solve_continuous_are(A, B, np.diag(w), np.array([[ri]]))
-                gains.append((B.T @ P / ri)[0])
-            rows.append(np.array(gains))
-        return cls(position=rows[0], stiffness=rows[1])
-
-
-class TrackingErrors(NamedTuple):
-    """Errors of the linearized coordinates (Palli eq. 35: z_d − Φ(x)).
-
-    Attributes:
-        position: [e, ė, ë, e⁽³⁾] with e = q_d − q, shape ``(4, n)`` in [rad], [rad/s], ….
-        stiffness: [e_S, ė_S] with e_S = S_d − S, shape ``(2, n)`` in [N·m/rad], [N·m/(rad·s)].
-    """
-
-    position: FloatArray
-    stiffness: FloatArray
 
 
 class FeedbackLinearization:
@@ -291,9 +107,52 @@ class FeedbackLinearization:
         self._Ks = np.ascontiguousarray(gains.stiffness.T)  # (2, n)
         self._Z = np.zeros((4, n))
         self._Zs = np.zeros((2, n))
-        self._tol2 = self.outputs.singularity_tol**2
+        self._tol2: float | FloatArray = self.outputs.singularity_tol**2
         self._n = n
-        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
+        self._outputs: Sequence[AntagonisticOutputDynamics] | None = None
+        self._position_refs: Sequence[Reference] | None = None
+        self._stiffness_refs: Sequence[Reference] | None = None
+        self._members: tuple[FeedbackLinearization, ...] = ()
+
+    #: ``None`` (any number of rows), or B for a :meth:`stack` of B laws.
+    size: int | None = None
+    #: The law keeps no state between samples (its references are closed-form functions of
+    #: time): one object serves any number of runs at once (:func:`elastic_pin.is_batched`).
+    stateless = True
+
+    @classmethod
+    def stack(
+        cls, members: Sequence[FeedbackLinearization], threads: int | None = None
+    ) -> FeedbackLinearization | None:
+        """The law of B members as one: row i of its torques is member i's answer to row i.
+
+        Loops over the members (Pinocchio has no batched form of it): the output dynamics
+        (``pin.computeRNEADerivatives``, ``pin.aba`` and the NumPy jerk/snap pass) and the
+        references (once per distinct reference object). Over the batch: the state assembly,
+        the outer law, the test of det Q and the solve.
+
+        Args:
+            members: The laws (their robots may differ, with the same n).
+            threads: Unused (no batched Pinocchio call applies), for a uniform call.
+
+        Returns:
+            The stacked law (:attr:`size` B), or ``None`` when the robots differ in n.
+        """
+        del threads
+        if len({law.robot.n for law in members}) != 1:
+            return None
+        first = members[0]
+        law = object.__new__(cls)
+        law.robot, law.outputs, law._n = first.robot, first.outputs, first._n
+        law._members = tuple(members)
+        law._outputs = [c.outputs for c in members]
+        law._position_refs = [c.position_reference for c in members]
+        law._stiffness_refs = [c.stiffness_reference for c in members]
+        law._Kq = np.array([c._Kq for c in members])  # (B, 4, n)
+        law._Ks = np.array([c._Ks for c in members])  # (B, 2, n)
+        law._tol2 = np.array([c._tol2 for c in members])[:, None]
+        law.size = len(members)
+        return law
 
     # Fixed at construction: the law and every ControllerBatch built from it precompute from
     # them (a law with other gains or references is a new law).
@@ -337,12 +196,61 @@ class FeedbackLinearization:
         """Motor torques u = [τ_α, τ_β] in [N·m], shape ``(2n,)``; ``(B, 2n)`` when batched.
 
         A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, 2n)``)
-        is served by ``ControllerBatch([self] * B)``: every row with this law's gains and
-        references.
+        gets every row with this law's gains and references (a :meth:`stack`: row i with
+        member i's).
+
+        Raises:
+            SingularDecoupling: Q(x) is singular (for a batch, the message starts with the
+                row: ``"member i: "``).
         """
-        if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m, self._batches)
-        return self.control(t, self.state_from_measurement(m))
+        if not is_batch(m) and self.size is None:
+            return self.control(t, self.state_from_measurement(m))
+        n = self._n
+        m = check_batched(m, self.size, 2 * n, n, ("dtheta", "q", "dq"))
+        assert m.q is not None and m.dq is not None and m.dtheta is not None
+        th, dth = m.theta, m.dtheta
+        X = np.concatenate((m.q, m.dq, th[:, :n], dth[:, :n], th[:, n:], dth[:, n:]), axis=1)
+        B = X.shape[0]
+        finite = np.isfinite(X.sum(axis=1))
+        Z, Zs, MT = np.empty((B, 4, n)), np.empty((B, 2, n)), np.empty((B, n, n))
+        drift, ab, RQ, RS = (np.empty((B, k, n)) for k in (2, 4, 5, 3))
+        outputs = self._outputs or [self.outputs] * B
+        prefs = self._position_refs or [self._position_reference] * B
+        srefs = self._stiffness_refs or [self._stiffness_reference] * B
+        cache: dict[tuple[int, int], FloatArray] = {}  # one evaluation per reference object
+        for i in range(B):
+            try:
+                if not finite[i]:
+                    self._row_law(i).control(t, X[i])  # raises the row's own error
+                ev = outputs[i].evaluate(X[i], check=False)
+                for refs, order, out in ((prefs, 4, RQ), (srefs, 2, RS)):
+                    r = cache.get((id(refs[i]), order))
+                    if r is None:
+                        r = cache[(id(refs[i]), order)] = refs[i].evaluate(t, order)
+                    out[i] = r
+            except Exception as exc:
+                raise member_error(i, exc) from exc
+            Z[i, 0], Z[i, 1], Z[i, 2], Z[i, 3] = ev.q, ev.dq, ev.ddq, ev.dddq
+            Zs[i, 0], Zs[i, 1] = ev.stiffness, ev.stiffness_rate
+            # Mᵀ row by row: Pinocchio's M is column-major, and its transposed stack
+            # multiplies through the same BLAS path as each law's ``M @ v``.
+            MT[i] = ev.M.T
+            drift[i, 0], drift[i, 1] = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
+            ab[i, 0], ab[i, 1], ab[i, 2], ab[i, 3] = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
+
+        def singular(regular: Any) -> None:
+            for i in np.nonzero(~regular)[0].tolist():
+                try:  # evaluate again: a law in several rows reuses its work buffers
+                    outputs[i].raise_if_singular(outputs[i].evaluate(X[i], check=False))
+                except Exception as exc:
+                    raise member_error(int(i), exc) from exc
+
+        M = MT.transpose(0, 2, 1)
+        return _solve(self, RQ, RS, Z, Zs, M, drift[:, 0], drift[:, 1], ab, singular)
+
+    def _row_law(self, i: int) -> FeedbackLinearization:
+        """The law of row i (a member of a stack, or this law)."""
+        return self._members[i] if self._members else self
 
     def control(self, t: float, x: ArrayLike) -> FloatArray:
         """Motor torques at time t [s] from a state x (exact or estimated), shape ``(2n,)``.
@@ -361,24 +269,13 @@ class FeedbackLinearization:
         Z[0], Z[1], Z[2], Z[3] = ev.q, ev.dq, ev.ddq, ev.dddq
         Zs = self._Zs
         Zs[0], Zs[1] = ev.stiffness, ev.stiffness_rate
-        v_q = rq[4] + (self._Kq * (rq[:4] - Z)).sum(axis=0)
-        v_s = rs[2] + (self._Ks * (rs[:2] - Zs)).sum(axis=0)
-        # Q = diag(M⁻¹, I)[[−a_α, a_β], [b_α, b_β]] (diagonal blocks): with M q⁽⁴⁾ = M L_f⁴h
-        # − a_α τ_α + a_β τ_β and S̈ = L_f²h_S + b_α τ_α + b_β τ_β, solve joint by joint.
-        r1 = ev.M @ v_q - ev.ddtau_drift_minus_c4
-        r2 = v_s - ev.stiffness_acceleration
-        aa, ab, ba, bb = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
-        p, r = aa * bb, ab * ba
-        det = -p - r
-        # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
-        # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
-        pmr = p - r
-        if not (det * det > self._tol2 * (pmr * pmr)).all():
+        ab = (ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta)
+
+        def singular(regular: Any) -> None:
             out.raise_if_singular(ev)
-        u = np.empty(2 * self._n)
-        u[: self._n] = (r1 * bb - ab * r2) / det
-        u[self._n :] = (-aa * r2 - ba * r1) / det
-        return u
+
+        drift_q, drift_s = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
+        return _solve(self, rq, rs, Z, Zs, ev.M, drift_q, drift_s, ab, singular)
 
     # -- analysis ------------------------------------------------------------------------------
     def lie_derivatives(self, x: ArrayLike) -> LieDerivatives:
@@ -412,8 +309,50 @@ class FeedbackLinearization:
         )
 
     def __repr__(self) -> str:
+        if self.size is not None:
+            return f"FeedbackLinearization.stack({self.size} members)"
         return (
             f"FeedbackLinearization({self.robot.name!r}, position poles "
             f"{short_repr(self.gains.position_poles[0])}, stiffness poles "
             f"{short_repr(self.gains.stiffness_poles[0])})"
         )
+
+
+def _solve(
+    law: FeedbackLinearization,
+    rq: FloatArray,
+    rs: FloatArray,
+    Z: FloatArray,
+    Zs: FloatArray,
+    M: FloatArray,
+    drift_q: FloatArray,
+    drift_s: FloatArray,
+    ab: FloatArray | tuple[FloatArray, ...],
+    singular: Callable[[Any], None],
+) -> FloatArray:
+    """The outer law (eqs. 30-31) and u = Q⁻¹(v − L_f h) (eq. 23) of ``law``, for one state (arrays
+    ``(k, n)``, ``M`` ``(n, n)``) or a batch (a leading axis B); ``ab`` holds a_α, a_β,
+    b_α, b_β; ``singular(regular)`` raises for the states whose Q is singular."""
+    v_q = rq[..., 4, :] + (law._Kq * (rq[..., :4, :] - Z)).sum(axis=-2)
+    v_s = rs[..., 2, :] + (law._Ks * (rs[..., :2, :] - Zs)).sum(axis=-2)
+    # Q = diag(M⁻¹, I)[[−a_α, a_β], [b_α, b_β]] (diagonal blocks): with M q⁽⁴⁾ = M L_f⁴h
+    # − a_α τ_α + a_β τ_β and S̈ = L_f²h_S + b_α τ_α + b_β τ_β, solve joint by joint.
+    r1 = matvec(M, v_q) - drift_q
+    r2 = v_s - drift_s
+    if isinstance(ab, tuple):
+        aa, ab_, ba, bb = ab
+    else:
+        aa, ab_, ba, bb = ab[:, 0], ab[:, 1], ab[:, 2], ab[:, 3]
+    p, r = aa * bb, ab_ * ba
+    det = -p - r
+    # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
+    # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
+    pmr = p - r
+    regular = (det * det > law._tol2 * (pmr * pmr)).all(axis=-1)
+    if not regular.all():
+        singular(regular)
+    n = law._n
+    u = np.empty((*det.shape[:-1], 2 * n))
+    u[..., :n] = (r1 * bb - ab_ * r2) / det
+    u[..., n:] = (-aa * r2 - ba * r1) / det
+    return u

@@ -12,7 +12,7 @@ eq. 16 with J = I).
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,7 +23,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix
-from .batch import batched_call
+from .batching import Gain, check_batched, is_batch, matvec
 from .gravity import GravityCompensatedLaw
 
 __all__ = ["JointPD"]
@@ -31,6 +31,12 @@ __all__ = ["JointPD"]
 
 class JointPD(GravityCompensatedLaw):
     """Motor-side PD with constant, on-line or static-estimate gravity compensation.
+
+    One law serves one measurement (arrays ``(n,)``, torques ``(n,)``) or a batch of B
+    (``(B, n)`` arrays, torques ``(B, n)``: every row with this law's gains and target); a law
+    of B members with their own gains and targets is :meth:`stack` (what
+    :class:`~elastic_pin.control.ControllerBatch` builds), the same equations over ``(B, n)``
+    and ``(B, n, n)`` arrays.
 
     Args:
         robot: The elastic-joint robot.
@@ -45,10 +51,12 @@ class JointPD(GravityCompensatedLaw):
         compensation: The :class:`~elastic_pin.control.gravity.GravityCompensation` in use.
         task: ``None``: the law acts on all joints, not on pose components.
         t_end: 0.0: the target is constant from the start [s].
+        size: ``None`` (any number of rows), or B for a :meth:`stack` of B laws.
     """
 
     task = None
     t_end = 0.0
+    size: int | None = None
 
     def __init__(
         self,
@@ -63,11 +71,43 @@ class JointPD(GravityCompensatedLaw):
         target = as_vector("q_d", q_d, n)
         KP, KD = gain_matrix("K_P", K_P, n), gain_matrix("K_D", K_D, n)
         GravityCompensatedLaw.__init__(self, robot, target, gravity, KP, KD)
+        self._prepare(robot.coupling)
+        self._eye = np.eye(n)
+
+    @classmethod
+    def stack(cls, members: Sequence[JointPD], threads: int | None = None) -> JointPD | None:
+        """The law of B members as one: row i of its torques is member i's answer to row i.
+
+        Args:
+            members: The laws (any mix of gravity modes).
+            threads: Threads of the batched on-line gravity (``None``: ``ELASTIC_PIN_THREADS``
+                or ``os.cpu_count()``).
+
+        Returns:
+            The stacked law (gains ``(B, n, n)``, targets ``(B, n)``, :attr:`size` B), or
+            ``None`` when the members' robots differ in n or some are coupled and some not.
+        """
+        if len({law.robot.n for law in members}) != 1:
+            return None
+        couplings = [law.robot.coupling for law in members]
+        if any(C is None for C in couplings) and not all(C is None for C in couplings):
+            return None
+        law = cls.stacked(members, threads)
+        assert isinstance(law, cls)
+        law._prepare(None if couplings[0] is None else np.array(couplings))
+        law.size = len(members)
+        law._eye = members[0]._eye
+        return law
+
+    def _prepare(self, C: FloatArray | None) -> None:
+        """The law's products from its gains and coupling (one law's, or stacked)."""
         self._torque_g = self.compensation.torque
         self._bias = self.compensation.bias
-        self._C = robot.coupling
-        self._eye = np.eye(n)
-        self._batches: dict[int, Any] = {}  # ControllerBatch([self] * B) by B
+        self._C = C
+        self._CT = None if C is None else np.swapaxes(C, -1, -2)  # a view, as C.T
+        self._kp = Gain(self._K_P)
+        self._kd = Gain(self._K_D)
+        self._n = self.robot.n
 
     @property
     def x_d(self) -> FloatArray:
@@ -93,23 +133,28 @@ class JointPD(GravityCompensatedLaw):
         """Motor torques u in [N·m], shape ``(n,)``; ``(B, n)`` for a batched measurement.
 
         A measurement whose arrays have a leading batch axis (``theta`` of shape ``(B, n)``)
-        is served by ``ControllerBatch([self] * B)``: every row with this law's gains.
+        gets every row with this law's gains (a :meth:`stack`: row i with member i's).
 
         Raises:
-            InvalidArgument: No motor velocities; or a batched measurement with
-                ``gravity="static"`` (its warm start is per run: use a
+            InvalidArgument: No motor velocities; a batched measurement of the wrong shape; or
+                one with ``gravity="static"`` (its warm start is per run: use a
                 :class:`~elastic_pin.control.ControllerBatch` of one law per run).
         """
-        if getattr(m.theta, "ndim", 1) == 2:
-            return batched_call(self, t, m, self._batches)
-        if m.dtheta is None:
+        del t
+        if is_batch(m) or self.size is not None:
+            m = check_batched(m, self.size, self._n, self._n, ("dtheta",))
+        elif m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
-        theta_j = m.theta if self._C is None else self._C @ m.theta
-        dtheta_j = m.dtheta if self._C is None else self._C @ m.dtheta
+        C, dtheta = self._C, m.dtheta
+        assert dtheta is not None
+        theta_j = m.theta if C is None else matvec(C, m.theta)
+        dtheta_j = dtheta if C is None else matvec(C, dtheta)
         theta_tilde = theta_j - self._bias
         g = self._torque_g(theta_j, theta_tilde)
-        tau = self._K_P @ (self._q_d - theta_tilde) - self._K_D @ dtheta_j + g
-        return tau if self._C is None else self._C.T @ tau
+        tau = self._kp(self._q_d - theta_tilde) - self._kd(dtheta_j) + g
+        return tau if self._CT is None else matvec(self._CT, tau)
 
     def __repr__(self) -> str:
+        if self.size is not None:
+            return f"JointPD.stack({self.size} members)"
         return f"JointPD(gravity={self.gravity!r}, K_P={np.diag(self.K_P)})"

@@ -60,7 +60,7 @@ from .robots import RobotSpec, load_robot, robot_spec
 from .simulation import (
     RK4,
     Adaptive,
-    BatchController,
+    BatchedLaw,
     BatchResult,
     Exponential,
     JointLimitContact,
@@ -72,6 +72,8 @@ from .simulation import (
     simulate,
     simulate_batch,
 )
+from .simulation.protocols import FORMER_NAMES as _FORMER_NAMES
+from .simulation.protocols import former_name as _former_name
 from .sweeps import sweep
 from .transmissions import (
     CustomSpring,
@@ -91,8 +93,8 @@ __all__ = [
     "AntagonisticRobot",
     "AntagonisticState",
     "Arm",
-    "BatchController",
     "BatchResult",
+    "BatchedLaw",
     "ControllerError",
     "CustomSpring",
     "ElasticJointRobot",
@@ -167,6 +169,8 @@ if _TYPE_CHECKING:
 def __getattr__(name: str) -> object:
     import importlib
 
+    if name in _FORMER_NAMES:  # renamed protocols: a DeprecationWarning, then the object
+        return _former_name(name, __name__)
     if name in _LAZY:
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     if name in _LAZY_MODULES:

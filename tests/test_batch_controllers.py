@@ -1,7 +1,8 @@
-"""Batched controllers (control/batch.py): B laws called as one on a batched measurement.
+"""Batched controllers: B laws called as one on a batched measurement, through public names.
 
-Row i of ``ControllerBatch(members)(t, m)`` must be member i's own answer to row i. The
-vectorized kernels make the same BLAS products as the members (``np.matmul`` over a stack with
+Row i of ``ControllerBatch(members)(t, m)`` must be member i's own answer to row i, and one law
+given a batched measurement answers every row as it answers that row alone. The laws' batched
+evaluation makes the same BLAS products as the members (``np.matmul`` over a stack with
 the members' memory order calls the same kernel per slice), the same elementwise operations in
 the same order, and the same Pinocchio calls (``pin.rneaInParallel`` with zero velocity and
 acceleration is the gravity pass of ``pin.computeGeneralizedGravity``), so the rows agree to the
@@ -16,15 +17,16 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
-from elastic_pin.control.batch import ControllerBatch, batch_threads
-from elastic_pin.control.gravity import HAS_PARALLEL_RNEA, BatchGravity
 from test_feedback_linearization import position_reference, stiffness_reference
 from test_output_dynamics import quadratic_robot
 
 import elastic_pin as ep
-from elastic_pin import control
+from elastic_pin import analysis, control
 
+ControllerBatch = control.ControllerBatch
+HAS_PARALLEL_RNEA = hasattr(pin, "rneaInParallel") and hasattr(pin, "ModelPool")
 B = 5
 REL = 1e-12
 
@@ -334,9 +336,12 @@ def test_parallel_online_gravity_equals_the_loop() -> None:
     ]
     tt = q0 + 0.5 * rng.standard_normal((size, 8))
     expected = np.array([robot.arm.gravity(q) for q in tt])
+    stack = control.GravityCompensation.stack
     for threads in (1, 2):
-        assert np.array_equal(BatchGravity(comps, threads)(tt, tt), expected)
-    assert np.array_equal(BatchGravity(comps[:1], 2)(tt[:1], tt[:1]), expected[:1])
+        assert np.array_equal(stack(comps, threads).torque(tt, tt), expected)
+    assert np.array_equal(stack(comps[:1], 2).torque(tt[:1], tt[:1]), expected[:1])
+    # One compensation for all rows (the same target for every run) gives the same gravity.
+    assert np.array_equal(comps[0].torque(tt, tt), expected)
 
 
 def test_a_batch_of_one_is_its_member() -> None:
@@ -352,18 +357,24 @@ def test_a_batch_of_one_is_its_member() -> None:
 
 
 def test_threads_and_protocol(monkeypatch) -> None:
-    monkeypatch.setenv("ELASTIC_PIN_THREADS", "3")
-    assert batch_threads(None) == 3 and batch_threads(1) == 1
-    monkeypatch.setenv("ELASTIC_PIN_THREADS", "many")
-    with pytest.raises(ep.InvalidArgument, match="ELASTIC_PIN_THREADS"):
-        batch_threads(None)
-    with pytest.raises(ep.InvalidArgument, match="`threads`"):
-        batch_threads(0)
     robot = elastic("two_link", False)
     law = control.JointPD(robot, [0.1, 0.2], 80.0, 2.0)
+    monkeypatch.setenv("ELASTIC_PIN_THREADS", "3")
+    assert ControllerBatch([law]).threads == 3
+    assert ControllerBatch([law], threads=1).threads == 1
+    monkeypatch.setenv("ELASTIC_PIN_THREADS", "many")
+    with pytest.raises(ep.InvalidArgument, match="ELASTIC_PIN_THREADS"):
+        ControllerBatch([law])
+    with pytest.raises(ep.InvalidArgument, match="`threads`"):
+        ControllerBatch([law], threads=0)
     batch = ControllerBatch([law, law], threads=1)
-    assert isinstance(batch, ep.BatchController) and ep.is_batched(batch)
-    assert not ep.is_batched(law) and not ep.is_batched(lambda t, m: 0.0)
+    assert isinstance(batch, ep.BatchedLaw) and ep.is_batched(batch)
+    # A law without state between samples serves a whole batch; one with a warm start per
+    # run, or an undeclared function, does not.
+    assert ep.is_batched(law) and law.stateless
+    static = control.JointPD(robot, [0.1, 0.2], 80.0, 2.0, "static")
+    assert not ep.is_batched(static) and not ep.is_batched(lambda t, m: 0.0)
+    assert analysis.as_regulation_law(law) is law  # still one law for the analysis
 
     def mine(t, m):
         return np.zeros_like(m.theta)
@@ -372,21 +383,28 @@ def test_threads_and_protocol(monkeypatch) -> None:
     assert ep.is_batched(mine)
 
 
-def test_diagonal_gains_give_each_members_own_products() -> None:
+@pytest.mark.parametrize("one_full", [False, True])
+def test_diagonal_gains_give_each_members_own_products(one_full) -> None:
     """Diagonal gains are applied as diagonal × vector, full ones as stacked products; both
     give each member's ``K @ x`` exactly (the off-diagonal terms of a diagonal K are exact
-    zeros), and one full matrix in the batch selects the stacked products."""
-    from elastic_pin.control.batch_kernels import _Gains
-
+    zeros), and one full matrix in the batch selects the stacked products: the rows are the
+    members' own answers, bit for bit, and the law's equation u = K_P(q_d − θ) − K_D θ̇ + g(q_d)
+    to rounding."""
+    robot = elastic("dexter", False)
+    q0 = ep.robot_spec("dexter").start_configuration
     rng = np.random.default_rng(11)
-    diag = np.array([np.diag(rng.uniform(1.0, 9.0, 8)) for _ in range(B)])
-    full = diag.copy()
-    full[3] = spd(rng, rng.uniform(1.0, 9.0, 8))
-    x = rng.standard_normal((B, 8))
-    for K in (diag, full):
-        gains = _Gains(K)
-        assert (gains._diagonal is None) == (K is full)
-        assert np.array_equal(gains(x), np.array([k @ v for k, v in zip(K, x, strict=True)]))
+    gains = [rng.uniform(1.0, 9.0, 8) for _ in range(B)]
+    KP = [np.diag(k) for k in gains]
+    if one_full:
+        KP[3] = spd(rng, rng.uniform(1.0, 9.0, 8))
+    members = [control.JointPD(robot, q0, K, 2.0, "constant") for K in KP]
+    m = measurements(robot, q0, rng)
+    u = ControllerBatch(members)(0.0, m)
+    assert np.array_equal(u, np.array(member_rows(members, 0.0, m)))
+    for i, law in enumerate(members):
+        theta_tilde = m.theta[i] - law.compensation.bias
+        expect = KP[i] @ (q0 - theta_tilde) - 2.0 * m.dtheta[i] + law.g_d
+        assert np.allclose(u[i], expect, rtol=1e-12, atol=1e-12)
 
 
 def test_gains_and_targets_are_fixed_at_construction(two_link_vsa) -> None:
@@ -426,3 +444,94 @@ def test_gains_and_targets_are_fixed_at_construction(two_link_vsa) -> None:
     for gains in (fl.gains.position, fl.gains.stiffness):
         with pytest.raises(ValueError, match="read-only"):
             gains[0, 0] = 1.0
+
+
+class CountingPD(control.JointPD):
+    """A JointPD that counts its calls and the rows of each (a user's subclass)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.rows: list[int] = []
+
+    def __call__(self, t, m):
+        self.rows.append(m.theta.shape[0] if m.theta.ndim == 2 else 0)
+        return super().__call__(t, m)
+
+
+def same_run(member: ep.SimulationResult, ref: ep.SimulationResult) -> bool:
+    """A batch member equals its single run to the batch's tolerance (1e-12 of the largest
+    value: the batch's stage products are stacked, tests/test_batch.py)."""
+    return all(
+        np.abs(a - b).max() <= REL * max(1.0, np.abs(b).max())
+        for a, b in ((member.x, ref.x), (member.u, ref.u))
+    )
+
+
+def test_one_stateless_law_serves_the_whole_batch(two_link_robot) -> None:
+    """One JointPD given as is to simulate_batch: called once per sample for all B members
+    (not copied); the runs are those of one copy per member bit for bit (the law's batched
+    rows are its single answers) and each member equals its single run."""
+    two_link = two_link_robot
+    size, t_final, dt = 4, 0.05, 1e-3
+    law = CountingPD(two_link, [0.3, 0.4], [60.0, 60.0], [5.0, 5.0], "online")
+    x0 = np.array([two_link.rest_state([0.1 * k, 0.2]) for k in range(size)])
+    batch = ep.simulate_batch(two_link, law, x0, t_final, dt)
+    samples = len(batch.time)
+    assert law.rows == [size] * samples  # one batched call per sample, on this object
+    copies = [control.JointPD(two_link, law.q_d, law.K_P, law.K_D, "online") for _ in x0]
+    apart = ep.simulate_batch(two_link, copies, x0, t_final, dt)
+    assert np.array_equal(batch.x, apart.x) and np.array_equal(batch.u, apart.u)
+    for i in range(size):
+        assert same_run(batch[i], ep.simulate(two_link, law, x0[i], t_final, dt))
+
+
+def test_a_law_with_state_gets_a_copy_per_member(two_link_robot) -> None:
+    """gravity='static' keeps a warm start per run: each member gets its own copy (the object
+    given is never called), and each member equals its single run."""
+    two_link = two_link_robot
+    size = 3
+    law = CountingPD(two_link, [0.3, 0.4], [60.0, 60.0], [5.0, 5.0], "static")
+    assert not law.stateless and not ep.is_batched(law)
+    x0 = np.array([two_link.rest_state([0.1 * k, 0.2]) for k in range(size)])
+    batch = ep.simulate_batch(two_link, law, x0, 0.05)
+    assert law.rows == []
+    for i in range(size):
+        assert same_run(batch[i], ep.simulate(two_link, law, x0[i], 0.05))
+    assert set(law.rows) == {0}  # the single runs called it on single measurements
+
+
+def test_the_other_laws_given_as_is_equal_their_single_runs(two_link_robot, two_link_vsa) -> None:
+    """CartesianCompliance (a moving target) and FeedbackLinearization, one object each for
+    the whole batch: the runs are those of one law per member, bit for bit, and each member
+    equals its single run."""
+    two_link = two_link_robot
+    q_d = np.array([0.3, 0.5])
+    x_d = two_link.arm.tool_pose(q_d)[[0, 2]]
+    path = control.QuinticLine(x_d + 0.02, x_d, 0.05)
+    cart = control.CartesianCompliance(two_link, path, [400.0, 300.0], 3.0, q_d=q_d, t_end=0.05)
+    fl = control.FeedbackLinearization(two_link_vsa, position_reference(True), [20.0, 12.0])
+    cases = [
+        (two_link, cart, [two_link.rest_state([0.1 * k, 0.4]) for k in range(3)], {}),
+        (
+            two_link_vsa,
+            fl,
+            [fl.reference_state(0.0) + 0.01 * k for k in range(3)],
+            {"sensors": ("theta", "dtheta", "q", "dq")},
+        ),
+    ]
+    for robot, law, x0, kwargs in cases:
+        assert ep.is_batched(law)
+        batch = ep.simulate_batch(robot, law, np.array(x0), 0.05, **kwargs)
+        apart = ep.simulate_batch(robot, [law] * len(x0), np.array(x0), 0.05, **kwargs)
+        assert np.array_equal(batch.x, apart.x), type(law).__name__
+        for i, x in enumerate(x0):
+            assert same_run(batch[i], ep.simulate(robot, law, x, 0.05, **kwargs))
+
+
+def test_the_protocols_former_name_warns() -> None:
+    with pytest.warns(DeprecationWarning, match="renamed `BatchedLaw`"):
+        assert ep.BatchController is ep.BatchedLaw
+    with pytest.warns(DeprecationWarning, match="renamed `BatchedLaw`"):
+        assert ep.simulation.BatchController is ep.BatchedLaw
+    with pytest.raises(AttributeError, match="BatchControllers"):
+        ep.simulation.BatchControllers  # noqa: B018
