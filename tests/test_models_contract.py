@@ -272,3 +272,51 @@ def test_arguments_are_checked_by_name(case: Case, rng: np.random.Generator) -> 
         robot.dynamics(nan)
     with pytest.raises(ep.InvalidArgument, match="`wrench`"):
         robot.dynamics(x, None, np.zeros(5))
+
+
+# -- what the kind declares (records, parameter studies, batches) -------------------------------
+
+
+def test_model_parameters_rebuild_the_same_model(case: Case, rng: np.random.Generator) -> None:
+    robot, state = case
+    kind = type(robot)
+    assert ep.models.robot_kinds()[kind.record_kind] is kind
+    assert set(kind.variant_parameters) <= set(robot.model_parameters())
+    again = kind.from_model_parameters(robot.arm, robot.model_parameters(), name="again")
+    assert type(again) is kind and again.name == "again"
+    x, u = state(rng), rng.normal(size=robot.nu)
+    assert np.array_equal(again.dynamics(x, u), robot.dynamics(x, u))
+
+
+def test_the_batched_forms_are_the_single_calls(case: Case, rng: np.random.Generator) -> None:
+    """Rows of batch_derivative are state_derivative's (the link rows the torques ABA turns into
+    them when link_torques), batch_input_terms' rows input_term's: bit for bit."""
+    robot, state = case
+    n = robot.n
+    xs = np.array([state(rng) for _ in range(3)])
+    us = rng.normal(size=(3, robot.nu))
+    ws = type(robot).batch_input_terms([robot] * 3)(us)
+    for w, u in zip(ws, us, strict=True):
+        assert np.array_equal(w, robot.input_term(u))
+    form = robot.batch_derivative()
+    out = np.empty_like(xs)
+    form.evaluate(xs, ws, out)
+    for x, w, dx in zip(xs, ws, out, strict=True):
+        single = robot.state_derivative(x, w)
+        if form.link_torques:
+            dx = dx.copy()
+            dx[n : 2 * n] = robot.arm.forward_dynamics(x[:n], x[n : 2 * n], dx[n : 2 * n])
+        assert np.array_equal(dx, single)
+
+
+def test_the_motor_to_joint_matrix_maps_motor_positions(
+    case: Case, rng: np.random.Generator
+) -> None:
+    robot, state = case
+    C = robot.motor_to_joint_matrix
+    if isinstance(robot, ep.AntagonisticRobot):
+        assert C is None  # two motors per joint through nonlinear elements
+        return
+    assert C is not None and C.shape == (robot.n, robot.nu) and not C.flags.writeable
+    x = state(rng)
+    np.testing.assert_allclose(robot.commanded_link_position(x), C @ robot.motor_state(x)[0])

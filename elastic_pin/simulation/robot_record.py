@@ -104,7 +104,8 @@ class RobotRecord:
         """
         if self.kind not in robot_kinds():
             raise InvalidArgument(
-                f"a result of robot {self.name!r} cannot be saved: {self.unsupported}"
+                f"`result` cannot be saved: its robot {self.name!r} is a {self.kind}, and "
+                f"{self.unsupported}"
             )
         return {
             "kind": self.kind,
@@ -355,9 +356,9 @@ def describe_robot(robot: ActuatedRobot) -> RobotRecord:
             robot.name,
             None,
             origin,
-            f"its class {name} declares no `record_kind` (a name for saved results, with "
-            "`model_parameters()`, its constructor's arguments): declare them to save results "
-            "of this kind (see elastic_pin.models.kinds.ModelKind)",
+            f"the class {name} declares no `record_kind` (the name saved results give the kind) "
+            "and `model_parameters()` (its constructor's arguments): declare both to save "
+            "results of this kind (elastic_pin.models.ModelKind)",
         )
     try:
         parameters: dict[str, Any] | None = {
