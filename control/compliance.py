@@ -35,7 +35,7 @@ from elastic_pin.models.base import Measurement
 from elastic_pin.models.elastic_joint import ElasticJointRobot
 
 from ._common import check_robot, gain_matrix, read_only, wrap_angle
-from .batching import Gain, check_batched, is_batch, matvec, member_error, vecmat
+from .batching import Gain, check_batched, matvec, member_error, vecmat
 from .gravity import GravityCompensatedLaw, check_gravity_mode
 from .ik import check_task, solve_ik
 
@@ -123,6 +123,8 @@ class CartesianCompliance(GravityCompensatedLaw):
         # GravityCompensation.torque, without its dispatch).
         self._online = self.compensation.mode == "online"
         self._g_const = self.compensation.target_gravity if gravity == "constant" else None
+        # x_d in 6-D when it is constant (for every row), else None: x_d(t) each sample.
+        self._fixed_target: FloatArray | None = self._x_d6 if self._x_d_fun is None else None
 
     size: int | None = None
     _moving: tuple[tuple[int, CartesianCompliance], ...] = ()
@@ -176,6 +178,7 @@ class CartesianCompliance(GravityCompensatedLaw):
         law._frames = [c._frame for c in members]
         law._model, law._data, law._frame = first._model, law._datas[0], first._frame
         law._online, law._g_const = False, None
+        law._fixed_target = None if law._moving else law._x_d6
         law.size = len(members)
         return law
 
@@ -185,13 +188,13 @@ class CartesianCompliance(GravityCompensatedLaw):
         self._bias = self.compensation.bias  # K⁻¹g(q_d) of eq. 7
         self._n = self.robot.n
         self._C = C
-        self._CT = None if C is None else np.swapaxes(C, -1, -2)  # a view, as C.T
+        self._CT: Any = None if C is None else np.swapaxes(C, -1, -2)  # a view, as C.T
         self._needs_rpy = bool(self._angle_rows)
         self._KP6, self._x_d6 = KP6, x_d6
         gain = Gain(KP6)
         self._kp6 = gain.diagonal  # diagonal gains act elementwise (cheaper than a product)
         self._KP3 = np.ascontiguousarray(KP6[..., :3, :3])
-        self._kd = Gain(self._K_D)
+        self._kd_diagonal = Gain(self._K_D).diagonal  # None: K_D is not diagonal
         self._pose = np.empty(KP6.shape[:-1])  # work buffer of [p, rpy] at θ̃
 
     # -- references ----------------------------------------------------------------------------
@@ -249,80 +252,73 @@ class CartesianCompliance(GravityCompensatedLaw):
                 ``gravity="static"`` (its warm start is per run: use a
                 :class:`~elastic_pin.control.ControllerBatch` of one law per run).
         """
-        single = not is_batch(m) and self.size is None
+        theta = m.theta
+        single = self.size is None and getattr(theta, "ndim", 1) == 1
         if not single:
             m = check_batched(m, self.size, self._n, self._n, ("dtheta",))
+            theta = m.theta
         elif m.dtheta is None:
             raise InvalidArgument("this law needs motor velocities: the measurement has none")
-        C, dtheta = self._C, m.dtheta
-        assert dtheta is not None
-        theta_j = m.theta if C is None else matvec(C, m.theta)
+        C = self._C
+        dtheta: FloatArray = m.dtheta  # type: ignore[assignment]  # checked above
+        theta_j = theta if C is None else matvec(C, theta)
         dtheta_j = dtheta if C is None else matvec(C, dtheta)
         theta_tilde = theta_j - self._bias
-        # One kinematics pass at θ̃ per row: joint placements, tool placement and Jacobian.
-        J, pose, Einv = (
-            self._kinematics(theta_tilde) if not single else self._kinematics1(theta_tilde)
-        )
-        target = self._target6(t)
+        # One kinematics pass at θ̃ per row: joint placements, tool placement and Jacobian;
+        # with angles in the task, E⁻ᵀ of the roll-pitch-yaw rates.
+        if single:
+            model, data, frame = self._model, self._data, self._frame
+            J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
+            oMf = data.oMf[frame]
+            pose = self._pose
+            pose[:3] = oMf.translation
+            if self._needs_rpy:
+                rpy = pin.rpy.matrixToRpy(oMf.rotation)
+                pose[3:] = rpy
+                EinvT = rpy_rate_map(rpy).T
+        else:
+            J, pose, Einv = _kinematics(self, theta_tilde)
+            EinvT = Einv.transpose(0, 2, 1)  # a view, as E⁻¹.T of each row
+        target = self._fixed_target
+        if target is None:
+            target = self._target6(t)
         if self._needs_rpy:
             e = target - pose
             if single:
                 er, ep, ey = e[3], e[4], e[5]
-                if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely
+                if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely: wrap
                     e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
             elif np.abs(e[:, 3:]).max() > np.pi:  # rarely: wrap the angles of those rows
                 wrap = (np.abs(e[:, 3:]) > np.pi).any(axis=1)
                 e[wrap, 3:] = (e[wrap, 3:] + np.pi) % (2.0 * np.pi) - np.pi
-            f = self._kp6 * e if self._kp6 is not None else matvec(self._KP6, e)
+            if self._kp6 is not None:  # diagonal K_P, in place in the fresh error array
+                e *= self._kp6
+                f = e
+            else:
+                f = matvec(self._KP6, e)
             # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
-            f[..., 3:] = matvec(np.swapaxes(Einv, -1, -2), f[..., 3:])
+            if single:
+                f[3:] = EinvT.dot(f[3:])
+            else:
+                f[:, 3:] = matvec(EinvT, f[:, 3:])
         else:
             f = matvec(self._KP3, target[..., :3] - pose[..., :3])
             J = J[..., :3, :]
-        tau = vecmat(f, J)
-        tau -= self._kd(dtheta_j)
-        if single and self._online:
-            tau += pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
-        elif single and self._g_const is not None:
-            tau += self._g_const
+        kd = self._kd_diagonal
+        if single:
+            tau = f.dot(J)
+            tau -= kd * dtheta_j if kd is not None else self._K_D.dot(dtheta_j)
+            if self._online:
+                tau += pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
+            elif self._g_const is not None:
+                tau += self._g_const
+            else:
+                tau += self._torque_g(theta_j, theta_tilde)
         else:
+            tau = vecmat(f, J)
+            tau -= kd * dtheta_j if kd is not None else matvec(self._K_D, dtheta_j)
             tau += self._torque_g(theta_j, theta_tilde)
-        return tau if self._CT is None else matvec(self._CT, tau)
-
-    def _kinematics1(self, theta_tilde: FloatArray) -> tuple[FloatArray, FloatArray, Any]:
-        """J ``(6, n)``, pose [p, rpy] ``(6,)`` and E⁻¹ ``(3, 3)`` (or ``None``) at one θ̃."""
-        model, data, frame = self._model, self._data, self._frame
-        J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
-        oMf = data.oMf[frame]
-        pose = self._pose
-        pose[:3] = oMf.translation
-        if not self._needs_rpy:
-            return J, pose, None
-        rpy = pin.rpy.matrixToRpy(oMf.rotation)
-        pose[3:] = rpy
-        return J, pose, rpy_rate_map(rpy)
-
-    def _kinematics(self, theta_tilde: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """J ``(B, 6, n)``, poses ``(B, 6)`` and E⁻¹ ``(B, 3, 3)`` at the rows of θ̃."""
-        B = theta_tilde.shape[0]
-        J, pose, Einv = np.empty((B, 6, self._n)), np.empty((B, 6)), np.empty((B, 3, 3))
-        stacked = self.size is not None
-        model, data, frame = self._model, self._data, self._frame
-        lwa, needs_rpy = pin.LOCAL_WORLD_ALIGNED, self._needs_rpy
-        for i in range(B):
-            if stacked:
-                model, data, frame = self._models[i], self._datas[i], self._frames[i]
-            J[i] = pin.computeFrameJacobian(model, data, theta_tilde[i], frame, lwa)
-            oMf = data.oMf[frame]
-            pose[i, :3] = oMf.translation
-            if needs_rpy:
-                rpy = pin.rpy.matrixToRpy(oMf.rotation)
-                pose[i, 3:] = rpy
-                try:
-                    Einv[i] = rpy_rate_map(rpy)
-                except Exception as exc:
-                    raise member_error(i, exc) from exc
-        return J, pose, Einv
+        return tau if C is None else matvec(self._CT, tau)
 
     def _target6(self, t: float) -> FloatArray:
         """x_d(t) on the 6-D pose rows, ``(6,)`` (``(B, 6)`` for a stack)."""
@@ -347,3 +343,29 @@ class CartesianCompliance(GravityCompensatedLaw):
             f"CartesianCompliance(gravity={self.gravity!r}, task={self.task}, "
             f"K_P={np.diag(self.K_P)})"
         )
+
+
+def _kinematics(
+    law: CartesianCompliance, theta_tilde: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """J ``(B, 6, n)``, poses ``(B, 6)`` and E⁻¹ ``(B, 3, 3)`` of ``law`` at the rows of θ̃
+    (each member's arm for a stack)."""
+    B = theta_tilde.shape[0]
+    J, pose, Einv = np.empty((B, 6, law._n)), np.empty((B, 6)), np.empty((B, 3, 3))
+    stacked = law.size is not None
+    model, data, frame = law._model, law._data, law._frame
+    lwa, needs_rpy = pin.LOCAL_WORLD_ALIGNED, law._needs_rpy
+    for i in range(B):
+        if stacked:
+            model, data, frame = law._models[i], law._datas[i], law._frames[i]
+        J[i] = pin.computeFrameJacobian(model, data, theta_tilde[i], frame, lwa)
+        oMf = data.oMf[frame]
+        pose[i, :3] = oMf.translation
+        if needs_rpy:
+            rpy = pin.rpy.matrixToRpy(oMf.rotation)
+            pose[i, 3:] = rpy
+            try:
+                Einv[i] = rpy_rate_map(rpy)
+            except Exception as exc:
+                raise member_error(i, exc) from exc
+    return J, pose, Einv

@@ -108,6 +108,7 @@ class FeedbackLinearization:
         self._Z = np.zeros((4, n))
         self._Zs = np.zeros((2, n))
         self._tol2: float | FloatArray = self.outputs.singularity_tol**2
+        self._gains_tol = (self._Kq, self._Ks, self._tol2)  # what the outer law reads
         self._n = n
         self._outputs: Sequence[AntagonisticOutputDynamics] | None = None
         self._position_refs: Sequence[Reference] | None = None
@@ -148,8 +149,10 @@ class FeedbackLinearization:
         law._outputs = [c.outputs for c in members]
         law._position_refs = [c.position_reference for c in members]
         law._stiffness_refs = [c.stiffness_reference for c in members]
-        law._Kq = np.array([c._Kq for c in members])  # (B, 4, n)
-        law._Ks = np.array([c._Ks for c in members])  # (B, 2, n)
+        # The members' gains along the second axis, (4, B, n) and (2, B, n), as the rows of
+        # every signal of the batch (see __call__).
+        law._Kq = np.ascontiguousarray(np.array([c._Kq for c in members]).transpose(1, 0, 2))
+        law._Ks = np.ascontiguousarray(np.array([c._Ks for c in members]).transpose(1, 0, 2))
         law._tol2 = np.array([c._tol2 for c in members])[:, None]
         law.size = len(members)
         return law
@@ -212,8 +215,10 @@ class FeedbackLinearization:
         X = np.concatenate((m.q, m.dq, th[:, :n], dth[:, :n], th[:, n:], dth[:, n:]), axis=1)
         B = X.shape[0]
         finite = np.isfinite(X.sum(axis=1))
-        Z, Zs, MT = np.empty((B, 4, n)), np.empty((B, 2, n)), np.empty((B, n, n))
-        drift, ab, RQ, RS = (np.empty((B, k, n)) for k in (2, 4, 5, 3))
+        # The rows of each signal along the second axis, (k, B, n), so that the outer law
+        # indexes and sums a batch as it does one state, (k, n).
+        Z, Zs, MT = np.empty((4, B, n)), np.empty((2, B, n)), np.empty((B, n, n))
+        drift, ab, RQ, RS = (np.empty((k, B, n)) for k in (2, 4, 5, 3))
         outputs = self._outputs or [self.outputs] * B
         prefs = self._position_refs or [self._position_reference] * B
         srefs = self._stiffness_refs or [self._stiffness_reference] * B
@@ -227,16 +232,16 @@ class FeedbackLinearization:
                     r = cache.get((id(refs[i]), order))
                     if r is None:
                         r = cache[(id(refs[i]), order)] = refs[i].evaluate(t, order)
-                    out[i] = r
+                    out[:, i] = r
             except Exception as exc:
                 raise member_error(i, exc) from exc
-            Z[i, 0], Z[i, 1], Z[i, 2], Z[i, 3] = ev.q, ev.dq, ev.ddq, ev.dddq
-            Zs[i, 0], Zs[i, 1] = ev.stiffness, ev.stiffness_rate
+            Z[0, i], Z[1, i], Z[2, i], Z[3, i] = ev.q, ev.dq, ev.ddq, ev.dddq
+            Zs[0, i], Zs[1, i] = ev.stiffness, ev.stiffness_rate
             # Mᵀ row by row: Pinocchio's M is column-major, and its transposed stack
             # multiplies through the same BLAS path as each law's ``M @ v``.
             MT[i] = ev.M.T
-            drift[i, 0], drift[i, 1] = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
-            ab[i, 0], ab[i, 1], ab[i, 2], ab[i, 3] = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
+            drift[0, i], drift[1, i] = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
+            ab[0, i], ab[1, i], ab[2, i], ab[3, i] = ev.a_alpha, ev.a_beta, ev.b_alpha, ev.b_beta
 
         def singular(regular: Any) -> None:
             for i in np.nonzero(~regular)[0].tolist():
@@ -246,7 +251,11 @@ class FeedbackLinearization:
                     raise member_error(int(i), exc) from exc
 
         M = MT.transpose(0, 2, 1)
-        return _solve(self, RQ, RS, Z, Zs, M, drift[:, 0], drift[:, 1], ab, singular)
+        # One law's gains (k, n) act on every row as (k, 1, n); a stack's are (k, B, n).
+        stacked = self.size is not None
+        Kq = self._Kq if stacked else self._Kq[:, None]
+        Ks = self._Ks if stacked else self._Ks[:, None]
+        return _solve((Kq, Ks, self._tol2), RQ, RS, Z, Zs, M, drift[0], drift[1], ab, singular)
 
     def _row_law(self, i: int) -> FeedbackLinearization:
         """The law of row i (a member of a stack, or this law)."""
@@ -275,7 +284,7 @@ class FeedbackLinearization:
             out.raise_if_singular(ev)
 
         drift_q, drift_s = ev.ddtau_drift_minus_c4, ev.stiffness_acceleration
-        return _solve(self, rq, rs, Z, Zs, ev.M, drift_q, drift_s, ab, singular)
+        return _solve(self._gains_tol, rq, rs, Z, Zs, ev.M, drift_q, drift_s, ab, singular)
 
     # -- analysis ------------------------------------------------------------------------------
     def lie_derivatives(self, x: ArrayLike) -> LieDerivatives:
@@ -319,7 +328,7 @@ class FeedbackLinearization:
 
 
 def _solve(
-    law: FeedbackLinearization,
+    gains: tuple[FloatArray, FloatArray, float | FloatArray],
     rq: FloatArray,
     rs: FloatArray,
     Z: FloatArray,
@@ -330,29 +339,47 @@ def _solve(
     ab: FloatArray | tuple[FloatArray, ...],
     singular: Callable[[Any], None],
 ) -> FloatArray:
-    """The outer law (eqs. 30-31) and u = Q⁻¹(v − L_f h) (eq. 23) of ``law``, for one state (arrays
-    ``(k, n)``, ``M`` ``(n, n)``) or a batch (a leading axis B); ``ab`` holds a_α, a_β,
-    b_α, b_β; ``singular(regular)`` raises for the states whose Q is singular."""
-    v_q = rq[..., 4, :] + (law._Kq * (rq[..., :4, :] - Z)).sum(axis=-2)
-    v_s = rs[..., 2, :] + (law._Ks * (rs[..., :2, :] - Zs)).sum(axis=-2)
+    """The outer law (eqs. 30-31) and u = Q⁻¹(v − L_f h) (eq. 23), for one state or a batch.
+
+    Args:
+        gains: K_q ``(4, n)``, K_S ``(2, n)`` (for a batch ``(4, B, n)``, ``(2, B, n)`` or
+            broadcasting ``(4, 1, n)``…) and the squared singularity tolerance.
+        rq: [q_d, …, q_d⁽⁴⁾], ``(5, n)`` or ``(5, B, n)``.
+        rs: [S_d, Ṡ_d, S̈_d], ``(3, n)`` or ``(3, B, n)``.
+        Z: [q, L_f h, L_f²h, L_f³h], ``(4, n)`` or ``(4, B, n)``.
+        Zs: [S, L_f h_S], ``(2, n)`` or ``(2, B, n)``.
+        M: The link inertia, ``(n, n)`` or ``(B, n, n)``.
+        drift_q: M L_f⁴h − (the snap's drift), ``(n,)`` or ``(B, n)``.
+        drift_s: L_f²h_S, ``(n,)`` or ``(B, n)``.
+        ab: a_α, a_β, b_α, b_β, each ``(n,)`` or ``(B, n)``.
+        singular: ``singular(regular)`` raises for the states whose Q is singular.
+
+    Returns:
+        u = [τ_α, τ_β], ``(2n,)`` or ``(B, 2n)``.
+    """
+    Kq, Ks, tol2 = gains
+    v_q = rq[4] + (Kq * (rq[:4] - Z)).sum(axis=0)
+    v_s = rs[2] + (Ks * (rs[:2] - Zs)).sum(axis=0)
     # Q = diag(M⁻¹, I)[[−a_α, a_β], [b_α, b_β]] (diagonal blocks): with M q⁽⁴⁾ = M L_f⁴h
     # − a_α τ_α + a_β τ_β and S̈ = L_f²h_S + b_α τ_α + b_β τ_β, solve joint by joint.
     r1 = matvec(M, v_q) - drift_q
     r2 = v_s - drift_s
-    if isinstance(ab, tuple):
-        aa, ab_, ba, bb = ab
-    else:
-        aa, ab_, ba, bb = ab[:, 0], ab[:, 1], ab[:, 2], ab[:, 3]
+    aa, ab_, ba, bb = ab
     p, r = aa * bb, ab_ * ba
     det = -p - r
     # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
     # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
     pmr = p - r
-    regular = (det * det > law._tol2 * (pmr * pmr)).all(axis=-1)
+    regular = (det * det > tol2 * (pmr * pmr)).all(axis=-1)
     if not regular.all():
         singular(regular)
-    n = law._n
-    u = np.empty((*det.shape[:-1], 2 * n))
-    u[..., :n] = (r1 * bb - ab_ * r2) / det
-    u[..., n:] = (-aa * r2 - ba * r1) / det
+    n = det.shape[-1]
+    if det.ndim == 1:
+        u = np.empty(2 * n)
+        u[:n] = (r1 * bb - ab_ * r2) / det
+        u[n:] = (-aa * r2 - ba * r1) / det
+        return u
+    u = np.empty((det.shape[0], 2 * n))
+    u[:, :n] = (r1 * bb - ab_ * r2) / det
+    u[:, n:] = (-aa * r2 - ba * r1) / det
     return u

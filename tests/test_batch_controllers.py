@@ -535,3 +535,45 @@ def test_the_protocols_former_name_warns() -> None:
         assert ep.simulation.BatchController is ep.BatchedLaw
     with pytest.raises(AttributeError, match="BatchControllers"):
         ep.simulation.BatchControllers  # noqa: B018
+
+
+def test_members_of_a_batched_law() -> None:
+    """What a simulator calls run by run when a batched call raises: a ControllerBatch's
+    members, a stateless law for every run, nothing for a law that says nothing."""
+    robot = elastic("two_link", False)
+    law = control.JointPD(robot, [0.1, 0.2], 80.0, 2.0)
+    other = control.JointPD(robot, [0.2, 0.2], 80.0, 2.0)
+    assert ep.simulation.protocols.members_of(control.ControllerBatch([law, other]), 2) == [
+        law,
+        other,
+    ]
+    assert ep.simulation.protocols.members_of(control.ControllerBatch([law, other]), 3) is None
+    assert ep.simulation.protocols.members_of(law, 3) == [law, law, law]
+
+    def mine(t, m):
+        return np.zeros_like(m.theta)
+
+    mine.batched = True  # type: ignore[attr-defined]
+    assert ep.simulation.protocols.members_of(mine, 2) is None
+
+
+class Picky(control.JointPD):
+    """A stateless law that refuses motor positions beyond 0.3 rad on joint 1."""
+
+    def __call__(self, t, m):
+        if (np.atleast_2d(m.theta)[:, 0] > 0.3).any():
+            raise ep.InvalidArgument("joint 1 beyond 0.3 rad")
+        return super().__call__(t, m)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="simulate_batch falls back to per-member calls only for a law with `members`; "
+    "it should ask simulation.protocols.members_of (batch_run.commands)",
+)
+def test_a_stateless_law_failing_on_one_row_stops_that_member_alone(two_link_robot) -> None:
+    two_link = two_link_robot
+    law = Picky(two_link, [0.2, 0.4], [60.0, 60.0], [5.0, 5.0])
+    x0 = np.array([two_link.rest_state([q, 0.2]) for q in (0.0, 0.1, 0.4)])
+    batch = ep.simulate_batch(two_link, law, x0, 0.05)
+    assert batch.status.tolist() == ["ok", "ok", "error"], batch.message

@@ -28,7 +28,14 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray
 from ..models.base import Measurement
 
-__all__ = ["BatchedLaw", "Controller", "SensorModel", "is_batched", "reset_if_stateful"]
+__all__ = [
+    "BatchedLaw",
+    "Controller",
+    "SensorModel",
+    "is_batched",
+    "members_of",
+    "reset_if_stateful",
+]
 
 
 @runtime_checkable
@@ -90,6 +97,29 @@ def is_batched(controller: object) -> bool:
         getattr(controller, "batched", False) is True
         or getattr(controller, "stateless", False) is True
     )
+
+
+def members_of(controller: object, size: int) -> list[object] | None:
+    """The law of each of ``size`` runs that a batched law stands for, or ``None``.
+
+    What a simulator calls run by run when the batched call raises, so that only the run
+    whose row failed stops: a ``control.ControllerBatch``'s ``members`` (when there are
+    ``size``), or a stateless law itself for every run (it keeps no state, so one object
+    serves each row alone as it serves all of them).
+
+    Args:
+        controller: A batched law (:func:`is_batched`).
+        size: The number of runs B.
+
+    Returns:
+        ``size`` controllers, or ``None`` when ``controller`` says nothing about its runs.
+    """
+    members = getattr(controller, "members", None)
+    if isinstance(members, tuple | list) and len(members) == size:
+        return list(members)
+    if getattr(controller, "stateless", False) is True:
+        return [controller] * size
+    return None
 
 
 #: Former names of this module's protocols, kept for one release: old name → new name.
