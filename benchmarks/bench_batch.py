@@ -19,6 +19,15 @@ against the per-state cost of ``pin.abaInParallel`` over the same 256 states and
 the accuracy: the largest link-position error after 1 s of Dexter's free motion from its start
 pose against the adaptive DOP853 reference (rtol 1e-10), the measure of the README's accuracy
 table.
+
+A second table compares model kinds on the two-link arm, B = 256 members held at rest near the
+start pose (a batched holding-torque law, RK4, no stops), members × simulated time / wall time:
+the bundled elastic joints (the batch's stage-map path), the bundled antagonistic joints (the
+fused right-hand side with one parallel ABA call per stage, "link torques"), a kind defined
+outside the package (tests/test_new_model_kind.py: a cubic spring declaring its batched
+right-hand side, the same "link torques" path) and that kind on the contract's general form
+(one ``state_derivative`` call per member and stage, "members"). The new kind runs at the
+fast path's cost when its throughput is at least half the bundled antagonistic kind's.
 """
 
 from __future__ import annotations
@@ -42,6 +51,12 @@ from elastic_pin.simulation.batch_run import _stage_maps
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import meta, parse_args, rotated, stats, write_json
 
+sys.path.insert(1, str(Path(__file__).resolve().parents[1] / "tests"))
+try:  # the kind defined outside the package, as its test defines it
+    from test_new_model_kind import CubicSpringRobot
+except ImportError:  # a release before model kinds declared a batched form
+    CubicSpringRobot = None
+
 ROBOT = "dexter"
 DT_CONTROL = 1e-3
 SIZES = (1, 16, 256, 1024)
@@ -52,6 +67,9 @@ TARGET_RHS_RATIO = 1.5
 #: pin.abaInParallel's cost per Dexter state on 2 threads when the targets were set [µs]; this
 #: machine measured 1.24 to 1.86 µs within one day.
 ISSUE_ABA_US = 1.0
+#: A kind defined outside the package on its declared batched form: at least this fraction of
+#: the bundled antagonistic kind's throughput (the same path; generous, the machine is shared).
+TARGET_NEW_KIND_RATIO = 0.5
 #: Accuracy not worse than today's default: link error after 1 s of free motion [rad].
 ACCURACY_BOUND = 2.9e-4
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "batch.json"
@@ -221,6 +239,91 @@ def bench_rhs(method: str, size: int, rounds: int, calls: int) -> dict[str, Any]
     }
 
 
+class Hold:
+    """A batched law returning each member's constant holding torque, ``(B, nu)``."""
+
+    batched = True
+
+    def __init__(self, torques: np.ndarray) -> None:
+        self.torques = torques
+        self.size = len(torques)
+
+    def __call__(self, t: float, measurement: ep.Measurement) -> np.ndarray:
+        return self.torques
+
+    def reset(self) -> None:
+        pass
+
+
+def _cubic_rest(robot: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cubic-spring kind at rest at q: k δ + c δ³ = −g(q) (Newton), θ = q − δ, u = g(q)."""
+    g = robot.arm.gravity(q)
+    d = -g / robot.k
+    for _ in range(50):
+        d = d - ((robot.k + robot.c * d * d) * d + g) / (robot.k + 3.0 * robot.c * d * d)
+    n = robot.n
+    x = np.zeros(robot.nx)
+    x[:n], x[2 * n : 3 * n] = q, q - d
+    return x, g
+
+
+def _kind_cases(size: int, seed: int = 11) -> dict[str, tuple[Any, np.ndarray, np.ndarray]]:
+    """Robot, start states at rest and holding torques of each kind on the two-link arm."""
+    q0 = np.asarray(ep.robot_spec("two_link").start_configuration, dtype=float)
+    poses = q0 + 0.05 * np.random.default_rng(seed).standard_normal((size, 2))
+    cases: dict[str, tuple[Any, np.ndarray, np.ndarray]] = {}
+    elastic = ep.load_robot("two_link")
+    x = np.array([elastic.rest_state(q) for q in poses])
+    cases["ElasticJointRobot"] = (elastic, x, np.array([elastic.rest_torque(q) for q in poses]))
+    vsa = ep.load_robot("two_link_vsa")
+    s0 = ep.robot_spec("two_link_vsa").start_stiffness
+    x = np.array([vsa.rest_state(q, s0) for q in poses])
+    cases["AntagonisticRobot"] = (vsa, x, np.array([vsa.rest_torque(q, s0) for q in poses]))
+    if CubicSpringRobot is not None:
+        from elastic_pin.models import ModelKind
+
+        class GeneralForm(CubicSpringRobot):  # type: ignore[misc, valid-type]
+            """The new kind on the contract's general batched form (member by member)."""
+
+            def batch_derivative(self) -> Any:
+                return ModelKind.batch_derivative(self)
+
+        for name, kind in (("CubicSpringRobot", CubicSpringRobot), ("general form", GeneralForm)):
+            robot = kind(ep.load_arm("two_link"), [400.0, 250.0], 3000.0, 0.05)
+            rest = [_cubic_rest(robot, q) for q in poses]
+            cases[name] = (robot, np.array([r[0] for r in rest]), np.array([r[1] for r in rest]))
+    return cases
+
+
+def bench_kinds(size: int, t_final: float, rounds: int) -> list[dict[str, Any]]:
+    """Members × simulated s per wall s of each model kind on the two-link arm."""
+    cases = _kind_cases(size)
+    walls: dict[str, list[float]] = {name: [] for name in cases}
+    paths = {}
+    for name, (robot, x0, _) in cases.items():
+        step = ep.RK4().stepper(ep.simulation.Plant(robot, x0[0], DT_CONTROL))[1]
+        paths[name] = getattr(FreePass([robot], [step], DT_CONTROL, 1), "path", "?")
+
+    def run(name: str) -> None:
+        robot, x0, hold = cases[name]
+        ep.simulate_batch(robot, Hold(hold), x0, t_final, DT_CONTROL, joint_limits="ignore")
+
+    for k in range(rounds):
+        for name in rotated(list(cases), k):
+            walls[name].append(_time(lambda name=name: run(name)))
+    return [
+        {
+            "kind": name,
+            "path": paths[name],
+            "members": size,
+            "simulated_s_per_member": t_final,
+            "wall_s": stats(walls[name]),
+            "member_s_per_wall_s": size * t_final / min(walls[name]),
+        }
+        for name in cases
+    ]
+
+
 def bench_accuracy(methods: dict[str, Any]) -> dict[str, float]:
     """Largest link error after 1 s of Dexter's free motion, batch member against DOP853."""
     robot = ep.load_robot(ROBOT)
@@ -247,6 +350,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     accuracy = bench_accuracy(methods)
     rows = [row for name in methods for row in bench_throughput(name, t_short, t_single, rounds)]
     rhs = [bench_rhs(name, 256, rounds, calls) for name in methods]
+    kinds = bench_kinds(256, t_single, max(rounds, 3))
     info = meta(args.quick, threads=default_threads(), dt_control=DT_CONTROL)
     load = info["loadavg_start"]
     print(
@@ -281,6 +385,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{'ok' if r['meets_target'] else 'MISSED'}"
         )
     print()
+    print("Model kinds on the two-link arm, B = 256 held at rest, RK4 (best of the rounds)")
+    by_kind = {r["kind"]: r for r in kinds}
+    vsa_rate = by_kind["AntagonisticRobot"]["member_s_per_wall_s"]
+    for r in kinds:
+        print(
+            f"  {r['kind']:<20} {r['path']:<14} {r['member_s_per_wall_s']:>9.1f} member-s/s "
+            f"({r['member_s_per_wall_s'] / vsa_rate:.2f}x the antagonistic kind)"
+        )
+    if "CubicSpringRobot" in by_kind:
+        ratio = by_kind["CubicSpringRobot"]["member_s_per_wall_s"] / vsa_rate
+        ok = "ok" if ratio >= TARGET_NEW_KIND_RATIO else "MISSED"
+        print(
+            f"  new kind at the fast path's cost: {ratio:.2f}x the bundled antagonistic kind "
+            f"(target >= {TARGET_NEW_KIND_RATIO}x: {ok})"
+        )
+    print()
     print("Accuracy: largest link error after 1 s of Dexter free motion vs DOP853 [rad]")
     for name, err in accuracy.items():
         ok = "ok" if err <= ACCURACY_BOUND else "WORSE"
@@ -312,6 +432,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "meta": info,
             "throughput": rows,
             "rhs": rhs,
+            "kinds": kinds,
             "accuracy": accuracy,
             "target": verdict,
             "at_issue_aba_cost": scaled,
