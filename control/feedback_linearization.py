@@ -370,9 +370,9 @@ def _solve(
     # |p + r| ≤ tol(|p| + |r|) ⟺ (p + r)² ≤ tol²(p − r)² (equality of the two when
     # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
     pmr = p - r
-    regular = (det * det > tol2 * (pmr * pmr)).all(axis=-1)
+    regular = det * det > tol2 * (pmr * pmr)
     if not regular.all():
-        singular(regular)
+        singular(regular.all(axis=-1))
     n = det.shape[-1]
     if det.ndim == 1:
         u = np.empty(2 * n)
