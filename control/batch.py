@@ -162,3 +162,12 @@ class ControllerBatch:
 
     def __repr__(self) -> str:
         return f"ControllerBatch({self.size} members, kind={self.kind!r})"
+
+
+def __getattr__(name: str) -> object:
+    if name == "batched_call":  # the laws take batched measurements themselves
+        raise AttributeError(
+            "`batched_call` is gone: a law takes a batched measurement itself, law(t, m)",
+            name=name,
+        )
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}", name=name)

@@ -119,6 +119,7 @@ class FeedbackLinearization:
     size: int | None = None
     #: The law keeps no state between samples (its references are closed-form functions of
     #: time): one object serves any number of runs at once (:func:`elastic_pin.is_batched`).
+    #: A subclass that keeps state of its own sets ``stateless = False``.
     stateless = True
 
     @classmethod

@@ -331,7 +331,9 @@ class GravityCompensatedLaw:
     def stateless(self) -> bool:
         """Whether the law keeps no state between samples, so that one object serves any
         number of runs at once: every gravity mode but ``"static"`` (its warm start is per
-        run). The simulator reads it through :func:`elastic_pin.is_batched`."""
+        run; a target x_d(t) is a function of time alone). The simulator reads it through
+        :func:`elastic_pin.is_batched`; a subclass that keeps state of its own sets
+        ``stateless = False`` (and gets a copy per run)."""
         return self.compensation.stateless
 
     @property
@@ -378,3 +380,13 @@ class GravityCompensatedLaw:
     def reset(self) -> None:
         """Forget the warm start of the static link estimate (before a new run)."""
         self.compensation.reset()
+
+
+def __getattr__(name: str) -> object:
+    if name == "BatchGravity":  # folded into GravityCompensation
+        raise AttributeError(
+            "`BatchGravity` is gone: `GravityCompensation.stack(compensations, threads)` gives "
+            "g_c of B compensations, `.torque(theta_joint, theta_tilde)` with (B, n) arrays",
+            name=name,
+        )
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}", name=name)
