@@ -577,3 +577,30 @@ def test_a_stateless_law_failing_on_one_row_stops_that_member_alone(two_link_rob
     x0 = np.array([two_link.rest_state([q, 0.2]) for q in (0.0, 0.1, 0.4)])
     batch = ep.simulate_batch(two_link, law, x0, 0.05)
     assert batch.status.tolist() == ["ok", "ok", "error"], batch.message
+
+
+def test_the_controllers_import_in_one_order() -> None:
+    """The laws, their batched evaluation and ControllerBatch form no import cycle: every
+    import of ``elastic_pin.control``'s modules is at module level (none inside a function to
+    break a cycle), and the graph of their relative imports is acyclic."""
+    import ast
+    from pathlib import Path
+
+    folder = Path(next(iter(control.__path__)))
+    graph: dict[str, set[str]] = {}
+    for path in folder.glob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                inner = [n for n in ast.walk(node) if isinstance(n, ast.Import | ast.ImportFrom)]
+                assert not inner, f"{path.name}: an import inside {node.name}()"
+        graph[path.stem] = {
+            (node.module or "").split(".")[0]
+            for node in tree.body
+            if isinstance(node, ast.ImportFrom) and node.level == 1
+        }
+    done: set[str] = set()
+    while len(done) < len(graph):  # peel off modules whose imports are all done
+        ready = {m for m, deps in graph.items() if m not in done and deps - {""} <= done}
+        assert ready, f"an import cycle among {sorted(set(graph) - done)}"
+        done |= ready
