@@ -566,11 +566,6 @@ class Picky(control.JointPD):
         return super().__call__(t, m)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="simulate_batch falls back to per-member calls only for a law with `members`; "
-    "it should ask simulation.protocols.members_of (batch_run.commands)",
-)
 def test_a_stateless_law_failing_on_one_row_stops_that_member_alone(two_link_robot) -> None:
     two_link = two_link_robot
     law = Picky(two_link, [0.2, 0.4], [60.0, 60.0], [5.0, 5.0])

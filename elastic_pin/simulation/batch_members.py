@@ -5,7 +5,7 @@ Each member of :func:`~elastic_pin.simulation.batch.simulate_batch` gets the ste
 stick-slip stepper of :mod:`~elastic_pin.simulation.friction_stepper` for a robot with dry
 friction), so that its refined periods, its records and its errors are those of the single
 run. Controllers come in three forms: a batched controller (``batched = True``, one call per
-sample with (B, ·) measurements, :class:`~elastic_pin.simulation.protocols.BatchController`),
+sample with (B, ·) measurements, :class:`~elastic_pin.simulation.protocols.BatchedLaw`),
 a sequence of B controllers (one per member), or one ordinary controller, which each member
 gets a copy of (so that no filter or warm start is shared between members). The same holds for
 sensor models; named ideal sensors are read for the whole batch at once.

@@ -36,6 +36,7 @@ from .messages import (
     wrong_shape,
 )
 from .periods import complete_period, sample_records
+from .protocols import members_of
 from .result import SimulationResult
 from .run_options import RunOptions
 from .run_result import ended_result, run_result
@@ -189,9 +190,10 @@ class BatchRun:
         try:
             raw = controller(t, sense.batch(t, x))
         except Exception as exc:
-            members = getattr(controller, "members", None)
-            if members is not None and len(members) == size:
-                return self.commands(controller, list(members), sense, t, x)
+            # Run by run, so that only the members whose rows fail stop.
+            members = members_of(controller, size)
+            if members is not None:
+                return self.commands(controller, members, sense, t, x)
             return self._fail_running(controller_error(who, exc, t), t)
         try:  # the single run's rule: real numbers only, of the right shape
             u = float_array("u", raw)
