@@ -41,8 +41,8 @@ __all__ = [
 #: contact forces.
 MAX_RECORD_BYTES = 4 * 2**30
 
-#: The integrator settings that are options of a method object, not keywords of a run: each
-#: name → the option objects that take it.
+#: The integrator settings that are options of a method object, not keywords of a run; each
+#: name maps to the option objects that take it.
 INTEGRATOR_KEYWORDS: dict[str, tuple[str, ...]] = {
     "step_ratio": ("RK4", "Exponential"),
     "max_step": ("RK4", "Exponential"),
