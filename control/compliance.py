@@ -149,7 +149,7 @@ class CartesianCompliance(GravityCompensatedLaw):
             threads: Threads of the batched on-line gravity.
 
         Returns:
-            The stacked law (:attr:`size` B), or ``None`` when the members differ in n or
+            The stacked law (of B members), or ``None`` when the members differ in n or
             task components, or some are coupled and some not.
         """
         first = members[0]

@@ -127,8 +127,6 @@ class GravityCompensation:
             coordinates (eqs. 11, 30), shape ``(n,)`` (``(B, n)``), read-only.
         model: The arm's ``pin.Model``.
         members: The compensations of a stack, or ``None`` for one compensation.
-        stateless: Whether g_c depends on the reading alone (not ``"static"``, whose warm
-            start is per run).
     """
 
     members: tuple[GravityCompensation, ...] | None = None

@@ -2,10 +2,10 @@
 
 A state diverged when one of its entries is not finite or exceeds ``divergence_limit`` in
 magnitude. :class:`DivergenceTest` decides it for one state or for the states of a whole batch
-at once (the same cheap test first: |x|_max ≤ |x|_2, so states whose squared norm, one dot product,
-is within limit² are within the limit; only the others take the exact test, member by member),
-and gives the error, with the same message for a run and for a member
-(:func:`~elastic_pin.simulation.messages.diverged_error`).
+at once (the same cheap test first: the largest entry is at most the 2-norm, so states whose
+squared norm, one dot product, is within limit² are within the limit; only the others take
+the exact test, member by member), and gives the error, with the same message for a run and for
+a member (:func:`~elastic_pin.simulation.messages.diverged_error`).
 """
 
 from __future__ import annotations

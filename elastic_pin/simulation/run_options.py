@@ -145,9 +145,10 @@ def run_options(
     """Check the keywords of a run (or of a batch of ``members`` runs).
 
     Args:
-        t_final, dt_control, environment, method, divergence_limit, on_range_violation,
-            progress, reset, t0, friction, joint_limits: As for
-            :func:`~elastic_pin.simulation.simulate`.
+        t_final: As for :func:`~elastic_pin.simulation.simulate`, and so are
+            ``dt_control``, ``environment``, ``method``, ``divergence_limit``,
+            ``on_range_violation``, ``progress``, ``reset``, ``t0``, ``friction`` and
+            ``joint_limits``.
         row_floats: Floats a member records per sample (the record-size bound).
         members: Members of the batch (1 for a run).
 
