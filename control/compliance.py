@@ -21,6 +21,7 @@ their own, the same equations over a member axis.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -44,6 +45,9 @@ __all__ = ["CartesianCompliance", "PoseReference"]
 #: A target pose x_d in [m] and [rad], shape ``(m,)``, or a function of time [s] giving it
 #: (a :class:`~elastic_pin.control.QuinticLine` is one).
 PoseReference = ArrayLike | Callable[[float], ArrayLike]
+
+_LOCAL_WORLD_ALIGNED = pin.LOCAL_WORLD_ALIGNED
+_PI = math.pi
 
 
 def _is_diagonal(A: FloatArray) -> bool:
@@ -119,6 +123,9 @@ class CartesianCompliance(GravityCompensatedLaw):
         self._model = arm.model
         self._data = arm.model.createData()  # the controller's own workspace
         self._frame = arm.tool_frame_id
+        # The tool placement in that workspace: Pinocchio's frame placements are updated in
+        # place by each kinematics pass, so the element is looked up once.
+        self._tool = self._data.oMf[self._frame]
         # On-line compensation g(θ̃) called directly in the law's own workspace (the call of
         # GravityCompensation.torque, without its dispatch).
         self._online = self.compensation.mode == "online"
@@ -132,6 +139,7 @@ class CartesianCompliance(GravityCompensatedLaw):
     _models: list[pin.Model]
     _datas: list[pin.Data]
     _frames: list[int]
+    _tool: pin.SE3
 
     @classmethod
     def stack(
@@ -177,6 +185,7 @@ class CartesianCompliance(GravityCompensatedLaw):
         law._datas = [workspaces.setdefault(id(md), md.createData()) for md in law._models]
         law._frames = [c._frame for c in members]
         law._model, law._data, law._frame = first._model, law._datas[0], first._frame
+        law._tool = law._data.oMf[law._frame]
         law._online, law._g_const = False, None
         law._fixed_target = None if law._moving else law._x_d6
         law.size = len(members)
@@ -267,9 +276,10 @@ class CartesianCompliance(GravityCompensatedLaw):
         # One kinematics pass at θ̃ per row: joint placements, tool placement and Jacobian;
         # with angles in the task, E⁻ᵀ of the roll-pitch-yaw rates.
         if single:
-            model, data, frame = self._model, self._data, self._frame
-            J = pin.computeFrameJacobian(model, data, theta_tilde, frame, pin.LOCAL_WORLD_ALIGNED)
-            oMf = data.oMf[frame]
+            J = pin.computeFrameJacobian(
+                self._model, self._data, theta_tilde, self._frame, _LOCAL_WORLD_ALIGNED
+            )
+            oMf = self._tool
             pose = self._pose
             pose[:3] = oMf.translation
             if self._needs_rpy:
@@ -285,8 +295,8 @@ class CartesianCompliance(GravityCompensatedLaw):
         if self._needs_rpy:
             e = target - pose
             if single:
-                er, ep, ey = e[3], e[4], e[5]
-                if abs(er) > np.pi or abs(ep) > np.pi or abs(ey) > np.pi:  # rarely: wrap
+                er, ep, ey = e[3:].tolist()
+                if abs(er) > _PI or abs(ep) > _PI or abs(ey) > _PI:  # rarely: wrap
                     e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
             elif np.abs(e[:, 3:]).max() > np.pi:  # rarely: wrap the angles of those rows
                 wrap = (np.abs(e[:, 3:]) > np.pi).any(axis=1)

@@ -132,6 +132,7 @@ class ElasticJointRobot(ActuatedRobot):
         self._data = arm.data
         self._q_block = q
         self._v_block = dq
+        self._motor_accelerations = dth
 
     # -- state ----------------------------------------------------------------------------
     def state(
@@ -204,7 +205,7 @@ class ElasticJointRobot(ActuatedRobot):
     def input_term(self, u: FloatArray) -> FloatArray:
         """The input's contribution to ẋ: B⁻¹u on the motor accelerations, shape ``(4n,)``."""
         w = np.zeros(self.nx)
-        w[3 * self.n :] = u * self._inv_b
+        np.multiply(u, self._inv_b, out=w[self._motor_accelerations])
         return w
 
     def state_derivative(
@@ -212,7 +213,7 @@ class ElasticJointRobot(ActuatedRobot):
     ) -> FloatArray:
         """ẋ = L x + w with the link accelerations from ABA (unchecked; see the base class)."""
         v = self._v_block
-        dx = self._L @ x
+        dx = self._L.dot(x)  # the same product as `@`, with less call overhead
         dx += w
         if tau_ext is not None:
             dx[v] += tau_ext
