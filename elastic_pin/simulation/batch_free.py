@@ -31,6 +31,7 @@ velocities too.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -41,6 +42,7 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from ..models.kinds import BatchDerivative, ModelKind
 from .integrators import fused_maps
+from .runge_kutta import rk4_step
 
 __all__ = ["FreePass", "FreeStep", "MapsFunction"]
 
@@ -344,24 +346,19 @@ class FreePass:
             dx[:, n : 2 * n] = acc.T
         return dx
 
+    def _rhs_of(self, rows: int, w: FloatArray, x: FloatArray) -> FloatArray:
+        return self._rhs(rows, x, w)
+
     def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
         n = self.n
         x = xs.copy()
         args = self._args
         for s in range(self.s_max):
             rows = self.active[s]
-            xr, wr, h = x[:rows], ws[:rows], self.h[:rows]
-            half, sixth = 0.5 * h, h / 6.0
-            stages = [xr]
-            k1 = self._rhs(rows, xr, wr)
-            x2 = xr + half * k1
-            k2 = self._rhs(rows, x2, wr)
-            x3 = xr + half * k2
-            k3 = self._rhs(rows, x3, wr)
-            x4 = xr + h * k3
-            k4 = self._rhs(rows, x4, wr)
-            stages += [x2, x3, x4]
+            xr, wr = x[:rows], ws[:rows]
+            f = partial(self._rhs_of, rows, wr)
+            x_end, _, stages = rk4_step(f, xr, self.h[:rows])
             for i, xi in enumerate(stages):
                 args[s, i, : 2 * n, :rows] = xi[:, : 2 * n].T
-            x[:rows] = xr + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+            x[:rows] = x_end
         return x

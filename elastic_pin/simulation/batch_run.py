@@ -5,7 +5,7 @@ samples: the members still running, their completed samples, statuses and messag
 free-motion pass of the members the batch advances together
 (:class:`~elastic_pin.simulation.batch_free.FreePass`). Per period it advances every running
 member, lets the members whose RK4 nodes reach a joint stop or an environment redo the period
-(:func:`~elastic_pin.simulation.periods.complete_period`), checks divergence, and stops a
+(:meth:`~elastic_pin.simulation.periods.PeriodStepper.complete`), checks divergence, and stops a
 member whose step, controller or transmission fails, leaving the others running; at the end it
 builds the :class:`~elastic_pin.simulation.batch_result.BatchResult`.
 """
@@ -35,12 +35,13 @@ from .messages import (
     stopped_message,
     wrong_shape,
 )
-from .periods import complete_period, sample_records
+from .periods import sample_records
 from .protocols import members_of
 from .result import SimulationResult
 from .run_options import RunOptions
 from .run_result import ended_result, run_result
 from .simulator import controller_command
+from .stops import JointRange
 
 __all__ = ["BatchRun", "MemberReader"]
 
@@ -115,13 +116,7 @@ class BatchRun:
         )
         self.has_stops = np.array([steppers[i].has_stops for i in idx], dtype=bool)
         self.checked = np.array([steppers[i].checked for i in idx], dtype=bool)
-        lo, hi = robots[0].arm.lower_limits, robots[0].arm.upper_limits
-        self.upper: FloatArray | None = None
-        self.lower: FloatArray | None = None
-        if self.has_stops.any():
-            self.lower = np.where(np.isfinite(lo), lo, -np.inf)
-            self.upper = np.where(np.isfinite(hi), hi, np.inf)
-            self._lower_col, self._upper_col = self.lower[:, None], self.upper[:, None]
+        self.limits = JointRange(robots[0].arm) if self.has_stops.any() else None
         self.own_loop = np.flatnonzero(~self.in_batch)
         self._all_in_batch = bool(self.in_batch.all())
         if self.free is not None:  # the substeps each member takes, (S, members in the batch)
@@ -247,12 +242,12 @@ class BatchRun:
             step = free.run(x[idx], w[idx])
             x_next[idx] = step.x
         flagged = self.checked.copy()
-        if self.upper is not None and self.lower is not None:
-            columns = step.q_columns  # (S, stages, n, rows): each joint's row contiguous
-            if (columns > self._upper_col).any() or (columns < self._lower_col).any():
-                q = step.q_nodes  # (S, stages, rows, n): some node is past a limit, which
-                over = np.asarray(((q > self.upper) | (q < self.lower)).any(axis=(1, 3)))
-                flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
+        limits = self.limits
+        # q_columns (S, stages, n, rows): each joint's row contiguous, fast to compare; then,
+        # with some node past a limit, which members' nodes, q_nodes (S, stages, rows, n)
+        if limits is not None and limits.engaged(step.q_columns, joint_axis=-2):
+            over = np.asarray(limits.beyond(step.q_nodes).any(axis=(1, 3)))
+            flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)
         if self.envs:
             contact = self._contact(step, idx)
@@ -263,8 +258,9 @@ class BatchRun:
                 continue
             s, r = int(free.substeps[j]), int(step.row[j])
             try:
-                x_next[i] = complete_period(
-                    self.steppers[i].periods,
+                periods = self.steppers[i].periods
+                assert periods is not None
+                x_next[i] = periods.complete(
                     self.period,
                     x[i],
                     w[i],

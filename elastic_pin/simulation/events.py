@@ -30,7 +30,8 @@ from .._validation import FloatArray
 from ..environment import ElasticWall, Environment
 from ..models.base import ActuatedRobot
 from .integrators import fused_maps
-from .stops import StopTorques
+from .runge_kutta import rk4_step
+from .stops import StopSides, StopTorques
 
 __all__ = ["HybridPass", "PassResult"]
 
@@ -76,22 +77,18 @@ class HybridPass:
         self, robot: ActuatedRobot, stops: StopTorques | None, envs: list[Environment]
     ) -> None:
         self.robot = robot
-        n = self.n = robot.n
+        self.n = robot.n
         arm = robot.arm
         self._model, self._data, self._fid = arm.model, arm.data, arm.tool_frame_id
-        joints, sides, limits = [], [], []
-        if stops is not None:
-            for j in range(n):
-                for side, limit in ((1.0, stops.upper[j]), (-1.0, stops.lower[j])):
-                    if np.isfinite(limit):
-                        joints.append(j)
-                        sides.append(side)
-                        limits.append(limit)
-        self.joints = np.array(joints, dtype=int)
-        self.sides = np.array(sides)
-        self.limits = np.array(limits)
-        self.k = stops.stiffness[self.joints] if stops is not None else np.zeros(0)
-        self.d = stops.damping[self.joints] if stops is not None else np.zeros(0)
+        empty = np.zeros(0)
+        sides = (
+            stops.sides
+            if stops is not None
+            else StopSides(np.zeros(0, dtype=int), empty, empty, empty, empty)
+        )
+        self._sides = sides
+        self.joints, self.sides, self.limits = sides.joints, sides.sides, sides.limits
+        self.k, self.d = sides.stiffness, sides.damping
         self.walls = [e for e in envs if isinstance(e, ElasticWall)]
         self.loose = [e for e in envs if not isinstance(e, ElasticWall)]
         self._ns = len(self.joints)
@@ -123,10 +120,8 @@ class HybridPass:
 
     # -- the constraints ----------------------------------------------------------------
     def _stop_values(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """δ and s = k δ + d δ̇ of every stop constraint."""
-        delta = self.sides * (q[self.joints] - self.limits)
-        s = self.k * delta + self.d * (self.sides * v[self.joints])
-        return delta, s
+        """δ and s = k δ + d δ̇ of every stop constraint (:meth:`StopSides.values`)."""
+        return self._sides.values(q, v)
 
     def _tool(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         model, data, fid, n = self._model, self._data, self._fid, self.n
@@ -203,11 +198,9 @@ class HybridPass:
 
     def _plain(self, x: FloatArray, w: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
         """One RK4 step of size h in the current mode: end state and k1."""
-        k1 = self._rhs(x, w)
-        k2 = self._rhs(x + 0.5 * h * k1, w)
-        k3 = self._rhs(x + 0.5 * h * k2, w)
-        k4 = self._rhs(x + h * k3, w)
-        return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), k1
+        rhs = self._rhs
+        step = rk4_step(lambda y: rhs(y, w), x, h)
+        return step.x, step.k1
 
     def _fused_step(self, h: float) -> Callable[..., FloatArray]:
         """One fused RK4 step of size h with the loads added to each stage's torque."""

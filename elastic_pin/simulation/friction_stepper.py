@@ -21,12 +21,12 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray
-from ..errors import InvalidArgument, SimulationDiverged
+from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
+from .runge_kutta import dop853, end_state, rk4_step
 from .stick_slip import StickSlip
 
 __all__ = ["FrictionSteps", "friction_stepper", "friction_steps"]
@@ -39,12 +39,7 @@ def _rk4_partial(model: StickSlip) -> Callable[[FloatArray, FloatArray, float], 
     evaluate = model.evaluate
 
     def integrate(x: FloatArray, w: FloatArray, h: float) -> FloatArray:
-        half = 0.5 * h
-        k1 = evaluate(x, w)[0]
-        k2 = evaluate(x + half * k1, w)[0]
-        k3 = evaluate(x + half * k2, w)[0]
-        k4 = evaluate(x + h * k3, w)[0]
-        return np.asarray(x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4))
+        return np.asarray(rk4_step(lambda y: evaluate(y, w)[0], x, h).x)
 
     return integrate
 
@@ -55,14 +50,17 @@ def _dop853_partial(
     evaluate = model.evaluate
 
     def integrate(x: FloatArray, w: FloatArray, h: float) -> FloatArray:
-        sol = solve_ivp(
-            lambda _t, y: evaluate(y, w)[0], (0.0, h), x, method="DOP853", rtol=rtol, atol=atol
+        sol = dop853(
+            lambda _t, y: evaluate(y, w)[0],
+            0.0,
+            h,
+            x,
+            rtol,
+            atol,
+            what="adaptive integration with friction",
+            report_time=False,
         )
-        if not sol.success:
-            raise SimulationDiverged(
-                f"adaptive integration with friction failed: {sol.message}", time=0.0, state=x
-            )
-        return np.array(sol.y[:, -1])
+        return end_state(sol)
 
     return integrate
 

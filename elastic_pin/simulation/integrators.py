@@ -27,14 +27,14 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray, positive_scalar
-from ..errors import InvalidArgument, SimulationDiverged
+from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from .exponential import Exponential
 from .fixed_step import FixedStep
 from .fused import fused_steps
+from .runge_kutta import dop853, end_state, rk4_step
 
 __all__ = [
     "RK4",
@@ -154,14 +154,7 @@ class Adaptive:
             def f(_t: float, y: FloatArray) -> FloatArray:
                 return rhs(y, w, None if external is None else external(y))
 
-            sol = solve_ivp(f, (t, t + dt), x, method="DOP853", rtol=rtol, atol=atol)
-            if not sol.success:
-                raise SimulationDiverged(
-                    f"adaptive integration failed after t = {t:.6g} s: {sol.message}",
-                    time=t,
-                    state=x,
-                )
-            return np.array(sol.y[:, -1])
+            return end_state(dop853(f, t, dt, x, rtol, atol))
 
         return step, float("nan")
 
@@ -205,25 +198,16 @@ def _rk4(
     h: float,
     substeps: int,
 ) -> FloatArray:
-    half = 0.5 * h
-    sixth = h / 6.0
-    if external is None:
-        for _ in range(substeps):
-            k1 = rhs(x, w, None)
-            k2 = rhs(x + half * k1, w, None)
-            k3 = rhs(x + half * k2, w, None)
-            k4 = rhs(x + h * k3, w, None)
-            x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
-        return x
+    def free(y: FloatArray) -> FloatArray:
+        return rhs(y, w, None)
+
+    def touched(y: FloatArray) -> FloatArray:
+        assert external is not None
+        return rhs(y, w, external(y))
+
+    f = free if external is None else touched
     for _ in range(substeps):
-        k1 = rhs(x, w, external(x))
-        x2 = x + half * k1
-        k2 = rhs(x2, w, external(x2))
-        x3 = x + half * k2
-        k3 = rhs(x3, w, external(x3))
-        x4 = x + h * k3
-        k4 = rhs(x4, w, external(x4))
-        x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        x = rk4_step(f, x, h).x
     return x
 
 

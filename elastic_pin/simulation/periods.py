@@ -27,23 +27,21 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray
 from ..environment import Environment
-from ..errors import SimulationDiverged
 from ..models.base import ActuatedRobot
 from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
 from .contact_step import refined_substeps as _substeps
 from .events import HybridPass
 from .exponential import Exponential, fused_exponential
 from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
-from .stops import JointStops, StopTorques, joint_limit_options, sample_penetration
+from .runge_kutta import dop853, end_state, rk4_step
+from .stops import JointRange, JointStops, StopTorques, joint_limit_options, sample_penetration
 
 __all__ = [
     "PeriodStepper",
     "StepRecord",
-    "complete_period",
     "period_stepper",
     "sample_record",
     "sample_records",
@@ -103,22 +101,16 @@ class PeriodStepper:
         # Time and force magnitude of the sample before the end of the last refined period.
         self._tail = (0.0, 0.0)
         self._mask = np.zeros(n, dtype=bool)  # the joints whose stops set the refined step
-        self._fused: Callable[[FloatArray, FloatArray], FloatArray] | None = None
-        lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
-        limited = bool((np.isfinite(lo) | np.isfinite(hi)).any())
-        checker = None
-        if limited and mode != "ignore":
-            checker = StopTorques(robot, x0, options)
-        self.stops = checker if mode == "stop" else None
+        limits = JointRange(robot.arm)
+        limited = limits.any_limited
+        self.stops = StopTorques(robot, x0, options) if limited and mode == "stop" else None
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
         self._hybrid = HybridPass(robot, self.stops, envs)
-        self._check = checker if mode == "error" else None
+        self._check = limits if limited and mode == "error" else None
         self.min_step = math.inf
         base, self.step = integrator.stepper(plant)
         wanted = (limited and mode == "stop") or bool(envs)
         self.omega, self._omega_at = _plant_frequency(integrator, robot, x0, dt, self.step, wanted)
-        self._exponential = isinstance(integrator, Exponential)
-        self._scheme = integrator.scheme if isinstance(integrator, Exponential) else ""
         if isinstance(integrator, Adaptive):
             self._adaptive = integrator
             self.step = self.min_step = float("nan")
@@ -128,10 +120,13 @@ class PeriodStepper:
             self._rk4 = integrator if isinstance(integrator, RK4) else integrator.refined()
             self.advance = base
             if self.stops is not None or envs:
-                self._coarse, self._nodes, self._hit = self._coarse_stepper(plant, base)
+                scheme = integrator.scheme if isinstance(integrator, Exponential) else None
+                self._coarse, self._nodes, self._hit, fused = _free_motion(
+                    plant, self.step, scheme
+                )
                 self.advance = self._guarded
-                if self.stops is not None and not envs and self._fused is not None:
-                    self.advance = self._fast_guard(self._fused, self._nodes, self.stops)
+                if self.stops is not None and not envs and fused is not None:
+                    self.advance = self._fast_guard(fused, self._nodes, self.stops)
         if self._check is not None:
             # The guarded and adaptive passes count the periods themselves.
             self._counts = self.advance is not base
@@ -139,57 +134,6 @@ class PeriodStepper:
             self.advance = self._checked
 
     # -- the free-motion pass and its check -------------------------------------------------
-    def _coarse_stepper(
-        self, plant: Plant, base: Advance
-    ) -> tuple[Advance, FloatArray, list[bool]]:
-        robot, _, dt, external = plant
-        substeps = round(dt / self.step)
-        L = robot.linear_part()
-        hit = [False]
-
-        def flagged(x: FloatArray) -> FloatArray | None:
-            tau = None if external is None else external(x)
-            if tau is not None:
-                hit[0] = True
-            return tau
-
-        if self._exponential and L is not None:
-            scheme = self._scheme
-            exp = fused_exponential(
-                robot, L, self.step, substeps, None if external is None else flagged, scheme
-            )
-            if external is None:
-                self._fused = exp.advance
-            step = exp.advance
-            return (lambda x, w, t: step(x, w)), exp.link_nodes, hit
-        if L is not None and external is None:
-            fused = fused_rk4(robot, L, self.step, substeps)
-            advance = self._fused = fused.advance
-            return (lambda x, w, t: advance(x, w)), fused.link_nodes, hit
-        nodes = np.zeros((substeps, 4, self.n))
-        rhs, h, n = robot.state_derivative, self.step, self.n
-
-        def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
-            # The arithmetic of integrators' RK4 loop, keeping each node's q.
-            half, sixth = 0.5 * h, h / 6.0
-            for s in range(substeps):
-                node = nodes[s]
-                node[0] = x[:n]
-                k1 = rhs(x, w, flagged(x))
-                x2 = x + half * k1
-                node[1] = x2[:n]
-                k2 = rhs(x2, w, flagged(x2))
-                x3 = x + half * k2
-                node[2] = x3[:n]
-                k3 = rhs(x3, w, flagged(x3))
-                x4 = x + h * k3
-                node[3] = x4[:n]
-                k4 = rhs(x4, w, flagged(x4))
-                x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
-            return x
-
-        return coarse, nodes, hit
-
     def _guarded(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         self._period += 1
         self._hit[0] = False
@@ -198,10 +142,7 @@ class PeriodStepper:
         if not self._hit[0] and (stops is None or not stops.engaged(self._nodes)):
             return x_next
         if stops is not None:
-            nodes = self._nodes
-            self._mask = np.asarray(
-                ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
-            )
+            self._mask = stops.joints_beyond(self._nodes)
         return self._refine(x, w, t)
 
     def _fast_guard(
@@ -214,8 +155,7 @@ class PeriodStepper:
         the period's nodes is two reductions against the narrowest limits when every joint
         has limits (the default run far from them pays little more)."""
         lo_max, hi_min, every, scale = stops.quick_bounds
-        refine, engaged = self._refine, stops.engaged
-        upper, lower = stops.upper, stops.lower
+        refine, engaged, joints_beyond = self._refine, stops.engaged, stops.joints_beyond
         scaled = np.empty(nodes.shape)
         multiply, largest, smallest = np.multiply, np.maximum.reduce, np.minimum.reduce
 
@@ -228,7 +168,7 @@ class PeriodStepper:
                     return x_next
             if not engaged(nodes):
                 return x_next
-            self._mask = np.asarray(((nodes > upper) | (nodes < lower)).any(axis=(0, 1)))
+            self._mask = joints_beyond(nodes)
             return refine(x, w, t)
 
         return advance
@@ -236,7 +176,7 @@ class PeriodStepper:
     @property
     def batchable(self) -> bool:
         """Whether another stepper may compute this run's free-motion passes
-        (:func:`complete_period`): RK4, not the adaptive method."""
+        (:meth:`complete`): RK4, not the adaptive method."""
         return not math.isnan(self.step)
 
     def _checked(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
@@ -249,6 +189,39 @@ class PeriodStepper:
             self._period += 1
         check.check(x_next[: self.n], t + self.dt)
         return x_next
+
+    def complete(
+        self,
+        period: int,
+        x: FloatArray,
+        w: FloatArray,
+        t: float,
+        x_free: FloatArray,
+        nodes: FloatArray,
+        contact: bool,
+    ) -> FloatArray:
+        """Finish control period number ``period`` (1 for the first) of the run, whose
+        free-motion pass from ``x`` at ``t`` was computed elsewhere (a batch of runs,
+        :mod:`~elastic_pin.simulation.batch`): the pass ended at ``x_free``, its RK4 nodes had
+        the link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether
+        one of them touched an environment. The period is redone when a stop or a contact
+        acts, exactly as :attr:`advance` would, and ``joint_limits="error"`` is checked.
+
+        Returns:
+            The state at the end of the period.
+        """
+        self._period = period
+        stops = self.stops
+        if contact or (stops is not None and stops.engaged(nodes)):
+            if stops is not None:
+                self._mask = stops.joints_beyond(nodes)
+            x_free = self._refine(x, w, t)
+        check = self._check
+        if check is not None:
+            if period == 1:
+                check.check(x[: self.n], t)
+            check.check(x_free[: self.n], t + self.dt)
+        return x_free
 
     # -- the refined pass -------------------------------------------------------------------
     def _frequency(self, x: FloatArray, contact: bool) -> float:
@@ -311,36 +284,20 @@ class PeriodStepper:
         def f(_t: float, y: FloatArray) -> FloatArray:
             return rhs(y, w, loads(y)[0])
 
-        def solve(max_step: float) -> object:
-            sol = solve_ivp(
-                f,
-                (t, t + dt),
-                x,
-                method="DOP853",
-                rtol=ad.rtol,
-                atol=ad.atol,
-                max_step=max_step,
-                dense_output=True,
-            )
-            if not sol.success:
-                raise SimulationDiverged(
-                    f"adaptive integration failed after t = {t:.6g} s: {sol.message}",
-                    time=t,
-                    state=x,
-                )
-            return sol
+        def solve(max_step: float) -> Any:
+            return dop853(f, t, dt, x, ad.rtol, ad.atol, max_step=max_step, dense_output=True)
 
         if self.stops is not None:
             self._mask = np.isfinite(self.stops.lower) | np.isfinite(self.stops.upper)
         h = self._rk4.step_ratio / self._frequency(x, True)
         grid = np.linspace(t, t + dt, max(2, math.ceil(dt / h) + 1))
         sol = solve(math.inf)
-        states = np.column_stack((sol.y, sol.sol(grid)))  # type: ignore[attr-defined]
+        states = np.column_stack((sol.y, sol.sol(grid)))
         if not any(loads(y)[0] is not None for y in states.T):
-            return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
+            return end_state(sol)
         sol = solve(h)
         fine = np.linspace(t, t + dt, max(3, 4 * math.ceil(dt / h) + 1))
-        evaluated = [loads(y) for y in sol.sol(fine).T]  # type: ignore[attr-defined]
+        evaluated = [loads(y) for y in sol.sol(fine).T]
         pens = [p for _, _, p in evaluated if p is not None]
         if pens:
             stack = np.array(pens)
@@ -348,7 +305,7 @@ class PeriodStepper:
         peak = peak_of_samples(np.array([m for _, m, _ in evaluated]))
         if peak > 0.0:
             self._peak[self._period] = peak
-        return np.array(sol.y[:, -1])  # type: ignore[attr-defined]
+        return end_state(sol)
 
     # -- records ----------------------------------------------------------------------------
     def record(
@@ -368,6 +325,61 @@ class PeriodStepper:
                 peak[k] = max(peak[k], v)
         at = np.sign(pen).astype(np.int8)
         return StepRecord(at, pen, peak, min(self.min_step, self.step))
+
+
+class _FreeMotion(NamedTuple):
+    """The free-motion pass of a guarded run: ``advance``, the link positions of its nodes
+    ``(substeps, stages, n)`` (overwritten by every call), a flag set when ``external`` acted
+    at a node, and the fused ``advance(x, w)`` when the pass has no external torques."""
+
+    advance: Advance
+    nodes: FloatArray
+    hit: list[bool]
+    fused: Callable[[FloatArray, FloatArray], FloatArray] | None
+
+
+def _free_motion(plant: Plant, h: float, scheme: str | None) -> _FreeMotion:
+    """The free-motion pass of ``plant`` at the step ``h`` [s], RK4 or (with ``scheme``) the
+    exponential method, fused where the plant has a ``linear_part()``, keeping its nodes."""
+    robot, _, dt, external = plant
+    substeps = round(dt / h)
+    L = robot.linear_part()
+    hit = [False]
+
+    def flagged(x: FloatArray) -> FloatArray | None:
+        tau = None if external is None else external(x)
+        if tau is not None:
+            hit[0] = True
+        return tau
+
+    if scheme is not None and L is not None:
+        exp = fused_exponential(
+            robot, L, h, substeps, None if external is None else flagged, scheme
+        )
+        step = exp.advance
+        return _FreeMotion(
+            lambda x, w, t: step(x, w), exp.link_nodes, hit, step if external is None else None
+        )
+    if L is not None and external is None:
+        fused = fused_rk4(robot, L, h, substeps)
+        advance = fused.advance
+        return _FreeMotion(lambda x, w, t: advance(x, w), fused.link_nodes, hit, advance)
+    n = robot.n
+    nodes = np.zeros((substeps, 4, n))
+    rhs = robot.state_derivative
+
+    def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        def f(y: FloatArray) -> FloatArray:
+            return rhs(y, w, flagged(y))
+
+        for s in range(substeps):
+            x, _, stages = rk4_step(f, x, h)
+            node = nodes[s]
+            for i, y in enumerate(stages):
+                node[i] = y[:n]
+        return x
+
+    return _FreeMotion(coarse, nodes, hit, None)
 
 
 def _plant_frequency(
@@ -432,39 +444,3 @@ def period_stepper(
     """The :class:`PeriodStepper` of a run (``joint_limits`` checked here)."""
     mode, options = joint_limit_options(joint_limits)
     return PeriodStepper(integrator, plant, envs, options if mode == "stop" else mode)
-
-
-def complete_period(
-    stepper: PeriodStepper,
-    period: int,
-    x: FloatArray,
-    w: FloatArray,
-    t: float,
-    x_free: FloatArray,
-    nodes: FloatArray,
-    contact: bool,
-) -> FloatArray:
-    """Finish control period number ``period`` (1 for the first) of ``stepper``'s run, whose
-    free-motion pass from ``x`` at ``t`` was computed elsewhere (a batch of runs,
-    :mod:`~elastic_pin.simulation.batch`): the pass ended at ``x_free``, its RK4 nodes had the
-    link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether one of
-    them touched an environment. The period is redone when a stop or a contact acts, exactly
-    as ``stepper.advance`` would, and ``joint_limits="error"`` is checked.
-
-    Returns:
-        The state at the end of the period.
-    """
-    stepper._period = period
-    stops = stepper.stops
-    if contact or (stops is not None and stops.engaged(nodes)):
-        if stops is not None:
-            stepper._mask = np.asarray(
-                ((nodes > stops.upper) | (nodes < stops.lower)).any(axis=(0, 1))
-            )
-        x_free = stepper._refine(x, w, t)
-    check = stepper._check
-    if check is not None:
-        if period == 1:
-            check.check(x[: stepper.n], t)
-        check.check(x_free[: stepper.n], t + stepper.dt)
-    return x_free

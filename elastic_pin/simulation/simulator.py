@@ -54,8 +54,8 @@ from .saturation import saturation_from
 from .sensors import sensor_model
 from .stick_slip import has_friction
 from .stops import (
+    JointRange,
     JointStops,
-    StopTorques,
     joint_limit_options,
     pinned_joint_limits,
     stop_frequency_function,
@@ -326,10 +326,10 @@ def _limit_checked(
     """``advance`` that raises :class:`~elastic_pin.errors.JointLimitError` at the first sample
     beyond a limit when ``joint_limits="error"`` (the friction stepper's samples; the period
     stepper checks its own nodes); ``advance`` itself for the other modes."""
-    mode, options = joint_limit_options(joint_limits)
+    mode, _ = joint_limit_options(joint_limits)
     if mode != "error":
         return advance
-    checker = StopTorques(robot, x0, options)
+    checker = JointRange(robot.arm)
     n = robot.n
     checker.check(x0[:n], t0)
 

@@ -45,7 +45,9 @@ __all__ = [
     "JOINT_LIMIT_MODES",
     "MIN_STOP_FREQUENCY",
     "JointLimitContact",
+    "JointRange",
     "JointStops",
+    "StopSides",
     "StopTorques",
     "default_stop_stiffness",
     "joint_limit_contacts",
@@ -157,47 +159,35 @@ def _smallest_effective_inertia(arm: Arm) -> FloatArray:
     return 1.0 / largest
 
 
-class StopTorques:
-    """The stops of one run, resolved for a robot: which joints, their limits, k and d.
+class JointRange:
+    """The position limits of an arm's joints and the one test of link positions against them.
+
+    Every check of positions against the limits (the stop torques, the period stepper's check
+    of its nodes, a batch's check of its members' nodes, ``joint_limits="error"``) is made
+    here.
 
     Args:
-        robot: The plant.
-        x0: Initial state (the transmission stiffness of the default is taken there; constant
-            for elastic joints).
-        options: The stop options.
+        arm: The arm whose limits are taken.
 
     Attributes:
-        joints: Indices of the joints with at least one finite limit, shape ``(m,)``.
         lower: Lower limits of all joints (``-inf`` where there is none), shape ``(n,)``.
         upper: Upper limits of all joints (``inf`` where there is none), shape ``(n,)``.
-        stiffness: k of each joint's stops (0 where there is none), shape ``(n,)``.
-        damping: d of each joint's stops (0 where there is none), shape ``(n,)``.
+        limited: Whether each joint has at least one finite limit, boolean ``(n,)``.
     """
 
-    def __init__(self, robot: ActuatedRobot, x0: FloatArray, options: JointStops) -> None:
-        arm = robot.arm
-        n = self.n = robot.n
+    def __init__(self, arm: Arm) -> None:
+        self.n = arm.nv
         self.names = arm.joint_names
         lo, hi = arm.lower_limits, arm.upper_limits
-        limited = np.isfinite(lo) | np.isfinite(hi)
-        self.joints = np.flatnonzero(limited)
+        self.limited = np.isfinite(lo) | np.isfinite(hi)
         self.lower = np.where(np.isfinite(lo), lo, -np.inf)
         self.upper = np.where(np.isfinite(hi), hi, np.inf)
-        self._arm = arm
-        m_eff = smallest_effective_inertia(arm)
-        if options.stiffness is None:
-            k = default_stop_stiffness(robot, x0, options.stiffness_ratio)
-        else:
-            k = per_joint("stiffness", options.stiffness, n, positive=True)
-        zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)
-        self.stiffness = np.where(limited, k, 0.0)
-        self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
-        self.damping_ratio = zeta
+        self._columns = (self.lower[:, None], self.upper[:, None])
         # Quick test for the common case of every joint limited: with the nodes scaled joint by
         # joint so that every range becomes [−1, 1] around its middle (symmetric limits: no
         # shift), all scaled nodes within [max scaled lower, min scaled upper] means no stop
         # can be engaged; with equal ranges no scaling is needed.
-        self._all = bool(limited.all())
+        self._all = bool(self.limited.all())
         same = (
             self._all
             and bool(np.all(self.lower == self.lower[0]))
@@ -213,28 +203,154 @@ class StopTorques:
             self._hi_min = float(self.upper.min())
 
     @property
+    def any_limited(self) -> bool:
+        """Whether any joint has a finite limit."""
+        return bool(self.limited.any())
+
+    @property
     def quick_bounds(self) -> tuple[float, float, bool, FloatArray | None]:
         """The largest (scaled) lower and the smallest upper limit, whether every joint is
         limited, and the per-joint scale of the nodes (``None`` when unscaled); nodes scaled so
         and within [largest lower, smallest upper] are inside every limit."""
         return self._lo_max, self._hi_min, self._all, self._scale
 
-    def engaged(self, q: FloatArray) -> bool:
-        """Whether any link position of ``q`` (shape ``(..., n)``) lies beyond a limit."""
-        if self._all:
+    def _limits(self, joint_axis: int) -> tuple[FloatArray, FloatArray]:
+        if joint_axis == -1:
+            return self.lower, self.upper
+        if joint_axis != -2:
+            raise InvalidArgument(f"`joint_axis` must be -1 or -2, got {joint_axis!r}")
+        return self._columns
+
+    def beyond(self, q: FloatArray, joint_axis: int = -1) -> np.ndarray:
+        """Where the link positions ``q`` lie beyond a limit, boolean, the shape of ``q``.
+
+        Args:
+            q: Link positions, the joints along ``joint_axis``.
+            joint_axis: ``-1`` (shape ``(..., n)``) or ``-2`` (shape ``(..., n, B)``: the
+                joints as rows, one column per run of a batch).
+        """
+        lower, upper = self._limits(joint_axis)
+        return (q > upper) | (q < lower)
+
+    def joints_beyond(self, q: FloatArray) -> np.ndarray:
+        """Which joints lie beyond a limit at any of the positions ``q`` (shape ``(..., n)``),
+        boolean ``(n,)``: :meth:`beyond` reduced over the positions."""
+        return np.asarray(self.beyond(q).reshape(-1, self.n).any(axis=0))
+
+    def engaged(self, q: FloatArray, joint_axis: int = -1) -> bool:
+        """Whether any link position of ``q`` lies beyond a limit: :meth:`beyond` reduced to
+        one answer (without building the mask; two reductions against the narrowest limits
+        first when every joint is limited and ``joint_axis`` is ``-1``)."""
+        if self._all and joint_axis == -1:
             scaled = q if self._scale is None else q * self._scale
             if scaled.max() <= self._hi_min and scaled.min() >= self._lo_max:
                 return False
-        return bool((q > self.upper).any() or (q < self.lower).any())
+        lower, upper = self._limits(joint_axis)
+        return bool((q > upper).any() or (q < lower).any())
 
     def penetration(self, q: FloatArray) -> FloatArray:
         """Signed penetration beyond the limits, shape of ``q``: δ > 0 past the upper limit,
         −δ past the lower one, 0 inside."""
         return np.maximum(q - self.upper, 0.0) - np.maximum(self.lower - q, 0.0)
 
+    def check(self, q: FloatArray, t: float) -> None:
+        """Raise :class:`~elastic_pin.errors.JointLimitError` if ``q`` (shape ``(n,)``) is
+        beyond a limit at time ``t`` [s]."""
+        if not self.engaged(q):
+            return
+        signed = self.penetration(q)
+        i = int(np.argmax(np.abs(signed)))
+        raise limit_violation_error(self.names[i], q[i], self.lower[i], self.upper[i], t)
+
+
+class StopSides(NamedTuple):
+    """The stops of a run as one-sided constraints: one per finite limit of a joint.
+
+    Attributes:
+        joints: The joint of each constraint, shape ``(c,)`` (int).
+        sides: +1 for an upper limit, −1 for a lower one, ``(c,)``.
+        limits: The limit [rad] (or [m]), ``(c,)``.
+        stiffness: k of the joint's stop, ``(c,)``.
+        damping: d of the joint's stop, ``(c,)``.
+    """
+
+    joints: np.ndarray
+    sides: FloatArray
+    limits: FloatArray
+    stiffness: FloatArray
+    damping: FloatArray
+
+    def values(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The penetration δ = side·(q − limit) (positive beyond the limit) and the force it
+        would push with, s = k δ + d δ̇, of every constraint at the link positions ``q`` and
+        velocities ``v`` (each ``(n,)``)."""
+        delta = self.sides * (q[self.joints] - self.limits)
+        s = self.stiffness * delta + self.damping * (self.sides * v[self.joints])
+        return delta, s
+
+
+class StopTorques:
+    """The stops of one run, resolved for a robot: which joints, their limits, k and d.
+
+    Args:
+        robot: The plant.
+        x0: Initial state (the transmission stiffness of the default is taken there; constant
+            for elastic joints).
+        options: The stop options.
+
+    Attributes:
+        range: The limits and the test of positions against them (:class:`JointRange`).
+        joints: Indices of the joints with at least one finite limit, shape ``(m,)``.
+        lower: Lower limits of all joints (``-inf`` where there is none), shape ``(n,)``.
+        upper: Upper limits of all joints (``inf`` where there is none), shape ``(n,)``.
+        stiffness: k of each joint's stops (0 where there is none), shape ``(n,)``.
+        damping: d of each joint's stops (0 where there is none), shape ``(n,)``.
+        sides: The stops as one-sided constraints (:class:`StopSides`).
+        beyond: :meth:`JointRange.beyond` of :attr:`range` (and so ``joints_beyond``,
+            ``engaged``, ``penetration``, ``check`` and ``quick_bounds``).
+    """
+
+    def __init__(self, robot: ActuatedRobot, x0: FloatArray, options: JointStops) -> None:
+        arm = robot.arm
+        n = self.n = robot.n
+        self.names = arm.joint_names
+        self.range = limits = JointRange(arm)
+        limited = limits.limited
+        self.joints = np.flatnonzero(limited)
+        self.lower, self.upper = limits.lower, limits.upper
+        self._arm = arm
+        m_eff = smallest_effective_inertia(arm)
+        if options.stiffness is None:
+            k = default_stop_stiffness(robot, x0, options.stiffness_ratio)
+        else:
+            k = per_joint("stiffness", options.stiffness, n, positive=True)
+        zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)
+        self.stiffness = np.where(limited, k, 0.0)
+        self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
+        self.damping_ratio = zeta
+        self.quick_bounds = limits.quick_bounds
+        self.beyond = limits.beyond
+        self.joints_beyond = limits.joints_beyond
+        self.engaged = limits.engaged
+        self.penetration = limits.penetration
+        self.check = limits.check
+        joints, sides, bounds = [], [], []
+        for j in range(n):
+            for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
+                if np.isfinite(limit):
+                    joints.append(j)
+                    sides.append(side)
+                    bounds.append(limit)
+        at = np.array(joints, dtype=int)
+        #: The stops as one-sided constraints (:class:`StopSides`).
+        self.sides = StopSides(
+            at, np.array(sides), np.array(bounds), self.stiffness[at], self.damping[at]
+        )
+
     def torque(self, x: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         """The stop torques on the links at state ``x`` in [N·m] and the signed penetration
-        (:meth:`penetration`), each shape ``(n,)``; ``None`` when no joint is beyond a limit."""
+        (:meth:`JointRange.penetration`), each shape ``(n,)``; ``None`` when no joint is beyond
+        a limit."""
         n = self.n
         q = x[:n]
         over = q - self.upper
@@ -262,14 +378,6 @@ class StopTorques:
         A[m:, m:] = -Minv * self.damping[joints][None, :]
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
-    def check(self, q: FloatArray, t: float) -> None:
-        """Raise :class:`~elastic_pin.errors.JointLimitError` if ``q`` is beyond a limit."""
-        if not self.engaged(q):
-            return
-        signed = self.penetration(q)
-        i = int(np.argmax(np.abs(signed)))
-        raise limit_violation_error(self.names[i], q[i], self.lower[i], self.upper[i], t)
-
 
 def stop_torque_function(
     robot: ActuatedRobot,
@@ -281,8 +389,7 @@ def stop_torque_function(
     :class:`JointStops`; the other modes add none), for a stepper that takes external joint
     torques at every node as they are (the friction stepper)."""
     mode, options = joint_limit_options(joint_limits)
-    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
-    if mode != "stop" or not (np.isfinite(lo) | np.isfinite(hi)).any():
+    if mode != "stop" or not JointRange(robot.arm).any_limited:
         return external
     stops = StopTorques(robot, x0, options)
 
@@ -303,8 +410,7 @@ def stop_frequency_function(
     none is), for a stepper that refines its step while a stop acts (the friction stepper);
     ``None`` when ``joint_limits`` adds no stops."""
     mode, options = joint_limit_options(joint_limits)
-    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
-    if mode != "stop" or not (np.isfinite(lo) | np.isfinite(hi)).any():
+    if mode != "stop" or not JointRange(robot.arm).any_limited:
         return None
     stops = StopTorques(robot, x0, options)
     n = robot.n
@@ -313,7 +419,7 @@ def stop_frequency_function(
         q = x[:n]
         if not stops.engaged(q):
             return 0.0
-        return stops.frequency(q, stops.penetration(q) != 0.0)
+        return stops.frequency(q, stops.beyond(q))
 
     return rate
 
