@@ -249,3 +249,26 @@ def test_two_stage_pass_equals_inverse_and_forward(arm: ep.Arm) -> None:
     # The library calls ABA in the WORLD convention, the one of pin.abaInParallel (batches).
     world = pin.Convention.WORLD
     assert np.array_equal(ho.acceleration(q, v, tau), pin.aba(arm.model, data, q, v, tau, world))
+
+
+def test_two_stage_pass_on_random_states_matches_body_frame_pass(arm: ep.Arm) -> None:
+    """The hot-path stages reuse their work buffers: on a run of random states, with other
+    jerks and snaps evaluated in between, each result equals the independent body-by-body pass
+    to 1e-10 relative."""
+    rng = np.random.default_rng(21)
+    ho = HigherOrderDynamics(arm)
+    n = arm.nv
+    for _ in range(6):
+        q, v, a, j, sn = random_jet(n, rng)
+        tau, dtau, ddtau = body_frame_reference(arm.model, q, v, a, j, sn)
+        prep = ho.prepare(q, v, a)
+        ho.second_derivative(rng.uniform(-50.0, 50.0, n), rng.uniform(-500.0, 500.0, n))
+        got = ho.second_derivative(j, sn)
+        c4 = ho.second_derivative(j)
+        for value, want in (
+            (prep.tau, tau),
+            (prep.mass_matrix @ j + prep.c3, dtau),
+            (got, ddtau),
+            (prep.mass_matrix @ sn + c4, ddtau),
+        ):
+            assert np.allclose(value, want, rtol=0, atol=1e-10 * np.abs(want).max())

@@ -211,7 +211,9 @@ class HigherOrderDynamics:
         # become block-diagonal (6n, 6n) matrices and a stack of them one 2-D product:
         # K[0] = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ] and K[1] = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ] (blocks
         # ordered so that the products below read contiguous stacks); y @ crm(x)ᵀ = (x × y)ᵀ
-        # and f @ crf(x)ᵀ = (x ×* f)ᵀ.
+        # and f @ crf(x)ᵀ = (x ×* f)ᵀ. Every view the pass reads or writes is made here once:
+        # the pass itself is a fixed sequence of ``ndarray.dot`` products and ufuncs with
+        # preallocated outputs (``dot`` has the least call overhead on such small operands).
         self._E2 = np.hstack((em, ef))  # x @ E2 → [crm(x)ᵀ | crf(x)ᵀ] flattened
         self._E2_twice = 2.0 * self._E2
         K = np.zeros((2, 3, N, N))
@@ -220,35 +222,65 @@ class HigherOrderDynamics:
         # K[1, slot_f], written from [crm(X)ᵀ | crf(X)ᵀ] by one assignment.
         st = K.strides
         step = st[2] * 6 + st[3] * 6
-        self._diag = {}
+        diag = {}
         for level, (slot_m, slot_f) in {"V": (2, 0), "A": (1, 1), "J": (0, 2)}.items():
             gap = st[0] + (slot_f - slot_m) * st[1]
-            self._diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
+            diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
+        self._diag_V, self._diag_A, self._diag_J = diag["V"], diag["A"], diag["J"]
         self._Km_all = K[0].reshape(3 * N, N)  # [crm(J)ᵀ; 2crm(A)ᵀ; crm(V)ᵀ]
         self._Km_AV = K[0, 1:].reshape(2 * N, N)
         self._Km_V = K[0, 2]
         self._Kf_V = K[1, 0]
         self._Kf_VA = K[1, :2].reshape(2 * N, N)
-        self._Kf_AJ = K[1, 1:].reshape(2 * N, N)
-        self._Kf_A2 = K[1, 1]
+        self._Kf_all = K[1].reshape(3 * N, N)  # [crf(V)ᵀ; 2crf(A)ᵀ; crf(J)ᵀ]
         self._tmp = np.zeros((n, 72))
         self._tmp_blocks = self._tmp.reshape(n, 2, 6, 6).transpose(1, 0, 2, 3)
         # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums, s⁽³⁾), H = [s/2, ṡ] (s̈ = (s/2)·2crm(A)ᵀ +
         # ṡ·crm(V)ᵀ) and Bw = [s̈, 2ṡ, s] (τ̈ = Σ Bw·[F, Ḟ, F̈]). A chain sum Pᵀ(Σ_k c_k y_k)
         # is one product of [Pᵀc_0 | Pᵀc_1 | …] (n, kn) with the stacked rows (kn, 6).
-        self._B = np.zeros((4, n, 6))
-        self._H = np.zeros((2, n, 6))
-        self._Bw = np.zeros((3, n, 6))
-        self._coef = np.zeros((4, n))
-        self._Pt3 = np.ascontiguousarray(self._Pt[:, None, :])
+        B = self._B = np.zeros((4, n, 6))
+        H = self._H = np.zeros((2, n, 6))
+        # Bw and the forces are body-major, (n, 3, 6), so that F = P f is one product (n, n) ×
+        # (n, 18) and τ̈ one row-wise sum.
+        Bw = self._Bw = np.zeros((n, 3, 6))
+        self._Bw_rows = Bw.reshape(n, 18)
+        Bflat = B.reshape(4 * n, 6)
+        self._B01 = Bflat[: 2 * n]  # [s; ṡ]
+        self._B012 = Bflat[: 3 * n]  # [s; ṡ; s̈]
+        self._B123 = Bflat[n:]  # [ṡ; s̈; s⁽³⁾]
+        self._B012_row = B[:3].reshape(3 * N)
+        self._sdd_row = B[2].reshape(N)
+        self._s3_row = B[3].reshape(N)
+        self._H_row = H.reshape(2 * N)
+        # Chain-sum coefficients: [Pᵀq̈ | Pᵀq̇] (acceleration), [Pᵀq⁽³⁾ | 2Pᵀq̈ | Pᵀq̇] (jerk)
+        # and [3Pᵀq⁽³⁾ | 3Pᵀq̈ | Pᵀq̇] (snap without q⁽⁴⁾, on the rows [ṡ; s̈; s⁽³⁾]); the
+        # q̇, q̈ columns are filled by `prepare`, the q⁽³⁾ ones by `second_derivative`.
+        self._CA = np.zeros((n, 2, n))
+        self._CJ = np.zeros((n, 3, n))
+        self._CS = np.zeros((n, 3, n))
+        self._CA_flat = self._CA.reshape(n, 2 * n)
+        self._CJ_flat = self._CJ.reshape(n, 3 * n)
+        self._CS_flat = self._CS.reshape(n, 3 * n)
+        self._CJ_j = self._CJ[:, 0]
+        self._CS_j = self._CS[:, 0]
         # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g next to A: one
         # product gives [V × A, V × a_g]).
-        self._Ym = np.zeros((7, n, 6))
-        self._Ym[4] = self._g
-        self._VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
-        self._H2 = np.zeros((2, n, 6))  # [φ_A/2, φ₀]
-        self._Rf = np.zeros((2, 2, n, 6))  # [[φ̇_A, φ̇₀], [φ̇₀, 0]]
-        self._forces = np.zeros((3, n, 6))
+        Ym = self._Ym = np.zeros((7, n, 6))
+        Ym[4] = self._g
+        self._Ym_flat = Ym.reshape(7, N)
+        self._Ym_AG = Ym[3:5].reshape(2, N)
+        self._V_row = Ym[2].reshape(N)
+        rows = self._VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
+        self._VxJ_flat = rows.reshape(2, N)
+        self._R1 = np.zeros((2, n, 6))  # [φ̇₀, φ₀/2]
+        self._R1_row = self._R1.reshape(2 * N)
+        self._R2 = np.zeros((3, n, 6))  # [φ̇_A + φ̈₀ + I𝒟A', φ̇₀ + φ_A/2, φ₀]
+        self._R2_row = self._R2.reshape(3 * N)
+        self._forces = np.zeros((n, 3, 6))  # [f, ḟ, f̈] of each body
+        self._forces_rows = self._forces.reshape(n, 18)
+        self._IY = np.zeros((7, n, 6))
+        self._IY_flat = self._IY.reshape(7, N)
+        self._IY123_flat = self._IY[1:4].reshape(3, N)  # [φ_A, φ₀, I A]
         self._BI = np.zeros((N, N))  # block-diagonal world inertias
         self._BI_diag = as_strided(
             self._BI,
@@ -326,26 +358,39 @@ class HigherOrderDynamics:
     def prepare(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> PreparedPass:
         """First stage at (q, q̇, q̈): kinematics, τ, M, c₃ and the body inertias (copies).
 
-        It fixes the trajectory point for :meth:`second_derivative`; ``dq`` and ``ddq`` are
-        kept by reference until then, so they must not change in between. ``q``, ``dq`` and
-        ``ddq`` are float64 ``(n,)`` arrays (not checked).
+        It fixes the trajectory point for :meth:`second_derivative` (the stages share work
+        buffers, so a second :meth:`prepare` replaces the point). ``q``, ``dq`` and ``ddq``
+        are float64 ``(n,)`` arrays (not checked).
         """
         data = self._data
         v, a = dq, ddq
         pin.computeRNEADerivatives(self._model, data, q, v, a)
-        B = self._B
-        B[0] = data.J.T  # world axes s_j
-        np.multiply(B[0], 0.5, out=self._H[0])
-        self._Bw[2] = B[0]
-        # Chain-sum coefficients of [s, ṡ, s̈, s⁽³⁾] that depend on q̇, q̈ only.
-        self._C_A = (self._Pt3 * np.array([a, v])).reshape(self.n, 2 * self.n)
-        self._Pv = self._Pt * v
+        B, Pt = self._B, self._Pt
+        s, sd = B[0], B[1]
+        s[...] = data.J.T  # world axes s_j
+        sd[...] = data.dJ.T  # ṡ_j = V_j × s_j, the same recursion in Pinocchio
+        np.multiply(s, 0.5, out=self._H[0])
+        self._H[1] = sd
+        Bw = self._Bw
+        Bw[:, 2] = s
+        np.multiply(sd, 2.0, out=Bw[:, 1])
+        # Chain-sum coefficients that depend on q̇, q̈ only.
+        CA, CJ, CS = self._CA, self._CJ, self._CS
+        np.multiply(Pt, a, out=CA[:, 0])
+        np.multiply(Pt, v, out=CA[:, 1])
+        np.multiply(CA[:, 0], 2.0, out=CJ[:, 1])
+        CJ[:, 2] = CA[:, 1]
+        np.multiply(CA[:, 0], 3.0, out=CS[:, 1])
+        CS[:, 2] = CA[:, 1]
         composite = self._composite
         Y = np.array([composite[i].matrix() for i in range(1, self.n + 1)])
-        self._BI_diag[...] = (self._children @ Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
-        self._v_row = v
-        self._a_row = a
-        c3 = data.dtau_dq @ v + data.dtau_dv @ a
+        self._BI_diag[...] = self._children.dot(Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
+        # Velocity V = Pᵀ(s q̇) and its cross-product blocks.
+        V = self._Ym[2]
+        np.dot(CA[:, 1], s, out=V)
+        np.dot(V, self._E2, out=self._tmp)
+        self._diag_V[...] = self._tmp_blocks
+        c3 = data.dtau_dq.dot(v) + data.dtau_dv.dot(a)
         return PreparedPass(np.array(data.tau), np.array(data.M), c3)
 
     def second_derivative(self, dddq: FloatArray, ddddq: FloatArray | None = None) -> FloatArray:
@@ -354,75 +399,71 @@ class HigherOrderDynamics:
         With ``ddddq = None`` (zero) it is c₄(q, q̇, q̈, q⁽³⁾), so that τ̈ = M q⁽⁴⁾ + c₄. The
         jerks ``dddq`` and snaps ``ddddq`` are float64 ``(n,)`` arrays (not checked).
         """
-        j, sn = dddq, ddddq
         n = self.n
-        N = 6 * n
-        B, H, Bw, Ym, c = self._B, self._H, self._Bw, self._Ym, self._coef
-        Bflat = B.reshape(4 * n, 6)
-        s, sd, sdd, s3 = B[0], B[1], B[2], B[3]
-        E2, diag, tmp, blocks = self._E2, self._diag, self._tmp, self._tmp_blocks
-        # Velocity V = Pᵀ(s q̇), ṡ = V × s, acceleration A = Pᵀ(ṡ q̇ + s q̈).
-        V, A = Ym[2], Ym[3]
-        np.matmul(self._Pv, s, out=V)
-        np.matmul(V, E2, out=tmp)
-        diag["V"][...] = blocks
-        np.matmul(s.reshape(1, N), self._Km_V, out=sd.reshape(1, N))
-        H[1] = sd
-        np.multiply(sd, 2.0, out=Bw[1])
-        np.matmul(self._C_A, Bflat[: 2 * n], out=A)
-        np.matmul(A, self._E2_twice, out=tmp)
-        diag["A"][...] = blocks
+        B, Ym, tmp, blocks = self._B, self._Ym, self._tmp, self._tmp_blocks
+        s, sdd = B[0], B[2]
+        Pt = self._Pt
+        # Acceleration A = Pᵀ(s q̈ + ṡ q̇) and its cross-product blocks (V's: `prepare`).
+        A = Ym[3]
+        np.dot(self._CA_flat, self._B01, out=A)
+        np.dot(A, self._E2_twice, out=tmp)
+        self._diag_A[...] = blocks
         # s̈ = V × ṡ + A × s; [V × A, V × a_g]; A × a_g.
-        np.matmul(H.reshape(1, 2 * N), self._Km_AV, out=sdd.reshape(1, N))
-        Bw[0] = sdd
-        VxA, VxG = (Ym[3:5].reshape(2, N) @ self._Km_V).reshape(2, n, 6)
-        AxG = A @ self._axg
+        np.dot(self._H_row, self._Km_AV, out=self._sdd_row)
+        self._Bw[:, 0] = sdd
+        VxA, VxG = self._Ym_AG.dot(self._Km_V).reshape(2, n, 6)
+        AxG = A.dot(self._axg)
         # Jerk J = Pᵀ(s q⁽³⁾ + 2ṡ q̈ + s̈ q̇); s⁽³⁾ = J × s + 2A × ṡ + V × s̈; V × J, V × (V × A').
         rows = self._VxJ_rows
         J = rows[0]
-        c[0] = j
-        c[1] = 2.0 * self._a_row
-        c[2] = self._v_row
-        c[3] = 0.0
-        np.matmul((self._Pt3 * c[:3]).reshape(n, 3 * n), Bflat[: 3 * n], out=J)
-        np.matmul(J, E2, out=tmp)
-        diag["J"][...] = blocks
-        np.matmul(B[:3].reshape(1, 3 * N), self._Km_all, out=s3.reshape(1, N))
+        np.multiply(Pt, dddq, out=self._CJ_j)
+        np.dot(self._CJ_flat, self._B012, out=J)
+        np.dot(J, self._E2, out=tmp)
+        self._diag_J[...] = blocks
+        np.dot(self._B012_row, self._Km_all, out=self._s3_row)
         np.subtract(VxA, VxG, out=rows[1])
-        VxJ, VxVxAp = (rows.reshape(2, N) @ self._Km_V).reshape(2, n, 6)
+        VxJ, VxVxAp = self._VxJ_flat.dot(self._Km_V).reshape(2, n, 6)
         # Snap Σ = Pᵀ(s q⁽⁴⁾ + 3ṡ q⁽³⁾ + 3s̈ q̈ + s⁽³⁾ q̇), then 𝒟²A' = Σ + A × a_g − 2V × J +
         # V × (V × A'), 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g, A' = A − a_g.
-        c[0] = 0.0 if sn is None else sn
-        c[1] = 3.0 * j
-        c[2] = 3.0 * self._a_row
-        c[3] = self._v_row
+        np.multiply(self._CJ_j, 3.0, out=self._CS_j)
         DDAp = Ym[6]
-        np.matmul((self._Pt3 * c).reshape(n, 4 * n), Bflat, out=DDAp)
-        DDAp += AxG - 2.0 * VxJ + VxVxAp
+        np.dot(self._CS_flat, self._B123, out=DDAp)
+        if ddddq is not None:
+            DDAp += (Pt * ddddq).dot(s)
+        DDAp += AxG
+        DDAp += VxVxAp
+        VxJ *= 2.0
+        DDAp -= VxJ
         np.subtract(J, VxA, out=Ym[5])
         np.add(Ym[5], VxG, out=Ym[0])
         np.subtract(A, self._g, out=Ym[1])
-        IY = (Ym.reshape(7, N) @ self._BI).reshape(7, n, 6)  # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
+        # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
+        IY = self._IY
+        np.dot(self._Ym_flat, self._BI, out=self._IY_flat)
         IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY
-        # Forces (class docstring).
-        VIDAp, VphiA, Vphi0, VIA = (IY[:4].reshape(4, N) @ self._Kf_V).reshape(4, n, 6)
-        H2 = self._H2
-        np.multiply(phiA, 0.5, out=H2[0])
-        H2[1] = phi0
-        AphiA_Jphi0 = (H2.reshape(1, 2 * N) @ self._Kf_AJ).reshape(n, 6)
-        Aphi0_2 = (phi0.reshape(1, N) @ self._Kf_A2).reshape(n, 6)  # 2A ×* φ₀
-        forces, Rf = self._forces, self._Rf
-        np.add(Vphi0, phiA, out=forces[0])
-        dphi0 = Rf[1, 0]
+        # Forces (class docstring), with G = A ×* φ₀ + V ×* φ̇₀: f = V ×* φ₀ + φ_A,
+        # ḟ = G + φ̇_A, φ̈₀ = G + V ×* (I A) + I𝒟A and f̈ = V ×* (φ̇_A + φ̈₀ + I𝒟A') +
+        # 2A ×* (φ̇₀ + φ_A/2) + J ×* φ₀ + I𝒟²A'. A row [x, y, z] times
+        # [crf(V)ᵀ; 2crf(A)ᵀ; crf(J)ᵀ] is V ×* x + 2A ×* y + J ×* z.
+        VphiA, Vphi0, VIA = self._IY123_flat.dot(self._Kf_V).reshape(3, n, 6)
+        forces, R1, R2 = self._forces, self._R1, self._R2
+        np.add(Vphi0, phiA, out=forces[:, 0])
+        dphi0 = R1[0]
         np.add(Vphi0, IA, out=dphi0)
-        Rf[0, 1] = dphi0
-        np.add(VphiA, IDAp, out=Rf[0, 0])
-        VdphiA_2Adphi0, Vdphi0 = (Rf.reshape(2, 2 * N) @ self._Kf_VA).reshape(2, n, 6)
-        Aphi0_Vdphi0 = 0.5 * Aphi0_2 + Vdphi0
-        np.add(Aphi0_Vdphi0, Rf[0, 0], out=forces[1])
-        ddphi0 = Aphi0_Vdphi0 + VIA + IDA
-        Vddphi0 = (ddphi0.reshape(1, N) @ self._Kf_V).reshape(n, 6)
-        np.add(AphiA_Jphi0 + VdphiA_2Adphi0, Vddphi0 + VIDAp + IDDAp, out=forces[2])
+        np.multiply(phi0, 0.5, out=R1[1])
+        G = self._R1_row.dot(self._Kf_VA).reshape(n, 6)
+        x = R2[0]
+        np.add(VphiA, IDAp, out=x)  # φ̇_A
+        np.add(G, x, out=forces[:, 1])
+        G += VIA
+        G += IDA  # φ̈₀
+        x += G
+        x += IDAp
+        np.multiply(phiA, 0.5, out=R2[1])
+        R2[1] += dphi0
+        R2[2] = phi0
+        np.add(self._R2_row.dot(self._Kf_all).reshape(n, 6), IDDAp, out=forces[:, 2])
         # Joint forces F = P f; τ̈_j = s̈ᵀF + 2ṡᵀḞ + sᵀF̈.
-        F = self._P @ forces
-        return np.asarray((Bw * F).sum(axis=(0, 2)))
+        F = self._P.dot(self._forces_rows)
+        F *= self._Bw_rows
+        return F.sum(axis=1)

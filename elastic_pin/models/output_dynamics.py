@@ -121,8 +121,19 @@ class AntagonisticOutputDynamics:
         self._bm_over_jm = (bm / jm).reshape(2, n)
         self._damping = np.array(robot.link_damping, dtype=float)
         self._E, self._Ed = _deflection_maps(robot)
+        self._E_Ed = np.vstack((self._E, self._Ed))  # [ε; ε̇] by one product
         self._sign = np.array([[1.0], [-1.0]])
-        self._motor_velocity = np.asarray(robot.layout.motor_velocities).reshape(2, n)
+        self._sign_rj = self._sign * self._rj
+        self._rj2 = self._rj * self._rj
+        # [a; b] = [r_j r_m / J_m; r_j² r_m / J_m] [F'; F''], the factors of Q, (2, 2, n).
+        self._ab_coef = np.array(
+            [(self._rj * self._rm) * self._inv_jm, (self._rj2 * self._rm) * self._inv_jm]
+        )
+        # The motor velocities [α̇; β̇] are rows 3 and 5 of the state as a (6, n) array.
+        if list(robot.layout.motor_velocities) != list(range(3 * n, 4 * n)) + list(
+            range(5 * n, 6 * n)
+        ):
+            raise InvalidArgument(f"`robot` {robot!r}: unexpected state layout")
         # M⁻¹b by the articulated-body algorithm on a gravity-free copy with zero velocity.
         model0 = pin.Model(robot.arm.model)
         model0.gravity = pin.Motion.Zero()
@@ -159,34 +170,37 @@ class AntagonisticOutputDynamics:
         else:
             xv = self.robot.check_state(x)
         q, dq = xv[:n], xv[n : 2 * n]
-        rj, rm, sign = self._rj, self._rm, self._sign
-        eps = (self._E @ xv).reshape(2, n)
-        deps = (self._Ed @ xv).reshape(2, n)
-        F0, F1, F2, F3 = self._spring.derivatives(eps, check=False)  # ε of a checked state
-        D = self._damping
-        tau = rj * (F0[1] - F0[0]) - D * dq
+        rj, rm, D = self._rj, self._rm, self._damping
+        eps_deps = self._E_Ed.dot(xv).reshape(4, n)
+        eps, deps = eps_deps[:2], eps_deps[2:]
+        Fk = self._spring.derivatives(eps, check=False)  # F … F''' (ε of a checked state)
+        F0, F1 = Fk[0], Fk[1]
+        tau = rj * (F0[1] - F0[0])
+        tau -= D * dq
         ho = self.dynamics
         ddq = ho.acceleration(q, dq, tau)
         # Motor accelerations without input (eqs. 2-3) and ε̈ without input.
-        ddm = -self._bm_over_jm * xv[self._motor_velocity] - self._inv_jm * (rm * F0)
-        dde = rm * ddm + sign * (rj * ddq)
-        F1de = F1 * deps
-        dtau = rj * (F1de[1] - F1de[0]) - D * ddq
+        ddm = -self._bm_over_jm * xv.reshape(6, n)[3::2] - self._inv_jm * (rm * F0)
+        dde = rm * ddm + self._sign_rj * ddq
+        Fde = Fk[1:] * deps  # [F' ε̇, F'' ε̇, F''' ε̇]
+        dtau = rj * (Fde[0, 1] - Fde[0, 0])
+        dtau -= D * ddq
         _, M, c3 = ho.prepare(q, dq, ddq)
-        dddq = self._solve_M(q, dtau - c3)
+        dtau -= c3
+        dddq = self._solve_M(q, dtau)
         c4 = ho.second_derivative(dddq)
-        F2dede = F2 * deps * deps
-        ddphi = F2dede + F1 * dde
-        ddtau = rj * (ddphi[1] - ddphi[0]) - D * dddq
-        rj2 = rj * rj
+        # Per element [φ̈ / r_j, S̈ / r_j²] = [F'' ε̇² + F' ε̈, F''' ε̇² + F'' ε̈].
+        dd = Fde[1:] * deps
+        dd += Fk[1:3] * dde
+        ddtau = rj * (dd[0, 1] - dd[0, 0])
+        ddtau -= D * dddq
+        ddtau -= c4
+        rj2 = self._rj2
         S = rj2 * (F1[0] + F1[1])
-        F2de = F2 * deps
-        dS = rj2 * (F2de[0] + F2de[1])
-        ddS_terms = F3 * deps * deps + F2 * dde
-        ddS = rj2 * (ddS_terms[0] + ddS_terms[1])
-        inv_jm = self._inv_jm
-        a = (rj * rm) * F1 * inv_jm
-        b = (rj2 * rm) * F2 * inv_jm
+        dS = rj2 * (Fde[1, 0] + Fde[1, 1])
+        ddS = rj2 * (dd[1, 0] + dd[1, 1])
+        ab = self._ab_coef * Fk[1:3]
+        a, b = ab[0], ab[1]
         return OutputEvaluation(
             x=xv,
             q=q,
@@ -194,7 +208,7 @@ class AntagonisticOutputDynamics:
             ddq=ddq,
             dddq=dddq,
             M=M,
-            ddtau_drift_minus_c4=ddtau - c4,
+            ddtau_drift_minus_c4=ddtau,
             stiffness=S,
             stiffness_rate=dS,
             stiffness_acceleration=ddS,
