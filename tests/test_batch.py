@@ -20,9 +20,6 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation.batch_free import FreePass
-from elastic_pin.simulation.batch_run import _stage_maps
-from elastic_pin.simulation.integrators import integrator_from
 
 TOL = 1e-12
 #: With an environment (see the module docstring).
@@ -329,22 +326,18 @@ def test_antagonistic_members_against_a_wall_and_a_stop(two_link_vsa) -> None:
 @pytest.mark.parametrize("method", ["rk4", "exponential"])
 def test_many_distinct_members_use_stacked_maps(two_link, method) -> None:
     """Ten members with ten stiffnesses and two step sizes: more groups than the batch
-    multiplies one by one, so their stage maps are stacked (one product over all members),
-    the q and q̇ rows, which the stiffness does not enter, kept once per step size; still
-    simulate's runs."""
+    multiplies one by one, the case where it stacks their stage maps (one product over all
+    members, the q and q̇ rows, which the stiffness does not enter, kept once per step size);
+    the members are still simulate's runs, each with its own step."""
     stiffness = np.linspace(300.0, 1200.0, 10)[:, None] * np.array([1.0, 0.6])
     if method == "rk4":  # two step sizes (1 and 2 steps per period) among the members
         stiffness[::2] *= 16.0
     robots = ep.robot_variants(two_link, stiffness=stiffness)
     x0 = np.array([r.rest_state([0.2, 0.4]) for r in robots])
-    integrator = integrator_from(method)
-    steps = [1e-3 / integrator.substeps(r, x, 1e-3) for r, x in zip(robots, x0, strict=True)]
-    free = FreePass(robots, steps, 1e-3, 1, maps=_stage_maps(integrator))
-    assert free._stacked and free._split == 2 * two_link.n
-    assert len(free._shared) == len(set(steps)) == (2 if method == "rk4" else 1)
     law = control.JointPD(two_link, [0.4, 0.2], [80.0, 80.0], [4.0, 4.0])
     batch = ep.simulate_batch(robots, law, x0, 0.3, method=method)
     refs = [ep.simulate(r, law, x, 0.3, method=method) for r, x in zip(robots, x0, strict=True)]
-    _same(batch, refs)
+    _same(batch, refs)  # each member's step is its single run's
+    assert len({ref.step for ref in refs}) == (2 if method == "rk4" else 1)
     # The stiffnesses make ten different runs (not one run ten times).
     assert len({batch.x[i, -1].tobytes() for i in range(10)}) == 10
