@@ -29,6 +29,7 @@ import pinocchio as pin
 from .._validation import FloatArray
 from ..environment import ElasticWall, Environment
 from ..models.base import ActuatedRobot
+from .fused import fused_steps
 from .integrators import fused_maps
 from .runge_kutta import rk4_step
 from .stops import StopSides, StopTorques
@@ -206,27 +207,14 @@ class HybridPass:
         """One fused RK4 step of size h with the loads added to each stage's torque."""
         robot, L = self.robot, self._L
         assert L is not None
-        n, nx = robot.n, robot.nx
+        n = robot.n
         stage_maps, end = fused_maps(robot, L, h)
-        model, data, aba = self._model, self._data, pin.aba
-        z = np.zeros(2 * nx + 4 * n)
-        g = np.empty(3 * n)
-        g_q, g_v, g_tau = g[:n], g[n : 2 * n], g[2 * n :]
-        slots = [z[2 * nx + i * n : 2 * nx + (i + 1) * n] for i in range(4)]
         loads = self.loads
 
-        def step(x: FloatArray, w: FloatArray) -> FloatArray:
-            z[:nx] = x
-            z[nx : 2 * nx] = w
-            for G, a in zip(stage_maps, slots, strict=True):
-                np.matmul(G, z, out=g)
-                tau = loads(g_q, g_v)[0]
-                if tau is not None:
-                    np.add(g_tau, tau, out=g_tau)
-                a[:] = aba(model, data, g_q, g_v, g_tau, pin.Convention.WORLD)
-            return end @ z
+        def stage_torque(g: FloatArray) -> FloatArray | None:
+            return loads(g[:n], g[n : 2 * n])[0]
 
-        return step
+        return fused_steps(robot, stage_maps, end, 1, stage_torque)[0]
 
     def _uniform(self, x: FloatArray, w: FloatArray, h: float, m: int) -> FloatArray:
         if self._L is None:

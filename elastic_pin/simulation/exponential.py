@@ -230,5 +230,12 @@ def fused_exponential(
         w_v[:, nx + n : nx + 2 * n] = np.eye(n)
         v = slice(n, 2 * n)
         stage_maps = [np.ascontiguousarray(np.vstack((X, L[v] @ X + w_v))) for X in states]
-    advance, nodes = fused_steps(robot, stage_maps, end, substeps, external)
+    stage_torque = None
+    if external is not None:
+        contact = external
+
+        def stage_torque(g: FloatArray) -> FloatArray | None:
+            return contact(g[:nx])
+
+    advance, nodes = fused_steps(robot, stage_maps, end, substeps, stage_torque)
     return FusedExponential(advance, nodes[:, :, :n])

@@ -7,7 +7,10 @@ RK4 (:func:`~elastic_pin.simulation.integrators.fused_maps`) and the exponential
 arguments are ``stage_maps[i] @ z``, the step's end state ``end @ z``. :func:`fused_steps`
 runs ``substeps`` such steps over one control period, each stage writing its arguments to a
 slot of its own, so that the period's nodes can be inspected afterwards (the joint stops check
-them).
+them), optionally with the torques of contacts or stops added at each stage: it is the one
+runner of fused maps of a single run (the free passes of RK4 and the exponential method, the
+uniform steps of the hybrid pass); a batch's free pass has its own, over many runs at once
+(:mod:`~elastic_pin.simulation.batch_free`).
 """
 
 from __future__ import annotations
@@ -28,18 +31,20 @@ def fused_steps(
     stage_maps: list[FloatArray],
     end: FloatArray,
     substeps: int,
-    external: Callable[[FloatArray], FloatArray | None] | None = None,
+    stage_torque: Callable[[FloatArray], FloatArray | None] | None = None,
 ) -> tuple[Callable[[FloatArray, FloatArray], FloatArray], FloatArray]:
     """``substeps`` steps of the maps as one call ``x_next = advance(x, w)``, and the nodes.
 
     Args:
         robot: The plant (its arm's model and data are used).
-        stage_maps: Each stage's map to its ABA arguments: rows ``[q; q̇; τ]`` (3n), or
-            ``[x; τ]`` (nx + n) when ``external`` is given.
+        stage_maps: Each stage's map to its ABA arguments, whose last n rows are τ and first
+            2n rows [q; q̇]: rows ``[q; q̇; τ]`` (3n), or ``[x; τ]`` (nx + n) for a
+            ``stage_torque`` that needs the stage's whole state.
         end: The map to the step's end state, ``(nx, dz)``.
         substeps: Steps per call.
-        external: Joint torques of a stage's whole state (``None`` out of contact), added to
-            its τ before ABA; needs the ``[x; τ]`` maps.
+        stage_torque: Joint torques from a stage's mapped rows (the stage's ``stage_maps``
+            row vector; ``None`` when nothing acts), added to its τ before ABA: the contact
+            and stop torques of a stage.
 
     Returns:
         ``advance`` and the stages' ABA arguments, shape ``(substeps, s, rows)`` (overwritten
@@ -101,17 +106,17 @@ def fused_steps(
             copyto(z_x, x_end)
         return x_end.copy()
 
-    def advance_external(x: FloatArray, w: FloatArray) -> FloatArray:
-        assert external is not None
+    def advance_loaded(x: FloatArray, w: FloatArray) -> FloatArray:
+        assert stage_torque is not None
         load(x, w)
         for stages in plan:
             for G, zi, a, g, g_q, g_v, g_tau in stages:
                 dot(G, zi, out=g)
-                tau_ext = external(g[:nx])
+                tau_ext = stage_torque(g)
                 tau = g_tau if tau_ext is None else g_tau + tau_ext
                 copyto(a, aba(model, data, g_q, g_v, tau, world))
             dot(end_c, z, out=x_end)
             copyto(z_x, x_end)
         return x_end.copy()
 
-    return (advance if external is None else advance_external), nodes
+    return (advance if stage_torque is None else advance_loaded), nodes
