@@ -40,23 +40,36 @@ def limited(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
     return _weightless(path)
 
 
-def _affine(A: np.ndarray, b: np.ndarray, x: np.ndarray, t: float) -> np.ndarray:
-    """The solution of ẋ = A x + b from x after t [s] (augmented matrix exponential)."""
-    nx = len(x)
+def _stepper(A: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
+    """The exact map of ẋ = A x + b over h [s] on [x, 1] (augmented matrix exponential)."""
+    nx = len(b)
     aug = np.zeros((nx + 1, nx + 1))
-    aug[:nx, :nx], aug[:nx, nx] = A * t, b * t
-    E = expm(aug)
-    return E[:nx, :nx] @ x + E[:nx, nx]
+    aug[:nx, :nx], aug[:nx, nx] = A * h, b * h
+    return expm(aug)
 
 
-def _first_root(f, t_max: float) -> float | None:
-    """The first time in (0, t_max] where f turns negative (grid of 1e-4 s, then brentq)."""
-    grid = np.arange(1, round(t_max / 1e-4) + 1) * 1e-4
-    prev = 0.0
-    for t in grid:
-        if f(t) < 0.0:
-            return brentq(f, prev, t, xtol=1e-15)
-        prev = t
+def _affine(A: np.ndarray, b: np.ndarray, x: np.ndarray, t: float) -> np.ndarray:
+    """The solution of ẋ = A x + b from x after t [s]."""
+    return (_stepper(A, b, t) @ np.r_[x, 1.0])[: len(x)]
+
+
+def _first_root(A, b, x, signal, t_max: float) -> float | None:
+    """The first time in (0, t_max] where signal(x(t)) turns negative along ẋ = A x + b from
+    x: on a grid of 1e-4 s (exact steps), then brentq on the exact solution."""
+    h = 1e-4
+    step = _stepper(A, b, h)
+    z = np.r_[x, 1.0]
+
+    def f(t: float) -> float:
+        return signal(_affine(A, b, x, t))
+
+    for j in range(1, round(t_max / h) + 1):
+        z = step @ z
+        if signal(z[: len(x)]) < 0.0:
+            # A root on a grid point (within rounding) may fall on either side of it.
+            lo = max(1e-9, (j - 1) * h) if f(max(1e-9, (j - 1) * h)) > 0.0 else (j - 2) * h
+            hi = j * h if f(j * h) < 0.0 else (j + 1) * h
+            return brentq(f, lo, hi, xtol=1e-15)
     return None
 
 
@@ -65,57 +78,63 @@ def _exact_bounce(
 ) -> tuple[np.ndarray, list[tuple[float, float]]]:
     """The exact run of the linear plant with the stop at UPPER (τ = −(k δ + d q̇) while
     engaged; onset where δ = q − UPPER turns positive, release where s = k δ + d q̇ falls to
-    zero): the states at ``times`` and the (onset, release) times."""
+    zero): the states at the equally spaced ``times`` and the (onset, release) times."""
     Ac = A.copy()
     Ac[1, 0] -= k / inertia
     Ac[1, 1] -= d / inertia
     bc = np.zeros(len(x0))
     bc[1] = k * UPPER / inertia
-    free_b = np.zeros(len(x0))
+    modes = {False: (A, np.zeros(len(x0))), True: (Ac, bc)}
+
+    def signal(y: np.ndarray, on: bool) -> float:
+        delta, force = y[0] - UPPER, k * (y[0] - UPPER) + d * y[1]
+        return force if on else -min(delta, force)
+
     pieces = []  # (start time, start state, engaged)
     contacts: list[tuple[float, float]] = []
     t, x, engaged = 0.0, x0, False
     t_end = float(times[-1])
     while t < t_end:
         pieces.append((t, x, engaged))
-        M, b = (Ac, bc) if engaged else (A, free_b)
-
-        def signal(
-            s: float, x: np.ndarray = x, M: np.ndarray = M, b: np.ndarray = b, on: bool = engaged
-        ) -> float:
-            y = _affine(M, b, x, s)
-            delta, force = y[0] - UPPER, k * (y[0] - UPPER) + d * y[1]
-            return force if on else -min(delta, force)
-
-        tau = _first_root(signal, t_end - t)
+        M, b = modes[engaged]
+        tau = _first_root(M, b, x, lambda y, on=engaged: signal(y, on), t_end - t)
         if tau is None:
             break
-        x = _affine(Ac if engaged else A, bc if engaged else free_b, x, tau)
+        x = _affine(M, b, x, tau)
         if engaged:
             contacts[-1] = (contacts[-1][0], t + tau)
         else:
             contacts.append((t + tau, math.inf))  # (release still to come)
         t, engaged = t + tau, not engaged
-    states = []
-    for s in times:
-        t_k, x_k, on = max((p for p in pieces if p[0] <= s), key=lambda p: p[0])
-        states.append(_affine(Ac if on else A, bc if on else free_b, x_k, float(s) - t_k))
+    spacing = float(times[1] - times[0])
+    states: list[np.ndarray] = []
+    for i, (t_k, x_k, on) in enumerate(pieces):
+        t_next = pieces[i + 1][0] if i + 1 < len(pieces) else math.inf
+        mine = [s for s in times if t_k <= s < t_next or (s == t_end and t_next == math.inf)]
+        if not mine:
+            continue
+        M, b = modes[on]
+        z = np.r_[_affine(M, b, x_k, float(mine[0]) - t_k), 1.0]
+        step = _stepper(M, b, spacing)
+        for _ in mine:
+            states.append(z[: len(x0)])
+            z = step @ z
     return np.array(states), contacts
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.5])
 def test_a_stop_bounce_is_the_piecewise_exact_solution(limited, zeta) -> None:
-    """Link and motor move together at 2 rad/s onto the upper stop (k = 2000 N·m/rad,
-    d = 2ζ sqrt(k m), m = 1/12 kg·m² the rod's inertia about its joint). Onset at t = 0.115 s, between
+    """Link and motor move together at 2 rad/s onto the upper stop (k = 2000 N·m/rad, d = 2ζ
+    sqrt(k m), m = 1/12 kg·m² the rod's inertia about its joint). Onset at t = 0.115 s, between
     two samples; with ζ = 0.5 the stop releases where s = k δ + d q̇ falls to zero (before δ
     does) and the spring brings the link back for a second contact. The simulated samples are
     the exact hybrid solution within the RK4 bound T·ω(ωh)⁴/120 of the amplitude, summed over
     the free (ω = 40 rad/s, the free step) and the engaged modes (their ω, the refined step):
     both onsets and releases are located (an onset stepped across costs O(h) with the damped
-    force jump, O(h²) without). The first stretch at the limit starts at the end of the
-    period holding the exact onset, and the samples flagged at the limit are exactly those
-    ending a period in which the exact link was beyond it. Measured: errors 3.6e-6 and 2.1e-7 (ζ = 0) against
-    bounds 9.2e-5 and 5.8e-6 at step_ratio 0.1 and 0.05 (ratio 17; 16 with ζ = 0.5)."""
+    force jump, O(h²) without). The first stretch at the limit starts at the end of the period
+    holding the exact onset, and the samples flagged at the limit are exactly those ending a
+    period in which the exact link was beyond it. Measured: errors 3.6e-6 and 2.1e-7 (ζ = 0)
+    against bounds 9.2e-5 and 5.8e-6 at step_ratio 0.1 and 0.05 (ratio 17; 16 with ζ = 0.5)."""
     robot = ep.ElasticJointRobot(limited, stiffness=50.0, motor_inertia=0.05)
     inertia = float(limited.mass_matrix(np.zeros(1))[0, 0])
     assert inertia == pytest.approx(1.0 / 12.0)
