@@ -270,15 +270,17 @@ def _fused_maps(n: int, nx: int, L: FloatArray, h: float) -> tuple[list[FloatArr
     X = np.zeros((nx, dz))
     X[:, :nx] = np.eye(nx)
     stage_maps: list[FloatArray] = []
-    ks: list[FloatArray] = []
-    for i, c in enumerate((0.0, 0.5 * h, 0.5 * h, h)):
-        Xi = X if i == 0 else X + c * ks[-1]
+
+    def stage(Xi: FloatArray) -> FloatArray:
+        # The RK4 tableau applied to maps: each stage's ABA arguments and its k as maps of z.
+        i = len(stage_maps)
         tau = L[v] @ Xi + w_map[v]
         stage_maps.append(np.ascontiguousarray(np.vstack((Xi[:n], Xi[v], tau))))
         k = L_k @ Xi + w_k
         k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
-        ks.append(k)
-    end = np.ascontiguousarray(X + (h / 6.0) * (ks[0] + 2.0 * (ks[1] + ks[2]) + ks[3]))
+        return k
+
+    end = np.ascontiguousarray(rk4_step(stage, X, h).x)
     return stage_maps, end
 
 
