@@ -200,11 +200,14 @@ class CartesianCompliance(GravityCompensatedLaw):
         self._CT: Any = None if C is None else np.swapaxes(C, -1, -2)  # a view, as C.T
         self._needs_rpy = bool(self._angle_rows)
         self._KP6, self._x_d6 = KP6, x_d6
+        self._x_d6_parts = (x_d6[..., :3], x_d6[..., 3:])  # views: position, angles
         gain = Gain(KP6)
         self._kp6 = gain.diagonal  # diagonal gains act elementwise (cheaper than a product)
         self._KP3 = np.ascontiguousarray(KP6[..., :3, :3])
         self._kd_diagonal = Gain(self._K_D).diagonal  # None: K_D is not diagonal
-        self._pose = np.empty(KP6.shape[:-1])  # work buffer of [p, rpy] at θ̃
+        # Work buffer of the single law's error e = x_d − [p, rpy] at θ̃, and its two parts.
+        error = np.empty(KP6.shape[:-1])
+        self._error = (error, error[..., :3], error[..., 3:])
 
     # -- references ----------------------------------------------------------------------------
     def target(self, t: float) -> FloatArray:
@@ -279,12 +282,9 @@ class CartesianCompliance(GravityCompensatedLaw):
             J = pin.computeFrameJacobian(
                 self._model, self._data, theta_tilde, self._frame, _LOCAL_WORLD_ALIGNED
             )
-            oMf = self._tool
-            pose = self._pose
-            pose[:3] = oMf.translation
+            position = self._tool.translation
             if self._needs_rpy:
-                rpy = pin.rpy.matrixToRpy(oMf.rotation)
-                pose[3:] = rpy
+                rpy = pin.rpy.matrixToRpy(self._tool.rotation)
                 EinvT = rpy_rate_map(rpy).T
         else:
             J, pose, Einv = _kinematics(self, theta_tilde)
@@ -292,27 +292,37 @@ class CartesianCompliance(GravityCompensatedLaw):
         target = self._fixed_target
         if target is None:
             target = self._target6(t)
+            target_p, target_a = target[..., :3], target[..., 3:]
+        else:
+            target_p, target_a = self._x_d6_parts
         if self._needs_rpy:
-            e = target - pose
             if single:
-                er, ep, ey = e[3:].tolist()
+                # e = x_d − [p, rpy], written by parts into the law's work buffer (the numbers
+                # of `target - pose`; the returned torques never alias it).
+                e, e_p, e_a = self._error
+                np.subtract(target_p, position, out=e_p)
+                np.subtract(target_a, rpy, out=e_a)
+                er, ep, ey = e_a.tolist()
                 if abs(er) > _PI or abs(ep) > _PI or abs(ey) > _PI:  # rarely: wrap
-                    e[3:] = (e[3:] + np.pi) % (2.0 * np.pi) - np.pi
-            elif np.abs(e[:, 3:]).max() > np.pi:  # rarely: wrap the angles of those rows
+                    e_a[...] = (e_a + np.pi) % (2.0 * np.pi) - np.pi
+            else:
+                e = target - pose
+            if not single and np.abs(e[:, 3:]).max() > np.pi:  # rarely: wrap those rows
                 wrap = (np.abs(e[:, 3:]) > np.pi).any(axis=1)
                 e[wrap, 3:] = (e[wrap, 3:] + np.pi) % (2.0 * np.pi) - np.pi
-            if self._kp6 is not None:  # diagonal K_P, in place in the fresh error array
+            if self._kp6 is not None:  # diagonal K_P, in place in the error array
                 e *= self._kp6
                 f = e
             else:
                 f = matvec(self._KP6, e)
             # Jᵀ_A f with J_A = [J_v; E⁻¹J_ω]: the orientation part maps through E⁻ᵀ.
             if single:
-                f[3:] = EinvT.dot(f[3:])
+                f_a = e_a if f is e else f[3:]
+                f_a[...] = EinvT.dot(f_a)
             else:
                 f[:, 3:] = matvec(EinvT, f[:, 3:])
         else:
-            f = matvec(self._KP3, target[..., :3] - pose[..., :3])
+            f = matvec(self._KP3, target_p - (position if single else pose[..., :3]))
             J = J[..., :3, :]
         kd = self._kd_diagonal
         if single:

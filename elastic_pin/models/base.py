@@ -379,8 +379,8 @@ class ActuatedRobot(ModelKind, ABC):
         # Float64 arrays of the right shape are used as they are (nothing writes to them).
         # Their finiteness is checked on the result: every entry of x and u reaches ẋ with a
         # non-zero coefficient, so ẋ is finite exactly when the inputs are (and the arm's
-        # dynamics are defined there). ẋ·ẋ is finite when ẋ is, unless it overflows: then the
-        # exact test decides.
+        # dynamics are defined there). The sum of ẋ (Python's, which neither warns nor
+        # raises) is finite when ẋ is, unless it overflows: then the exact test decides.
         nx = self.nx
         xv: FloatArray = x if _is_plain(x, nx) else self.check_state(x)  # type: ignore[assignment]
         if u is None:
@@ -390,7 +390,7 @@ class ActuatedRobot(ModelKind, ABC):
         w = self.input_term(uv)
         tau_ext = None if wrench is None else self.external_torque(xv[: self.n], wrench)
         dx = self.state_derivative(xv, w, tau_ext)
-        if not math.isfinite(dx.dot(dx)) and not np.isfinite(dx).all():
+        if not math.isfinite(sum(dx.data)) and not np.isfinite(dx).all():
             self.check_state(x)  # name the argument that carried the non-finite value
             self.check_input(u)
             raise InvalidArgument(f"`x` {np.asarray(x)} gives a non-finite state derivative {dx}")
