@@ -269,7 +269,7 @@ class FeedbackLinearization:
             SingularDecoupling: Q(x) is singular (state, joint and reason in the message).
         """
         xv = x if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (6 * self._n,) else None
-        if xv is None or not math.isfinite(xv.sum()):
+        if xv is None or not math.isfinite(np.add.reduce(xv)):
             xv = self.robot.check_state(x)
         out = self.outputs
         ev = out.evaluate(xv, check=False)  # xv was checked above
@@ -359,8 +359,9 @@ def _solve(
         u = [τ_α, τ_β], ``(2n,)`` or ``(B, 2n)``.
     """
     Kq, Ks, tol2 = gains
-    v_q = rq[4] + (Kq * (rq[:4] - Z)).sum(axis=0)
-    v_s = rs[2] + (Ks * (rs[:2] - Zs)).sum(axis=0)
+    # np.add.reduce is ndarray.sum without its Python-level wrapper (the same sums).
+    v_q = rq[4] + np.add.reduce(Kq * (rq[:4] - Z), 0)
+    v_s = rs[2] + np.add.reduce(Ks * (rs[:2] - Zs), 0)
     # Q = diag(M⁻¹, I)[[−a_α, a_β], [b_α, b_β]] (diagonal blocks): with M q⁽⁴⁾ = M L_f⁴h
     # − a_α τ_α + a_β τ_β and S̈ = L_f²h_S + b_α τ_α + b_β τ_β, solve joint by joint.
     r1 = matvec(M, v_q) - drift_q
@@ -372,7 +373,7 @@ def _solve(
     # p·r ≤ 0; when p·r > 0 neither side can be small), see DecouplingDeterminants.
     pmr = p - r
     regular = det * det > tol2 * (pmr * pmr)
-    if not regular.all():
+    if not np.logical_and.reduce(regular, axis=None):
         singular(regular.all(axis=-1))
     n = det.shape[-1]
     if det.ndim == 1:

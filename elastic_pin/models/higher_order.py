@@ -12,14 +12,15 @@ bodies, see the class docstring). The robot-specific outputs built on it (the an
 Lie derivatives and decoupling matrix) are in :mod:`~elastic_pin.models.output_dynamics`.
 
 Cost of one pass: one ``pin.computeRNEADerivatives`` in C++ (it gives M, τ,
-c₃ = ∂τ/∂q q̇ + ∂τ/∂v q̈, the world axes s and the composite inertias, from which the body
-inertias follow by one product), a read of the n composite inertias, and a fixed number of NumPy
-calls (about 50, independent of n): each stage is one product of a row of stacked body vectors
-with block-diagonal (6n × 6n) cross-product or inertia matrices, and the chain sums are
-products with the support matrix P. That is O(n²) arithmetic per stage, negligible next to the
-per-call overhead for the arms of this library (n ≤ 10: about 65 µs for two joints and 80 µs
-for eight on the benchmark machine, ``benchmarks/bench_feedback_linearization.py``); beyond a
-few tens of joints a body-by-body pass would be cheaper. Results are exact up to rounding.
+c₃ = ∂τ/∂q q̇ + ∂τ/∂v q̈, the world axes s, their rates ṡ and the composite inertias, from
+which the body inertias follow by one product), a read of the n composite inertias, and a fixed
+sequence of about 70 NumPy calls on buffers and views made once per instance (independent of
+n): each stage is one product of a row of stacked body vectors with block-diagonal (6n × 6n)
+cross-product or inertia matrices, and the chain sums are products with the support matrix P.
+That is O(n²) arithmetic per stage, negligible next to the per-call overhead for the arms of
+this library (n ≤ 10: about 37 µs for two joints and 50 µs for eight on the benchmark machine,
+``benchmarks/bench_feedback_linearization.py``); beyond a few tens of joints a body-by-body
+pass would be cheaper. Results are exact up to rounding.
 """
 
 from __future__ import annotations
@@ -387,8 +388,8 @@ class HigherOrderDynamics:
         self._BI_diag[...] = self._children.dot(Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
         # Velocity V = Pᵀ(s q̇) and its cross-product blocks.
         V = self._Ym[2]
-        np.dot(CA[:, 1], s, out=V)
-        np.dot(V, self._E2, out=self._tmp)
+        CA[:, 1].dot(s, V)
+        V.dot(self._E2, self._tmp)
         self._diag_V[...] = self._tmp_blocks
         c3 = data.dtau_dq.dot(v) + data.dtau_dv.dot(a)
         return PreparedPass(np.array(data.tau), np.array(data.M), c3)
@@ -405,11 +406,11 @@ class HigherOrderDynamics:
         Pt = self._Pt
         # Acceleration A = Pᵀ(s q̈ + ṡ q̇) and its cross-product blocks (V's: `prepare`).
         A = Ym[3]
-        np.dot(self._CA_flat, self._B01, out=A)
-        np.dot(A, self._E2_twice, out=tmp)
+        self._CA_flat.dot(self._B01, A)
+        A.dot(self._E2_twice, tmp)
         self._diag_A[...] = blocks
         # s̈ = V × ṡ + A × s; [V × A, V × a_g]; A × a_g.
-        np.dot(self._H_row, self._Km_AV, out=self._sdd_row)
+        self._H_row.dot(self._Km_AV, self._sdd_row)
         self._Bw[:, 0] = sdd
         VxA, VxG = self._Ym_AG.dot(self._Km_V).reshape(2, n, 6)
         AxG = A.dot(self._axg)
@@ -417,17 +418,17 @@ class HigherOrderDynamics:
         rows = self._VxJ_rows
         J = rows[0]
         np.multiply(Pt, dddq, out=self._CJ_j)
-        np.dot(self._CJ_flat, self._B012, out=J)
-        np.dot(J, self._E2, out=tmp)
+        self._CJ_flat.dot(self._B012, J)
+        J.dot(self._E2, tmp)
         self._diag_J[...] = blocks
-        np.dot(self._B012_row, self._Km_all, out=self._s3_row)
+        self._B012_row.dot(self._Km_all, self._s3_row)
         np.subtract(VxA, VxG, out=rows[1])
         VxJ, VxVxAp = self._VxJ_flat.dot(self._Km_V).reshape(2, n, 6)
         # Snap Σ = Pᵀ(s q⁽⁴⁾ + 3ṡ q⁽³⁾ + 3s̈ q̈ + s⁽³⁾ q̇), then 𝒟²A' = Σ + A × a_g − 2V × J +
         # V × (V × A'), 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g, A' = A − a_g.
         np.multiply(self._CJ_j, 3.0, out=self._CS_j)
         DDAp = Ym[6]
-        np.dot(self._CS_flat, self._B123, out=DDAp)
+        self._CS_flat.dot(self._B123, DDAp)
         if ddddq is not None:
             DDAp += (Pt * ddddq).dot(s)
         DDAp += AxG
@@ -439,7 +440,7 @@ class HigherOrderDynamics:
         np.subtract(A, self._g, out=Ym[1])
         # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
         IY = self._IY
-        np.dot(self._Ym_flat, self._BI, out=self._IY_flat)
+        self._Ym_flat.dot(self._BI, self._IY_flat)
         IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY
         # Forces (class docstring), with G = A ×* φ₀ + V ×* φ̇₀: f = V ×* φ₀ + φ_A,
         # ḟ = G + φ̇_A, φ̈₀ = G + V ×* (I A) + I𝒟A and f̈ = V ×* (φ̇_A + φ̈₀ + I𝒟A') +

@@ -118,7 +118,7 @@ class AntagonisticOutputDynamics:
         jm = np.array(robot.motor_inertia, dtype=float)
         bm = np.array(robot.motor_damping, dtype=float)
         self._inv_jm = (1.0 / jm).reshape(2, n)
-        self._bm_over_jm = (bm / jm).reshape(2, n)
+        self._neg_bm_over_jm = -(bm / jm).reshape(2, n)
         self._damping = np.array(robot.link_damping, dtype=float)
         self._E, self._Ed = _deflection_maps(robot)
         self._E_Ed = np.vstack((self._E, self._Ed))  # [ε; ε̇] by one product
@@ -130,10 +130,12 @@ class AntagonisticOutputDynamics:
             [(self._rj * self._rm) * self._inv_jm, (self._rj2 * self._rm) * self._inv_jm]
         )
         # The motor velocities [α̇; β̇] are rows 3 and 5 of the state as a (6, n) array.
-        if list(robot.layout.motor_velocities) != list(range(3 * n, 4 * n)) + list(
-            range(5 * n, 6 * n)
-        ):
-            raise InvalidArgument(f"`robot` {robot!r}: unexpected state layout")
+        motor_velocities = np.asarray(robot.layout.motor_velocities)
+        if not np.array_equal(motor_velocities, np.arange(6 * n).reshape(6, n)[3::2].ravel()):
+            raise InvalidArgument(
+                f"`robot` {robot!r}: the output dynamics need the state [q, q̇, α, α̇, β, β̇], "
+                f"got motor velocities at indices {short_repr(motor_velocities)}"
+            )
         # M⁻¹b by the articulated-body algorithm on a gravity-free copy with zero velocity.
         model0 = pin.Model(robot.arm.model)
         model0.gravity = pin.Motion.Zero()
@@ -180,7 +182,7 @@ class AntagonisticOutputDynamics:
         ho = self.dynamics
         ddq = ho.acceleration(q, dq, tau)
         # Motor accelerations without input (eqs. 2-3) and ε̈ without input.
-        ddm = -self._bm_over_jm * xv.reshape(6, n)[3::2] - self._inv_jm * (rm * F0)
+        ddm = self._neg_bm_over_jm * xv.reshape(6, n)[3::2] - self._inv_jm * (rm * F0)
         dde = rm * ddm + self._sign_rj * ddq
         Fde = Fk[1:] * deps  # [F' ε̇, F'' ε̇, F''' ε̇]
         dtau = rj * (Fde[0, 1] - Fde[0, 0])
