@@ -443,11 +443,9 @@ def limit_violation_error(
 def sample_penetration(robot: ActuatedRobot, q: FloatArray) -> FloatArray:
     """Signed penetration of the sampled link positions ``q`` (…, n) beyond the arm's limits:
     q − hi above, q − lo below, 0 between (q minus q clipped to the limits; exact)."""
-    lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
-    lo = np.where(np.isfinite(lo), lo, -np.inf)
-    hi = np.where(np.isfinite(hi), hi, np.inf)
+    limits = JointRange(robot.arm)
     q = np.ascontiguousarray(q)
-    clipped = np.clip(q, lo, hi)
+    clipped = np.clip(q, limits.lower, limits.upper)
     return np.subtract(q, clipped, out=clipped)
 
 
