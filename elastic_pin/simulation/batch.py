@@ -7,7 +7,8 @@ controller is called once for the batch (a batched controller) or once per membe
 samples the free-motion RK4 pass of every member is computed together
 (:mod:`~elastic_pin.simulation.batch_free`: one ``pin.abaInParallel`` per right-hand side), and
 then each member whose nodes reach a joint stop or an environment redoes the period on its
-own, exactly as its single run does (:func:`~elastic_pin.simulation.periods.complete_period`).
+own, exactly as its single run does
+(:meth:`~elastic_pin.simulation.periods.PeriodStepper.complete`).
 Members with dry friction, and every member under the adaptive method, are advanced by their
 own steppers, one after the other. A member that diverges or meets an error stops (its status
 and message say how, its rows after the last completed sample are NaN) and the others go on;
