@@ -349,6 +349,16 @@ class ActuatedRobot(ModelKind, ABC):
         is a fresh array. Use :meth:`dynamics` for checked input.
         """
 
+    def unchecked_dynamics(
+        self, x: FloatArray, u: FloatArray, tau_ext: FloatArray | None = None
+    ) -> FloatArray:
+        """:meth:`dynamics` without its checks: ẋ for a checked state ``x`` and input ``u``.
+
+        ``state_derivative(x, input_term(u), tau_ext)``, which a model may compute in one pass
+        (the same numbers); the result is a fresh array.
+        """
+        return self.state_derivative(x, self.input_term(u), tau_ext)
+
     def linear_part(self) -> FloatArray | None:
         """The matrix L when ẋ is linear in x except for the link accelerations, else ``None``.
 
@@ -387,9 +397,8 @@ class ActuatedRobot(ModelKind, ABC):
             uv = np.zeros(self.nu)
         else:
             uv = u if _is_plain(u, self.nu) else self.check_input(u)  # type: ignore[assignment]
-        w = self.input_term(uv)
         tau_ext = None if wrench is None else self.external_torque(xv[: self.n], wrench)
-        dx = self.state_derivative(xv, w, tau_ext)
+        dx = self.unchecked_dynamics(xv, uv, tau_ext)
         if not math.isfinite(sum(dx.data)) and not np.isfinite(dx).all():
             self.check_state(x)  # name the argument that carried the non-finite value
             self.check_input(u)

@@ -220,6 +220,20 @@ class ElasticJointRobot(ActuatedRobot):
         dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v], _WORLD)
         return dx
 
+    def unchecked_dynamics(
+        self, x: FloatArray, u: FloatArray, tau_ext: FloatArray | None = None
+    ) -> FloatArray:
+        """ẋ = L x + B⁻¹u with the link accelerations from ABA: :meth:`state_derivative` with
+        the input term added in place (unchecked; see the base class)."""
+        v = self._v_block
+        dx = self._L.dot(x)
+        motor_accelerations = dx[self._motor_accelerations]  # a view: added to in place
+        motor_accelerations += u * self._inv_b
+        if tau_ext is not None:
+            dx[v] += tau_ext
+        dx[v] = _aba(self._model, self._data, x[self._q_block], x[v], dx[v], _WORLD)
+        return dx
+
     def linear_part(self) -> FloatArray:
         """L of ẋ = L x + w (link accelerations from ABA): the model is linear but for M(q).
 
