@@ -131,6 +131,122 @@ class PreparedPass(NamedTuple):
     c3: FloatArray
 
 
+class _PassWorkspace:
+    """Constant data and work buffers of the jerk/snap pass of one Pinocchio model.
+
+    Made once per :class:`HigherOrderDynamics`: the support matrix P (P_jk = 1 when joint j
+    supports body k), the map from composite to body inertias, gravity, the block-diagonal
+    cross-product and inertia matrices the pass writes, and every view of them it reads, so
+    that a pass allocates only its results. Not thread-safe (one instance per evaluator).
+
+    Args:
+        model: The arm's Pinocchio model (one coordinate per joint, velocity indices 0..n-1).
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        n = model.nv
+        self.n = n
+        # Support matrix P[j, k] = 1 when joint j is joint k or one of its ancestors; body
+        # inertias from composite ones: I_k = Y_k − Σ_{c child of k} Y_c.
+        P = np.zeros((n, n))
+        children = np.eye(n)
+        for k in range(n):
+            for j in model.supports[k + 1]:
+                if j > 0:
+                    P[j - 1, k] = 1.0
+            parent = model.parents[k + 1]
+            if parent > 0:
+                children[parent - 1, k] = -1.0
+        self.P = P
+        self.Pt = np.ascontiguousarray(P.T)
+        self.children = children
+        self.g = np.array(model.gravity.vector, dtype=float)
+        N = 6 * n
+        em, ef = _ROW_CROSS
+        # Vectors of all bodies are stored "vector-major", an (n, 6) block per vector, so that a
+        # row of several vectors is one contiguous (6n,) or (k·6n,) array. Per-body linear maps
+        # become block-diagonal (6n, 6n) matrices and a stack of them one 2-D product:
+        # K[0] = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ] and K[1] = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ] (blocks
+        # ordered so that the products below read contiguous stacks); y @ crm(x)ᵀ = (x × y)ᵀ
+        # and f @ crf(x)ᵀ = (x ×* f)ᵀ. Every view the pass reads or writes is made here once:
+        # the pass itself is a fixed sequence of ``ndarray.dot`` products and ufuncs with
+        # preallocated outputs (``dot`` has the least call overhead on such small operands).
+        self.E2 = np.hstack((em, ef))  # x @ E2 → [crm(x)ᵀ | crf(x)ᵀ] flattened
+        self.E2_twice = 2.0 * self.E2
+        K = np.zeros((2, 3, N, N))
+        self.K = K
+        # diag[level]: one (2, n, 6, 6) view of the diagonal blocks of K[0, slot_m] and
+        # K[1, slot_f], written from [crm(X)ᵀ | crf(X)ᵀ] by one assignment.
+        st = K.strides
+        step = st[2] * 6 + st[3] * 6
+        diag = {}
+        for level, (slot_m, slot_f) in {"V": (2, 0), "A": (1, 1), "J": (0, 2)}.items():
+            gap = st[0] + (slot_f - slot_m) * st[1]
+            diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
+        self.diag_V, self.diag_A, self.diag_J = diag["V"], diag["A"], diag["J"]
+        self.Km_all = K[0].reshape(3 * N, N)  # [crm(J)ᵀ; 2crm(A)ᵀ; crm(V)ᵀ]
+        self.Km_AV = K[0, 1:].reshape(2 * N, N)
+        self.Km_V = K[0, 2]
+        self.Kf_V = K[1, 0]
+        self.Kf_VA = K[1, :2].reshape(2 * N, N)
+        self.Kf_all = K[1].reshape(3 * N, N)  # [crf(V)ᵀ; 2crf(A)ᵀ; crf(J)ᵀ]
+        self.tmp = np.zeros((n, 72))
+        self.tmp_blocks = self.tmp.reshape(n, 2, 6, 6).transpose(1, 0, 2, 3)
+        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums, s⁽³⁾), H = [s/2, ṡ] (s̈ = (s/2)·2crm(A)ᵀ +
+        # ṡ·crm(V)ᵀ) and Bw = [s̈, 2ṡ, s] (τ̈ = Σ Bw·[F, Ḟ, F̈]). A chain sum Pᵀ(Σ_k c_k y_k)
+        # is one product of [Pᵀc_0 | Pᵀc_1 | …] (n, kn) with the stacked rows (kn, 6).
+        B = self.B = np.zeros((4, n, 6))
+        H = self.H = np.zeros((2, n, 6))
+        # Bw and the forces are body-major, (n, 3, 6), so that F = P f is one product (n, n) ×
+        # (n, 18) and τ̈ one row-wise sum.
+        Bw = self.Bw = np.zeros((n, 3, 6))
+        self.Bw_rows = Bw.reshape(n, 18)
+        Bflat = B.reshape(4 * n, 6)
+        self.B01 = Bflat[: 2 * n]  # [s; ṡ]
+        self.B012 = Bflat[: 3 * n]  # [s; ṡ; s̈]
+        self.B123 = Bflat[n:]  # [ṡ; s̈; s⁽³⁾]
+        self.B012_row = B[:3].reshape(3 * N)
+        self.sdd_row = B[2].reshape(N)
+        self.s3_row = B[3].reshape(N)
+        self.H_row = H.reshape(2 * N)
+        # Chain-sum coefficients: [Pᵀq̈ | Pᵀq̇] (acceleration), [Pᵀq⁽³⁾ | 2Pᵀq̈ | Pᵀq̇] (jerk)
+        # and [3Pᵀq⁽³⁾ | 3Pᵀq̈ | Pᵀq̇] (snap without q⁽⁴⁾, on the rows [ṡ; s̈; s⁽³⁾]); the
+        # q̇, q̈ columns are filled by `prepare`, the q⁽³⁾ ones by `second_derivative`.
+        self.CA = np.zeros((n, 2, n))
+        self.CJ = np.zeros((n, 3, n))
+        self.CS = np.zeros((n, 3, n))
+        self.CA_flat = self.CA.reshape(n, 2 * n)
+        self.CJ_flat = self.CJ.reshape(n, 3 * n)
+        self.CS_flat = self.CS.reshape(n, 3 * n)
+        self.CJ_j = self.CJ[:, 0]
+        self.CS_j = self.CS[:, 0]
+        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g next to A: one
+        # product gives [V × A, V × a_g]).
+        Ym = self.Ym = np.zeros((7, n, 6))
+        Ym[4] = self.g
+        self.Ym_flat = Ym.reshape(7, N)
+        self.Ym_AG = Ym[3:5].reshape(2, N)
+        rows = self.VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
+        self.VxJ_flat = rows.reshape(2, N)
+        self.R1 = np.zeros((2, n, 6))  # [φ̇₀, φ₀/2]
+        self.R1_row = self.R1.reshape(2 * N)
+        self.R2 = np.zeros((3, n, 6))  # [φ̇_A + φ̈₀ + I𝒟A', φ̇₀ + φ_A/2, φ₀]
+        self.R2_row = self.R2.reshape(3 * N)
+        self.forces = np.zeros((n, 3, 6))  # [f, ḟ, f̈] of each body
+        self.forces_rows = self.forces.reshape(n, 18)
+        self.IY = np.zeros((7, n, 6))
+        self.IY_flat = self.IY.reshape(7, N)
+        self.IY123_flat = self.IY[1:4].reshape(3, N)  # [φ_A, φ₀, I A]
+        self.BI = np.zeros((N, N))  # block-diagonal world inertias
+        self.BI_diag = as_strided(
+            self.BI,
+            (n, 6, 6),
+            (self.BI.strides[0] * 6 + self.BI.strides[1] * 6, *self.BI.strides),
+        )
+        # A × a_g = −a_g × A: the row A @ (−crm(a_g))ᵀ.
+        self.axg = -(self.g @ em).reshape(6, 6)
+
+
 class HigherOrderDynamics:
     """τ, τ̇ and τ̈ of the rigid arm along a trajectory, exactly, by a jerk/snap Newton-Euler pass.
 
@@ -185,111 +301,8 @@ class HigherOrderDynamics:
         self.n = n
         self._model = model
         self._data = model.createData()  # own workspace: never disturbs arm.data
-        # Support matrix P[j, k] = 1 when joint j is joint k or one of its ancestors; body
-        # inertias from composite ones: I_k = Y_k − Σ_{c child of k} Y_c.
-        P = np.zeros((n, n))
-        children = np.eye(n)
-        for k in range(n):
-            for j in model.supports[k + 1]:
-                if j > 0:
-                    P[j - 1, k] = 1.0
-            parent = model.parents[k + 1]
-            if parent > 0:
-                children[parent - 1, k] = -1.0
-        self._P = P
-        self._Pt = np.ascontiguousarray(P.T)
-        self._children = children
         self._composite = self._data.oYcrb
-        self._g = np.array(model.gravity.vector, dtype=float)
-        self._alloc()
-
-    def _alloc(self) -> None:
-        n = self.n
-        N = 6 * n
-        em, ef = _ROW_CROSS
-        # Vectors of all bodies are stored "vector-major", an (n, 6) block per vector, so that a
-        # row of several vectors is one contiguous (6n,) or (k·6n,) array. Per-body linear maps
-        # become block-diagonal (6n, 6n) matrices and a stack of them one 2-D product:
-        # K[0] = [crm(J)ᵀ, 2crm(A)ᵀ, crm(V)ᵀ] and K[1] = [crf(V)ᵀ, 2crf(A)ᵀ, crf(J)ᵀ] (blocks
-        # ordered so that the products below read contiguous stacks); y @ crm(x)ᵀ = (x × y)ᵀ
-        # and f @ crf(x)ᵀ = (x ×* f)ᵀ. Every view the pass reads or writes is made here once:
-        # the pass itself is a fixed sequence of ``ndarray.dot`` products and ufuncs with
-        # preallocated outputs (``dot`` has the least call overhead on such small operands).
-        self._E2 = np.hstack((em, ef))  # x @ E2 → [crm(x)ᵀ | crf(x)ᵀ] flattened
-        self._E2_twice = 2.0 * self._E2
-        K = np.zeros((2, 3, N, N))
-        self._K = K
-        # diag[level]: one (2, n, 6, 6) view of the diagonal blocks of K[0, slot_m] and
-        # K[1, slot_f], written from [crm(X)ᵀ | crf(X)ᵀ] by one assignment.
-        st = K.strides
-        step = st[2] * 6 + st[3] * 6
-        diag = {}
-        for level, (slot_m, slot_f) in {"V": (2, 0), "A": (1, 1), "J": (0, 2)}.items():
-            gap = st[0] + (slot_f - slot_m) * st[1]
-            diag[level] = as_strided(K[0, slot_m], (2, n, 6, 6), (gap, step, st[2], st[3]))
-        self._diag_V, self._diag_A, self._diag_J = diag["V"], diag["A"], diag["J"]
-        self._Km_all = K[0].reshape(3 * N, N)  # [crm(J)ᵀ; 2crm(A)ᵀ; crm(V)ᵀ]
-        self._Km_AV = K[0, 1:].reshape(2 * N, N)
-        self._Km_V = K[0, 2]
-        self._Kf_V = K[1, 0]
-        self._Kf_VA = K[1, :2].reshape(2 * N, N)
-        self._Kf_all = K[1].reshape(3 * N, N)  # [crf(V)ᵀ; 2crf(A)ᵀ; crf(J)ᵀ]
-        self._tmp = np.zeros((n, 72))
-        self._tmp_blocks = self._tmp.reshape(n, 2, 6, 6).transpose(1, 0, 2, 3)
-        # Axis rows B = [s, ṡ, s̈, s⁽³⁾] (chain sums, s⁽³⁾), H = [s/2, ṡ] (s̈ = (s/2)·2crm(A)ᵀ +
-        # ṡ·crm(V)ᵀ) and Bw = [s̈, 2ṡ, s] (τ̈ = Σ Bw·[F, Ḟ, F̈]). A chain sum Pᵀ(Σ_k c_k y_k)
-        # is one product of [Pᵀc_0 | Pᵀc_1 | …] (n, kn) with the stacked rows (kn, 6).
-        B = self._B = np.zeros((4, n, 6))
-        H = self._H = np.zeros((2, n, 6))
-        # Bw and the forces are body-major, (n, 3, 6), so that F = P f is one product (n, n) ×
-        # (n, 18) and τ̈ one row-wise sum.
-        Bw = self._Bw = np.zeros((n, 3, 6))
-        self._Bw_rows = Bw.reshape(n, 18)
-        Bflat = B.reshape(4 * n, 6)
-        self._B01 = Bflat[: 2 * n]  # [s; ṡ]
-        self._B012 = Bflat[: 3 * n]  # [s; ṡ; s̈]
-        self._B123 = Bflat[n:]  # [ṡ; s̈; s⁽³⁾]
-        self._B012_row = B[:3].reshape(3 * N)
-        self._sdd_row = B[2].reshape(N)
-        self._s3_row = B[3].reshape(N)
-        self._H_row = H.reshape(2 * N)
-        # Chain-sum coefficients: [Pᵀq̈ | Pᵀq̇] (acceleration), [Pᵀq⁽³⁾ | 2Pᵀq̈ | Pᵀq̇] (jerk)
-        # and [3Pᵀq⁽³⁾ | 3Pᵀq̈ | Pᵀq̇] (snap without q⁽⁴⁾, on the rows [ṡ; s̈; s⁽³⁾]); the
-        # q̇, q̈ columns are filled by `prepare`, the q⁽³⁾ ones by `second_derivative`.
-        self._CA = np.zeros((n, 2, n))
-        self._CJ = np.zeros((n, 3, n))
-        self._CS = np.zeros((n, 3, n))
-        self._CA_flat = self._CA.reshape(n, 2 * n)
-        self._CJ_flat = self._CJ.reshape(n, 3 * n)
-        self._CS_flat = self._CS.reshape(n, 3 * n)
-        self._CJ_j = self._CJ[:, 0]
-        self._CS_j = self._CS[:, 0]
-        # Motion rows the inertias multiply, [𝒟A', A', V, A, a_g, 𝒟A, 𝒟²A'] (a_g next to A: one
-        # product gives [V × A, V × a_g]).
-        Ym = self._Ym = np.zeros((7, n, 6))
-        Ym[4] = self._g
-        self._Ym_flat = Ym.reshape(7, N)
-        self._Ym_AG = Ym[3:5].reshape(2, N)
-        self._V_row = Ym[2].reshape(N)
-        rows = self._VxJ_rows = np.zeros((2, n, 6))  # [J, V × A']
-        self._VxJ_flat = rows.reshape(2, N)
-        self._R1 = np.zeros((2, n, 6))  # [φ̇₀, φ₀/2]
-        self._R1_row = self._R1.reshape(2 * N)
-        self._R2 = np.zeros((3, n, 6))  # [φ̇_A + φ̈₀ + I𝒟A', φ̇₀ + φ_A/2, φ₀]
-        self._R2_row = self._R2.reshape(3 * N)
-        self._forces = np.zeros((n, 3, 6))  # [f, ḟ, f̈] of each body
-        self._forces_rows = self._forces.reshape(n, 18)
-        self._IY = np.zeros((7, n, 6))
-        self._IY_flat = self._IY.reshape(7, N)
-        self._IY123_flat = self._IY[1:4].reshape(3, N)  # [φ_A, φ₀, I A]
-        self._BI = np.zeros((N, N))  # block-diagonal world inertias
-        self._BI_diag = as_strided(
-            self._BI,
-            (n, 6, 6),
-            (self._BI.strides[0] * 6 + self._BI.strides[1] * 6, *self._BI.strides),
-        )
-        # A × a_g = −a_g × A: the row A @ (−crm(a_g))ᵀ.
-        self._axg = -(self._g @ em).reshape(6, 6)
+        self._w = _PassWorkspace(model)
 
     # -- public ------------------------------------------------------------------------------
     def inverse(
@@ -363,20 +376,20 @@ class HigherOrderDynamics:
         buffers, so a second :meth:`prepare` replaces the point). ``q``, ``dq`` and ``ddq``
         are float64 ``(n,)`` arrays (not checked).
         """
-        data = self._data
+        data, w = self._data, self._w
         v, a = dq, ddq
         pin.computeRNEADerivatives(self._model, data, q, v, a)
-        B, Pt = self._B, self._Pt
+        B, Pt = w.B, w.Pt
         s, sd = B[0], B[1]
         s[...] = data.J.T  # world axes s_j
         sd[...] = data.dJ.T  # ṡ_j = V_j × s_j, the same recursion in Pinocchio
-        np.multiply(s, 0.5, out=self._H[0])
-        self._H[1] = sd
-        Bw = self._Bw
+        np.multiply(s, 0.5, out=w.H[0])
+        w.H[1] = sd
+        Bw = w.Bw
         Bw[:, 2] = s
         np.multiply(sd, 2.0, out=Bw[:, 1])
         # Chain-sum coefficients that depend on q̇, q̈ only.
-        CA, CJ, CS = self._CA, self._CJ, self._CS
+        CA, CJ, CS = w.CA, w.CJ, w.CS
         np.multiply(Pt, a, out=CA[:, 0])
         np.multiply(Pt, v, out=CA[:, 1])
         np.multiply(CA[:, 0], 2.0, out=CJ[:, 1])
@@ -385,12 +398,12 @@ class HigherOrderDynamics:
         CS[:, 2] = CA[:, 1]
         composite = self._composite
         Y = np.array([composite[i].matrix() for i in range(1, self.n + 1)])
-        self._BI_diag[...] = self._children.dot(Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
+        w.BI_diag[...] = w.children.dot(Y.reshape(self.n, 36)).reshape(self.n, 6, 6)
         # Velocity V = Pᵀ(s q̇) and its cross-product blocks.
-        V = self._Ym[2]
+        V = w.Ym[2]
         CA[:, 1].dot(s, V)
-        V.dot(self._E2, self._tmp)
-        self._diag_V[...] = self._tmp_blocks
+        V.dot(w.E2, w.tmp)
+        w.diag_V[...] = w.tmp_blocks
         c3 = data.dtau_dq.dot(v) + data.dtau_dv.dot(a)
         return PreparedPass(np.array(data.tau), np.array(data.M), c3)
 
@@ -400,35 +413,35 @@ class HigherOrderDynamics:
         With ``ddddq = None`` (zero) it is c₄(q, q̇, q̈, q⁽³⁾), so that τ̈ = M q⁽⁴⁾ + c₄. The
         jerks ``dddq`` and snaps ``ddddq`` are float64 ``(n,)`` arrays (not checked).
         """
-        n = self.n
-        B, Ym, tmp, blocks = self._B, self._Ym, self._tmp, self._tmp_blocks
+        n, w = self.n, self._w
+        B, Ym, tmp, blocks = w.B, w.Ym, w.tmp, w.tmp_blocks
         s, sdd = B[0], B[2]
-        Pt = self._Pt
+        Pt = w.Pt
         # Acceleration A = Pᵀ(s q̈ + ṡ q̇) and its cross-product blocks (V's: `prepare`).
         A = Ym[3]
-        self._CA_flat.dot(self._B01, A)
-        A.dot(self._E2_twice, tmp)
-        self._diag_A[...] = blocks
+        w.CA_flat.dot(w.B01, A)
+        A.dot(w.E2_twice, tmp)
+        w.diag_A[...] = blocks
         # s̈ = V × ṡ + A × s; [V × A, V × a_g]; A × a_g.
-        self._H_row.dot(self._Km_AV, self._sdd_row)
-        self._Bw[:, 0] = sdd
-        VxA, VxG = self._Ym_AG.dot(self._Km_V).reshape(2, n, 6)
-        AxG = A.dot(self._axg)
+        w.H_row.dot(w.Km_AV, w.sdd_row)
+        w.Bw[:, 0] = sdd
+        VxA, VxG = w.Ym_AG.dot(w.Km_V).reshape(2, n, 6)
+        AxG = A.dot(w.axg)
         # Jerk J = Pᵀ(s q⁽³⁾ + 2ṡ q̈ + s̈ q̇); s⁽³⁾ = J × s + 2A × ṡ + V × s̈; V × J, V × (V × A').
-        rows = self._VxJ_rows
+        rows = w.VxJ_rows
         J = rows[0]
-        np.multiply(Pt, dddq, out=self._CJ_j)
-        self._CJ_flat.dot(self._B012, J)
-        J.dot(self._E2, tmp)
-        self._diag_J[...] = blocks
-        self._B012_row.dot(self._Km_all, self._s3_row)
+        np.multiply(Pt, dddq, out=w.CJ_j)
+        w.CJ_flat.dot(w.B012, J)
+        J.dot(w.E2, tmp)
+        w.diag_J[...] = blocks
+        w.B012_row.dot(w.Km_all, w.s3_row)
         np.subtract(VxA, VxG, out=rows[1])
-        VxJ, VxVxAp = self._VxJ_flat.dot(self._Km_V).reshape(2, n, 6)
+        VxJ, VxVxAp = w.VxJ_flat.dot(w.Km_V).reshape(2, n, 6)
         # Snap Σ = Pᵀ(s q⁽⁴⁾ + 3ṡ q⁽³⁾ + 3s̈ q̈ + s⁽³⁾ q̇), then 𝒟²A' = Σ + A × a_g − 2V × J +
         # V × (V × A'), 𝒟A = J − V × A, 𝒟A' = 𝒟A + V × a_g, A' = A − a_g.
-        np.multiply(self._CJ_j, 3.0, out=self._CS_j)
+        np.multiply(w.CJ_j, 3.0, out=w.CS_j)
         DDAp = Ym[6]
-        self._CS_flat.dot(self._B123, DDAp)
+        w.CS_flat.dot(w.B123, DDAp)
         if ddddq is not None:
             DDAp += (Pt * ddddq).dot(s)
         DDAp += AxG
@@ -437,22 +450,22 @@ class HigherOrderDynamics:
         DDAp -= VxJ
         np.subtract(J, VxA, out=Ym[5])
         np.add(Ym[5], VxG, out=Ym[0])
-        np.subtract(A, self._g, out=Ym[1])
+        np.subtract(A, w.g, out=Ym[1])
         # [I𝒟A', φ_A, φ₀, I A, ·, I𝒟A, I𝒟²A']
-        IY = self._IY
-        self._Ym_flat.dot(self._BI, self._IY_flat)
+        IY = w.IY
+        w.Ym_flat.dot(w.BI, w.IY_flat)
         IDAp, phiA, phi0, IA, _, IDA, IDDAp = IY
         # Forces (class docstring), with G = A ×* φ₀ + V ×* φ̇₀: f = V ×* φ₀ + φ_A,
         # ḟ = G + φ̇_A, φ̈₀ = G + V ×* (I A) + I𝒟A and f̈ = V ×* (φ̇_A + φ̈₀ + I𝒟A') +
         # 2A ×* (φ̇₀ + φ_A/2) + J ×* φ₀ + I𝒟²A'. A row [x, y, z] times
         # [crf(V)ᵀ; 2crf(A)ᵀ; crf(J)ᵀ] is V ×* x + 2A ×* y + J ×* z.
-        VphiA, Vphi0, VIA = self._IY123_flat.dot(self._Kf_V).reshape(3, n, 6)
-        forces, R1, R2 = self._forces, self._R1, self._R2
+        VphiA, Vphi0, VIA = w.IY123_flat.dot(w.Kf_V).reshape(3, n, 6)
+        forces, R1, R2 = w.forces, w.R1, w.R2
         np.add(Vphi0, phiA, out=forces[:, 0])
         dphi0 = R1[0]
         np.add(Vphi0, IA, out=dphi0)
         np.multiply(phi0, 0.5, out=R1[1])
-        G = self._R1_row.dot(self._Kf_VA).reshape(n, 6)
+        G = w.R1_row.dot(w.Kf_VA).reshape(n, 6)
         x = R2[0]
         np.add(VphiA, IDAp, out=x)  # φ̇_A
         np.add(G, x, out=forces[:, 1])
@@ -463,8 +476,8 @@ class HigherOrderDynamics:
         np.multiply(phiA, 0.5, out=R2[1])
         R2[1] += dphi0
         R2[2] = phi0
-        np.add(self._R2_row.dot(self._Kf_all).reshape(n, 6), IDDAp, out=forces[:, 2])
+        np.add(w.R2_row.dot(w.Kf_all).reshape(n, 6), IDDAp, out=forces[:, 2])
         # Joint forces F = P f; τ̈_j = s̈ᵀF + 2ṡᵀḞ + sᵀF̈.
-        F = self._P.dot(self._forces_rows)
-        F *= self._Bw_rows
+        F = w.P.dot(w.forces_rows)
+        F *= w.Bw_rows
         return F.sum(axis=1)
