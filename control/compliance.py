@@ -291,7 +291,7 @@ class CartesianCompliance(GravityCompensatedLaw):
             EinvT = Einv.transpose(0, 2, 1)  # a view, as E⁻¹.T of each row
         target = self._fixed_target
         if target is None:
-            target = self._target6(t)
+            target = _target6(self, t)
             target_p, target_a = target[..., :3], target[..., 3:]
         else:
             target_p, target_a = self._x_d6_parts
@@ -340,22 +340,6 @@ class CartesianCompliance(GravityCompensatedLaw):
             tau += self._torque_g(theta_j, theta_tilde)
         return tau if C is None else matvec(self._CT, tau)
 
-    def _target6(self, t: float) -> FloatArray:
-        """x_d(t) on the 6-D pose rows, ``(6,)`` (``(B, 6)`` for a stack)."""
-        if self._x_d_fun is not None:
-            x6 = np.zeros(6)
-            x6[self._rows] = self._x_d_fun(t)
-            return x6
-        if not self._moving:
-            return self._x_d6
-        x6 = self._x_d6.copy()
-        for i, law in self._moving:
-            try:
-                x6[i] = law._target6(t)
-            except Exception as exc:
-                raise member_error(i, exc) from exc
-        return x6
-
     def __repr__(self) -> str:
         if self.size is not None:
             return f"CartesianCompliance.stack({self.size} members, task={self.task})"
@@ -389,3 +373,20 @@ def _kinematics(
             except Exception as exc:
                 raise member_error(i, exc) from exc
     return J, pose, Einv
+
+
+def _target6(law: CartesianCompliance, t: float) -> FloatArray:
+    """x_d(t) of ``law`` on the 6-D pose rows, ``(6,)`` (``(B, 6)`` for a stack)."""
+    if law._x_d_fun is not None:
+        x6 = np.zeros(6)
+        x6[law._rows] = law._x_d_fun(t)
+        return x6
+    if not law._moving:
+        return law._x_d6
+    x6 = law._x_d6.copy()
+    for i, member in law._moving:
+        try:
+            x6[i] = _target6(member, t)
+        except Exception as exc:
+            raise member_error(i, exc) from exc
+    return x6

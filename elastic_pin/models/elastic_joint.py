@@ -334,25 +334,10 @@ class ElasticJointRobot(ActuatedRobot):
             if initial_guess is None
             else as_vector("initial_guess", initial_guess, self.n)
         )
-        Kinv = 1.0 / self.joint_stiffness
         if method not in ("newton", "fixed_point"):
             raise InvalidArgument(f"`method` must be 'newton' or 'fixed_point', got {method!r}")
-        eye = np.eye(self.n)
-        residual = np.inf
-        for _ in range(max_iter):
-            r = q + Kinv * self.arm.gravity(q) - th
-            residual = float(np.max(np.abs(r)))
-            if residual < tol:
-                return q
-            if method == "newton":
-                jac = eye + Kinv[:, None] * self.arm.gravity_jacobian(q)
-                q = q - np.linalg.solve(jac, r)
-            else:
-                q = q - r
-        raise ElasticPinError(
-            f"rest_link_position did not converge for `theta` {np.asarray(theta)} with method "
-            f"{method!r}: residual {residual:.3g} after {max_iter} iterations"
-        )
+        Kinv = 1.0 / self.joint_stiffness
+        return _rest_iteration(self.arm, Kinv, th, q, method, tol, max_iter, theta)
 
     def stiff_limit_mass_matrix(self, q: ArrayLike) -> FloatArray:
         """Inertia of the rigid-joint limit K → ∞: M(q) + C⁻ᵀ B C⁻¹ in [kg·m²]."""
@@ -360,3 +345,32 @@ class ElasticJointRobot(ActuatedRobot):
 
     def __repr__(self) -> str:
         return f"ElasticJointRobot({self.name!r}, n={self.n}, K={self.joint_stiffness})"
+
+
+def _rest_iteration(
+    arm: Arm,
+    Kinv: FloatArray,
+    th: FloatArray,
+    q: FloatArray,
+    method: str,
+    tol: float,
+    max_iter: int,
+    theta: ArrayLike,
+) -> FloatArray:
+    """Solve q + K⁻¹g(q) = θ_j = Cθ from q (:meth:`ElasticJointRobot.rest_link_position`)."""
+    eye = np.eye(len(q))
+    residual = np.inf
+    for _ in range(max_iter):
+        r = q + Kinv * arm.gravity(q) - th
+        residual = float(np.max(np.abs(r)))
+        if residual < tol:
+            return q
+        if method == "newton":
+            jac = eye + Kinv[:, None] * arm.gravity_jacobian(q)
+            q = q - np.linalg.solve(jac, r)
+        else:
+            q = q - r
+    raise ElasticPinError(
+        f"rest_link_position did not converge for `theta` {np.asarray(theta)} with method "
+        f"{method!r}: residual {residual:.3g} after {max_iter} iterations"
+    )
