@@ -289,8 +289,9 @@ class StopSides(NamedTuple):
         return delta, s
 
 
-class StopTorques:
-    """The stops of one run, resolved for a robot: which joints, their limits, k and d.
+class StopTorques(JointRange):
+    """The stops of one run, resolved for a robot: which joints, their limits, k and d (and
+    the test of positions against the limits, :class:`JointRange`).
 
     Args:
         robot: The plant.
@@ -299,25 +300,20 @@ class StopTorques:
         options: The stop options.
 
     Attributes:
-        range: The limits and the test of positions against them (:class:`JointRange`).
         joints: Indices of the joints with at least one finite limit, shape ``(m,)``.
         lower: Lower limits of all joints (``-inf`` where there is none), shape ``(n,)``.
         upper: Upper limits of all joints (``inf`` where there is none), shape ``(n,)``.
         stiffness: k of each joint's stops (0 where there is none), shape ``(n,)``.
         damping: d of each joint's stops (0 where there is none), shape ``(n,)``.
         sides: The stops as one-sided constraints (:class:`StopSides`).
-        beyond: :meth:`JointRange.beyond` of :attr:`range` (and so ``joints_beyond``,
-            ``engaged``, ``penetration``, ``check`` and ``quick_bounds``).
     """
 
     def __init__(self, robot: ActuatedRobot, x0: FloatArray, options: JointStops) -> None:
         arm = robot.arm
-        n = self.n = robot.n
-        self.names = arm.joint_names
-        self.range = limits = JointRange(arm)
-        limited = limits.limited
+        super().__init__(arm)
+        n = self.n
+        limited = self.limited
         self.joints = np.flatnonzero(limited)
-        self.lower, self.upper = limits.lower, limits.upper
         self._arm = arm
         m_eff = smallest_effective_inertia(arm)
         if options.stiffness is None:
@@ -328,12 +324,6 @@ class StopTorques:
         self.stiffness = np.where(limited, k, 0.0)
         self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
         self.damping_ratio = zeta
-        self.quick_bounds = limits.quick_bounds
-        self.beyond = limits.beyond
-        self.joints_beyond = limits.joints_beyond
-        self.engaged = limits.engaged
-        self.penetration = limits.penetration
-        self.check = limits.check
         joints, sides, bounds = [], [], []
         for j in range(n):
             for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
@@ -342,15 +332,14 @@ class StopTorques:
                     sides.append(side)
                     bounds.append(limit)
         at = np.array(joints, dtype=int)
-        #: The stops as one-sided constraints (:class:`StopSides`).
         self.sides = StopSides(
             at, np.array(sides), np.array(bounds), self.stiffness[at], self.damping[at]
         )
 
     def torque(self, x: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         """The stop torques on the links at state ``x`` in [N·m] and the signed penetration
-        (:meth:`JointRange.penetration`), each shape ``(n,)``; ``None`` when no joint is beyond
-        a limit."""
+        (:meth:`~JointRange.penetration`), each shape ``(n,)``; ``None`` when no joint is
+        beyond a limit."""
         n = self.n
         q = x[:n]
         over = q - self.upper
