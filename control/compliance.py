@@ -46,8 +46,13 @@ __all__ = ["CartesianCompliance", "PoseReference"]
 #: (a :class:`~elastic_pin.control.QuinticLine` is one).
 PoseReference = ArrayLike | Callable[[float], ArrayLike]
 
+# Looked up once (the single law's step is a few microseconds).
 _LOCAL_WORLD_ALIGNED = pin.LOCAL_WORLD_ALIGNED
 _PI = math.pi
+_frame_jacobian = pin.computeFrameJacobian
+_matrix_to_rpy = pin.rpy.matrixToRpy
+_subtract = np.subtract
+_gravity = pin.computeGeneralizedGravity
 
 
 def _is_diagonal(A: FloatArray) -> bool:
@@ -276,15 +281,17 @@ class CartesianCompliance(GravityCompensatedLaw):
         theta_j = theta if C is None else matvec(C, theta)
         dtheta_j = dtheta if C is None else matvec(C, dtheta)
         theta_tilde = theta_j - self._bias
+        needs_rpy = self._needs_rpy
         # One kinematics pass at θ̃ per row: joint placements, tool placement and Jacobian;
         # with angles in the task, E⁻ᵀ of the roll-pitch-yaw rates.
         if single:
-            J = pin.computeFrameJacobian(
+            J = _frame_jacobian(
                 self._model, self._data, theta_tilde, self._frame, _LOCAL_WORLD_ALIGNED
             )
-            position = self._tool.translation
-            if self._needs_rpy:
-                rpy = pin.rpy.matrixToRpy(self._tool.rotation)
+            tool = self._tool
+            position = tool.translation
+            if needs_rpy:
+                rpy = _matrix_to_rpy(tool.rotation)
                 EinvT = rpy_rate_map(rpy).T
         else:
             J, pose, Einv = _kinematics(self, theta_tilde)
@@ -295,13 +302,13 @@ class CartesianCompliance(GravityCompensatedLaw):
             target_p, target_a = target[..., :3], target[..., 3:]
         else:
             target_p, target_a = self._x_d6_parts
-        if self._needs_rpy:
+        if needs_rpy:
             if single:
                 # e = x_d − [p, rpy], written by parts into the law's work buffer (the numbers
                 # of `target - pose`; the returned torques never alias it).
                 e, e_p, e_a = self._error
-                np.subtract(target_p, position, out=e_p)
-                np.subtract(target_a, rpy, out=e_a)
+                _subtract(target_p, position, out=e_p)
+                _subtract(target_a, rpy, out=e_a)
                 er, ep, ey = e_a.tolist()
                 if abs(er) > _PI or abs(ep) > _PI or abs(ey) > _PI:  # rarely: wrap
                     e_a[...] = (e_a + np.pi) % (2.0 * np.pi) - np.pi
@@ -328,10 +335,11 @@ class CartesianCompliance(GravityCompensatedLaw):
         if single:
             tau = f.dot(J)
             tau -= kd * dtheta_j if kd is not None else self._K_D.dot(dtheta_j)
+            g_const = self._g_const
             if self._online:
-                tau += pin.computeGeneralizedGravity(self._model, self._data, theta_tilde)
-            elif self._g_const is not None:
-                tau += self._g_const
+                tau += _gravity(self._model, self._data, theta_tilde)
+            elif g_const is not None:
+                tau += g_const
             else:
                 tau += self._torque_g(theta_j, theta_tilde)
         else:
