@@ -84,3 +84,34 @@ def test_the_numeric_rule_holds_for_the_state_entries(robot, value) -> None:
         robot.dynamics(listed)
     with pytest.raises(ep.InvalidArgument, match="`x`"):
         robot.dynamics(np.array(listed, dtype=object))
+
+
+def _vsa() -> ep.AntagonisticRobot:
+    spring = ep.ExponentialSpring(4000.0, 10.0)
+    arm = ep.load_arm("two_link")
+    return ep.AntagonisticRobot(
+        arm, spring=spring, motor_radius=0.02, joint_radius=0.04, motor_inertia=0.026
+    )
+
+
+@pytest.mark.parametrize("kind", ["elastic", "coupled", "antagonistic"])
+def test_unchecked_dynamics_is_the_inner_call_with_the_input_term(robot, kind) -> None:
+    rng = np.random.default_rng(9)
+    if kind == "antagonistic":
+        model: ep.ActuatedRobot = _vsa()
+    elif kind == "coupled":
+        C = np.eye(robot.n) + 0.1 * np.tri(robot.n, k=-1)
+        model = ep.ElasticJointRobot(robot.arm, 300.0, 0.05, 0.1, 0.2, coupling=C)
+    else:
+        model = robot
+    q = np.full(model.n, 0.2)
+    if isinstance(model, ep.AntagonisticRobot):
+        x = model.rest_state(q, stiffness=np.full(model.n, 30.0))
+    else:
+        x = model.rest_state(q)
+    x = x + 0.05 * rng.standard_normal(model.nx)
+    u, tau = rng.standard_normal(model.nu), rng.standard_normal(model.n)
+    w = model.input_term(u)
+    assert np.array_equal(model.unchecked_dynamics(x, u), model.state_derivative(x, w))
+    assert np.array_equal(model.unchecked_dynamics(x, u, tau), model.state_derivative(x, w, tau))
+    assert np.array_equal(model.dynamics(x, u), model.unchecked_dynamics(x, u))

@@ -4,7 +4,8 @@ An actuated robot is a rigid :class:`~elastic_pin.arm.Arm` plus motors and trans
 state is one flat vector: the first ``2n`` entries are the link positions and velocities
 ``[q, q̇]``, the rest are motor states; a :class:`StateLayout` says where everything sits and
 names it. :class:`ActuatedRobot` fixes what the simulator, the controllers, the analysis and the
-viewer may use: the state layout, ``dynamics(x, u, wrench)`` and its unchecked inner call
+viewer may use: the state layout, ``dynamics(x, u, wrench)``, the same without checks
+``unchecked_dynamics(x, u, tau_ext)``, and the simulator's inner call
 ``state_derivative(x, w, tau_ext)`` with ``w = input_term(u)`` (the dynamics are affine in u),
 ``linearize``, ``energy``, ``joint_torque(x)``, ``stiffness(x)``, ``commanded_link_position(x)``,
 ``elastic_potential(x)``, rest states and torques, the sensor reading handed to controllers
