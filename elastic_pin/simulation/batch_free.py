@@ -42,7 +42,7 @@ from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from ..models.kinds import BatchDerivative, ModelKind
 from .integrators import fused_maps
-from .runge_kutta import rk4_step
+from .runge_kutta import rk4_steps
 
 __all__ = ["FreePass", "FreeStep", "MapsFunction"]
 
@@ -346,9 +346,6 @@ class FreePass:
             dx[:, n : 2 * n] = acc.T
         return dx
 
-    def _rhs_of(self, rows: int, w: FloatArray, x: FloatArray) -> FloatArray:
-        return self._rhs(rows, x, w)
-
     def _rhs_pass(self, xs: FloatArray, ws: FloatArray) -> FloatArray:
         n = self.n
         x = xs.copy()
@@ -356,9 +353,7 @@ class FreePass:
         for s in range(self.s_max):
             rows = self.active[s]
             xr, wr = x[:rows], ws[:rows]
-            f = partial(self._rhs_of, rows, wr)
-            x_end, _, stages = rk4_step(f, xr, self.h[:rows])
-            for i, xi in enumerate(stages):
-                args[s, i, : 2 * n, :rows] = xi[:, : 2 * n].T
-            x[:rows] = x_end
+            # The stage states' [q, q̇] into the node slots, (1, 4, rows, 2n) views.
+            nodes = args[s : s + 1, :, : 2 * n, :rows].transpose(0, 1, 3, 2)
+            x[:rows] = rk4_steps(partial(self._rhs, rows), xr, wr, self.h[:rows], 1, nodes)[0]
         return x

@@ -41,7 +41,7 @@ from .result import SimulationResult
 from .run_options import RunOptions
 from .run_result import ended_result, run_result
 from .simulator import controller_command
-from .stops import JointRange
+from .stops import joint_range
 
 __all__ = ["BatchRun", "MemberReader"]
 
@@ -116,7 +116,7 @@ class BatchRun:
         )
         self.has_stops = np.array([steppers[i].has_stops for i in idx], dtype=bool)
         self.checked = np.array([steppers[i].checked for i in idx], dtype=bool)
-        self.limits = JointRange(robots[0].arm) if self.has_stops.any() else None
+        self.limits = joint_range(robots[0].arm) if self.has_stops.any() else None
         self.own_loop = np.flatnonzero(~self.in_batch)
         self._all_in_batch = bool(self.in_batch.all())
         if self.free is not None:  # the substeps each member takes, (S, members in the batch)

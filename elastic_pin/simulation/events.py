@@ -31,7 +31,7 @@ from ..environment import ElasticWall, Environment
 from ..models.base import ActuatedRobot
 from .fused import fused_steps
 from .integrators import fused_maps
-from .runge_kutta import rk4_step
+from .runge_kutta import rk4_steps
 from .stops import StopSides, StopTorques
 
 __all__ = ["HybridPass", "PassResult"]
@@ -199,9 +199,8 @@ class HybridPass:
 
     def _plain(self, x: FloatArray, w: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
         """One RK4 step of size h in the current mode: end state and k1."""
-        rhs = self._rhs
-        step = rk4_step(lambda y: rhs(y, w), x, h)
-        return step.x, step.k1
+        x_end, k1 = rk4_steps(self._rhs, x, w, h)
+        return x_end, k1
 
     def _fused_step(self, h: float) -> Callable[..., FloatArray]:
         """One fused RK4 step of size h with the loads added to each stage's torque."""

@@ -26,7 +26,7 @@ from .._validation import FloatArray
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot
 from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
-from .runge_kutta import dop853, end_state, rk4_step
+from .runge_kutta import dop853, end_state, rk4_steps
 from .stick_slip import StickSlip
 
 __all__ = ["FrictionSteps", "friction_stepper", "friction_steps"]
@@ -38,8 +38,11 @@ STRIBECK_BAND = 3.0
 def _rk4_partial(model: StickSlip) -> Callable[[FloatArray, FloatArray, float], FloatArray]:
     evaluate = model.evaluate
 
+    def derivative(x: FloatArray, w: FloatArray) -> FloatArray:
+        return evaluate(x, w)[0]
+
     def integrate(x: FloatArray, w: FloatArray, h: float) -> FloatArray:
-        return np.asarray(rk4_step(lambda y: evaluate(y, w)[0], x, h).x)
+        return np.asarray(rk4_steps(derivative, x, w, h)[0])
 
     return integrate
 

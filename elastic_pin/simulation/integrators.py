@@ -34,7 +34,7 @@ from ..models.base import ActuatedRobot
 from .exponential import Exponential
 from .fixed_step import FixedStep
 from .fused import fused_steps
-from .runge_kutta import dop853, end_state, rk4_step
+from .runge_kutta import dop853, end_state, rk4_steps
 
 __all__ = [
     "RK4",
@@ -198,17 +198,14 @@ def _rk4(
     h: float,
     substeps: int,
 ) -> FloatArray:
-    def free(y: FloatArray) -> FloatArray:
-        return rhs(y, w, None)
+    if external is None:
+        return rk4_steps(rhs, x, w, h, substeps)[0]
+    contact = external
 
-    def touched(y: FloatArray) -> FloatArray:
-        assert external is not None
-        return rhs(y, w, external(y))
+    def touched(y: FloatArray, w: FloatArray) -> FloatArray:
+        return rhs(y, w, contact(y))
 
-    f = free if external is None else touched
-    for _ in range(substeps):
-        x = rk4_step(f, x, h).x
-    return x
+    return rk4_steps(touched, x, w, h, substeps)[0]
 
 
 class FusedRK4(NamedTuple):
@@ -271,7 +268,7 @@ def _fused_maps(n: int, nx: int, L: FloatArray, h: float) -> tuple[list[FloatArr
     X[:, :nx] = np.eye(nx)
     stage_maps: list[FloatArray] = []
 
-    def stage(Xi: FloatArray) -> FloatArray:
+    def stage(Xi: FloatArray, _w: None) -> FloatArray:
         # The RK4 tableau applied to maps: each stage's ABA arguments and its k as maps of z.
         i = len(stage_maps)
         tau = L[v] @ Xi + w_map[v]
@@ -280,7 +277,7 @@ def _fused_maps(n: int, nx: int, L: FloatArray, h: float) -> tuple[list[FloatArr
         k[v, 2 * nx + i * n : 2 * nx + (i + 1) * n] += np.eye(n)
         return k
 
-    end = np.ascontiguousarray(rk4_step(stage, X, h).x)
+    end = np.ascontiguousarray(rk4_steps(stage, X, None, h)[0])
     return stage_maps, end
 
 

@@ -36,8 +36,14 @@ from .contact_step import refined_substeps as _substeps
 from .events import HybridPass
 from .exponential import Exponential, fused_exponential
 from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
-from .runge_kutta import dop853, end_state, rk4_step
-from .stops import JointRange, JointStops, StopTorques, joint_limit_options, sample_penetration
+from .runge_kutta import dop853, end_state, rk4_steps
+from .stops import (
+    JointStops,
+    StopTorques,
+    joint_limit_options,
+    joint_range,
+    sample_penetration,
+)
 
 __all__ = [
     "PeriodStepper",
@@ -101,7 +107,7 @@ class PeriodStepper:
         # Time and force magnitude of the sample before the end of the last refined period.
         self._tail = (0.0, 0.0)
         self._mask = np.zeros(n, dtype=bool)  # the joints whose stops set the refined step
-        limits = JointRange(robot.arm)
+        limits = joint_range(robot.arm)
         limited = limits.any_limited
         self.stops = StopTorques(robot, x0, options) if limited and mode == "stop" else None
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
@@ -368,16 +374,11 @@ def _free_motion(plant: Plant, h: float, scheme: str | None) -> _FreeMotion:
     nodes = np.zeros((substeps, 4, n))
     rhs = robot.state_derivative
 
-    def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
-        def f(y: FloatArray) -> FloatArray:
-            return rhs(y, w, flagged(y))
+    def f(y: FloatArray, w: FloatArray) -> FloatArray:
+        return rhs(y, w, flagged(y))
 
-        for s in range(substeps):
-            x, _, stages = rk4_step(f, x, h)
-            node = nodes[s]
-            for i, y in enumerate(stages):
-                node[i] = y[:n]
-        return x
+    def coarse(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        return rk4_steps(f, x, w, h, substeps, nodes)[0]
 
     return _FreeMotion(coarse, nodes, hit, None)
 

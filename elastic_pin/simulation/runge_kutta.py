@@ -2,7 +2,7 @@
 
 Every fixed-step pass of the simulator (the free-motion loop, the guarded pass that keeps its
 nodes, the refined pass across contacts, the stick-slip stepper, a batch's free pass) takes
-its classical RK4 steps through :func:`rk4_step`, so that they sum the same terms in the same
+its classical RK4 steps through :func:`rk4_steps`, so that they sum the same terms in the same
 order and agree bit for bit where their right-hand sides do. The adaptive passes call scipy's
 DOP853 through :func:`dop853`, which turns a failed integration into
 :class:`~elastic_pin.errors.SimulationDiverged`. (The fused stage maps of
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -22,45 +22,54 @@ from scipy.integrate import solve_ivp
 from .._validation import FloatArray
 from ..errors import SimulationDiverged
 
-__all__ = ["RK4Step", "dop853", "end_state", "rk4_step"]
+__all__ = ["dop853", "end_state", "rk4_steps"]
 
 
-class RK4Step(NamedTuple):
-    """One classical RK4 step.
-
-    Attributes:
-        x: The state at the step's end.
-        k1: The derivative at the step's start (for a Hermite interpolant over the step).
-        nodes: The four stage states x, x + h/2 k1, x + h/2 k2, x + h k3.
-    """
-
-    x: Any
-    k1: Any
-    nodes: tuple[Any, Any, Any, Any]
-
-
-def rk4_step(f: Callable[[Any], Any], x: Any, h: Any) -> RK4Step:
-    """One classical RK4 step of size ``h`` of ẋ = f(x).
+def rk4_steps(
+    f: Callable[..., Any],
+    x: Any,
+    w: Any,
+    h: Any,
+    substeps: int = 1,
+    nodes: Any = None,
+) -> tuple[Any, Any]:
+    """``substeps`` classical RK4 steps of size ``h`` of ẋ = f(x, w), w held over them.
 
     Args:
-        f: The right-hand side of a state (or of a stack of states, rows, with ``h`` a column
-            of step sizes).
-        x: The state at the step's start.
+        f: The right-hand side ``f(x, w)`` of a state (or of a stack of states, rows, with
+            ``h`` a column of step sizes).
+        x: The state at the start.
+        w: The input term, the same at every stage (anything ``f`` takes).
         h: The step [s], a number or an array that broadcasts against ``x``.
+        substeps: The number of steps.
+        nodes: Where to keep the stage states, or ``None``: an array ``(substeps, 4, ..., m)``
+            whose ``nodes[s, i]`` receives ``y[..., :m]`` of stage i of step s (the stage
+            states x, x + h/2 k1, x + h/2 k2, x + h k3; ``m`` from the array's last axis).
 
     Returns:
-        The end state, k1 and the stage nodes; the end state is
-        x + h/6 (k1 + 2 (k2 + k3) + k4), in this order of operations.
+        The end state, each step's x + h/6 (k1 + 2 (k2 + k3) + k4) in this order of
+        operations, and the last step's k1 (for a Hermite interpolant over a single step).
     """
     half = 0.5 * h
-    k1 = f(x)
-    x2 = x + half * k1
-    k2 = f(x2)
-    x3 = x + half * k2
-    k3 = f(x3)
-    x4 = x + h * k3
-    k4 = f(x4)
-    return RK4Step(x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4), k1, (x, x2, x3, x4))
+    sixth = h / 6.0
+    m = 0 if nodes is None else nodes.shape[-1]
+    k1 = None
+    for s in range(substeps):
+        k1 = f(x, w)
+        x2 = x + half * k1
+        k2 = f(x2, w)
+        x3 = x + half * k2
+        k3 = f(x3, w)
+        x4 = x + h * k3
+        k4 = f(x4, w)
+        if nodes is not None:
+            node = nodes[s]
+            node[0] = x[..., :m]
+            node[1] = x2[..., :m]
+            node[2] = x3[..., :m]
+            node[3] = x4[..., :m]
+        x = x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+    return x, k1
 
 
 def dop853(

@@ -54,9 +54,9 @@ from .saturation import saturation_from
 from .sensors import sensor_model
 from .stick_slip import has_friction
 from .stops import (
-    JointRange,
     JointStops,
     joint_limit_options,
+    joint_range,
     pinned_joint_limits,
     stop_frequency_function,
     stop_torque_function,
@@ -329,7 +329,7 @@ def _limit_checked(
     mode, _ = joint_limit_options(joint_limits)
     if mode != "error":
         return advance
-    checker = JointRange(robot.arm)
+    checker = joint_range(robot.arm)
     n = robot.n
     checker.check(x0[:n], t0)
 

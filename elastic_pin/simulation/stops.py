@@ -52,6 +52,7 @@ __all__ = [
     "default_stop_stiffness",
     "joint_limit_contacts",
     "joint_limit_options",
+    "joint_range",
     "limit_violation_error",
     "pinned_joint_limits",
     "sample_penetration",
@@ -263,6 +264,18 @@ class JointRange:
         raise limit_violation_error(self.names[i], q[i], self.lower[i], self.upper[i], t)
 
 
+#: Each arm's joint range, built once.
+_RANGE_CACHE: weakref.WeakKeyDictionary[Arm, JointRange] = weakref.WeakKeyDictionary()
+
+
+def joint_range(arm: Arm) -> JointRange:
+    """The :class:`JointRange` of ``arm``, built once per arm (its limits are fixed)."""
+    limits = _RANGE_CACHE.get(arm)
+    if limits is None:
+        limits = _RANGE_CACHE[arm] = JointRange(arm)
+    return limits
+
+
 class StopSides(NamedTuple):
     """The stops of a run as one-sided constraints: one per finite limit of a joint.
 
@@ -378,7 +391,7 @@ def stop_torque_function(
     :class:`JointStops`; the other modes add none), for a stepper that takes external joint
     torques at every node as they are (the friction stepper)."""
     mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or not JointRange(robot.arm).any_limited:
+    if mode != "stop" or not joint_range(robot.arm).any_limited:
         return external
     stops = StopTorques(robot, x0, options)
 
@@ -399,7 +412,7 @@ def stop_frequency_function(
     none is), for a stepper that refines its step while a stop acts (the friction stepper);
     ``None`` when ``joint_limits`` adds no stops."""
     mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or not JointRange(robot.arm).any_limited:
+    if mode != "stop" or not joint_range(robot.arm).any_limited:
         return None
     stops = StopTorques(robot, x0, options)
     n = robot.n
@@ -432,7 +445,7 @@ def limit_violation_error(
 def sample_penetration(robot: ActuatedRobot, q: FloatArray) -> FloatArray:
     """Signed penetration of the sampled link positions ``q`` (…, n) beyond the arm's limits:
     q − hi above, q − lo below, 0 between (q minus q clipped to the limits; exact)."""
-    limits = JointRange(robot.arm)
+    limits = joint_range(robot.arm)
     q = np.ascontiguousarray(q)
     clipped = np.clip(q, limits.lower, limits.upper)
     return np.subtract(q, clipped, out=clipped)
