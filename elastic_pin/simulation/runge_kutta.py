@@ -1,4 +1,4 @@
-"""The Runge-Kutta arithmetic of the simulator, written once: the classical RK4 step and DOP853.
+"""The Runge-Kutta arithmetic of the simulator, written once: classical RK4 steps and DOP853.
 
 Every fixed-step pass of the simulator (the free-motion loop, the guarded pass that keeps its
 nodes, the refined pass across contacts, the stick-slip stepper, a batch's free pass) takes
@@ -6,8 +6,8 @@ its classical RK4 steps through :func:`rk4_steps`, so that they sum the same ter
 order and agree bit for bit where their right-hand sides do. The adaptive passes call scipy's
 DOP853 through :func:`dop853`, which turns a failed integration into
 :class:`~elastic_pin.errors.SimulationDiverged`. (The fused stage maps of
-:func:`~elastic_pin.simulation.integrators.fused_maps` are the same tableau applied to linear
-maps.)
+:func:`~elastic_pin.simulation.integrators.fused_maps` are built by :func:`rk4_steps` too,
+applied to linear maps instead of states.)
 """
 
 from __future__ import annotations
