@@ -211,7 +211,8 @@ class PeriodStepper:
         :mod:`~elastic_pin.simulation.batch`): the pass ended at ``x_free``, its RK4 nodes had
         the link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether
         one of them touched an environment. The period is redone when a stop or a contact
-        acts, exactly as :attr:`advance` would, and ``joint_limits="error"`` is checked.
+        acts, exactly as the stepper's own ``advance`` would, and ``joint_limits="error"`` is
+        checked.
 
         Returns:
             The state at the end of the period.
