@@ -44,9 +44,9 @@ import pinocchio as pin
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation.batch import default_threads
-from elastic_pin.simulation.batch_free import FreePass
-from elastic_pin.simulation.batch_run import _stage_maps
+from elastic_pin.simulation.batch.batch_free import FreePass
+from elastic_pin.simulation.batch.batch_run import _stage_maps
+from elastic_pin.simulation.batch.runs import default_threads
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import meta, parse_args, rotated, stats, write_json

@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 import elastic_pin as ep
-from elastic_pin.simulation.exponential_maps import scheme_stages
+from elastic_pin.simulation.stepping.exponential_maps import scheme_stages
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import calls_for as _calls_for

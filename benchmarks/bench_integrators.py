@@ -112,7 +112,7 @@ def measure(quick: bool) -> dict[str, Any]:
         out[name] = {
             "t_final": t,
             "omega_max": robot.highest_frequency(x0),
-            "omega_link": ep.simulation.exponential.link_frequency(robot, x0),
+            "omega_link": ep.simulation.stepping.exponential.link_frequency(robot, x0),
             "elastic_energy_J": robot.elastic_potential(x0),
             "aba_us": aba,
             "rows": rows,

@@ -13,8 +13,8 @@ evaluated at the measured (or estimated) state; Q is inverted joint by joint in 
 and a singular Q raises :class:`~elastic_pin.errors.SingularDecoupling` instead of returning a
 huge torque. The law linearizes the smooth, friction-free model: viscous damping is in it,
 dry friction (``joint_friction``, ``motor_friction``) only in the simulator, where it is a
-disturbance; so are the simulator's joint stops (:mod:`elastic_pin.simulation.stops`): while a
-stop acts the errors leave the designed dynamics. One law serves one measurement or a batch of
+disturbance; so are the simulator's joint stops (:mod:`elastic_pin.simulation.hybrid.stops`): while
+a stop acts the errors leave the designed dynamics. One law serves one measurement or a batch of
 B (every row with its gains and references); :meth:`FeedbackLinearization.stack` makes the law
 of B members with their own, the same outer law and solve over a member axis.
 """

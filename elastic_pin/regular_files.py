@@ -10,8 +10,8 @@ refuses one that grew while it was read. Every file the library reads from a cal
 goes through here: URDFs (:func:`~elastic_pin.urdf_source.read_urdf`), robot parameter files
 (:func:`~elastic_pin.robot_schema.read_robot_file`), Collada meshes
 (:func:`~elastic_pin.mesh_files.check_mesh`) and saved results
-(:func:`~elastic_pin.simulation.storage.load_result`). Each caller names the file its own way
-and raises its own error class (``URDFError``, ``ParameterFileError``, ``InvalidArgument``).
+(:func:`~elastic_pin.simulation.record.storage.load_result`). Each caller names the file its own
+way and raises its own error class (``URDFError``, ``ParameterFileError``, ``InvalidArgument``).
 Every file the library writes to a caller's path (saved results, exported viewer pages, plots)
 is checked first by :func:`output_path`, before any work is done (a folder, a device or a FIFO,
 or a path under a file is refused, naming the path), and its missing folders are made by

@@ -8,7 +8,8 @@ joints and motors; optionally the motors' peak torque and speed, set with
 configuration, in the versioned format of :mod:`elastic_pin.robot_schema`. :func:`robot_spec`
 reads and checks a file; :func:`load_robot` builds the model it describes. A path to a user's
 JSON file works too. A loaded robot remembers its :class:`RobotSpec` (``robot.spec``), so that a
-saved simulation result can rebuild it (:func:`~elastic_pin.simulation.storage.load_result`).
+saved simulation result can rebuild it
+(:func:`~elastic_pin.simulation.record.storage.load_result`).
 """
 
 from __future__ import annotations

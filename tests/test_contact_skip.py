@@ -16,8 +16,8 @@ from test_higher_order import mixed_tree_arm
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation import contact
-from elastic_pin.simulation.contact import tool_speed_bounds
+from elastic_pin.simulation.hybrid import contact
+from elastic_pin.simulation.hybrid.contact import tool_speed_bounds
 
 
 @pytest.mark.parametrize("name", ["two_link", "dexter", "panda"])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import elastic_pin as ep
-from elastic_pin.simulation.contact_step import contact_frequency, peak_of_samples
+from elastic_pin.simulation.hybrid.contact_step import contact_frequency, peak_of_samples
 
 #: The two-link arm released from its start pose falls under gravity onto a floor at z = 0.2 m.
 FLOOR = ([0.0, 0.0, 0.2], [0.0, 0.0, 1.0])

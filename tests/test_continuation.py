@@ -204,7 +204,7 @@ def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> Non
     which moves with the state of an antagonistic joint: the result keeps the stops it used
     (stiffness pinned), continue_simulation and a saved record reuse them, so a continued run
     has the first run's stops, not those of its own start."""
-    from elastic_pin.simulation.stops import StopTorques
+    from elastic_pin.simulation.hybrid.stops import StopTorques
 
     robot = ep.load_robot("two_link_vsa")
     assert isinstance(robot, ep.AntagonisticRobot)

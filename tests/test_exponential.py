@@ -1,6 +1,6 @@
-"""The exponential Runge-Kutta integrator (elastic_pin.simulation.exponential): exact where the
-plant is linear, fourth order on two_link, with joint stops and walls, continued runs, saved
-results, and the robots it refuses."""
+"""The exponential Runge-Kutta integrator (elastic_pin.simulation.stepping.exponential): exact
+where the plant is linear, fourth order on two_link, with joint stops and walls, continued runs,
+saved results, and the robots it refuses."""
 
 from __future__ import annotations
 
@@ -12,14 +12,14 @@ import pytest
 from scipy.linalg import expm
 
 import elastic_pin as ep
-from elastic_pin.simulation.exponential import (
+from elastic_pin.simulation.stepping.exponential import (
     exponential_maps,
     fused_exponential,
     link_frequencies,
     link_frequency,
     phi_functions,
 )
-from elastic_pin.simulation.integrators import integrator_from
+from elastic_pin.simulation.stepping.integrators import integrator_from
 
 
 def sea_two_link() -> tuple[ep.ElasticJointRobot, np.ndarray]:
@@ -294,7 +294,7 @@ def test_maps_of_many_robots_are_each_robots_own() -> None:
     """The maps of many robots with their own drive constants, computed in one stacked call
     (as a batch of parameter variants does), are each robot's own maps bit for bit, for both
     schemes; a robot met twice gets the same (kept) maps."""
-    from elastic_pin.simulation import exponential_maps as em
+    from elastic_pin.simulation.stepping import exponential_maps as em
 
     dexter = ep.load_robot("dexter")
     rng = np.random.default_rng(4)

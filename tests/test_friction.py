@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import elastic_pin as ep
-from elastic_pin.simulation.friction_stepper import friction_stepper, friction_steps
-from elastic_pin.simulation.integrators import RK4, Plant
-from elastic_pin.simulation.stick_slip import has_friction
+from elastic_pin.simulation.friction.friction_stepper import friction_stepper, friction_steps
+from elastic_pin.simulation.friction.stick_slip import has_friction
+from elastic_pin.simulation.stepping.integrators import RK4, Plant
 
 DATA = Path(__file__).parent / "data"
 URDF_DIR = Path(str(ep.robot_spec("two_link").source)).parent
@@ -526,7 +526,7 @@ def test_saved_results_record_and_rebuild_the_friction(tmp_path: Path) -> None:
 def test_a_continued_friction_run_is_the_long_run_bit_for_bit(tmp_path: Path) -> None:
     """The modes are taken again from the state at the joint, and the fine steps of the
     Stribeck band from the state at each coarse step: nothing depends on where a run began."""
-    from elastic_pin.simulation.continuation import continue_simulation
+    from elastic_pin.simulation.record.continuation import continue_simulation
 
     arm = one_link(tmp_path, horizontal=True)
     robot = ep.ElasticJointRobot(

@@ -14,8 +14,8 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation import stops
-from elastic_pin.simulation.stops import StopTorques
+from elastic_pin.simulation.hybrid import stops
+from elastic_pin.simulation.hybrid.stops import StopTorques
 
 G_TORQUE = 9.81 * 0.25  # m g l_c of the one-link pendulum [N·m]
 

@@ -28,7 +28,7 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation.storage import read_metadata
+from elastic_pin.simulation.record.storage import read_metadata
 
 # The child's address space: enough for Python, NumPy and Pinocchio (about 1 GB mapped), far
 # too little to read /dev/zero for long; a regression ends in a MemoryError, not the machine.

@@ -209,7 +209,7 @@ def test_truncation_follows_every_per_sample_field() -> None:
             default_factory=lambda: np.zeros(0), metadata={"per_sample": False}
         )
 
-    from elastic_pin.simulation.records import truncated
+    from elastic_pin.simulation.record.records import truncated
 
     robot, x0 = two_link()
     res = ep.simulate(robot, None, x0, 0.01)

@@ -18,7 +18,7 @@ import pytest
 
 import elastic_pin as ep
 from elastic_pin import control
-from elastic_pin.simulation import record_rules
+from elastic_pin.simulation.record import record_rules
 
 
 def short_run(robot: ep.ActuatedRobot, x0: np.ndarray, **kwargs) -> ep.SimulationResult:

@@ -9,8 +9,8 @@ box of joint space; :func:`closed_loop_eigenvalues` linearizes the closed loop
 differences) and returns its eigenvalues, whose real parts decide local stability. The model is
 the smooth, friction-free one (viscous damping in it, dry friction only in the simulator, where
 a stuck joint can rest anywhere its holding torque stays below the breakaway torque), without
-the simulator's joint stops (:mod:`elastic_pin.simulation.stops`) and contacts: an equilibrium
-past a joint limit is reported as it is.
+the simulator's joint stops (:mod:`elastic_pin.simulation.hybrid.stops`) and contacts: an
+equilibrium past a joint limit is reported as it is.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ class FusedTerms(NamedTuple):
             product, and one extra row sums the work vector: a finiteness check for free).
         E_in: The deflection map with the kernel's input scale, ``s_in·E``, ``(2n, 6n)``.
         H: ẋ before ABA as ``H [x; h(E_in x); 1]``, shape ``(6n, 8n + 1)`` (a batch of runs
-            evaluates it for many states at once, :mod:`~elastic_pin.simulation.batch_free`).
+            evaluates it for many states at once, :mod:`~elastic_pin.simulation.batch.batch_free`).
         func: The kernel's core h as ``func(z, out)`` on deflections laid out ``(..., 2, n)``,
             or ``None`` when h ≡ 0.
     """

@@ -222,7 +222,7 @@ class ActuatedRobot(ModelKind, ABC):
         """Set ``joint_friction`` and ``motor_friction``, broadcast to the joints and motors.
 
         Friction is not part of :meth:`dynamics` or :meth:`linearize` (the smooth model): the
-        simulator applies it (:mod:`elastic_pin.simulation.stick_slip`).
+        simulator applies it (:mod:`elastic_pin.simulation.friction.stick_slip`).
         """
         self.joint_friction = friction_for("joint_friction", joint_friction, self.arm.nv)
         self.motor_friction = friction_for(
@@ -375,7 +375,8 @@ class ActuatedRobot(ModelKind, ABC):
         """State derivative ẋ = f(x, u, h), shape ``(nx,)``.
 
         The smooth model: viscous damping is in it, dry friction (``joint_friction``,
-        ``motor_friction``) only in the simulator (:mod:`elastic_pin.simulation.stick_slip`).
+        ``motor_friction``) only in the simulator
+        (:mod:`elastic_pin.simulation.friction.stick_slip`).
 
         Args:
             x: State, shape ``(nx,)``.

@@ -9,9 +9,9 @@ coordinate slips with velocity v its friction torque is
 and while it sticks (v = 0) the friction takes whatever value in [−F_s, F_s] holds it at rest.
 b_v comes *in addition to* the models' ``link_damping`` / ``motor_damping``, which are part of
 the smooth model (``dynamics``, ``linearize``); dry friction is not: only the simulator applies
-it (:mod:`elastic_pin.simulation.stick_slip`). Robots carry it as ``robot.joint_friction`` (on
-the link coordinates q) and ``robot.motor_friction`` (on the motor positions, in the order of u),
-``None`` when absent.
+it (:mod:`elastic_pin.simulation.friction.stick_slip`). Robots carry it as ``robot.joint_friction``
+(on the link coordinates q) and ``robot.motor_friction`` (on the motor positions, in the order of
+u), ``None`` when absent.
 """
 
 from __future__ import annotations

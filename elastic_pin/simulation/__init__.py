@@ -10,20 +10,35 @@ or a contact acts. Controllers and sensor pipelines follow the :class:`Controlle
 follows :class:`BatchedLaw` (:func:`is_batched`). A result is saved with
 ``result.save(path)`` and read back by :func:`load_result`; a run is continued by
 :func:`continue_simulation` (or ``simulate(..., t0=..., reset=False)``).
+
+The sub-packages name the concepts. :mod:`~elastic_pin.simulation.stepping`
+advances the plant between two samples: the method objects and their one step rule, the one RK4
+step and DOP853 helper, the fused stage maps and the exponential maps, and the period stepper that
+runs one control period. :mod:`~elastic_pin.simulation.hybrid` holds what makes the dynamics
+hybrid: joint stops (the one test of link positions against the limits), environment contact, event
+location. :mod:`~elastic_pin.simulation.friction` is dry friction's stick-slip law and stepper.
+:mod:`~elastic_pin.simulation.record` is what a run leaves: the result, its construction, the rules
+a record follows, saving and loading. :mod:`~elastic_pin.simulation.batch` advances many runs
+together. Beside them, the pieces a single run and a batch share: the keyword check
+(:mod:`~elastic_pin.simulation.run_options`), the divergence test
+(:mod:`~elastic_pin.simulation.divergence`), the end messages
+(:mod:`~elastic_pin.simulation.messages`), the protocols
+(:mod:`~elastic_pin.simulation.protocols`), sensors and saturation; and
+:mod:`~elastic_pin.simulation.simulator`, the single run's sample loop.
 """
 
 from . import protocols as _protocols
-from .batch import default_threads, simulate_batch
-from .batch_result import BatchResult
-from .continuation import continue_simulation
-from .exponential import Exponential
-from .integrators import RK4, Adaptive, Integrator, Plant
+from .batch.batch_result import BatchResult
+from .batch.runs import default_threads, simulate_batch
+from .hybrid.stops import JointLimitContact, JointStops
 from .protocols import BatchedLaw, Controller, SensorModel, is_batched
-from .result import SimulationResult
+from .record.continuation import continue_simulation
+from .record.result import SimulationResult
+from .record.storage import load_result
 from .sensors import IdealSensors
 from .simulator import simulate
-from .stops import JointLimitContact, JointStops
-from .storage import load_result
+from .stepping.exponential import Exponential
+from .stepping.integrators import RK4, Adaptive, Integrator, Plant
 
 __all__ = [
     "RK4",

@@ -5,12 +5,12 @@ take the same keywords (names, meanings, defaults, order; the batch adds ``threa
 hand them to :func:`run_options`, which checks them with the same messages and returns them as
 a :class:`RunOptions`: the sampling instants, the integrator option object, the divergence
 test, the progress callback. Integrator settings live in the option objects only
-(:class:`~elastic_pin.simulation.integrators.RK4`,
-:class:`~elastic_pin.simulation.exponential.Exponential`,
-:class:`~elastic_pin.simulation.integrators.Adaptive`; the names ``"rk4"``, ``"exponential"``
-and ``"adaptive"`` stand for their defaults): the keywords ``step_ratio``, ``max_step``,
-``rtol`` and ``atol``, once accepted beside ``method``, are refused with the option object to
-pass instead (:func:`refuse_keywords`).
+(:class:`~elastic_pin.simulation.stepping.integrators.RK4`,
+:class:`~elastic_pin.simulation.stepping.exponential.Exponential`,
+:class:`~elastic_pin.simulation.stepping.integrators.Adaptive`; the names ``"rk4"``,
+``"exponential"`` and ``"adaptive"`` stand for their defaults): the keywords ``step_ratio``,
+``max_step``, ``rtol`` and ``atol``, once accepted beside ``method``, are refused with the option
+object to pass instead (:func:`refuse_keywords`).
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from .._validation import FloatArray, nonnegative_scalar, positive_scalar, short
 from ..environment import Environment, as_environments
 from ..errors import InvalidArgument, UnknownOption
 from .divergence import DivergenceTest
-from .integrators import Integrator, integrator_from
-from .records import sample_times
-from .stops import JointStops, joint_limit_options
+from .hybrid.stops import JointStops, joint_limit_options
+from .record.records import sample_times
+from .stepping.integrators import Integrator, integrator_from
 
 __all__ = [
     "INTEGRATOR_KEYWORDS",
@@ -60,7 +60,7 @@ class RunOptions(NamedTuple):
         t0: Start time [s].
         n_samples: Control periods from ``t0`` to ``t_final``.
         times: The sampling instants, shape ``(n_samples + 1,)``
-            (:func:`~elastic_pin.simulation.records.sample_times`).
+            (:func:`~elastic_pin.simulation.record.records.sample_times`).
         integrator: The integrator option object.
         on_range_violation: ``"error"`` or ``"warn"``.
         divergence: The divergence test of ``divergence_limit``.

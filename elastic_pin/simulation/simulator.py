@@ -2,18 +2,18 @@
 
 The controller is sampled every ``dt_control`` and its torque held constant in between
 (zero-order hold), as on a real digital controller; between samples the continuous plant
-ẋ = f(x, u, h) is advanced by an integrator (:mod:`~elastic_pin.simulation.integrators`). The
-controller sees only a :class:`~elastic_pin.models.base.Measurement` (by default the motor
+ẋ = f(x, u, h) is advanced by an integrator (:mod:`~elastic_pin.simulation.stepping.integrators`).
+The controller sees only a :class:`~elastic_pin.models.base.Measurement` (by default the motor
 positions and velocities). An environment adds the tool force h (Zollo eq. 40) and is recorded
 like a load cell. Controllers and sensor pipelines are reset at the start of every run, unless
 the run continues another (``t0``, ``reset=False``). A run that fails after it started keeps
 what it computed: the error carries the record up to the last completed sample as ``.result``
-(:mod:`~elastic_pin.simulation.records`). What the run shares with a batch of runs
-(:mod:`~elastic_pin.simulation.batch`) lives once, beside both: the check of the keywords
+(:mod:`~elastic_pin.simulation.record.records`). What the run shares with a batch of runs
+(:mod:`~elastic_pin.simulation.batch.runs`) lives once, beside both: the check of the keywords
 (:mod:`~elastic_pin.simulation.run_options`), the divergence test
 (:mod:`~elastic_pin.simulation.divergence`), the end messages
 (:mod:`~elastic_pin.simulation.messages`), the result builder
-(:mod:`~elastic_pin.simulation.run_result`) and the controller's checked command
+(:mod:`~elastic_pin.simulation.record.run_result`) and the controller's checked command
 (:func:`controller_command`).
 """
 
@@ -31,11 +31,18 @@ from .._validation import FloatArray, float_array
 from ..environment import Environment
 from ..errors import InvalidArgument
 from ..models.base import ActuatedRobot, Measurement
-from .contact import contact_force, external_torque_function
-from .contact_step import contact_frequency
-from .exponential import Exponential
-from .friction_stepper import friction_stepper
-from .integrators import RK4, Integrator, Plant
+from .friction.friction_stepper import friction_stepper
+from .friction.stick_slip import has_friction
+from .hybrid.contact import contact_force, external_torque_function
+from .hybrid.contact_step import contact_frequency
+from .hybrid.stops import (
+    JointStops,
+    joint_limit_options,
+    joint_range,
+    pinned_joint_limits,
+    stop_frequency_function,
+    stop_torque_function,
+)
 from .messages import (
     bad_command,
     controller_error,
@@ -44,23 +51,16 @@ from .messages import (
     range_error,
     wrong_shape,
 )
-from .periods import period_stepper, sample_record
 from .protocols import Controller, SensorModel, reset_if_stateful
-from .records import attach_partial
-from .result import SimulationResult
+from .record.records import attach_partial
+from .record.result import SimulationResult
+from .record.run_result import run_result
 from .run_options import MAX_RECORD_BYTES, progress_reporter, refuse_keywords, run_options
-from .run_result import run_result
 from .saturation import saturation_from
 from .sensors import sensor_model
-from .stick_slip import has_friction
-from .stops import (
-    JointStops,
-    joint_limit_options,
-    joint_range,
-    pinned_joint_limits,
-    stop_frequency_function,
-    stop_torque_function,
-)
+from .stepping.exponential import Exponential
+from .stepping.integrators import RK4, Integrator, Plant
+from .stepping.periods import period_stepper, sample_record
 
 __all__ = [
     "MAX_RECORD_BYTES",
@@ -102,8 +102,8 @@ def simulate(
     false, ``message`` saying what happened and when), and so does any other exception raised
     in the loop (e.g. by a user-defined spring law), with a note saying so. Save a record with
     ``result.save(path)``, read it back with
-    :func:`~elastic_pin.simulation.storage.load_result`, and continue it with
-    :func:`~elastic_pin.simulation.continuation.continue_simulation` (see ``t0``).
+    :func:`~elastic_pin.simulation.record.storage.load_result`, and continue it with
+    :func:`~elastic_pin.simulation.record.continuation.continue_simulation` (see ``t0``).
 
     Args:
         robot: The plant.
@@ -118,10 +118,10 @@ def simulate(
             the tool.
         method: ``"rk4"`` (fixed step), ``"exponential"`` (fixed-step exponential
             Runge-Kutta, elastic-joint robots without dry friction), ``"adaptive"`` (DOP853),
-            or an option object :class:`~elastic_pin.simulation.integrators.RK4` /
-            :class:`~elastic_pin.simulation.exponential.Exponential` /
-            :class:`~elastic_pin.simulation.integrators.Adaptive`, which carries the method's
-            settings (``ep.RK4(step_ratio=1.1, max_step=2e-4)``,
+            or an option object :class:`~elastic_pin.simulation.stepping.integrators.RK4` /
+            :class:`~elastic_pin.simulation.stepping.exponential.Exponential` /
+            :class:`~elastic_pin.simulation.stepping.integrators.Adaptive`, which carries the
+            method's settings (``ep.RK4(step_ratio=1.1, max_step=2e-4)``,
             ``ep.Adaptive(rtol=1e-8, atol=1e-10)``); a name stands for its defaults.
         sensors: Which signals the controller receives (``"theta"``, ``"dtheta"``, ``"q"``,
             ``"dq"``), or a sensor model ``sensors(t, x) -> Measurement`` (e.g. a filter).
@@ -139,27 +139,27 @@ def simulate(
         t0: Start time in [s], finite and non-negative: the controller, its references and
             filters are sampled at t0 + k·dt_control (bit for bit the instants of one long
             run when ``t0`` is a sample time of it). To continue a run exactly, use
-            :func:`~elastic_pin.simulation.continuation.continue_simulation`, or pass
+            :func:`~elastic_pin.simulation.record.continuation.continue_simulation`, or pass
             ``x0=result.x[-1], t0=result.time[-1], reset=False, method=result.integrator``
             (the integrator with the step the first run chose; the step is otherwise chosen
             anew from the plant at ``x0``). The controller is then sampled again at ``t0``,
             which ``continue_simulation`` avoids by holding the earlier run's last command.
         friction: Apply the robot's dry friction (``robot.joint_friction``,
             ``robot.motor_friction``) with stick-slip
-            (:mod:`~elastic_pin.simulation.stick_slip`); ``False`` simulates without it. Without
-            friction, or with all of it zero, the plain integrators run unchanged.
+            (:mod:`~elastic_pin.simulation.friction.stick_slip`); ``False`` simulates without it.
+            Without friction, or with all of it zero, the plain integrators run unchanged.
         joint_limits: What the arm's position limits do: ``"stop"`` (hard stops, stiff,
             damped and unilateral, with the parameters of
-            :class:`~elastic_pin.simulation.stops.JointStops`; pass one to change them),
+            :class:`~elastic_pin.simulation.hybrid.stops.JointStops`; pass one to change them),
             ``"error"`` (raise at the first sample beyond a limit) or ``"ignore"``. Joints
             without finite limits have no stops. The step is refined in the control periods
-            in which a stop or a contact acts (:mod:`~elastic_pin.simulation.periods`).
+            in which a stop or a contact acts (:mod:`~elastic_pin.simulation.stepping.periods`).
         **unknown: Refused (:class:`~elastic_pin.errors.UnknownOption`): the integrator
             settings ``step_ratio``, ``max_step``, ``rtol`` and ``atol`` are fields of the
             ``method`` object, e.g. ``method=ep.RK4(step_ratio=1.1)``, and the message says
             which.
 
-    The keywords are those of :func:`~elastic_pin.simulation.batch.simulate_batch`, checked
+    The keywords are those of :func:`~elastic_pin.simulation.batch.runs.simulate_batch`, checked
     by the same function (:func:`~elastic_pin.simulation.run_options.run_options`).
 
     Raises:

@@ -4,8 +4,8 @@ Materials from RGB(A) in [0, 1]; the target and tool frames as x y z triads (r g
 contact force arrow (a unit shaft and a head along y, scaled per frame by
 :func:`~elastic_pin.viz.poses.arrow_poses`); the stiffness discs, one per joint and colour
 level; and a sphere per joint that shows while the joint is at one of its position limits (on
-its hard stop, :mod:`elastic_pin.simulation.stops`). Each ``add_*`` returns the scene paths whose
-scale a replay animates. Imported by :mod:`.scene`, after its guarded meshcat import.
+its hard stop, :mod:`elastic_pin.simulation.hybrid.stops`). Each ``add_*`` returns the scene paths
+whose scale a replay animates. Imported by :mod:`.scene`, after its guarded meshcat import.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The step rule that the fixed-step methods share.
 
-:class:`~elastic_pin.simulation.integrators.RK4` and
-:class:`~elastic_pin.simulation.exponential.Exponential` split each control period dt into
+:class:`~elastic_pin.simulation.stepping.integrators.RK4` and
+:class:`~elastic_pin.simulation.stepping.exponential.Exponential` split each control period dt into
 equal steps: the step bound is ``step_ratio``/ω for a frequency ω of the plant at the initial
 state that each method names (all eigenvalues for RK4, the link side for the exponential
 method), or a pinned ``step``, capped by ``max_step``; the count is ceil(dt/h_max), at most
@@ -15,9 +15,9 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
-from .._validation import FloatArray, count, positive_scalar
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray, count, positive_scalar
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
 
 __all__ = ["FixedStep"]
 
@@ -33,7 +33,7 @@ class FixedStep(ABC):
             used is dt/ceil(dt/step).
         max_substeps: Most steps per control period: for the plant itself (:meth:`substeps`)
             and for a stiff contact or an engaged joint stop
-            (:mod:`~elastic_pin.simulation.contact_step`).
+            (:mod:`~elastic_pin.simulation.hybrid.contact_step`).
     """
 
     step_ratio: float

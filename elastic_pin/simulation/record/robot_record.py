@@ -27,16 +27,16 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import short_repr
-from ..arm import Arm, load_arm, robot_names
-from ..errors import ElasticPinError, InvalidArgument
-from ..models.base import ActuatedRobot
-from ..models.friction import Friction
-from ..models.kinds import robot_kinds
-from ..robots import RobotSpec, load_robot, robot_spec
-from ..transmissions import TransmissionElement
-from ..transmissions.jointwise import JointwiseElement
-from ..transmissions.laws import BUILTIN_LAWS
+from ..._validation import short_repr
+from ...arm import Arm, load_arm, robot_names
+from ...errors import ElasticPinError, InvalidArgument
+from ...models.base import ActuatedRobot
+from ...models.friction import Friction
+from ...models.kinds import robot_kinds
+from ...robots import RobotSpec, load_robot, robot_spec
+from ...transmissions import TransmissionElement
+from ...transmissions.jointwise import JointwiseElement
+from ...transmissions.laws import BUILTIN_LAWS
 
 __all__ = ["RobotRecord", "check_robot", "describe_robot", "from_json", "rebuild_robot", "to_json"]
 

@@ -1,12 +1,12 @@
 """The record of a batch of runs: (B, N, ·) arrays, a status per member, and per-member results.
 
-:func:`~elastic_pin.simulation.batch.simulate_batch` fills one :class:`BatchResult`: the sample
-times shared by all members, states, inputs and contact forces stacked along a leading member
-axis, the joint-limit and peak-force records of each member, and how each member ended. A
+:func:`~elastic_pin.simulation.batch.runs.simulate_batch` fills one :class:`BatchResult`: the
+sample times shared by all members, states, inputs and contact forces stacked along a leading
+member axis, the joint-limit and peak-force records of each member, and how each member ended. A
 member stopped by an error or by divergence keeps its samples up to the last completed one;
 its rows after that are NaN (and 0 in the integer joint-limit record). ``result[i]`` is member
-i as the :class:`~elastic_pin.simulation.result.SimulationResult` that ``simulate`` returns for
-the same input (cut after the last completed sample when the member stopped early).
+i as the :class:`~elastic_pin.simulation.record.result.SimulationResult` that ``simulate`` returns
+for the same input (cut after the last completed sample when the member stopped early).
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
-from .result import SimulationResult
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from ..record.result import SimulationResult
 
 __all__ = ["STATUSES", "BatchResult"]
 

@@ -5,10 +5,10 @@ state, and its own robot constants where given: stiffness, rotor inertia, dampin
 transmission constants, on one arm), are sampled at the same instants. At every sample the
 controller is called once for the batch (a batched controller) or once per member; between
 samples the free-motion RK4 pass of every member is computed together
-(:mod:`~elastic_pin.simulation.batch_free`: one ``pin.abaInParallel`` per right-hand side), and
-then each member whose nodes reach a joint stop or an environment redoes the period on its
+(:mod:`~elastic_pin.simulation.batch.batch_free`: one ``pin.abaInParallel`` per right-hand side),
+and then each member whose nodes reach a joint stop or an environment redoes the period on its
 own, exactly as its single run does
-(:meth:`~elastic_pin.simulation.periods.PeriodStepper.complete`).
+(:meth:`~elastic_pin.simulation.stepping.periods.PeriodStepper.complete`).
 Members with dry friction, and every member under the adaptive method, are advanced by their
 own steppers, one after the other. A member that diverges or meets an error stops (its status
 and message say how, its rows after the last completed sample are NaN) and the others go on;
@@ -29,10 +29,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
-from .._validation import count, float_array
-from ..environment import Environment
-from ..errors import InvalidArgument, SimulationInterrupted
-from ..models.base import ActuatedRobot
+from ..._validation import count, float_array
+from ...environment import Environment
+from ...errors import InvalidArgument, SimulationInterrupted
+from ...models.base import ActuatedRobot
+from ..hybrid.contact import contact_force
+from ..hybrid.stops import JointStops
+from ..messages import finished_message
+from ..protocols import SensorModel, reset_if_stateful
+from ..run_options import refuse_keywords, run_options
+from ..saturation import saturation_from
+from ..simulator import ControlLaw
+from ..stepping.exponential import Exponential
+from ..stepping.integrators import RK4, Adaptive
 from .batch_members import (
     BatchSensors,
     as_members,
@@ -42,15 +51,6 @@ from .batch_members import (
 )
 from .batch_result import BatchResult
 from .batch_run import BatchRun
-from .contact import contact_force
-from .exponential import Exponential
-from .integrators import RK4, Adaptive
-from .messages import finished_message
-from .protocols import SensorModel, reset_if_stateful
-from .run_options import refuse_keywords, run_options
-from .saturation import saturation_from
-from .simulator import ControlLaw
-from .stops import JointStops
 
 __all__ = ["default_threads", "simulate_batch"]
 
@@ -130,7 +130,7 @@ def simulate_batch(
             ``max_step``, ``rtol``, ``atol`` are fields of the ``method`` object).
 
     Returns:
-        The :class:`~elastic_pin.simulation.batch_result.BatchResult`; ``result[i]`` is
+        The :class:`~elastic_pin.simulation.batch.batch_result.BatchResult`; ``result[i]`` is
         member i's :class:`~elastic_pin.simulation.SimulationResult`.
 
     Raises:

@@ -1,16 +1,16 @@
 """The simulator's stepper for robots with friction: RK4 or DOP853 segments between the
-mode changes of :class:`~elastic_pin.simulation.stick_slip.StickSlip`.
+mode changes of :class:`~elastic_pin.simulation.friction.stick_slip.StickSlip`.
 
-With :class:`~elastic_pin.simulation.integrators.RK4` the step comes from the plant's highest
-frequency at x0 (as without friction) and from the viscous friction b_v over the inertia (the
-inertia of joint j is 1/(M⁻¹)_jj at x0); near zero velocity the Stribeck term's slope
+With :class:`~elastic_pin.simulation.stepping.integrators.RK4` the step comes from the plant's
+highest frequency at x0 (as without friction) and from the viscous friction b_v over the inertia
+(the inertia of joint j is 1/(M⁻¹)_jj at x0); near zero velocity the Stribeck term's slope
 √(2/e)(F_s − F_c)/v_s over the inertia (a negative damping) can be far steeper, so a fine step
 resolving it (from the inertias at the state) is used while any slipping coordinate with a
 Stribeck term moves slower than 3v_s (where the slope has fallen below 1e-3 of its peak), and a
 coarse step that ends there or changes such a coordinate's mode is taken again in fine steps.
 Stuck or fast coordinates keep the coarse step.
-With :class:`~elastic_pin.simulation.integrators.Adaptive` each control period is one DOP853
-segment with the mode changes located the same way.
+With :class:`~elastic_pin.simulation.stepping.integrators.Adaptive` each control period is one
+DOP853 segment with the mode changes located the same way.
 """
 
 from __future__ import annotations
@@ -22,11 +22,11 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import FloatArray
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
-from .integrators import RK4, Adaptive, Integrator, Plant, Stepper
-from .runge_kutta import dop853, end_state, rk4_steps
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from ..stepping.integrators import RK4, Adaptive, Integrator, Plant, Stepper
+from ..stepping.runge_kutta import dop853, end_state, rk4_steps
 from .stick_slip import StickSlip
 
 __all__ = ["FrictionSteps", "friction_stepper", "friction_steps"]
@@ -148,8 +148,8 @@ def friction_stepper(
 ) -> tuple[Stepper, float, StickSlip]:
     """The stick-slip stepper over one control period, its step size h [s], and its model.
 
-    With :class:`~elastic_pin.simulation.integrators.RK4` each period is made of coarse RK4
-    steps (:func:`friction_steps`; h is the coarse one), each split into equal fine ones where
+    With :class:`~elastic_pin.simulation.stepping.integrators.RK4` each period is made of coarse
+    RK4 steps (:func:`friction_steps`; h is the coarse one), each split into equal fine ones where
     a coordinate with a Stribeck term slips slower than 3 v_s (the split taken from the state
     at the coarse step's start, so that a run continued from a sample repeats it exactly);
     events are located inside each. ``stiff_rate(x)`` [rad/s] is the frequency of what
@@ -157,8 +157,8 @@ def friction_stepper(
     0 when nothing acts): a coarse step that starts or ends where it is non-zero is taken again
     in steps with h·√(ω_coarse² + ω_stiff²) ≤ step_ratio (ω_coarse = step_ratio/h_coarse).
     With
-    :class:`~elastic_pin.simulation.integrators.Adaptive` each period is one DOP853 segment
-    (step ``nan``), events located the same way.
+    :class:`~elastic_pin.simulation.stepping.integrators.Adaptive` each period is one DOP853
+    segment (step ``nan``), events located the same way.
 
     Raises:
         InvalidArgument: The integrator is the exponential method, which has no stick-slip

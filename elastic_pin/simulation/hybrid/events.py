@@ -14,8 +14,8 @@ located on the step's cubic Hermite interpolant (bisection, to 1e-9 of the step)
 cut there and the mode switched, so every RK4 step sees a smooth force. Other environments are
 evaluated at every node as they are, without events. For arms whose dynamics are linear but
 for M(q) (:meth:`~elastic_pin.models.base.ActuatedRobot.linear_part`) the uniform steps use the
-fused stages of :func:`~elastic_pin.simulation.integrators.fused_maps`; the cut steps use the
-plain RK4 loop.
+fused stages of :func:`~elastic_pin.simulation.stepping.integrators.fused_maps`; the cut steps use
+the plain RK4 loop.
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..environment import ElasticWall, Environment
-from ..models.base import ActuatedRobot
-from .fused import fused_steps
-from .integrators import fused_maps
-from .runge_kutta import rk4_steps
+from ..._validation import FloatArray
+from ...environment import ElasticWall, Environment
+from ...models.base import ActuatedRobot
+from ..stepping.fused import fused_steps
+from ..stepping.integrators import fused_maps
+from ..stepping.runge_kutta import rk4_steps
 from .stops import StopSides, StopTorques
 
 __all__ = ["HybridPass", "PassResult"]

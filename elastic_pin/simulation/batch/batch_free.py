@@ -1,15 +1,15 @@
 """Free-motion passes of many runs at once, with one parallel ABA call per right-hand side.
 
-A batch of runs (:func:`~elastic_pin.simulation.batch.simulate_batch`) advances every member
+A batch of runs (:func:`~elastic_pin.simulation.batch.runs.simulate_batch`) advances every member
 over one control period with the free-motion step of its own run (the RK4 step its
-:class:`~elastic_pin.simulation.periods.PeriodStepper` chose), and only then lets each member
-redo the period where a stop or a contact acts. The pass asks the model contract how
+:class:`~elastic_pin.simulation.stepping.periods.PeriodStepper` chose), and only then lets each
+member redo the period where a stop or a contact acts. The pass asks the model contract how
 (:class:`~elastic_pin.models.kinds.ModelKind`), never the model's type; its ``path`` says which:
 
 - ``"maps"``: models with a ``linear_part()`` (ẋ = L x + w with q̈ from ABA, Spong's model).
   Each stage of RK4 or of the exponential method is a fixed linear map of
-  z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.integrators.fused_maps`,
-  :func:`~elastic_pin.simulation.exponential_maps.exponential_maps`): members that share a
+  z = [x, w, a_1..a_s] (:func:`~elastic_pin.simulation.stepping.integrators.fused_maps`,
+  :func:`~elastic_pin.simulation.stepping.exponential_maps.exponential_maps`): members that share a
   robot and a step share the maps, so that a stage costs one matrix product per group (of the
   map's non-zero columns: w only on the motor velocities, the accelerations before the stage)
   and one ``pin.abaInParallel`` over every member still stepping (members with more substeps
@@ -37,12 +37,12 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
-from ..models.kinds import BatchDerivative, ModelKind
-from .integrators import fused_maps
-from .runge_kutta import rk4_steps
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from ...models.kinds import BatchDerivative, ModelKind
+from ..stepping.integrators import fused_maps
+from ..stepping.runge_kutta import rk4_steps
 
 __all__ = ["FreePass", "FreeStep", "MapsFunction"]
 
@@ -123,7 +123,8 @@ class FreePass:
         dt: The control period [s] (a whole number of steps for every member).
         threads: Threads of the parallel ABA calls.
         maps: ``maps(robots, steps)``, the linear stage maps of the members' steps (elastic
-            joints): :func:`~elastic_pin.simulation.integrators.fused_maps` of RK4 by default.
+            joints): :func:`~elastic_pin.simulation.stepping.integrators.fused_maps` of RK4 by
+            default.
 
     Attributes:
         substeps: Steps per period of each member, shape ``(B,)``.

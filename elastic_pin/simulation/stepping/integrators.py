@@ -9,9 +9,9 @@ integrated by one of two methods, chosen by an option object:
   but for its link accelerations (``robot.linear_part()``, elastic joints) and when no
   environment pushes on it, the four stages of each step are fused: everything but ABA's q̈ is
   a fixed linear map of [x, w, a_1..a_4], precomputed once per run.
-- :class:`~elastic_pin.simulation.exponential.Exponential`: a fixed-step exponential
+- :class:`~elastic_pin.simulation.stepping.exponential.Exponential`: a fixed-step exponential
   Runge-Kutta method for elastic-joint robots that integrates the motor side exactly and
-  resolves only the link side (:mod:`~elastic_pin.simulation.exponential`).
+  resolves only the link side (:mod:`~elastic_pin.simulation.stepping.exponential`).
 - :class:`Adaptive`: scipy's DOP853 with relative and absolute tolerances, for reference
   accuracy.
 
@@ -28,9 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._validation import FloatArray, positive_scalar
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray, positive_scalar
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
 from .exponential import Exponential
 from .fixed_step import FixedStep
 from .fused import fused_steps
@@ -88,12 +88,12 @@ class RK4(FixedStep):
             that ``method=result.integrator`` continues a run with the very same step.
         max_substeps: Most steps per control period: a plant whose own frequency needs more
             is refused before the run, and a stiff contact or an engaged joint stop that asks
-            for more (:mod:`~elastic_pin.simulation.contact_step`) stops it, with an error
+            for more (:mod:`~elastic_pin.simulation.hybrid.contact_step`) stops it, with an error
             naming the step it needs.
 
     RK4 stays the default of ``simulate``. The exponential method
-    (:class:`~elastic_pin.simulation.exponential.Exponential`, ``method="exponential"``) was
-    measured against it (``benchmarks/bench_integrators.py``, free motion at 1 ms periods): on
+    (:class:`~elastic_pin.simulation.stepping.exponential.Exponential`, ``method="exponential"``)
+    was measured against it (``benchmarks/bench_integrators.py``, free motion at 1 ms periods): on
     Dexter it needs 15 ABA calls per period against RK4's 20 (12 with Krogstad's scheme), at
     half the position error and less energy error; on the undamped two-link SEA its step is
     the period, 5 calls against 4 (4 with Krogstad's scheme) at a 50 (6) times smaller error.
@@ -215,7 +215,7 @@ class FusedRK4(NamedTuple):
         advance: ``x_next = advance(x, w)`` over one control period.
         link_nodes: The link positions q at every RK4 stage of the last ``advance`` call,
             shape ``(substeps, 4, n)`` (a view, overwritten by the next call): the joint stops
-            check them (:mod:`~elastic_pin.simulation.stops`).
+            check them (:mod:`~elastic_pin.simulation.hybrid.stops`).
     """
 
     advance: Callable[[FloatArray, FloatArray], FloatArray]

@@ -22,10 +22,10 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..environment import Environment
-from ..errors import StepLimitError
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray
+from ...environment import Environment
+from ...errors import StepLimitError
+from ...models.base import ActuatedRobot
 from .stops import StopTorques
 
 __all__ = [

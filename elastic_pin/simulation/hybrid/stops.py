@@ -35,10 +35,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
-from ..arm import Arm
-from ..errors import InvalidArgument, JointLimitError
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
+from ...arm import Arm
+from ...errors import InvalidArgument, JointLimitError
+from ...models.base import ActuatedRobot
 
 __all__ = [
     "INERTIA_SAMPLES",

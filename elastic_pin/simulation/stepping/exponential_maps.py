@@ -1,6 +1,6 @@
 """The linear maps of one exponential Runge-Kutta step, for one plant or for many at once.
 
-The schemes of :mod:`~elastic_pin.simulation.exponential` (Hochbruck and Ostermann's five
+The schemes of :mod:`~elastic_pin.simulation.stepping.exponential` (Hochbruck and Ostermann's five
 stages, Krogstad's four) applied to ẋ = A x + g(x), g(x) = w_A + E a(x), are linear in
 z = [x, w, a₁, .., a_s] but for the link accelerations a(X_i) that ABA returns:
 :func:`exponential_maps` gives each stage's ABA arguments [q_i; q̇_i; τ_i] and the step's end
@@ -8,7 +8,7 @@ state as matrices of z. They are built from the φ-functions of ½hA (:func:`phi
 scaling and squaring) and those of hA (doubling, φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) +
 Σ_{j=1..k} φ_j(Z)/(k − j)!)). Every step works on a stack of plants (a leading axis):
 a batch whose members carry their own drive constants
-(:func:`~elastic_pin.simulation.batch.simulate_batch`) builds all its maps in stacked NumPy
+(:func:`~elastic_pin.simulation.batch.runs.simulate_batch`) builds all its maps in stacked NumPy
 calls (:func:`exponential_maps_many`). NumPy evaluates a stacked product as the product of
 each pair of matrices, so a member's maps are its single run's, bit for bit.
 """
@@ -21,9 +21,9 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg
 
-from .._validation import FloatArray
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
 
 __all__ = ["SCHEMES", "exponential_maps", "exponential_maps_many", "phi_functions"]
 
@@ -110,7 +110,7 @@ def _coefficients(
     A: FloatArray, h: float, scheme: str
 ) -> tuple[list[FloatArray], dict[tuple[int, int], FloatArray], list[FloatArray | None]]:
     """e^{c_i hA}, the a_ij and the b_i of ``scheme`` (module docstring of
-    :mod:`~elastic_pin.simulation.exponential`) for a stack ``A`` ``(B, m, m)``.
+    :mod:`~elastic_pin.simulation.stepping.exponential`) for a stack ``A`` ``(B, m, m)``.
 
     The φ-functions of ½hA (:func:`phi_functions`); those of hA follow from the doubling
     relation φ_k(2Z) = 2⁻ᵏ (φ₀(Z) φ_k(Z) + Σ_{j=1..k} φ_j(Z)/(k − j)!).
@@ -261,20 +261,21 @@ def exponential_maps(
 ) -> Maps:
     """The linear maps of one exponential Runge-Kutta step of size h of ẋ = L x + w.
 
-    The counterpart of :func:`~elastic_pin.simulation.integrators.fused_maps` for the scheme
-    of :mod:`~elastic_pin.simulation.exponential`: with z = [x, w, a₁, .., a_s] (x the state
-    at the step's start, w the input term ``robot.input_term(u)``, a_i the q̈ that ``pin.aba``
-    returns for stage i), stage i's ABA arguments are ``[q_i; q̇_i; τ_i] = stage_maps[i] @ z``
-    (it reads only the a_j of the stages before it) and the step's end state is ``end @ z``.
+    The counterpart of :func:`~elastic_pin.simulation.stepping.integrators.fused_maps` for the
+    scheme of :mod:`~elastic_pin.simulation.stepping.exponential`: with z = [x, w, a₁, .., a_s] (x
+    the state at the step's start, w the input term ``robot.input_term(u)``, a_i the q̈ that
+    ``pin.aba`` returns for stage i), stage i's ABA arguments are ``[q_i; q̇_i; τ_i] =
+    stage_maps[i] @ z`` (it reads only the a_j of the stages before it) and the step's end state is
+    ``end @ z``.
 
     Args:
         robot: The plant (``robot.n`` links, ``robot.nx`` states).
         L: ``robot.linear_part()``.
         h: The step [s].
         A: The linear part integrated exactly: ``None`` for L with its q̈ rows zeroed (the
-            method of :class:`~elastic_pin.simulation.exponential.Exponential`), or any matrix
-            equal to L outside the q̈ rows (e.g. with q̈ rows M(q₀)⁻¹L[q̈ rows], the springs on
-            the links at a fixed inertia; the rest of ABA's q̈ is then the nonlinear term).
+            method of :class:`~elastic_pin.simulation.stepping.exponential.Exponential`), or any
+            matrix equal to L outside the q̈ rows (e.g. with q̈ rows M(q₀)⁻¹L[q̈ rows], the springs
+            on the links at a fixed inertia; the rest of ABA's q̈ is then the nonlinear term).
         scheme: ``"hochbruck-ostermann"`` (s = 5 stages) or ``"krogstad"`` (s = 4).
 
     Returns:

@@ -24,13 +24,13 @@ c₁..c₄, a₂₁, a₃₁, a₃₂ and a₄₁, with a₄₂ = 0, a₄₃ = 2
 and b₄ = −φ₂ + 4φ₃.
 
 The φ-functions of ½hA are computed once per run by scaling and squaring
-(:func:`~elastic_pin.simulation.exponential_maps.phi_functions`; the first block row of e^W
-for W = [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] is [φ₀, φ₁, φ₂, φ₃](Z), the
+(:func:`~elastic_pin.simulation.stepping.exponential_maps.phi_functions`; the first block row of
+e^W for W = [[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]] is [φ₀, φ₁, φ₂, φ₃](Z), the
 tests check the two agree), those of hA by doubling. Everything but a(X_i) is linear, so, as
-for the fused RK4 of :func:`~elastic_pin.simulation.integrators.fused_maps`, each stage's ABA
-arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a_s]
-(:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`, s stages): one ABA call
-and one matrix-vector product per stage.
+for the fused RK4 of :func:`~elastic_pin.simulation.stepping.integrators.fused_maps`, each stage's
+ABA arguments [q_i, q̇_i, τ_i] and the end state are fixed linear maps of z = [x, w, a₁, .., a_s]
+(:func:`~elastic_pin.simulation.stepping.exponential_maps.exponential_maps`, s stages): one ABA
+call and one matrix-vector product per stage.
 The motor modes (the stiff ones when the rotor inertia is small) are integrated exactly; what
 the step must resolve is the link side, ω_L = sqrt(λ_max(M(q₀)⁻¹K)), the coupling of a(x) to
 the springs: h ≤ ``step_ratio``/ω_L. Measured alternatives (``benchmarks/``): moving the
@@ -49,9 +49,9 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
 from .exponential_maps import (
     SCHEMES,
     exponential_maps,
@@ -85,11 +85,11 @@ class Exponential(FixedStep):
 
     For elastic-joint robots only (:class:`~elastic_pin.models.elastic_joint.ElasticJointRobot`,
     whose ẋ is linear but for ABA's q̈): the motor side is integrated exactly, the step resolves
-    the link side (:mod:`~elastic_pin.simulation.exponential`). Antagonistic robots, whose
+    the link side (:mod:`~elastic_pin.simulation.stepping.exponential`). Antagonistic robots, whose
     springs are nonlinear, raise :class:`~elastic_pin.errors.InvalidArgument` (use
-    :class:`~elastic_pin.simulation.integrators.RK4`), and so does dry friction (stick-slip).
-    The periods in which a joint stop or a contact acts are redone with RK4 at the contact step,
-    as for RK4 (:mod:`~elastic_pin.simulation.periods`).
+    :class:`~elastic_pin.simulation.stepping.integrators.RK4`), and so does dry friction
+    (stick-slip). The periods in which a joint stop or a contact acts are redone with RK4 at the
+    contact step, as for RK4 (:mod:`~elastic_pin.simulation.stepping.periods`).
 
     Measured (``benchmarks/bench_integrators.py``, largest link error over 2 s / 1 s against
     DOP853 at rtol 1e-13): on Dexter (ω_L = 2057 rad/s) the default takes 3 steps per 1 ms
@@ -198,7 +198,8 @@ class FusedExponential(NamedTuple):
         advance: ``x_next = advance(x, w)`` over one control period.
         link_nodes: The link positions q at every stage of the last ``advance`` call, shape
             ``(substeps, s, n)`` for s stages (a view, overwritten by the next call): the
-            joint stops check them, as the fused RK4's (:mod:`~elastic_pin.simulation.periods`).
+            joint stops check them, as the fused RK4's
+            (:mod:`~elastic_pin.simulation.stepping.periods`).
     """
 
     advance: Callable[[FloatArray, FloatArray], FloatArray]

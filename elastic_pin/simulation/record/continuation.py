@@ -7,7 +7,7 @@ already sampled the controller at that instant (its last command ``u[-1]``), so 
 continuation holds that command over the first period instead of calling the controller and
 the sensors a second time at the same instant: an integrating controller, a filter or a noise
 generator advances exactly as in one long run. The result is the whole run, the earlier record
-joined with the continuation (:func:`~elastic_pin.simulation.records.concatenate`).
+joined with the continuation (:func:`~elastic_pin.simulation.record.records.concatenate`).
 """
 
 from __future__ import annotations
@@ -20,15 +20,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
-from ..environment import Environment
-from ..errors import ElasticPinError, InvalidArgument, SimulationInterrupted
-from ..models.base import Measurement
-from .protocols import reset_if_stateful
+from ..._validation import FloatArray
+from ...environment import Environment
+from ...errors import ElasticPinError, InvalidArgument, SimulationInterrupted
+from ...models.base import Measurement
+from ..protocols import reset_if_stateful
+from ..sensors import sensor_model
+from ..simulator import ControlLaw, simulate
 from .records import concatenate
 from .result import SimulationResult
-from .sensors import sensor_model
-from .simulator import ControlLaw, simulate
 
 __all__ = ["continue_simulation"]
 

@@ -2,11 +2,11 @@
 
 :func:`run_result` turns what a run's loop filled (sample times, states, inputs, contact
 forces, the steppers' per-sample records) into its
-:class:`~elastic_pin.simulation.result.SimulationResult`; :func:`ended_result` makes it the
+:class:`~elastic_pin.simulation.record.result.SimulationResult`; :func:`ended_result` makes it the
 record of how the run ended: whole when it reached its end, else cut after its last completed
-sample (:func:`~elastic_pin.simulation.records.truncated`). ``simulate`` builds its result (and
-the ``.result`` of its errors) with them, and ``simulate_batch`` each member of its
-:class:`~elastic_pin.simulation.batch_result.BatchResult`, so that a member equals the run
+sample (:func:`~elastic_pin.simulation.record.records.truncated`). ``simulate`` builds its result
+(and the ``.result`` of its errors) with them, and ``simulate_batch`` each member of its
+:class:`~elastic_pin.simulation.batch.batch_result.BatchResult`, so that a member equals the run
 ``simulate`` makes of its input, message included.
 """
 
@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import dataclasses
 
-from .._validation import FloatArray
-from ..models.base import ActuatedRobot
-from .integrators import Integrator
-from .periods import StepRecord
+from ..._validation import FloatArray
+from ...models.base import ActuatedRobot
+from ..hybrid.stops import JointStops
+from ..stepping.integrators import Integrator
+from ..stepping.periods import StepRecord
 from .records import truncated
 from .result import SimulationResult
-from .stops import JointStops
 
 __all__ = ["ended_result", "run_result"]
 

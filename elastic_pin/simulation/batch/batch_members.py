@@ -1,9 +1,9 @@
 """The members of a batch of runs: their robots, steppers, controllers and measurements.
 
-Each member of :func:`~elastic_pin.simulation.batch.simulate_batch` gets the stepper that
-``simulate`` would build for it (:class:`~elastic_pin.simulation.periods.PeriodStepper`, or the
-stick-slip stepper of :mod:`~elastic_pin.simulation.friction_stepper` for a robot with dry
-friction), so that its refined periods, its records and its errors are those of the single
+Each member of :func:`~elastic_pin.simulation.batch.runs.simulate_batch` gets the stepper that
+``simulate`` would build for it (:class:`~elastic_pin.simulation.stepping.periods.PeriodStepper`,
+or the stick-slip stepper of :mod:`~elastic_pin.simulation.friction.friction_stepper` for a robot
+with dry friction), so that its refined periods, its records and its errors are those of the single
 run. Controllers come in three forms: a batched controller (``batched = True``, one call per
 sample with (B, ·) measurements, :class:`~elastic_pin.simulation.protocols.BatchedLaw`),
 a sequence of B controllers (one per member), or one ordinary controller, which each member
@@ -20,23 +20,23 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..environment import Environment
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot, Measurement
-from .contact import external_torque_function
-from .exponential import Exponential, link_frequencies
-from .integrators import RK4, Adaptive, Plant
-from .periods import PeriodStepper, StepRecord, period_stepper, sample_record
-from .protocols import SensorModel, is_batched
-from .sensors import IdealSensors, sensor_model
-from .simulator import pinned_step, stick_slip_advance
-from .stick_slip import has_friction
-from .stops import (
+from ..._validation import FloatArray
+from ...environment import Environment
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot, Measurement
+from ..friction.stick_slip import has_friction
+from ..hybrid.contact import external_torque_function
+from ..hybrid.stops import (
     JointStops,
     joint_limit_options,
     pinned_joint_limits,
 )
+from ..protocols import SensorModel, is_batched
+from ..sensors import IdealSensors, sensor_model
+from ..simulator import pinned_step, stick_slip_advance
+from ..stepping.exponential import Exponential, link_frequencies
+from ..stepping.integrators import RK4, Adaptive, Plant
+from ..stepping.periods import PeriodStepper, StepRecord, period_stepper, sample_record
 
 __all__ = [
     "BatchSensors",
@@ -117,7 +117,7 @@ class MemberStepper:
         done: int,
         base: StepRecord | None = None,
     ) -> Any:
-        """The member's records (:class:`~elastic_pin.simulation.periods.StepRecord`);
+        """The member's records (:class:`~elastic_pin.simulation.stepping.periods.StepRecord`);
         ``base`` is ``sample_record(robot, xs, forces, done)`` when computed already."""
         if base is None:
             base = sample_record(robot, xs, forces, done)
@@ -320,7 +320,7 @@ class BatchSensors:
 
     def reset(self) -> None:
         """Reset every member's sensor model."""
-        from .protocols import reset_if_stateful
+        from ..protocols import reset_if_stateful
 
         for s in self.models or ():
             reset_if_stateful(s)

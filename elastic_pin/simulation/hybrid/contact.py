@@ -21,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..arm import Arm
-from ..environment import Environment
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray
+from ...arm import Arm
+from ...environment import Environment
+from ...models.base import ActuatedRobot
 
 __all__ = [
     "ClearanceScreen",

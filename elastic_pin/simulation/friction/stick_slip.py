@@ -37,9 +37,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..models.base import ActuatedRobot
-from ..models.friction import Friction, friction_for
+from ..._validation import FloatArray
+from ...models.base import ActuatedRobot
+from ...models.friction import Friction, friction_for
 
 __all__ = [
     "EVENT_TOLERANCE",

@@ -1,20 +1,21 @@
 """Saving a simulation result to one file and loading it back, without pickle.
 
 The file is a NumPy ``.npz`` archive (a zip file): one ``.npy`` member per array field of the
-:class:`~elastic_pin.simulation.result.SimulationResult` (``time``, ``x``, ``u``,
+:class:`~elastic_pin.simulation.record.result.SimulationResult` (``time``, ``x``, ``u``,
 ``contact_force`` and whatever arrays a later version adds), stored bit for bit, and one plain
 UTF-8 JSON member ``metadata.json``: the format version, the elastic-pin, Pinocchio and NumPy
-versions, the robot (name, parameters and origin, :mod:`~elastic_pin.simulation.robot_record`),
-the integrator option object's fields, the sampling period, the other fields of the result
-(method, step, success, message) and the state and input labels. One file keeps the arrays and
-their description together (nothing to lose or mix up when results are copied around), and the
-metadata stays readable by any zip tool (``unzip -p run.npz metadata.json``). A saved file is
-data from anywhere, so loading trusts nothing in it: only a regular file is opened (checked
-before and after opening), its size and every member's decompressed size are bounded
-(:data:`MAX_FILE_SIZE`, :data:`MAX_MEMBER_SIZE`), nothing is unpickled, and the record read
-must follow the same rules as the record saved (:mod:`~elastic_pin.simulation.record_rules`):
-dtypes, shapes against the sample count and the robot's sizes, finite values. The bounded
-reading itself is :mod:`~elastic_pin.simulation.bounded_zip`.
+versions, the robot (name, parameters and origin,
+:mod:`~elastic_pin.simulation.record.robot_record`), the integrator option object's fields, the
+sampling period, the other fields of the result (method, step, success, message) and the state and
+input labels. One file keeps the arrays and their description together (nothing to lose or mix up
+when results are copied around), and the metadata stays readable by any zip tool (``unzip -p
+run.npz metadata.json``). A saved file is data from anywhere, so loading trusts nothing in it: only
+a regular file is opened (checked before and after opening), its size and every member's
+decompressed size are bounded (:data:`MAX_FILE_SIZE`, :data:`MAX_MEMBER_SIZE`), nothing is
+unpickled, and the record read must follow the same rules as the record saved
+(:mod:`~elastic_pin.simulation.record.record_rules`): dtypes, shapes against the sample count and
+the robot's sizes, finite values. The bounded reading itself is
+:mod:`~elastic_pin.simulation.record.bounded_zip`.
 """
 
 from __future__ import annotations
@@ -32,11 +33,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .._validation import short_repr
-from .._version import __version__
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
-from ..regular_files import make_parent, output_path
+from ..._validation import short_repr
+from ..._version import __version__
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from ...regular_files import make_parent, output_path
 from .bounded_zip import BoundedArchive, positive_size, read_npy
 from .record_rules import (
     ARRAY_MEMBERS,
@@ -100,7 +101,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> Path:
 
     The file is written to a temporary name beside ``path`` first and then renamed, so that a
     failure never leaves a half-written file in its place. The record must follow the rules
-    :func:`load_result` checks (:mod:`~elastic_pin.simulation.record_rules`), so that every
+    :func:`load_result` checks (:mod:`~elastic_pin.simulation.record.record_rules`), so that every
     file written can be read back.
 
     Args:
@@ -280,7 +281,8 @@ def load_result(
     max_file_size: int = MAX_FILE_SIZE,
     max_member_size: int = MAX_MEMBER_SIZE,
 ) -> SimulationResult:
-    """Read a result written by :meth:`~elastic_pin.simulation.result.SimulationResult.save`.
+    """Read a result written by
+    :meth:`~elastic_pin.simulation.record.result.SimulationResult.save`.
 
     Every array comes back bit for bit. The robot is rebuilt from the record: a bundled robot
     by its name, one loaded from a parameter file from the file's recorded content (even when
@@ -292,7 +294,7 @@ def load_result(
     is refused when it declares or decompresses to more than ``max_member_size`` bytes, and
     all of them together may not decompress to more than ``max_file_size``; nothing is
     unpickled. The record read must follow the rules a saved one follows
-    (:mod:`~elastic_pin.simulation.record_rules`): real floating-point arrays of the shapes
+    (:mod:`~elastic_pin.simulation.record.record_rules`): real floating-point arrays of the shapes
     the sample count and the robot give, finite, ``time`` increasing, ``success`` a bool, a
     known integrator and joint-limit entry. Every failure is an
     :class:`~elastic_pin.errors.InvalidArgument` naming the path and the member.

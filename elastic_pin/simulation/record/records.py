@@ -2,12 +2,13 @@
 
 A run that stops early (a controller raising, divergence, Ctrl-C) keeps its samples up to the
 last completed one: :func:`truncated` cuts every per-sample array of the record (the fields of
-:class:`~elastic_pin.simulation.result.SimulationResult`, whatever a later version adds) and
+:class:`~elastic_pin.simulation.record.result.SimulationResult`, whatever a later version adds) and
 :func:`attach_partial` hangs the cut record on the error as ``.result``. A run continued from
-the last sample of another (:func:`~elastic_pin.simulation.continuation.continue_simulation`,
-or ``simulate(..., t0=..., reset=False)``) repeats that sample as its first: :func:`concatenate`
-joins the records and drops the repeat. :func:`sample_times` gives the sampling instants
-t0 + k·dt of a run, as one long run would compute them.
+the last sample of another
+(:func:`~elastic_pin.simulation.record.continuation.continue_simulation`, or ``simulate(...,
+t0=..., reset=False)``) repeats that sample as its first: :func:`concatenate` joins the records and
+drops the repeat. :func:`sample_times` gives the sampling instants t0 + k·dt of a run, as one long
+run would compute them.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..errors import ElasticPinError, InvalidArgument, SimulationInterrupted
-from .messages import kept_message, stopped_message
+from ..._validation import FloatArray
+from ...errors import ElasticPinError, InvalidArgument, SimulationInterrupted
+from ..messages import kept_message, stopped_message
 from .result import SimulationResult
 
 __all__ = ["attach_partial", "concatenate", "per_sample_fields", "sample_times", "truncated"]
@@ -105,7 +106,7 @@ def _same_robot(a: SimulationResult, b: SimulationResult) -> bool:
 
 def concatenate(results: Sequence[SimulationResult]) -> SimulationResult:
     """Join records that continue each other (see
-    :meth:`~elastic_pin.simulation.result.SimulationResult.concatenate`).
+    :meth:`~elastic_pin.simulation.record.result.SimulationResult.concatenate`).
 
     Raises:
         InvalidArgument: Fewer than one record, or one that does not start where the

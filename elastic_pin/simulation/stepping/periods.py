@@ -2,16 +2,16 @@
 
 Per control period the plant is first advanced with the integrator's free-motion stepper (RK4
 with the step from the plant at x₀, fused stages where they apply). If any RK4 node of the
-period lies beyond a joint limit (:mod:`~elastic_pin.simulation.stops`) or in contact with an
-environment, the period is redone from its start state with the stop torques and contact
-forces, at the step of :mod:`~elastic_pin.simulation.contact_step`,
+period lies beyond a joint limit (:mod:`~elastic_pin.simulation.hybrid.stops`) or in contact with
+an environment, the period is redone from its start state with the stop torques and contact
+forces, at the step of :mod:`~elastic_pin.simulation.hybrid.contact_step`,
 h ≤ step_ratio/sqrt(ω_max² + ω_stop² + ω_env²), and with each onset and release located within
-its step (:mod:`~elastic_pin.simulation.events`). A stop torque or a contact force is exactly
-zero at a node outside the limits and out of contact, so a period in which none acts is the
+its step (:mod:`~elastic_pin.simulation.hybrid.events`). A stop torque or a contact force is
+exactly zero at a node outside the limits and out of contact, so a period in which none acts is the
 free-motion step bit for bit; far from limits and walls a run pays only the check of the
 period's nodes (two reductions when every joint is limited). A refined period is a function
 of its start alone (so a continued run repeats the long one). The exponential method
-(:mod:`~elastic_pin.simulation.exponential`) is checked the same way on its stage nodes,
+(:mod:`~elastic_pin.simulation.stepping.exponential`) is checked the same way on its stage nodes,
 and its refined periods are RK4 too, their plant part of the step the one of the default RK4
 started at the period's start (it has no RK4 step to take it from). The adaptive method (DOP853)
 integrates stops and contact in its right-hand side; a period in which they act, at a step
@@ -28,22 +28,22 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..environment import Environment
-from ..models.base import ActuatedRobot
-from .contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
-from .contact_step import refined_substeps as _substeps
-from .events import HybridPass
-from .exponential import Exponential, fused_exponential
-from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
-from .runge_kutta import dop853, end_state, rk4_steps
-from .stops import (
+from ..._validation import FloatArray
+from ...environment import Environment
+from ...models.base import ActuatedRobot
+from ..hybrid.contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
+from ..hybrid.contact_step import refined_substeps as _substeps
+from ..hybrid.events import HybridPass
+from ..hybrid.stops import (
     JointStops,
     StopTorques,
     joint_limit_options,
     joint_range,
     sample_penetration,
 )
+from .exponential import Exponential, fused_exponential
+from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
+from .runge_kutta import dop853, end_state, rk4_steps
 
 __all__ = [
     "PeriodStepper",
@@ -208,7 +208,7 @@ class PeriodStepper:
     ) -> FloatArray:
         """Finish control period number ``period`` (1 for the first) of the run, whose
         free-motion pass from ``x`` at ``t`` was computed elsewhere (a batch of runs,
-        :mod:`~elastic_pin.simulation.batch`): the pass ended at ``x_free``, its RK4 nodes had
+        :mod:`~elastic_pin.simulation.batch.runs`): the pass ended at ``x_free``, its RK4 nodes had
         the link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether
         one of them touched an environment. The period is redone when a stop or a contact
         acts, exactly as the stepper's own ``advance`` would, and ``joint_limits="error"`` is

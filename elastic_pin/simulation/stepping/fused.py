@@ -1,8 +1,8 @@
 """Running the fused stage maps of a fixed-step method: one matrix-vector product and one ABA
 call per stage.
 
-RK4 (:func:`~elastic_pin.simulation.integrators.fused_maps`) and the exponential method
-(:func:`~elastic_pin.simulation.exponential_maps.exponential_maps`) write one step of
+RK4 (:func:`~elastic_pin.simulation.stepping.integrators.fused_maps`) and the exponential method
+(:func:`~elastic_pin.simulation.stepping.exponential_maps.exponential_maps`) write one step of
 ẋ = L x + w (q̈ from ABA) as fixed linear maps of z = [x, w, a_1..a_s]: stage i's ABA
 arguments are ``stage_maps[i] @ z``, the step's end state ``end @ z``. :func:`fused_steps`
 runs ``substeps`` such steps over one control period, each stage writing its arguments to a
@@ -10,7 +10,7 @@ slot of its own, so that the period's nodes can be inspected afterwards (the joi
 them), optionally with the torques of contacts or stops added at each stage: it is the one
 runner of fused maps of a single run (the free passes of RK4 and the exponential method, the
 uniform steps of the hybrid pass); a batch's free pass has its own, over many runs at once
-(:mod:`~elastic_pin.simulation.batch_free`).
+(:mod:`~elastic_pin.simulation.batch.batch_free`).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray
-from ..models.base import ActuatedRobot
+from ..._validation import FloatArray
+from ...models.base import ActuatedRobot
 
 __all__ = ["fused_steps"]
 

@@ -4,8 +4,8 @@ Modelled on python-control's ``TimeResponseData``: the sample times, states, inp
 forces as arrays, the names of the state and input entries (from the robot's
 :class:`~elastic_pin.models.base.StateLayout`), whether the run reached its end, and derived
 signals (q, θ, the tool pose of Zollo eq. 5, the energy) computed from the states on demand.
-A record can be saved and loaded (:mod:`~elastic_pin.simulation.storage`, npz arrays and JSON
-metadata) and joined with its continuation (:mod:`~elastic_pin.simulation.records`).
+A record can be saved and loaded (:mod:`~elastic_pin.simulation.record.storage`, npz arrays and
+JSON metadata) and joined with its continuation (:mod:`~elastic_pin.simulation.record.records`).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..models.base import ActuatedRobot
-from .integrators import Integrator
-from .stops import JointLimitContact, JointStops, joint_limit_contacts, sample_penetration
+from ..._validation import FloatArray
+from ...models.base import ActuatedRobot
+from ..hybrid.stops import JointLimitContact, JointStops, joint_limit_contacts, sample_penetration
+from ..stepping.integrators import Integrator
 
 __all__ = ["SimulationResult"]
 
@@ -44,8 +44,8 @@ class SimulationResult:
         message: How the run ended.
         dt_control: Sampling period of the controller in [s] (``nan`` when not known).
         integrator: The integrator option object the run used, with the step it chose
-            pinned (an :class:`~elastic_pin.simulation.integrators.RK4` or
-            :class:`~elastic_pin.simulation.exponential.Exponential` with ``step`` set),
+            pinned (an :class:`~elastic_pin.simulation.stepping.integrators.RK4` or
+            :class:`~elastic_pin.simulation.stepping.exponential.Exponential` with ``step`` set),
             so that ``method=result.integrator`` continues the run with the same step.
         at_joint_limit: +1 where a joint was beyond its upper limit, −1 beyond its lower
             limit, at the sample or at an integration node of the control period ending there,
@@ -58,13 +58,13 @@ class SimulationResult:
         min_step: The smallest integration step used in [s] (``nan`` for the adaptive
             method, ``step`` when no period was refined).
         joint_limits: What the joint limits did in the run (``"error"``, ``"ignore"``, or the
-            :class:`~elastic_pin.simulation.stops.JointStops` with the stop stiffness it used
-            pinned); ``simulate(..., joint_limits=result.joint_limits)`` continues with the
+            :class:`~elastic_pin.simulation.hybrid.stops.JointStops` with the stop stiffness it
+            used pinned); ``simulate(..., joint_limits=result.joint_limits)`` continues with the
             same stops.
 
     Every array field holds one entry per sample along its first axis, unless its dataclass
     field is declared with ``metadata={"per_sample": False}``; cutting a record after a failure
-    (:func:`~elastic_pin.simulation.records.truncated`), joining a continuation
+    (:func:`~elastic_pin.simulation.record.records.truncated`), joining a continuation
     (:meth:`concatenate`) and saving (:meth:`save`) treat every array field so, whatever fields
     a later version adds.
     """
@@ -117,7 +117,7 @@ class SimulationResult:
     def save(self, path: str | Path) -> Path:
         """Write the record to one ``.npz`` file: every array, and JSON metadata (the robot
         and its parameters, the integrator, versions) as its member ``metadata.json``; no
-        pickle. :func:`~elastic_pin.simulation.storage.load_result` reads it back.
+        pickle. :func:`~elastic_pin.simulation.record.storage.load_result` reads it back.
 
         Args:
             path: The file; ``.npz`` is appended when it has another suffix. Its folder must

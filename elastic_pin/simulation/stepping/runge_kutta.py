@@ -6,7 +6,7 @@ its classical RK4 steps through :func:`rk4_steps`, so that they sum the same ter
 order and agree bit for bit where their right-hand sides do. The adaptive passes call scipy's
 DOP853 through :func:`dop853`, which turns a failed integration into
 :class:`~elastic_pin.errors.SimulationDiverged`. (The fused stage maps of
-:func:`~elastic_pin.simulation.integrators.fused_maps` are built by :func:`rk4_steps` too,
+:func:`~elastic_pin.simulation.stepping.integrators.fused_maps` are built by :func:`rk4_steps` too,
 applied to linear maps instead of states.)
 """
 
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .._validation import FloatArray
-from ..errors import SimulationDiverged
+from ..._validation import FloatArray
+from ...errors import SimulationDiverged
 
 __all__ = ["dop853", "end_state", "rk4_steps"]
 

@@ -23,8 +23,8 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..errors import InvalidArgument
-from ..regular_files import describe_path, open_regular
+from ...errors import InvalidArgument
+from ...regular_files import describe_path, open_regular
 
 __all__ = [
     "MAX_DIRECTORY_SIZE",

@@ -1,11 +1,11 @@
 """The rules a saved simulation record follows, and its JSON entries read back.
 
 :data:`ARRAY_MEMBERS` says, for every array field of
-:class:`~elastic_pin.simulation.result.SimulationResult`, its dtype kind, its shape against the
-sample count and the robot's sizes, and which values it may hold; :data:`SCALAR_FIELDS` the
+:class:`~elastic_pin.simulation.record.result.SimulationResult`, its dtype kind, its shape against
+the sample count and the robot's sizes, and which values it may hold; :data:`SCALAR_FIELDS` the
 JSON type of every other field. :func:`check_record` applies them: the same rules refuse a
 record before it is saved and a file after it is read
-(:mod:`~elastic_pin.simulation.storage`), so that what the library writes loads and what it
+(:mod:`~elastic_pin.simulation.record.storage`), so that what the library writes loads and what it
 loads is a record it could have computed. :func:`integrator_from` and :func:`joint_limits_from`
 read the integrator and joint-limit entries back, refusing unknown names and fields.
 """
@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import short_repr
-from ..errors import InvalidArgument
-from ..models.base import ActuatedRobot
-from .exponential import Exponential
-from .integrators import RK4, Adaptive, Integrator
+from ..._validation import short_repr
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from ..hybrid.stops import JOINT_LIMIT_MODES, JointStops
+from ..stepping.exponential import Exponential
+from ..stepping.integrators import RK4, Adaptive, Integrator
 from .result import SimulationResult
 from .robot_record import from_json, to_json
-from .stops import JOINT_LIMIT_MODES, JointStops
 
 __all__ = [
     "ARRAY_MEMBERS",
@@ -57,7 +57,7 @@ class ArrayMember:
     """What an array field of a saved result must be, in the file and in memory.
 
     Attributes:
-        name: The field of :class:`~elastic_pin.simulation.result.SimulationResult` (the
+        name: The field of :class:`~elastic_pin.simulation.record.result.SimulationResult` (the
             member ``<name>.npy``).
         kind: ``"float"`` (a real floating-point dtype) or ``"int"`` (a signed integer dtype).
         shape: Each axis: ``"N"`` (the samples, ``len(time)``), ``"nx"``, ``"nu"``, ``"n"``

@@ -1,13 +1,13 @@
 """The state of a batch of runs while it runs: who is running, and how each member ended.
 
-:class:`BatchRun` holds what :func:`~elastic_pin.simulation.batch.simulate_batch` keeps between
-samples: the members still running, their completed samples, statuses and messages, and the
+:class:`BatchRun` holds what :func:`~elastic_pin.simulation.batch.runs.simulate_batch` keeps
+between samples: the members still running, their completed samples, statuses and messages, and the
 free-motion pass of the members the batch advances together
-(:class:`~elastic_pin.simulation.batch_free.FreePass`). Per period it advances every running
+(:class:`~elastic_pin.simulation.batch.batch_free.FreePass`). Per period it advances every running
 member, lets the members whose RK4 nodes reach a joint stop or an environment redo the period
-(:meth:`~elastic_pin.simulation.periods.PeriodStepper.complete`), checks divergence, and stops a
-member whose step, controller or transmission fails, leaving the others running; at the end it
-builds the :class:`~elastic_pin.simulation.batch_result.BatchResult`.
+(:meth:`~elastic_pin.simulation.stepping.periods.PeriodStepper.complete`), checks divergence, and
+stops a member whose step, controller or transmission fails, leaving the others running; at the end
+it builds the :class:`~elastic_pin.simulation.batch.batch_result.BatchResult`.
 """
 
 from __future__ import annotations
@@ -19,15 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray, float_array
-from ..errors import ElasticPinError, InvalidArgument, SimulationDiverged
-from ..models.base import ActuatedRobot
-from .batch_free import FreePass, MapsFunction
-from .batch_members import BatchSensors
-from .batch_result import BatchResult, stacked
-from .contact import ClearanceScreen, external_torque_function
-from .exponential import Exponential, exponential_maps_many
-from .messages import (
+from ..._validation import FloatArray, float_array
+from ...errors import ElasticPinError, InvalidArgument, SimulationDiverged
+from ...models.base import ActuatedRobot
+from ..hybrid.contact import ClearanceScreen, external_torque_function
+from ..hybrid.stops import joint_range
+from ..messages import (
     bad_command,
     controller_error,
     non_finite_torques,
@@ -35,13 +32,16 @@ from .messages import (
     stopped_message,
     wrong_shape,
 )
-from .periods import sample_records
-from .protocols import members_of
-from .result import SimulationResult
-from .run_options import RunOptions
-from .run_result import ended_result, run_result
-from .simulator import controller_command
-from .stops import joint_range
+from ..protocols import members_of
+from ..record.result import SimulationResult
+from ..record.run_result import ended_result, run_result
+from ..run_options import RunOptions
+from ..simulator import controller_command
+from ..stepping.exponential import Exponential, exponential_maps_many
+from ..stepping.periods import sample_records
+from .batch_free import FreePass, MapsFunction
+from .batch_members import BatchSensors
+from .batch_result import BatchResult, stacked
 
 __all__ = ["BatchRun", "MemberReader"]
 
@@ -71,8 +71,9 @@ class BatchRun:
 
     Args:
         robots: The members' robots.
-        steppers: Their steppers (:func:`~elastic_pin.simulation.batch_members.member_steppers`).
-        options: The batch's checked keywords (its environments, period, sample times,
+        steppers: Their steppers
+        (:func:`~elastic_pin.simulation.batch.batch_members.member_steppers`). options: The batch's
+        checked keywords (its environments, period, sample times,
             divergence test, working-range rule and integrator).
         threads: Threads of the parallel ABA calls.
     """
@@ -295,7 +296,7 @@ class BatchRun:
         """The batch's record over its first ``n_samples`` sample times (the arrays ``X``,
         ``U``, ``F`` hold them); members still running count as finished, with the message
         ``finished``. Each member is built as a single run's result
-        (:mod:`~elastic_pin.simulation.run_result`)."""
+        (:mod:`~elastic_pin.simulation.record.run_result`)."""
         times = self.times[:n_samples]
         members: list[SimulationResult] = []
         after = np.arange(X.shape[1])[None, :] >= self.samples[:, None]
