@@ -72,8 +72,8 @@ class BatchRun:
     Args:
         robots: The members' robots.
         steppers: Their steppers
-        (:func:`~elastic_pin.simulation.batch.batch_members.member_steppers`). options: The batch's
-        checked keywords (its environments, period, sample times,
+            (:func:`~elastic_pin.simulation.batch.batch_members.member_steppers`).
+        options: The batch's checked keywords (its environments, period, sample times,
             divergence test, working-range rule and integrator).
         threads: Threads of the parallel ABA calls.
     """
