@@ -166,13 +166,11 @@ class CartesianCompliance(GravityCompensatedLaw):
             task components, or some are coupled and some not.
         """
         first = members[0]
-        if len({law.robot.n for law in members}) != 1 or any(
+        if not cls.stackable(members) or any(
             tuple(law.task) != tuple(first.task) for law in members
         ):
             return None
         couplings = [law.robot.coupling for law in members]
-        if any(C is None for C in couplings) and not all(C is None for C in couplings):
-            return None
         law = cls.stacked(members, threads)
         assert isinstance(law, cls)
         law.task, law.t_end = first.task, first.t_end

@@ -306,6 +306,15 @@ class GravityCompensatedLaw:
         self._K_P = read_only(K_P)
         self._K_D = read_only(K_D)
 
+    @staticmethod
+    def stackable(members: Sequence[GravityCompensatedLaw]) -> bool:
+        """Whether the members' robots allow one stacked law: the same n, and either all
+        coupled (cable-driven) or none."""
+        if len({law.robot.n for law in members}) != 1:
+            return False
+        coupled = [law.robot.coupling is not None for law in members]
+        return all(coupled) or not any(coupled)
+
     @classmethod
     def stacked(
         cls, members: Sequence[GravityCompensatedLaw], threads: int | None

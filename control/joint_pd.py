@@ -87,11 +87,9 @@ class JointPD(GravityCompensatedLaw):
             The stacked law (gains ``(B, n, n)``, targets ``(B, n)``, :attr:`size` B), or
             ``None`` when the members' robots differ in n or some are coupled and some not.
         """
-        if len({law.robot.n for law in members}) != 1:
+        if not cls.stackable(members):
             return None
         couplings = [law.robot.coupling for law in members]
-        if any(C is None for C in couplings) and not all(C is None for C in couplings):
-            return None
         law = cls.stacked(members, threads)
         assert isinstance(law, cls)
         law._prepare(None if couplings[0] is None else np.array(couplings))

@@ -39,14 +39,41 @@ def one_link_path() -> Path:
     return DATA / "one_link.urdf"
 
 
+#: The stops of the limited one-link pendulum [rad].
+LIMITED_UPPER = 0.5
+
+
+def _limited_urdf(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    text = (DATA / "one_link.urdf").read_text()
+    text = text.replace(
+        'lower="-3.14159" upper="3.14159"', f'lower="-{LIMITED_UPPER}" upper="{LIMITED_UPPER}"'
+    )
+    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
+    path.write_text(text)
+    return path
+
+
+def _weightless(arm: ep.Arm) -> ep.Arm:
+    arm.model.gravity.linear = np.zeros(3)  # the test's own model: no gravity, so LTI
+    return arm
+
+
 @pytest.fixture(scope="module")
 def limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
     """The one-link pendulum of tests/data with limits ±0.5 rad."""
-    text = (DATA / "one_link.urdf").read_text()
-    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
-    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
-    path.write_text(text)
-    return ep.load_arm(path)
+    return ep.load_arm(_limited_urdf(tmp_path_factory))
+
+
+@pytest.fixture(scope="module")
+def weightless_limited_arm(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
+    """The one-link pendulum with limits ±0.5 rad and no gravity (a linear plant)."""
+    return _weightless(ep.load_arm(_limited_urdf(tmp_path_factory)))
+
+
+@pytest.fixture
+def weightless_one_link() -> ep.Arm:
+    """The one-link pendulum of tests/data without gravity (a linear plant), a fresh arm."""
+    return _weightless(ep.load_arm(DATA / "one_link.urdf"))
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ result.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,24 +19,7 @@ from scipy.optimize import brentq
 
 import elastic_pin as ep
 
-DATA = Path(__file__).parent / "data"
-UPPER = 0.5  # the stop of the limited pendulum [rad]
-
-
-def _weightless(path: Path) -> ep.Arm:
-    arm = ep.load_arm(path)
-    arm.model.gravity.linear = np.zeros(3)  # this test's own model: no gravity, so LTI
-    return arm
-
-
-@pytest.fixture(scope="module")
-def limited(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
-    """The one-link pendulum with limits ±0.5 rad and no gravity."""
-    text = (DATA / "one_link.urdf").read_text()
-    text = text.replace('lower="-3.14159" upper="3.14159"', f'lower="-{UPPER}" upper="{UPPER}"')
-    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
-    path.write_text(text)
-    return _weightless(path)
+UPPER = 0.5  # the stop of the limited pendulum [rad]: conftest.LIMITED_UPPER
 
 
 def _stepper(A: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
@@ -123,7 +105,7 @@ def _exact_bounce(
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.5])
-def test_a_stop_bounce_is_the_piecewise_exact_solution(limited, zeta) -> None:
+def test_a_stop_bounce_is_the_piecewise_exact_solution(weightless_limited_arm, zeta) -> None:
     """Link and motor move together at 2 rad/s onto the upper stop (k = 2000 N·m/rad, d = 2ζ
     sqrt(k m), m = 1/12 kg·m² the rod's inertia about its joint). Onset at t = 0.115 s, between
     two samples; with ζ = 0.5 the stop releases where s = k δ + d q̇ falls to zero (before δ
@@ -135,8 +117,8 @@ def test_a_stop_bounce_is_the_piecewise_exact_solution(limited, zeta) -> None:
     holding the exact onset, and the samples flagged at the limit are exactly those ending a
     period in which the exact link was beyond it. Measured: errors 3.6e-6 and 2.1e-7 (ζ = 0)
     against bounds 9.2e-5 and 5.8e-6 at step_ratio 0.1 and 0.05 (ratio 17; 16 with ζ = 0.5)."""
-    robot = ep.ElasticJointRobot(limited, stiffness=50.0, motor_inertia=0.05)
-    inertia = float(limited.mass_matrix(np.zeros(1))[0, 0])
+    robot = ep.ElasticJointRobot(weightless_limited_arm, stiffness=50.0, motor_inertia=0.05)
+    inertia = float(weightless_limited_arm.mass_matrix(np.zeros(1))[0, 0])
     assert inertia == pytest.approx(1.0 / 12.0)
     k = 2e3
     d = 2.0 * zeta * math.sqrt(k * inertia)
@@ -189,11 +171,10 @@ def test_a_stop_bounce_is_the_piecewise_exact_solution(limited, zeta) -> None:
 
 
 def _ceiling_run(
-    damping: float, step_ratio: float = 0.1
+    arm: ep.Arm, damping: float, step_ratio: float = 0.1
 ) -> tuple[ep.ElasticJointRobot, ep.ElasticWall, ep.SimulationResult]:
     """The free pendulum (no limits in reach, no gravity, no damping in the robot) swings up at
     2 rad/s into a ceiling at z = 0.25 m: its tool z = 0.5 sin q reaches it at q = π/6."""
-    arm = _weightless(DATA / "one_link.urdf")
     robot = ep.ElasticJointRobot(arm, stiffness=50.0, motor_inertia=0.05)
     ceiling = ep.ElasticWall([0.0, 0.0, 0.25], [0.0, 0.0, -1.0], 2e4, damping=damping)
     x0 = robot.state([0.27], [2.0], [0.27], [2.0])
@@ -202,14 +183,14 @@ def _ceiling_run(
 
 
 @pytest.mark.parametrize("damping", [0.0, 40.0])
-def test_a_wall_pushes_along_its_normal_and_never_pulls(damping) -> None:
+def test_a_wall_pushes_along_its_normal_and_never_pulls(weightless_one_link, damping) -> None:
     """Before the contact link and motor move rigidly (spring undeflected, no gravity):
     q(t) = 0.27 + 2t, so the tool reaches the ceiling at t* = (π/6 − 0.27)/2 = 0.1268 s. The
     force is exactly zero at every sample before the period holding t*, non-zero in that
     period's peak, along the wall's normal at every sample (frictionless: its tangential
     part is zero to rounding), and never pulls (n·f ≥ 0), also when, with damping, the
     force K_e δ − D_e ṗ·n falls to zero while the tool is still inside the plane."""
-    _robot, ceiling, res = _ceiling_run(damping)
+    _robot, ceiling, res = _ceiling_run(weightless_one_link, damping)
     onset = (math.pi / 6.0 - 0.27) / 2.0
     first = math.ceil(onset / 1e-2)
     assert np.all(res.peak_contact_force[:first] == 0.0)
@@ -225,7 +206,7 @@ def test_a_wall_pushes_along_its_normal_and_never_pulls(damping) -> None:
     assert not res.contact_force[-1].any()  # it bounced off: free again at the end
 
 
-def test_an_elastic_wall_returns_the_energy_it_took() -> None:
+def test_an_elastic_wall_returns_the_energy_it_took(weightless_one_link) -> None:
     """The robot without damping bounces off an undamped wall: the wall's spring stores and
     returns the energy, so the robot's energy after the release equals the energy before the
     onset (the located events keep RK4's order: the change shrinks ~16-fold per halving of
@@ -233,7 +214,7 @@ def test_an_elastic_wall_returns_the_energy_it_took() -> None:
     and 3.1e-8 at step_ratio 0.1 and 0.05. A damped wall takes energy and never gives any."""
     changes = []
     for ratio in (0.1, 0.05):
-        _robot, _wall, res = _ceiling_run(0.0, ratio)
+        _robot, _wall, res = _ceiling_run(weightless_one_link, 0.0, ratio)
         free = np.flatnonzero(res.peak_contact_force == 0.0)
         before, after = free[free < 12], free[free > 12]
         assert len(before) >= 10 and len(after) >= 5  # free again well before the end
@@ -242,7 +223,7 @@ def test_an_elastic_wall_returns_the_energy_it_took() -> None:
         # Out of contact nothing exchanges energy: constant to RK4's drift.
         assert np.ptp(energy[before]) < 1e-7 * energy[0]
     assert changes[1] < 1e-6 and changes[0] / changes[1] > 8.0, changes
-    _robot, _wall, damped = _ceiling_run(40.0)
+    _robot, _wall, damped = _ceiling_run(weightless_one_link, 40.0)
     energy = damped.energy
     free = np.flatnonzero(damped.peak_contact_force == 0.0)
     after = free[free > 12]

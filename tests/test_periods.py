@@ -11,34 +11,14 @@ equal to one long run, on a stop, with the exponential method, with stateful law
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
 import elastic_pin as ep
 
-DATA = Path(__file__).parent / "data"
 
-
-def _weightless(path: Path) -> ep.Arm:
-    arm = ep.load_arm(path)
-    arm.model.gravity.linear = np.zeros(3)  # this test's own model: no gravity, so LTI
-    return arm
-
-
-@pytest.fixture(scope="module")
-def limited(tmp_path_factory: pytest.TempPathFactory) -> ep.Arm:
-    """The one-link pendulum with limits ±0.5 rad and no gravity."""
-    text = (DATA / "one_link.urdf").read_text()
-    text = text.replace('lower="-3.14159" upper="3.14159"', 'lower="-0.5" upper="0.5"')
-    path = tmp_path_factory.mktemp("urdf") / "limited.urdf"
-    path.write_text(text)
-    return _weightless(path)
-
-
-def test_the_torque_is_held_from_the_sample_that_computed_it() -> None:
+def test_the_torque_is_held_from_the_sample_that_computed_it(weightless_one_link) -> None:
     """An open-loop torque that steps from 0 to 1 N·m at t_s = 12.5 ms, between the samples
     at 10 and 20 ms: the controller is asked once per sample, at t_k only, so the step acts
     from 20 ms on, and each sample's torque is held over the period after it. On the linear
@@ -47,7 +27,7 @@ def test_the_torque_is_held_from_the_sample_that_computed_it() -> None:
     tolerance (1e-9 of the state's scale; measured 4e-13), while a step acting from t_s (a
     torque evaluated inside the period) would move the motor velocity by 0.14 rad/s more by
     20 ms, 2e8 times the tolerance."""
-    arm = _weightless(DATA / "one_link.urdf")
+    arm = weightless_one_link
     robot = ep.ElasticJointRobot(
         arm, stiffness=300.0, motor_inertia=0.05, motor_damping=0.2, link_damping=0.05
     )
@@ -81,13 +61,13 @@ def test_the_torque_is_held_from_the_sample_that_computed_it() -> None:
 
 
 @pytest.mark.parametrize("t0", [0.0, 0.3])
-def test_samples_are_at_multiples_of_the_period_without_drift(t0: float) -> None:
+def test_samples_are_at_multiples_of_the_period_without_drift(
+    weightless_one_link, t0: float
+) -> None:
     """10000 samples of 1 ms: every sample time is t0 + k·dt to two ulps (no accumulated
     sum: 10000 additions of 1e-3 drift by ~1e-13 s), the controller sees those very times,
     and the last sample is t_final."""
-    robot = ep.ElasticJointRobot(
-        _weightless(DATA / "one_link.urdf"), stiffness=300.0, motor_inertia=0.05
-    )
+    robot = ep.ElasticJointRobot(weightless_one_link, stiffness=300.0, motor_inertia=0.05)
     seen: list[float] = []
 
     def law(t: float, m: ep.Measurement) -> np.ndarray:
@@ -103,11 +83,11 @@ def test_samples_are_at_multiples_of_the_period_without_drift(t0: float) -> None
     assert res.time[0] == t0 and res.time[-1] == pytest.approx(t0 + 10.0, abs=1e-15)
 
 
-def _contact_runs(limited: ep.Arm, case: str, **method: float):
+def _contact_runs(weightless_limited_arm: ep.Arm, case: str, **method: float):
     """Link and motor moving together at 2 rad/s into the upper stop (0.5 rad) or a ceiling
     the tool reaches at q = π/6, 0.2 s at 10 ms periods; the run with the stop or wall, the
     same run without it."""
-    robot = ep.ElasticJointRobot(limited, stiffness=50.0, motor_inertia=0.05)
+    robot = ep.ElasticJointRobot(weightless_limited_arm, stiffness=50.0, motor_inertia=0.05)
     x0 = robot.state([0.27], [2.0], [0.27], [2.0])
     kw: dict = {"method": ep.RK4(**method)}
     if case == "stop":
@@ -120,13 +100,15 @@ def _contact_runs(limited: ep.Arm, case: str, **method: float):
 
 
 @pytest.mark.parametrize("case", ["stop", "wall"])
-def test_only_the_periods_where_a_stop_or_wall_acts_are_refined(limited, case: str) -> None:
+def test_only_the_periods_where_a_stop_or_wall_acts_are_refined(
+    weightless_limited_arm, case: str
+) -> None:
     """The free-motion step (the plant's, 0.5/(40 rad/s) = 12.5 ms: one step per 10 ms
     period) serves every period until the first contact: those samples are the run without
     the stop or wall bit for bit; the period holding the onset (q = 0.5 at 0.115 s, or the
     tool at the ceiling at 0.127 s) is redone at a finer step (``min_step``), and the state at
     its end differs from the free run's."""
-    hit, free = _contact_runs(limited, case)
+    hit, free = _contact_runs(weightless_limited_arm, case)
     assert hit.step == free.step == 1e-2
     assert hit.min_step < hit.step
     if case == "stop":
@@ -140,7 +122,9 @@ def test_only_the_periods_where_a_stop_or_wall_acts_are_refined(limited, case: s
 
 
 @pytest.mark.parametrize("case", ["stop", "wall"])
-def test_a_refined_run_agrees_with_one_at_the_refined_step_throughout(limited, case) -> None:
+def test_a_refined_run_agrees_with_one_at_the_refined_step_throughout(
+    weightless_limited_arm, case
+) -> None:
     """Refining only the contact periods costs only the free periods' accuracy: the run at
     the default step agrees with one whose free step is capped at the refined step
     (``RK4(max_step=min_step)``: every period runs at least that fine) within RK4's error
@@ -148,28 +132,28 @@ def test_a_refined_run_agrees_with_one_at_the_refined_step_throughout(limited, c
     measured 8.1e-4 for the stop, 7.1e-4 for the wall), and the run refined further
     (step_ratio halved) agrees with the capped one within that bound too (measured 9e-5,
     6e-5)."""
-    coarse, _ = _contact_runs(limited, case)
-    fine, _ = _contact_runs(limited, case, max_step=coarse.min_step)
+    coarse, _ = _contact_runs(weightless_limited_arm, case)
+    fine, _ = _contact_runs(weightless_limited_arm, case, max_step=coarse.min_step)
     assert fine.step == pytest.approx(coarse.min_step) and fine.min_step <= coarse.min_step
     omega = 40.0
     amplitude = float(np.abs(coarse.x).max())
     bound = 0.2 * omega * (omega * coarse.step) ** 4 / 120.0 * amplitude
     difference = np.abs(coarse.x - fine.x).max()
     assert 1e-3 * bound < difference < bound, (difference, bound)
-    finer, _ = _contact_runs(limited, case, step_ratio=0.25)
+    finer, _ = _contact_runs(weightless_limited_arm, case, step_ratio=0.25)
     assert np.abs(finer.x - fine.x).max() < bound
 
 
 @pytest.mark.parametrize("method", ["rk4", "adaptive"])
-def test_a_run_continued_inside_a_wall_contact_repeats_the_long_run(method: str) -> None:
+def test_a_run_continued_inside_a_wall_contact_repeats_the_long_run(
+    weightless_one_link, method: str
+) -> None:
     """A refined period is a function of its start alone, so the run into the ceiling
     stopped at 0.13 s (inside the contact that starts at 0.127 s) and continued, with
     ``continue_simulation`` and with ``simulate(t0=..., reset=False)`` from its last
     sample, repeats the 0.2 s run bit for bit (the adaptive method restarts at every sample
     anyway), contact force and its peaks included."""
-    robot = ep.ElasticJointRobot(
-        _weightless(DATA / "one_link.urdf"), stiffness=50.0, motor_inertia=0.05
-    )
+    robot = ep.ElasticJointRobot(weightless_one_link, stiffness=50.0, motor_inertia=0.05)
     wall = ep.ElasticWall([0.0, 0.0, 0.25], [0.0, 0.0, -1.0], 2e4, damping=20.0)
     x0 = robot.state([0.27], [2.0], [0.27], [2.0])
     long = ep.simulate(robot, None, x0, 0.2, 1e-2, wall, method=method)

@@ -23,6 +23,7 @@ from typing import NamedTuple
 from .._validation import FloatArray, nonnegative_scalar, positive_scalar, short_repr
 from ..environment import Environment, as_environments
 from ..errors import InvalidArgument, UnknownOption
+from ..models.base import ActuatedRobot
 from .divergence import DivergenceTest
 from .hybrid.stops import JointStops, joint_limit_options
 from .record.records import sample_times
@@ -139,7 +140,7 @@ def run_options(
     t0: float,
     friction: bool,
     joint_limits: str | JointStops,
-    row_floats: int,
+    robot: ActuatedRobot,
     members: int = 1,
 ) -> RunOptions:
     """Check the keywords of a run (or of a batch of ``members`` runs).
@@ -149,7 +150,8 @@ def run_options(
             ``dt_control``, ``environment``, ``method``, ``divergence_limit``,
             ``on_range_violation``, ``progress``, ``reset``, ``t0``, ``friction`` and
             ``joint_limits``.
-        row_floats: Floats a member records per sample (the record-size bound).
+        robot: The (first member's) robot, whose sizes set the floats a run records per
+            sample (the record-size bound).
         members: Members of the batch (1 for a run).
 
     Raises:
@@ -170,6 +172,7 @@ def run_options(
     if n_samples < 1 or abs(t0 + n_samples * dt - t_final) > 1e-9 * max(1.0, t_final):
         what = "a positive multiple of" if t0 == 0.0 else f"`t0` {t0} plus a positive multiple of"
         raise InvalidArgument(f"`t_final` {t_final} must be {what} `dt_control` {dt}")
+    row_floats = robot.nx + robot.nu + 4 + 2 * robot.n
     record = members * (n_samples + 1) * row_floats * 8
     if record > MAX_RECORD_BYTES:
         of = f" of {members} members" if members > 1 else ""

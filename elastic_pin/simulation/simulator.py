@@ -191,7 +191,7 @@ def simulate(
         t0=t0,
         friction=friction,
         joint_limits=joint_limits,
-        row_floats=robot.nx + robot.nu + 4 + 2 * robot.n,
+        robot=robot,
     )
     t_final, dt, t0, n_samples, times = opts.t_final, opts.dt, opts.t0, opts.n_samples, opts.times
     integrator, envs, report, divergence = opts.integrator, opts.envs, opts.report, opts.divergence

@@ -161,7 +161,7 @@ def simulate_batch(
         t0=t0,
         friction=friction,
         joint_limits=joint_limits,
-        row_floats=first.nx + first.nu + 4 + 2 * first.n,
+        robot=first,
         members=size,
     )
     t_final, dt, t0, n_samples, times = opts.t_final, opts.dt, opts.t0, opts.n_samples, opts.times
