@@ -31,7 +31,7 @@ def _exact(x: object) -> Fraction:
     return Fraction(float(x))  # type: ignore[arg-type]
 
 
-def _encloses(iv: Interval, exact: list[Fraction] | Fraction, index: object = ...) -> None:
+def _assert_encloses(iv: Interval, exact: list[Fraction] | Fraction, index: object = ...) -> None:
     lo = np.atleast_1d(np.asarray(iv.lo, dtype=float)).ravel()
     hi = np.atleast_1d(np.asarray(iv.hi, dtype=float)).ravel()
     values = exact if isinstance(exact, list) else [exact]
@@ -77,10 +77,10 @@ def test_arithmetic_encloses_the_exact_result_of_point_intervals(name, op, exact
     for a, b in PAIRS:
         x, y = Interval.point(a), Interval.point(b)
         result = op(a, y) if reflected else op(x, y)
-        _encloses(result, exact_op(_exact(a), _exact(b)), (name, a, b))
+        _assert_encloses(result, exact_op(_exact(a), _exact(b)), (name, a, b))
         if not reflected:
             # An array operand is taken as a point interval.
-            _encloses(op(x, b), exact_op(_exact(a), _exact(b)), (name, a, b))
+            _assert_encloses(op(x, b), exact_op(_exact(a), _exact(b)), (name, a, b))
 
 
 @pytest.mark.parametrize(("name", "op", "exact_op"), OPS[:3], ids=[o[0] for o in OPS[:3]])
@@ -139,14 +139,14 @@ def test_matvec_and_matmul_enclose_the_exact_products() -> None:
     exact_Av = [
         sum((_exact(A[i, j]) * _exact(v[j]) for j in range(4)), Fraction(0)) for i in range(3)
     ]
-    _encloses(Av, exact_Av, "matvec")
+    _assert_encloses(Av, exact_Av, "matvec")
     AB = matmul(Interval.point(A), Interval.point(B))
     exact_AB = [
         sum((_exact(A[i, j]) * _exact(B[j, k]) for j in range(4)), Fraction(0))
         for i in range(3)
         for k in range(2)
     ]
-    _encloses(AB, exact_AB, "matmul")
+    _assert_encloses(AB, exact_AB, "matmul")
     # The float products are rounded: the test exercises the rounding allowance.
     assert any(_exact(f) != e for f, e in zip((A @ v), exact_Av, strict=True))
     # Near-point operands: every corner product inside.
@@ -170,7 +170,7 @@ def test_matvec_and_matmul_enclose_the_exact_products() -> None:
 def test_dot_and_cross_enclose_the_exact_results() -> None:
     u, w = np.array([0.1, 0.7, -1.3]), np.array([3.0, 0.2, 0.9])
     U, W = Interval.point(u), Interval.point(w)
-    _encloses(
+    _assert_encloses(
         dot(U, W), sum((_exact(a) * _exact(b) for a, b in zip(u, w, strict=True)), Fraction(0))
     )
     e = [_exact(a) for a in u], [_exact(b) for b in w]
@@ -179,7 +179,7 @@ def test_dot_and_cross_enclose_the_exact_results() -> None:
         e[0][2] * e[1][0] - e[0][0] * e[1][2],
         e[0][0] * e[1][1] - e[0][1] * e[1][0],
     ]
-    _encloses(cross(U, W), exact_cross)
+    _assert_encloses(cross(U, W), exact_cross)
 
 
 def _sin_cos(x: float) -> tuple[tuple[Fraction, Fraction], tuple[Fraction, Fraction]]:
