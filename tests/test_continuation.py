@@ -200,7 +200,8 @@ def test_joining_checks_that_records_follow_each_other() -> None:
 
 
 def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> None:
-    """The default stop stiffness is 25 × the transmission's stiffness at the initial state,
+    """The stiffness of compliant stops given by their ratio is 25 × the transmission's
+    stiffness at the initial state,
     which moves with the state of an antagonistic joint: the result keeps the stops it used
     (stiffness pinned), continue_simulation and a saved record reuse them, so a continued run
     has the first run's stops, not those of its own start."""
@@ -210,13 +211,14 @@ def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> Non
     assert isinstance(robot, ep.AntagonisticRobot)
     q0 = np.array([0.3, 0.5])
     x0 = robot.rest_state(q0, [30.0, 15.0])
-    first = ep.simulate(robot, None, x0, 0.01)
+    compliant = ep.JointStops(stiffness_ratio=25.0)
+    first = ep.simulate(robot, None, x0, 0.01, joint_limits=compliant)
     pinned = first.joint_limits
-    assert isinstance(pinned, ep.JointStops)
-    k0 = StopTorques(robot, x0, ep.JointStops()).stiffness
+    assert isinstance(pinned, ep.JointStops) and pinned.stiffness is not None
+    k0 = StopTorques(robot, x0, compliant).stiffness
     np.testing.assert_array_equal(StopTorques(robot, x0, pinned).stiffness, k0)
     softer = robot.rest_state(q0, [10.0, 8.0])  # a later state with a softer joint
-    assert not np.allclose(StopTorques(robot, softer, ep.JointStops()).stiffness, k0)
+    assert not np.allclose(StopTorques(robot, softer, compliant).stiffness, k0)
     np.testing.assert_array_equal(StopTorques(robot, softer, pinned).stiffness, k0)
     whole = ep.continue_simulation(first, None, 0.02)
     assert whole.joint_limits == pinned
@@ -225,6 +227,8 @@ def test_the_default_stops_are_pinned_for_a_continued_run(tmp_path: Path) -> Non
     assert isinstance(loaded, ep.JointStops)
     np.testing.assert_array_equal(loaded.stiffness, pinned.stiffness)
     assert ep.simulate(robot, None, x0, 0.01, joint_limits="ignore").joint_limits == "ignore"
+    # Exact stops (the default) have nothing to pin: the run keeps the options it was given.
+    assert ep.simulate(robot, None, x0, 0.01).joint_limits == "stop"
 
 
 def test_progress_of_a_continued_run_reports_tenths_of_its_own_span(

@@ -18,6 +18,9 @@ from elastic_pin.simulation.hybrid import stops
 from elastic_pin.simulation.hybrid.stops import StopTorques
 
 G_TORQUE = 9.81 * 0.25  # m g l_c of the one-link pendulum [N·m]
+#: The compliant stops these tests are about (the former default; the default stops are exact,
+#: tests/test_exact_stops.py).
+COMPLIANT = ep.JointStops(stiffness_ratio=25.0)
 
 
 def pendulum(arm: ep.Arm, **kwargs: float) -> ep.ElasticJointRobot:
@@ -29,8 +32,8 @@ def test_pendulum_rests_at_the_limit_plus_the_static_penetration(limited_arm) ->
     carries gravity: k δ = m g l_c cos(q_lo − δ)."""
     robot = pendulum(limited_arm, motor_damping=0.5, link_damping=0.5)
     x0 = robot.state([0.0], [0.0], [0.0], [0.0])
-    res = ep.simulate(robot, None, x0, 4.0)
-    stops = StopTorques(robot, x0, ep.JointStops())
+    res = ep.simulate(robot, None, x0, 4.0, joint_limits=COMPLIANT)
+    stops = StopTorques(robot, x0, COMPLIANT)
     k = stops.stiffness[0]
     delta = 0.0
     for _ in range(20):  # fixed point, contracting by G_TORQUE/k ≈ 2e-4 per iteration
@@ -176,7 +179,6 @@ def test_joints_without_limits_have_no_stops(limited_arm) -> None:
         ("bounce", "`joint_limits` must be 'stop', 'error', 'ignore' or ep.JointStops"),
         (3, "`joint_limits` must be"),
         (ep.JointStops(stiffness=[1.0, 2.0]), r"`stiffness` must have shape \(1,\)"),
-        (ep.JointStops(damping_ratio=[-1.0]), "`damping_ratio` must be non-negative"),
     ],
 )
 def test_bad_joint_limits_are_named(limited_arm, value, message) -> None:
@@ -191,6 +193,10 @@ def test_bad_joint_limits_are_named(limited_arm, value, message) -> None:
         ({"stiffness": -1.0}, "`stiffness` must be a positive number, got -1.0"),
         ({"damping_ratio": float("nan")}, "`damping_ratio` must be a non-negative number"),
         ({"stiffness_ratio": 0.0}, "`stiffness_ratio` must be a positive number, got 0.0"),
+        ({"damping_ratio": [-1.0]}, "`damping_ratio` must be non-negative"),
+        ({"restitution": 1.5}, r"`restitution` must be within \[0, 1\], got 1.5"),
+        ({"restitution": -0.1}, "`restitution` must be a non-negative number"),
+        ({"rest_velocity": 0.0}, "`rest_velocity` must be a positive number, got 0.0"),
     ],
 )
 def test_joint_stops_options_are_checked(kwargs, message) -> None:
@@ -217,17 +223,20 @@ def _zollo_dexter_eq6():
 
 def test_zollo_dexter_eq6_run_stays_within_its_limits() -> None:
     """Regression: the demo's eq. 6 upward run drove joint 2 to 3.13 rad and joint 4 to −20.9
-    rad against limits of ±1 and ±2 rad. With the default stops joint 2 rests on its upper
-    stop from t ≈ 2.28 s, within 1e-4 rad."""
+    rad against limits of ±1 and ±2 rad. With the default (exact) stops joint 2 stops at its
+    upper limit within 1e-9 rad; compliant stops hold it within 1e-4 rad and refine the step
+    while engaged."""
     robot, law, x0 = _zollo_dexter_eq6()
     lo, hi = robot.arm.lower_limits, robot.arm.upper_limits
     free = ep.simulate(robot, law, x0, 2.6, joint_limits="ignore")
     assert free.q[-1, 1] > hi[1] + 0.1  # the reproduction: well past the limit
-    res = ep.simulate(robot, law, x0, 2.6)
-    assert np.all(res.q <= hi + 1e-4) and np.all(res.q >= lo - 1e-4)
-    first = res.joint_limit_contacts[0]
-    assert (first.joint, first.side) == ("joint2", "upper")
-    assert first.start == pytest.approx(free.time[np.argmax(free.q[:, 1] > hi[1])], abs=2e-3)
+    for limits, tolerance in (("stop", 1e-9), (COMPLIANT, 1e-4)):
+        res = ep.simulate(robot, law, x0, 2.6, joint_limits=limits)
+        assert np.all(res.q <= hi + tolerance) and np.all(res.q >= lo - tolerance)
+        first = res.joint_limit_contacts[0]
+        assert (first.joint, first.side) == ("joint2", "upper")
+        onset = free.time[np.argmax(free.q[:, 1] > hi[1])]
+        assert first.start == pytest.approx(onset, abs=2e-3)
     assert res.min_step < res.step
 
 

@@ -91,7 +91,9 @@ def _contact_runs(weightless_limited_arm: ep.Arm, case: str, **method: float):
     x0 = robot.state([0.27], [2.0], [0.27], [2.0])
     kw: dict = {"method": ep.RK4(**method)}
     if case == "stop":
-        hit = ep.simulate(robot, None, x0, 0.2, 1e-2, joint_limits=ep.JointStops(2e3), **kw)
+        hit = ep.simulate(
+            robot, None, x0, 0.2, 1e-2, joint_limits=ep.JointStops(stiffness=2e3), **kw
+        )
     else:
         wall = ep.ElasticWall([0.0, 0.0, 0.25], [0.0, 0.0, -1.0], 2e4, damping=20.0)
         hit = ep.simulate(robot, None, x0, 0.2, 1e-2, wall, joint_limits="ignore", **kw)

@@ -30,9 +30,10 @@ together. Beside them, the pieces a single run and a batch share: the keyword ch
 from . import protocols as _protocols
 from .batch.batch_result import BatchResult
 from .batch.runs import default_threads, simulate_batch
-from .hybrid.stops import JointLimitContact, JointStops
+from .hybrid.stops import JointStops
 from .protocols import BatchedLaw, Controller, SensorModel, is_batched
 from .record.continuation import continue_simulation
+from .record.limit_contacts import JointLimitContact
 from .record.result import SimulationResult
 from .record.storage import load_result
 from .sensors import IdealSensors

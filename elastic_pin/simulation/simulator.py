@@ -55,12 +55,13 @@ from .protocols import Controller, SensorModel, reset_if_stateful
 from .record.records import attach_partial
 from .record.result import SimulationResult
 from .record.run_result import run_result
+from .record.step_records import sample_record
 from .run_options import MAX_RECORD_BYTES, progress_reporter, refuse_keywords, run_options
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stepping.exponential import Exponential
 from .stepping.integrators import RK4, Integrator, Plant
-from .stepping.periods import period_stepper, sample_record
+from .stepping.periods import period_stepper
 
 __all__ = [
     "MAX_RECORD_BYTES",

@@ -32,11 +32,12 @@ from ..hybrid.stops import (
     pinned_joint_limits,
 )
 from ..protocols import SensorModel, is_batched
+from ..record.step_records import StepRecord, sample_record
 from ..sensors import IdealSensors, sensor_model
 from ..simulator import pinned_step, stick_slip_advance
 from ..stepping.exponential import Exponential, link_frequencies
 from ..stepping.integrators import RK4, Adaptive, Plant
-from ..stepping.periods import PeriodStepper, StepRecord, period_stepper, sample_record
+from ..stepping.periods import PeriodStepper, period_stepper
 
 __all__ = [
     "BatchSensors",

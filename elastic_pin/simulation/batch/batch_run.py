@@ -23,7 +23,7 @@ from ..._validation import FloatArray, float_array
 from ...errors import ElasticPinError, InvalidArgument, SimulationDiverged
 from ...models.base import ActuatedRobot
 from ..hybrid.contact import ClearanceScreen, external_torque_function
-from ..hybrid.stops import joint_range
+from ..hybrid.stops import joint_limit_options, joint_range
 from ..messages import (
     bad_command,
     controller_error,
@@ -35,10 +35,10 @@ from ..messages import (
 from ..protocols import members_of
 from ..record.result import SimulationResult
 from ..record.run_result import ended_result, run_result
+from ..record.step_records import sample_records
 from ..run_options import RunOptions
 from ..simulator import controller_command
 from ..stepping.exponential import Exponential, exponential_maps_many
-from ..stepping.periods import sample_records
 from .batch_free import FreePass, MapsFunction
 from .batch_members import BatchSensors
 from .batch_result import BatchResult, stacked
@@ -118,6 +118,13 @@ class BatchRun:
         self.has_stops = np.array([steppers[i].has_stops for i in idx], dtype=bool)
         self.checked = np.array([steppers[i].checked for i in idx], dtype=bool)
         self.limits = joint_range(robots[0].arm) if self.has_stops.any() else None
+        # Exact stops: a member starting at a limit (a joint may rest there, locked) or ending
+        # its free pass beyond one is finished by its own stepper.
+        self.exact = self.limits is not None and any(
+            joint_limit_options(steppers[i].joint_limits)[1].exact
+            for i in idx
+            if steppers[i].has_stops
+        )
         self.own_loop = np.flatnonzero(~self.in_batch)
         self._all_in_batch = bool(self.in_batch.all())
         if self.free is not None:  # the substeps each member takes, (S, members in the batch)
@@ -249,6 +256,12 @@ class BatchRun:
         if limits is not None and limits.engaged(step.q_columns, joint_axis=-2):
             over = np.asarray(limits.beyond(step.q_nodes).any(axis=(1, 3)))
             flagged |= (over[:, step.row] & self._valid).any(axis=0) & self.has_stops
+        if self.exact:
+            assert limits is not None
+            n = self.robots[0].n
+            start = x if self._all_in_batch else x[idx]
+            ends = limits.beyond(step.x[:, :n]).any(axis=1)
+            flagged |= (limits.near(start[:, :n]) | ends) & self.has_stops
         contact = np.zeros(idx.size, dtype=bool)
         if self.envs:
             contact = self._contact(step, idx)

@@ -34,6 +34,7 @@ __all__ = [
     "node_loads",
     "peak_of_samples",
     "refined_substeps",
+    "refinement_cause",
 ]
 
 #: The loads at one node, the joint torques (``None`` when nothing acts), the contact force's
@@ -160,3 +161,20 @@ def peak_of_samples(values: FloatArray, times: FloatArray | None = None) -> floa
         vertex = b[i] - slope_at_t1**2 / (4.0 * curvature)
         best = max(best, float(vertex))
     return best
+
+
+def refinement_cause(
+    robot: ActuatedRobot, stops: np.ndarray | None, envs: list[Environment]
+) -> str:
+    """What refines a period, for the message of a step that would be too small: the
+    compliant stops of the joints ``stops`` (a boolean mask, or ``None``) and the contact with
+    the environments ``envs``."""
+    parts = []
+    if stops is not None and stops.any():
+        names = [robot.arm.joint_names[i] for i in np.flatnonzero(stops)]
+        parts.append(f"the joint stops of {names}")
+    if envs:
+        stiff = [e.stiffness_matrix() for e in envs]
+        k = max((float(np.abs(s).max()) for s in stiff if s is not None), default=0.0)
+        parts.append(f"the contact with the environment (stiffness {k:.3g} N/m)")
+    return " and ".join(parts) or "the plant"

@@ -10,9 +10,14 @@ side, the wall's (K_e δ − D_e ṗ·n) n through J_pᵀ), an inactive one noth
 mode the right-hand side is smooth. After each RK4 step the event functions are checked at its
 end: an inactive constraint engages where min(δ, s) turns positive (s = k δ + d δ̇, the force
 it would push with), an active one releases where s falls to zero. Then the event's time is
-located on the step's cubic Hermite interpolant (bisection, to 1e-9 of the step), the step is
-cut there and the mode switched, so every RK4 step sees a smooth force. Other environments are
-evaluated at every node as they are, without events. For arms whose dynamics are linear but
+located on the step's cubic Hermite interpolant (regula falsi, Illinois, to 1e-9 of the step),
+the step is cut there and the mode switched, so every RK4 step sees a smooth force. Other
+environments are evaluated at every node as they are, without events. Exact stops
+(:mod:`~elastic_pin.simulation.hybrid.exact_stops`) are constraints of the same pass with other
+event functions and mode switches: a free one engages where its gap σ(q − limit) turns positive,
+and the cut step ends in the impact law (which locks the joint, or lets it bounce); a locked one
+releases where σλ turns positive; while any is locked the steps use the constrained dynamics
+(plain RK4). For arms whose dynamics are linear but
 for M(q) (:meth:`~elastic_pin.models.base.ActuatedRobot.linear_part`) the uniform steps use the
 fused stages of :func:`~elastic_pin.simulation.stepping.integrators.fused_maps`; the cut steps use
 the plain RK4 loop.
@@ -24,20 +29,20 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from ..._validation import FloatArray
-from ...environment import ElasticWall, Environment
+from ...environment import Environment
 from ...models.base import ActuatedRobot
 from ..stepping.fused import fused_steps
 from ..stepping.integrators import fused_maps
 from ..stepping.runge_kutta import rk4_steps
+from .exact_stops import ExactStops
+from .location import crossing, earliest_crossing, hermite
 from .stops import StopSides, StopTorques
+from .walls import Walls
 
 __all__ = ["HybridPass", "PassResult"]
 
-#: Bisection steps that locate an event within a step (θ to 2⁻³⁰ ≈ 1e-9 of it).
-BISECTIONS = 30
 #: Most events located within one step; beyond, the step is taken as it is.
 MAX_EVENTS = 8
 
@@ -69,32 +74,45 @@ class HybridPass:
 
     Args:
         robot: The plant.
-        stops: The joint stops, or ``None``.
+        stops: The compliant joint stops, or ``None``.
         envs: The environments; the :class:`~elastic_pin.environment.ElasticWall` among them
             get events, the others are evaluated at every node.
+        exact: The exact joint stops (not with ``stops``), or ``None``.
     """
 
     def __init__(
-        self, robot: ActuatedRobot, stops: StopTorques | None, envs: list[Environment]
+        self,
+        robot: ActuatedRobot,
+        stops: StopTorques | None,
+        envs: list[Environment],
+        exact: ExactStops | None = None,
     ) -> None:
         self.robot = robot
         self.n = robot.n
         arm = robot.arm
         self._model, self._data, self._fid = arm.model, arm.data, arm.tool_frame_id
         empty = np.zeros(0)
+        self.exact = exact
+        self._w: FloatArray = np.zeros(robot.nx)  # the input of the running period
+        self._locked: tuple[int, ...] = ()
         sides = (
             stops.sides
             if stops is not None
+            else exact.sides
+            if exact is not None
             else StopSides(np.zeros(0, dtype=int), empty, empty, empty, empty)
         )
         self._sides = sides
         self.joints, self.sides, self.limits = sides.joints, sides.sides, sides.limits
         self.k, self.d = sides.stiffness, sides.damping
-        self.walls = [e for e in envs if isinstance(e, ElasticWall)]
-        self.loose = [e for e in envs if not isinstance(e, ElasticWall)]
+        self._walls = Walls(robot, envs)
+        self.walls, self.loose = self._walls.walls, self._walls.loose
         self._ns = len(self.joints)
         self.active = np.zeros(len(self.joints) + len(self.walls), dtype=bool)
         self._fused: dict[int, Callable[..., FloatArray]] = {}
+        #: Per joint, the side (+1 upper, −1 lower) of an exact stop it was locked on or hit
+        #: in the last :meth:`run`, else 0.
+        self.sides_touched = np.zeros(self.n, dtype=np.int8)
         self._L = robot.linear_part()
 
     @property
@@ -107,6 +125,11 @@ class HybridPass:
         # The active stops as plain numbers: loads() runs at every stage, mostly with one.
         self._active = np.asarray(value, dtype=bool)
         on = np.flatnonzero(self._active[: self._ns])
+        if self.exact is not None:  # locked constraints: no force law, the constrained steps
+            self._locked = tuple(int(c) for c in on)
+            self._on_stops = []
+            self._on_walls = bool(self._active[self._ns :].any())
+            return
         self._on_stops = [
             (
                 int(self.joints[c]),
@@ -120,45 +143,52 @@ class HybridPass:
         self._on_walls = bool(self._active[self._ns :].any())
 
     # -- the constraints ----------------------------------------------------------------
-    def _stop_values(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """δ and s = k δ + d δ̇ of every stop constraint (:meth:`StopSides.values`)."""
-        return self._sides.values(q, v)
-
-    def _tool(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        model, data, fid, n = self._model, self._data, self._fid, self.n
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-        Jp = np.array(J).reshape(6, n)[:3]
-        return np.array(data.oMf[fid].translation), Jp @ v, Jp
-
-    def _wall_values(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """δ and s = K_e δ − D_e ṗ·n of every wall."""
-        if not self.walls:
-            return np.zeros(0), np.zeros(0)
-        p, pv, _ = self._tool(q, v)
-        delta = np.array([w.penetration(p) for w in self.walls])
-        s = np.array(
-            [
-                w.stiffness * d - w.damping * float(pv @ w.normal)
-                for w, d in zip(self.walls, delta, strict=True)
-            ]
-        )
-        return delta, s
-
     def mode_of(self, x: FloatArray) -> None:
-        """Set the modes from a state: active where min(δ, s) > 0 (the clamped force acts)."""
+        """Set the modes from a state: active where min(δ, s) > 0 (the clamped force acts); exact
+        stops locked where they hold (:meth:`ExactStops.holding`), after the impact of a joint
+        that starts at its limit moving into it (``x`` is changed in place)."""
         n = self.n
         q, v = x[:n], x[n : 2 * n]
-        ds, ss = self._stop_values(q, v)
-        dw, sw = self._wall_values(q, v)
-        self.active = np.concatenate((np.minimum(ds, ss), np.minimum(dw, sw))) > 0.0
+        dw, sw = self._walls.values(q, v)
+        walls = np.minimum(dw, sw) > 0.0
+        if self.exact is None:
+            ds, ss = self._sides.values(q, v)
+            self.active = np.concatenate((np.minimum(ds, ss) > 0.0, walls))
+            return
+        self.active = np.concatenate((np.zeros(self._ns, dtype=bool), walls))
+        self._settle(x)
+
+    def _settle(self, x: FloatArray, onset: np.ndarray | None = None) -> None:
+        """The exact stops' modes at ``x``: the joints of the constraints ``onset`` (located
+        onsets) put on their limits, an impact where a joint at its limit moves into it, then
+        locked where they hold."""
+        exact = self.exact
+        assert exact is not None
+        n = self.n
+        walls = self._active[self._ns :].copy()
+        self.active = np.concatenate((np.zeros(self._ns, dtype=bool), walls))
+        locked = exact.settle(x, self._w, self.loads(x[:n], x[n : 2 * n])[0], onset)
+        on = np.zeros(self._ns, dtype=bool)
+        on[list(locked)] = True
+        self.active = np.concatenate((on, self._active[self._ns :]))
 
     def triggers(self, x: FloatArray) -> FloatArray:
         """Per constraint, a value that turns positive at its next event."""
         n = self.n
         q, v = x[:n], x[n : 2 * n]
-        ds, ss = self._stop_values(q, v)
+        if self.exact is not None:
+            stops = self.exact.gaps(q)
+            if self._locked:
+                tau = self.loads(q, v)[0]
+                stops[list(self._locked)] = self.exact.pull(x, self._w, tau, self._locked)
+            if not self.walls:
+                return stops
+            dw, sw = self._walls.values(q, v)
+            on = self._active[self._ns :]
+            return np.concatenate((stops, np.where(on, -sw, np.minimum(dw, sw))))
+        ds, ss = self._sides.values(q, v)
         if self.walls:
-            dw, sw = self._wall_values(q, v)
+            dw, sw = self._walls.values(q, v)
             ds, ss = np.concatenate((ds, dw)), np.concatenate((ss, sw))
         return np.where(self._active, -ss, np.minimum(ds, ss))
 
@@ -174,33 +204,23 @@ class HybridPass:
                 tau[j] = -(k * (q[j] - limit) + d * v[j])
         magnitude = 0.0
         if self._on_walls or self.loose:
-            on_walls = self._active[self._ns :]
-            p, pv, Jp = self._tool(q, v)
-            f = np.zeros(3)
-            for wall, on in zip(self.walls, on_walls, strict=True):
-                if on:
-                    depth = wall.penetration(p)
-                    f += (wall.stiffness * depth - wall.damping * float(pv @ wall.normal)) * (
-                        wall.normal
-                    )
-            for env in self.loose:
-                if env.in_contact(p):
-                    f += env.force(p, pv)
-            if f.any():
-                magnitude = float(np.linalg.norm(f))
-                contact = Jp.T @ f
+            contact, magnitude = self._walls.torque(q, v, self._active[self._ns :])
+            if contact is not None:
                 tau = contact if tau is None else tau + contact
         return tau, magnitude
 
     # -- the steps --------------------------------------------------------------------------
     def _rhs(self, x: FloatArray, w: FloatArray) -> FloatArray:
         n = self.n
-        return self.robot.state_derivative(x, w, self.loads(x[:n], x[n : 2 * n])[0])
+        tau = self.loads(x[:n], x[n : 2 * n])[0]
+        if self._locked:
+            assert self.exact is not None
+            return self.exact.constrained(x, w, tau, self._locked)[0]
+        return self.robot.state_derivative(x, w, tau)
 
     def _plain(self, x: FloatArray, w: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
         """One RK4 step of size h in the current mode: end state and k1."""
-        x_end, k1 = rk4_steps(self._rhs, x, w, h)
-        return x_end, k1
+        return rk4_steps(self._rhs, x, w, h)
 
     def _fused_step(self, h: float) -> Callable[..., FloatArray]:
         """One fused RK4 step of size h with the loads added to each stage's torque."""
@@ -216,23 +236,12 @@ class HybridPass:
         return fused_steps(robot, stage_maps, end, 1, stage_torque)[0]
 
     def _uniform(self, x: FloatArray, w: FloatArray, h: float, m: int) -> FloatArray:
-        if self._L is None:
+        if self._L is None or self._locked:
             return self._plain(x, w, h)[0]
         step = self._fused.get(m)
         if step is None:
             step = self._fused[m] = self._fused_step(h)
         return step(x, w)
-
-    def _hermite(
-        self, x0: FloatArray, f0: FloatArray, x1: FloatArray, f1: FloatArray, h: float, th: float
-    ) -> FloatArray:
-        t2, t3 = th * th, th * th * th
-        return (
-            (2 * t3 - 3 * t2 + 1) * x0
-            + (t3 - 2 * t2 + th) * h * f0
-            + (3 * t2 - 2 * t3) * x1
-            + (t3 - t2) * h * f1
-        )
 
     def _step(
         self, x: FloatArray, w: FloatArray, h: float, m: int
@@ -244,8 +253,35 @@ class HybridPass:
         events: list[tuple[float, float]] = []
         if not (trig > 0.0).any():
             return x_end, events
+        x_end, events = self._cut(x, w, h, x_end, trig, events)
+        if self.exact is not None:
+            # A joint past its limit at the end (an onset after the step's last located event):
+            # it is put on the limit and the impact law applies there.
+            beyond = self.exact.gaps(x_end[: self.n]) > 0.0
+            beyond &= ~self._active[: self._ns]
+            if beyond.any():
+                x_end = x_end.copy()
+                self._settle(x_end, beyond)
+                self.sides_touched[self.joints[beyond]] = self.sides[beyond]
+        return x_end, events
+
+    def _cut(
+        self,
+        x: FloatArray,
+        w: FloatArray,
+        h: float,
+        x_end: FloatArray,
+        trig: FloatArray,
+        events: list[tuple[float, float]],
+    ) -> tuple[FloatArray, list[tuple[float, float]]]:
+        """The step cut at its events, from the triggers ``trig`` at its uniform end."""
         left = h
-        done = np.zeros(self.active.shape, dtype=bool)  # one switch per constraint and step
+        # One switch per constraint and step, but for the exact stops' onsets: a joint that
+        # the stop released may hit it again within the step.
+        done = np.zeros(self.active.shape, dtype=bool)
+        repeat = np.zeros(self.active.shape, dtype=bool)
+        if self.exact is not None:
+            repeat[: self._ns] = True
         for _ in range(MAX_EVENTS):
             start = self.triggers(x)
             cand = (trig > 0.0) & (start <= 0.0) & ~done
@@ -253,21 +289,25 @@ class HybridPass:
                 break
             f0 = self._rhs(x, w)
             f1 = self._rhs(x_end, w)
-            lo, hi = 0.0, 1.0
-            for _ in range(BISECTIONS):
-                mid = 0.5 * (lo + hi)
-                value = self.triggers(self._hermite(x, f0, x_end, f1, left, mid))
-                if (value[cand] > 0.0).any():
-                    hi = mid
-                else:
-                    lo = mid
-            firing = cand & (self.triggers(self._hermite(x, f0, x_end, f1, left, hi)) > 0.0)
+            hi = earliest_crossing(
+                crossing(self.triggers, x, f0, x_end, f1, left, cand),
+                float(start[cand].max()),
+                float(trig[cand].max()),
+            )
+            firing = cand & (self.triggers(hermite(x, f0, x_end, f1, left, hi)) > 0.0)
             if not firing.any():
                 firing = cand
             x, _ = self._plain(x, w, hi * left)
             left -= hi * left
-            self.active = self.active ^ firing
-            done |= firing
+            if self.exact is not None and firing[: self._ns].any():
+                # The impact of an onset and the modes after it, or a release.
+                onset = firing[: self._ns] & ~self.active[: self._ns]
+                self.active = self.active ^ firing
+                self._settle(x, onset)
+                self.sides_touched[self.joints[onset]] = self.sides[onset]
+            else:
+                self.active = self.active ^ firing
+            done |= firing & ~repeat
             events.append((h - left, self.loads(x[: self.n], x[self.n : 2 * self.n])[1]))
             if left <= 1e-12 * h:
                 return x, events
@@ -280,7 +320,11 @@ class HybridPass:
     def run(self, x: FloatArray, w: FloatArray, dt: float, m: int, fresh: bool) -> PassResult:
         """m uniform steps over the period ``dt`` [s] from ``x`` (modes from ``x`` when
         ``fresh``, else as the last period left them)."""
+        self._w = w
+        self.sides_touched[:] = 0
         if fresh:
+            if self.exact is not None:
+                x = x.copy()
             self.mode_of(x)
         n, h = self.n, dt / m
         times: list[float] = []
@@ -289,8 +333,17 @@ class HybridPass:
         touched = np.zeros(n, dtype=bool)
         seen = False
 
+        exact = self.exact
+
         def keep(y: FloatArray) -> None:
             nonlocal seen
+            if exact is not None:
+                locked = list(self._locked)
+                if locked:
+                    seen = True
+                    self.sides_touched[self.joints[locked]] = self.sides[locked]
+                    touched[self.joints[locked]] = True
+                return
             for j, limit, _, _, side in self._on_stops:
                 seen = True
                 touched[j] = True

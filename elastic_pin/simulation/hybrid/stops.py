@@ -1,6 +1,11 @@
-"""Hard joint stops: the arm's position limits as stiff, damped, unilateral springs.
+"""Joint stops: their options, the one test of positions against the limits, compliant stops.
 
-A joint i with finite limits [q_lo, q_hi] feels, beyond a limit, the torque of a stop that
+The stops are exact unilateral constraints by default
+(:mod:`~elastic_pin.simulation.hybrid.exact_stops`); this module holds their options
+(:class:`JointStops`), the test of link positions against the limits every stepper uses
+(:class:`JointRange`), and the compliant stops, the position limits as stiff, damped,
+unilateral springs. With compliant stops a joint i with finite limits [q_lo, q_hi] feels,
+beyond a limit, the torque of a stop that
 pushes back and never pulls. With the penetration δ = q_i − q_hi > 0 past the upper limit the
 stop torque is τ_i = −max(0, k_i δ + d_i q̇_i); with δ = q_lo − q_i > 0 past the lower limit it is
 τ_i = max(0, k_i δ − d_i q̇_i); inside the limits it is zero. A link pressed into its stop by a
@@ -8,7 +13,7 @@ torque τ rests at the limit plus the static penetration τ/k_i. The stops act o
 positions q only and only in the simulator: the smooth model that ``linearize``, the feedback
 linearization and the equilibrium analysis use has no stops.
 
-Default parameters (:class:`JointStops`): the stop of joint i is ``stiffness_ratio`` = 25 times
+Compliant stops given ``JointStops(stiffness_ratio=25)``: the stop of joint i is 25 times
 as stiff as the joint's transmission, k_i = 25 S_i (S = ``robot.stiffness(x0)``, the constant K
 of elastic joints), at least m_i·(100 rad/s)², so that a link pressed in by its transmission
 stops within 1/26 ≈ 4 % of the spring's deflection past the limit (on Dexter driven into its
@@ -29,13 +34,20 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import FloatArray, nonnegative_scalar, per_joint, positive_scalar, short_repr
+from ..._validation import (
+    FloatArray,
+    float_array,
+    nonnegative_scalar,
+    per_joint,
+    positive_scalar,
+    short_repr,
+)
 from ...arm import Arm
 from ...errors import InvalidArgument, JointLimitError
 from ...models.base import ActuatedRobot
@@ -44,18 +56,15 @@ __all__ = [
     "INERTIA_SAMPLES",
     "JOINT_LIMIT_MODES",
     "MIN_STOP_FREQUENCY",
-    "JointLimitContact",
     "JointRange",
     "JointStops",
     "StopSides",
     "StopTorques",
     "default_stop_stiffness",
-    "joint_limit_contacts",
     "joint_limit_options",
     "joint_range",
     "limit_violation_error",
     "pinned_joint_limits",
-    "sample_penetration",
     "smallest_effective_inertia",
     "stop_torque_function",
 ]
@@ -69,28 +78,67 @@ MIN_STOP_FREQUENCY = 100.0
 
 @dataclass(frozen=True)
 class JointStops:
-    """Options of the hard stops at the joint limits (``simulate(joint_limits=JointStops(...))``).
+    """Options of the stops at the joint limits (``simulate(joint_limits=JointStops(...))``).
+
+    By default the stops are exact unilateral constraints
+    (:mod:`~elastic_pin.simulation.hybrid.exact_stops`): no penetration, impacts resolved by the
+    impact law with the coefficient of restitution ``restitution``, a joint at rest on its stop
+    held there until the stop would pull. Given ``stiffness`` or ``stiffness_ratio`` they are
+    compliant: stiff, damped, unilateral springs (module docstring).
 
     Attributes:
-        stiffness: Stop stiffness k in [N·m/rad] (or [N/m] for prismatic joints), a scalar or
-            one value per joint ``(n,)``; ``None`` chooses k_i = ``stiffness_ratio``·S_i
-            (module docstring).
-        damping_ratio: ζ of each stop on its joint's effective inertia, scalar or ``(n,)``,
-            non-negative; d_i = 2ζ_i sqrt(k_i m_i).
-        stiffness_ratio: k_i/S_i of the default stiffness, S_i the joint's transmission
-            stiffness (unused when ``stiffness`` is given); positive.
+        restitution: Coefficient of restitution e ∈ [0, 1] of the exact stops. The default 0
+            (plastic: the least-kinetic-energy impulse) is the stop of geared and
+            cable-driven arms, elastomer bumpers that take the impact without a rebound.
+        rest_velocity: Approach speed below which an impact of the exact stops is plastic
+            [rad/s] (or [m/s]), positive: it ends a bouncing sequence (e > 0) after finitely
+            many impacts. At the default 0.01 rad/s a bounce rises by v²/(2q̈) ≈ 5e-6 rad
+            against q̈ = 10 rad/s².
+        stiffness: Stiffness k of compliant stops in [N·m/rad] (or [N/m] for prismatic
+            joints), a scalar or one value per joint ``(n,)``.
+        damping_ratio: ζ of each compliant stop on its joint's effective inertia, scalar or
+            ``(n,)``, non-negative; d_i = 2ζ_i sqrt(k_i m_i).
+        stiffness_ratio: Compliant stops of stiffness k_i = ``stiffness_ratio``·S_i, S_i the
+            joint's transmission stiffness (module docstring; 25 was the former default);
+            positive, unused when ``stiffness`` is given.
     """
 
+    restitution: float = 0.0
+    rest_velocity: float = 0.01
     stiffness: float | ArrayLike | None = None
     damping_ratio: float | ArrayLike = 1.0
-    stiffness_ratio: float = 25.0
+    stiffness_ratio: float | None = None
 
     def __post_init__(self) -> None:
-        positive_scalar("stiffness_ratio", self.stiffness_ratio)
+        e = nonnegative_scalar("restitution", self.restitution)
+        if e > 1.0:
+            raise InvalidArgument(f"`restitution` must be within [0, 1], got {e!r}")
+        positive_scalar("rest_velocity", self.rest_velocity)
+        if self.stiffness_ratio is not None:
+            positive_scalar("stiffness_ratio", self.stiffness_ratio)
         if self.stiffness is not None and np.ndim(self.stiffness) == 0:
             positive_scalar("stiffness", self.stiffness)
         if np.ndim(self.damping_ratio) == 0:
             nonnegative_scalar("damping_ratio", self.damping_ratio)
+        else:
+            zeta = float_array("damping_ratio", self.damping_ratio)
+            if not np.all(zeta >= 0.0):  # also refuses NaN
+                raise InvalidArgument(f"`damping_ratio` must be non-negative, got {zeta}")
+
+    @property
+    def exact(self) -> bool:
+        """Whether the stops are exact constraints (neither ``stiffness`` nor
+        ``stiffness_ratio`` given)."""
+        return self.stiffness is None and self.stiffness_ratio is None
+
+    @property
+    def ratio(self) -> float:
+        """k_i/S_i of compliant stops without ``stiffness``: ``stiffness_ratio``, else 25."""
+        return DEFAULT_STIFFNESS_RATIO if self.stiffness_ratio is None else self.stiffness_ratio
+
+
+#: k_i/S_i of compliant stops given neither ``stiffness`` nor ``stiffness_ratio``.
+DEFAULT_STIFFNESS_RATIO = 25.0
 
 
 def pinned_joint_limits(
@@ -103,13 +151,9 @@ def pinned_joint_limits(
     the first run's value to repeat it, as ``method=result.integrator`` reuses its step.
     """
     mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or options.stiffness is not None:
+    if mode != "stop" or options.exact or options.stiffness is not None:
         return joint_limits if isinstance(joint_limits, str) else options
-    return JointStops(
-        stiffness=default_stop_stiffness(robot, x0, options.stiffness_ratio),
-        damping_ratio=options.damping_ratio,
-        stiffness_ratio=options.stiffness_ratio,
-    )
+    return replace(options, stiffness=default_stop_stiffness(robot, x0, options.ratio))
 
 
 def default_stop_stiffness(robot: ActuatedRobot, x0: FloatArray, ratio: float) -> FloatArray:
@@ -184,6 +228,10 @@ class JointRange:
         self.lower = np.where(np.isfinite(lo), lo, -np.inf)
         self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self._columns = (self.lower[:, None], self.upper[:, None])
+        with np.errstate(invalid="ignore"):  # no tolerance at infinite limits
+            tol_lo = np.where(np.isfinite(lo), 1e-12 * np.maximum(1.0, np.abs(lo)), 0.0)
+            tol_hi = np.where(np.isfinite(hi), 1e-12 * np.maximum(1.0, np.abs(hi)), 0.0)
+        self._near = (self.lower + tol_lo, self.upper - tol_hi)
         # Quick test for the common case of every joint limited: with the nodes scaled joint by
         # joint so that every range becomes [−1, 1] around its middle (symmetric limits: no
         # shift), all scaled nodes within [max scaled lower, min scaled upper] means no stop
@@ -248,6 +296,12 @@ class JointRange:
                 return False
         lower, upper = self._limits(joint_axis)
         return bool((q > upper).any() or (q < lower).any())
+
+    def near(self, q: FloatArray) -> np.ndarray:
+        """Which rows of link positions ``q`` ``(B, n)`` have a joint at or beyond a limit
+        within 1e-12·max(1, abs(limit)) (the exact stops' tolerance), boolean ``(B,)``."""
+        lower, upper = self._near
+        return np.asarray(((q >= upper) | (q <= lower)).any(axis=1))
 
     def penetration(self, q: FloatArray) -> FloatArray:
         """Signed penetration beyond the limits, shape of ``q``: δ > 0 past the upper limit,
@@ -330,7 +384,7 @@ class StopTorques(JointRange):
         self._arm = arm
         m_eff = smallest_effective_inertia(arm)
         if options.stiffness is None:
-            k = default_stop_stiffness(robot, x0, options.stiffness_ratio)
+            k = default_stop_stiffness(robot, x0, options.ratio)
         else:
             k = per_joint("stiffness", options.stiffness, n, positive=True)
         zeta = per_joint("damping_ratio", options.damping_ratio, n, nonnegative=True)
@@ -440,57 +494,3 @@ def limit_violation_error(
         position=float(position),
         limit=float(limit),
     )
-
-
-def sample_penetration(robot: ActuatedRobot, q: FloatArray) -> FloatArray:
-    """Signed penetration of the sampled link positions ``q`` (…, n) beyond the arm's limits:
-    q − hi above, q − lo below, 0 between (q minus q clipped to the limits; exact)."""
-    limits = joint_range(robot.arm)
-    q = np.ascontiguousarray(q)
-    clipped = np.clip(q, limits.lower, limits.upper)
-    return np.subtract(q, clipped, out=clipped)
-
-
-class JointLimitContact(NamedTuple):
-    """One stretch of time in which a joint was at (beyond) one of its limits.
-
-    Attributes:
-        joint: Name of the joint.
-        side: ``"lower"`` or ``"upper"``.
-        start: First sample time of the stretch in [s].
-        end: Last sample time of the stretch in [s].
-        max_penetration: Largest penetration beyond the limit in the stretch in [rad] (or
-            [m]), including the integration nodes between the samples.
-    """
-
-    joint: str
-    side: str
-    start: float
-    end: float
-    max_penetration: float
-
-
-def joint_limit_contacts(
-    names: list[str], time: FloatArray, at_limit: Any, penetration: FloatArray
-) -> list[JointLimitContact]:
-    """The stretches of consecutive samples with ``at_limit`` ≠ 0, per joint and side.
-
-    Args:
-        names: Joint names, ``(n,)``.
-        time: Sample times [s], ``(N,)``.
-        at_limit: +1 (upper), −1 (lower) or 0 per sample and joint, ``(N, n)``.
-        penetration: Signed largest penetration per sample and joint, ``(N, n)``.
-    """
-    contacts = []
-    for i, name in enumerate(names):
-        column = np.asarray(at_limit[:, i])
-        for sign, side in ((1, "upper"), (-1, "lower")):
-            on = np.concatenate(([False], column == sign, [False]))
-            edges = np.flatnonzero(np.diff(on.astype(np.int8)))
-            for a, b in zip(edges[::2], edges[1::2], strict=True):
-                depth = float(np.max(np.abs(penetration[a:b, i])))
-                contacts.append(
-                    JointLimitContact(name, side, float(time[a]), float(time[b - 1]), depth)
-                )
-    contacts.sort(key=lambda c: (c.start, c.joint))
-    return contacts

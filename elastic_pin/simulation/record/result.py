@@ -20,8 +20,10 @@ import numpy as np
 
 from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
-from ..hybrid.stops import JointLimitContact, JointStops, joint_limit_contacts, sample_penetration
+from ..hybrid.stops import JointStops
 from ..stepping.integrators import Integrator
+from .limit_contacts import JointLimitContact, joint_limit_contacts
+from .step_records import sample_penetration
 
 __all__ = ["SimulationResult"]
 
@@ -48,8 +50,9 @@ class SimulationResult:
             :class:`~elastic_pin.simulation.stepping.exponential.Exponential` with ``step`` set),
             so that ``method=result.integrator`` continues the run with the same step.
         at_joint_limit: +1 where a joint was beyond its upper limit, −1 beyond its lower
-            limit, at the sample or at an integration node of the control period ending there,
-            else 0, shape ``(N, n)`` (int8); default from the sampled q.
+            limit (with exact stops: at it, resting or hitting it), at the sample or at an
+            integration node of the control period ending there, else 0, shape ``(N, n)``
+            (int8); default from the sampled q.
         joint_limit_penetration: The signed largest penetration beyond a limit in the same
             sense in [rad] (or [m]), shape ``(N, n)``; default from the sampled q.
         peak_contact_force: Largest magnitude of the contact force over the control period

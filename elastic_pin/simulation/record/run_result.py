@@ -18,9 +18,9 @@ from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
 from ..hybrid.stops import JointStops
 from ..stepping.integrators import Integrator
-from ..stepping.periods import StepRecord
 from .records import truncated
 from .result import SimulationResult
+from .step_records import StepRecord
 
 __all__ = ["ended_result", "run_result"]
 

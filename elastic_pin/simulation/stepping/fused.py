@@ -7,20 +7,25 @@ RK4 (:func:`~elastic_pin.simulation.stepping.integrators.fused_maps`) and the ex
 arguments are ``stage_maps[i] @ z``, the step's end state ``end @ z``. :func:`fused_steps`
 runs ``substeps`` such steps over one control period, each stage writing its arguments to a
 slot of its own, so that the period's nodes can be inspected afterwards (the joint stops check
-them), optionally with the torques of contacts or stops added at each stage: it is the one
-runner of fused maps of a single run (the free passes of RK4 and the exponential method, the
-uniform steps of the hybrid pass); a batch's free pass has its own, over many runs at once
+them), optionally with the torques of contacts or stops added at each stage, or on another
+model than the robot's arm with a check after each step's first stage (the locked periods of
+exact stops: the arm with its locked joints fixed, and the check of their constraint torques):
+it is the one runner of fused maps of a single run (the free passes of RK4 and the
+exponential method, the locked passes, the uniform steps of the hybrid pass); a batch's free
+pass has its own, over many runs at once
 (:mod:`~elastic_pin.simulation.batch.batch_free`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..._validation import FloatArray
+from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
 
 __all__ = ["fused_steps"]
@@ -32,27 +37,41 @@ def fused_steps(
     end: FloatArray,
     substeps: int,
     stage_torque: Callable[[FloatArray], FloatArray | None] | None = None,
+    *,
+    arm: tuple[Any, Any, int] | None = None,
+    after_first: Callable[[FloatArray, FloatArray], None] | None = None,
 ) -> tuple[Callable[[FloatArray, FloatArray], FloatArray], FloatArray]:
     """``substeps`` steps of the maps as one call ``x_next = advance(x, w)``, and the nodes.
 
     Args:
         robot: The plant (its arm's model and data are used).
-        stage_maps: Each stage's map to its ABA arguments, whose last n rows are τ and first
-            2n rows [q; q̇]: rows ``[q; q̇; τ]`` (3n), or ``[x; τ]`` (nx + n) for a
-            ``stage_torque`` that needs the stage's whole state.
+        stage_maps: Each stage's map to its ABA arguments, whose first 2m rows are [q; q̇]
+            and whose τ are the last m rows (m = n, the arm's joints): rows ``[q; q̇; τ]``
+            (3m), or ``[x; τ]`` (nx + n) for a ``stage_torque`` that needs the stage's whole
+            state; with ``arm``, rows ``[q; q̇; τ; extra]``, τ at rows 2m to 3m.
         end: The map to the step's end state, ``(nx, dz)``.
         substeps: Steps per call.
         stage_torque: Joint torques from a stage's mapped rows (the stage's ``stage_maps``
             row vector; ``None`` when nothing acts), added to its τ before ABA: the contact
             and stop torques of a stage.
+        arm: ``(model, data, m)``: another Pinocchio model of m velocities whose ABA the
+            stages call (the arm with locked joints fixed); z's acceleration slots are then
+            m wide.
+        after_first: Called with the first stage's mapped rows and its accelerations after
+            each step's first stage (a check of the step's start state).
 
     Returns:
         ``advance`` and the stages' ABA arguments, shape ``(substeps, s, rows)`` (overwritten
-        by every call; the first n columns are the link positions).
+        by every call; the first m columns are the link positions).
     """
-    n, nx = robot.n, robot.nx
+    nx = robot.nx
     s, (rows, dz) = len(stage_maps), stage_maps[0].shape
-    model, data = robot.arm.model, robot.arm.data
+    if arm is None:
+        model, data, n = robot.arm.model, robot.arm.data, robot.n
+        tau_at = slice(rows - n, rows)
+    else:
+        model, data, n = arm
+        tau_at = slice(2 * n, 3 * n)
     aba, world = pin.aba, pin.Convention.WORLD
     # Only the columns that can be non-zero products are kept: of the input term w the entries
     # ``robot.input_term`` can make non-zero (the motor velocities' for elastic joints; it is
@@ -71,7 +90,6 @@ def fused_steps(
         else None
     )
     nodes = np.zeros((substeps, s, rows))
-    tau_at = slice(rows - n, rows)
     compact = []
     for i, G in enumerate(stage_maps):
         width = nx + nw + i * n  # [x, w_used, a_1..a_i]: a_{i+1} onwards are not read
@@ -106,6 +124,21 @@ def fused_steps(
             copyto(z_x, x_end)
         return x_end.copy()
 
+    def advance_checked(x: FloatArray, w: FloatArray) -> FloatArray:
+        assert after_first is not None
+        load(x, w)
+        for stages in plan:
+            (G, zi, a, g, g_q, g_v, g_tau), rest = stages[0], stages[1:]
+            dot(G, zi, out=g)
+            copyto(a, aba(model, data, g_q, g_v, g_tau, world))
+            after_first(g, a)
+            for G, zi, a, g, g_q, g_v, g_tau in rest:
+                dot(G, zi, out=g)
+                copyto(a, aba(model, data, g_q, g_v, g_tau, world))
+            dot(end_c, z, out=x_end)
+            copyto(z_x, x_end)
+        return x_end.copy()
+
     def advance_loaded(x: FloatArray, w: FloatArray) -> FloatArray:
         assert stage_torque is not None
         load(x, w)
@@ -119,4 +152,8 @@ def fused_steps(
             copyto(z_x, x_end)
         return x_end.copy()
 
-    return (advance if stage_torque is None else advance_loaded), nodes
+    if stage_torque is not None:
+        if after_first is not None:
+            raise InvalidArgument("`after_first` cannot be combined with `stage_torque`")
+        return advance_loaded, nodes
+    return (advance if after_first is None else advance_checked), nodes

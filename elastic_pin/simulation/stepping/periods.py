@@ -31,48 +31,33 @@ import numpy as np
 from ..._validation import FloatArray
 from ...environment import Environment
 from ...models.base import ActuatedRobot
-from ..hybrid.contact_step import NodeLoads, contact_frequency, node_loads, peak_of_samples
+from ..hybrid.contact_step import (
+    NodeLoads,
+    contact_frequency,
+    node_loads,
+    peak_of_samples,
+    refinement_cause,
+)
 from ..hybrid.contact_step import refined_substeps as _substeps
 from ..hybrid.events import HybridPass
+from ..hybrid.exact_stops import ExactStops
 from ..hybrid.stops import (
+    JointRange,
     JointStops,
     StopTorques,
     joint_limit_options,
     joint_range,
-    sample_penetration,
 )
+from ..record.step_records import PeriodRecords, StepRecord, sample_record
 from .exponential import Exponential, fused_exponential
 from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
+from .locked import LockedPeriods, method_maps
 from .runge_kutta import dop853, end_state, rk4_steps
 
-__all__ = [
-    "PeriodStepper",
-    "StepRecord",
-    "period_stepper",
-    "sample_record",
-    "sample_records",
-]
+__all__ = ["PeriodStepper", "period_stepper"]
 
 #: ``x_next = advance(x, w, t)`` over one control period.
 Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
-
-
-class StepRecord(NamedTuple):
-    """What the steppers leave for the result, per sample (the period ending there).
-
-    Attributes:
-        at_joint_limit: +1 / −1 where a joint was beyond its upper / lower limit at the sample
-            or at a node of the period ending there, else 0, shape ``(N, n)`` (int8).
-        joint_limit_penetration: The signed largest penetration there [rad], ``(N, n)``.
-        peak_contact_force: Largest magnitude of the contact force over the period ending at each
-            sample (and at the sample itself) [N], shape ``(N,)``.
-        min_step: Smallest step used [s] (``nan`` for the adaptive method).
-    """
-
-    at_joint_limit: np.ndarray
-    joint_limit_penetration: FloatArray
-    peak_contact_force: FloatArray
-    min_step: float
 
 
 class PeriodStepper:
@@ -87,7 +72,8 @@ class PeriodStepper:
     Attributes:
         step: The free-motion step (RK4 or exponential) [s] (``nan`` for the adaptive
             method).
-        stops: The stops of the run, or ``None``.
+        stops: The compliant stops of the run, or ``None``.
+        exact: The exact stops of the run, or ``None``.
     """
 
     def __init__(
@@ -102,37 +88,47 @@ class PeriodStepper:
         self.robot, self.dt, self.envs = robot, dt, envs
         self.n = n = robot.n
         self._period = 0
-        self._pen: dict[int, FloatArray] = {}
-        self._peak: dict[int, float] = {}
-        # Time and force magnitude of the sample before the end of the last refined period.
-        self._tail = (0.0, 0.0)
         self._mask = np.zeros(n, dtype=bool)  # the joints whose stops set the refined step
         limits = joint_range(robot.arm)
         limited = limits.any_limited
-        self.stops = StopTorques(robot, x0, options) if limited and mode == "stop" else None
+        stopped = limited and mode == "stop"
+        self.exact = (
+            ExactStops(robot, options.restitution, options.rest_velocity)
+            if stopped and options.exact
+            else None
+        )
+        self.stops = StopTorques(robot, x0, options) if stopped and not options.exact else None
+        self._external = plant.external
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
-        self._hybrid = HybridPass(robot, self.stops, envs)
-        self._check = limits if limited and mode == "error" else None
-        self.min_step = math.inf
+        self._hybrid = HybridPass(robot, self.stops, envs, self.exact)
+        self._records = PeriodRecords(robot, dt, self.exact)
+        self._locked_periods: LockedPeriods | None = None
+        self._check: Any = limits if limited and mode == "error" else None
         base, self.step = integrator.stepper(plant)
         wanted = (limited and mode == "stop") or bool(envs)
         self.omega, self._omega_at = _plant_frequency(integrator, robot, x0, dt, self.step, wanted)
         if isinstance(integrator, Adaptive):
             self._adaptive = integrator
-            self.step = self.min_step = float("nan")
-            self.advance: Advance = base if (self.stops is None and not envs) else self._adapt
+            self.step = self._records.min_step = float("nan")
+            hybrid = self.stops is not None or self.exact is not None or bool(envs)
+            self.advance: Advance = self._adapt if hybrid else base
             self._rk4 = RK4()
         else:
             self._rk4 = integrator if isinstance(integrator, RK4) else integrator.refined()
             self.advance = base
-            if self.stops is not None or envs:
+            guard = self.stops if self.stops is not None else self.exact
+            if guard is not None or envs:
                 scheme = integrator.scheme if isinstance(integrator, Exponential) else None
                 self._coarse, self._nodes, self._hit, fused = _free_motion(
                     plant, self.step, scheme
                 )
                 self.advance = self._guarded
-                if self.stops is not None and not envs and fused is not None:
-                    self.advance = self._fast_guard(fused, self._nodes, self.stops)
+                if guard is not None and not envs and fused is not None:
+                    self.advance = self._fast_guard(fused, self._nodes, guard)
+                if self.exact is not None and not envs and robot.linear_part() is not None:
+                    maps = method_maps(plant, self.step, scheme)
+                    substeps = round(dt / self.step)
+                    self._locked_periods = LockedPeriods(robot, maps, substeps, self.exact)
         if self._check is not None:
             # The guarded and adaptive passes count the periods themselves.
             self._counts = self.advance is not base
@@ -142,42 +138,87 @@ class PeriodStepper:
     # -- the free-motion pass and its check -------------------------------------------------
     def _guarded(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         self._period += 1
+        exact = self.exact
+        if exact is not None:
+            locked = exact.resting(x)
+            if locked:
+                return self._locked(x, w, t, locked)
         self._hit[0] = False
         x_next = self._coarse(x, w, t)
-        stops = self.stops
-        if not self._hit[0] and (stops is None or not stops.engaged(self._nodes)):
+        stops = self.stops if exact is None else exact
+        if (
+            not self._hit[0]
+            and (stops is None or not stops.engaged(self._nodes))
+            and (exact is None or not exact.engaged(x_next[: self.n]))
+        ):
             return x_next
-        if stops is not None:
-            self._mask = stops.joints_beyond(self._nodes)
+        if self.stops is not None:
+            self._mask = self.stops.joints_beyond(self._nodes)
         return self._refine(x, w, t)
 
     def _fast_guard(
         self,
         fused: Callable[[FloatArray, FloatArray], FloatArray],
         nodes: FloatArray,
-        stops: StopTorques,
+        stops: JointRange,
     ) -> Advance:
         """:meth:`_guarded` for the fused stepper with stops and no environment: the check of
         the period's nodes is two reductions against the narrowest limits when every joint
-        has limits (the default run far from them pays little more)."""
+        has limits (the default run far from them pays little more); with exact stops a start
+        at a limit is checked first for a lock."""
         lo_max, hi_min, every, scale = stops.quick_bounds
         refine, engaged, joints_beyond = self._refine, stops.engaged, stops.joints_beyond
         scaled = np.empty(nodes.shape)
         multiply, largest, smallest = np.multiply, np.maximum.reduce, np.minimum.reduce
+        exact, n, compliant = self.exact, self.n, self.stops is not None
+        # Exact stops: the end state clear of every limit by ``margin`` (scaled) is remembered,
+        # so that the next period, which starts there, skips the test for resting joints.
+        margin = 0.0 if exact is None else exact.scaled_margin
+        inside: list[FloatArray | None] = [None]
+        end_scaled = np.empty(n)
 
         def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             self._period += 1
+            if exact is not None and x is not inside[0]:
+                locked = exact.resting(x)
+                if locked:
+                    return self._locked(x, w, t, locked)
             x_next = fused(x, w)
             if every:
                 s = nodes if scale is None else multiply(nodes, scale, out=scaled)
                 if largest(s, axis=None) <= hi_min and smallest(s, axis=None) >= lo_max:
-                    return x_next
-            if not engaged(nodes):
+                    if exact is None:
+                        return x_next
+                    q = (
+                        x_next[:n]
+                        if scale is None
+                        else multiply(x_next[:n], scale, out=end_scaled)
+                    )
+                    if largest(q) < hi_min - margin and smallest(q) > lo_max + margin:
+                        inside[0] = x_next
+                        return x_next
+            if not engaged(nodes) and (exact is None or not engaged(x_next[:n])):
                 return x_next
-            self._mask = joints_beyond(nodes)
+            if compliant:
+                self._mask = joints_beyond(nodes)
             return refine(x, w, t)
 
         return advance
+
+    # -- the locked periods of exact stops ---------------------------------------------------
+    def _locked(
+        self, x: FloatArray, w: FloatArray, t: float, locked: tuple[int, ...]
+    ) -> FloatArray:
+        """A period that starts with the joints of the exact stops ``locked`` resting on
+        them: the method's own steps on the locked arm where the plant's steps are fused maps
+        and no environment acts, kept when no free joint's node passes a limit and no locked
+        stop pulls at a step's start or at the end; else (and for other plants) the refined
+        pass, which releases the stops that pull."""
+        done = None if self._locked_periods is None else self._locked_periods.run(x, w, locked)
+        if done is None:
+            return self._refine(x, w, t)
+        x_next, self._records.at[self._period] = done
+        return x_next
 
     @property
     def batchable(self) -> bool:
@@ -187,7 +228,6 @@ class PeriodStepper:
 
     def _checked(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         check = self._check
-        assert check is not None
         if self._period == 0:
             check.check(x[: self.n], t)
         x_next = self._checked_base(x, w, t)
@@ -208,20 +248,24 @@ class PeriodStepper:
     ) -> FloatArray:
         """Finish control period number ``period`` (1 for the first) of the run, whose
         free-motion pass from ``x`` at ``t`` was computed elsewhere (a batch of runs,
-        :mod:`~elastic_pin.simulation.batch.runs`): the pass ended at ``x_free``, its RK4 nodes had
-        the link positions ``nodes`` (shape ``(substeps, 4, n)``), and ``contact`` says whether
-        one of them touched an environment. The period is redone when a stop or a contact
-        acts, exactly as the stepper's own ``advance`` would, and ``joint_limits="error"`` is
-        checked.
+        :mod:`~elastic_pin.simulation.batch.runs`): the pass ended at ``x_free``, its nodes had
+        the link positions ``nodes`` ``(substeps, stages, n)``, and ``contact`` says whether one
+        of them touched an environment. The period is redone (or locked) as the stepper's own
+        ``advance`` would, and ``joint_limits="error"`` is checked.
 
         Returns:
             The state at the end of the period.
         """
         self._period = period
         stops = self.stops
-        if contact or (stops is not None and stops.engaged(nodes)):
-            if stops is not None:
-                self._mask = stops.joints_beyond(nodes)
+        exact = self.exact
+        locked = exact.resting(x) if exact is not None else ()
+        if locked:
+            x_free = self._locked(x, w, t, locked)
+        elif contact or (stops is not None and stops.engaged(nodes)):
+            self._mask = stops.joints_beyond(nodes) if stops is not None else self._mask
+            x_free = self._refine(x, w, t)
+        elif exact is not None and (exact.engaged(nodes) or exact.engaged(x_free[: self.n])):
             x_free = self._refine(x, w, t)
         check = self._check
         if check is not None:
@@ -255,32 +299,13 @@ class PeriodStepper:
             if self.stops is None or not (touched & ~self._mask).any():
                 break
             self._mask |= touched  # a stop engaged that the step did not account for
-        h = self.dt / m
-        self.min_step = min(self.min_step, h)
-        k = self._period
-        if pen is not None:
-            self._pen[k] = pen
-        tail_t, tail_f = self._tail
-        peak = peak_of_samples(
-            np.concatenate(([tail_f], forces)), np.concatenate(([tail_t - self.dt], times))
-        )
-        if peak > 0.0:
-            self._peak[k] = peak
-        self._tail = (float(times[-2]), float(forces[-2])) if forces.size > 1 else (0.0, 0.0)
-        if not last:
-            self._tail = (0.0, 0.0)
+        sides = self._hybrid.sides_touched if self.exact is not None else None
+        self._records.refined(self._period, self.dt / m, pen, times, forces, last, sides)
         return x_next
 
     def _cause(self) -> str:
-        parts = []
-        if self.stops is not None and self._mask.any():
-            names = [self.robot.arm.joint_names[i] for i in np.flatnonzero(self._mask)]
-            parts.append(f"the joint stops of {names}")
-        if self.envs:
-            stiff = [e.stiffness_matrix() for e in self.envs]
-            k = max((float(np.abs(s).max()) for s in stiff if s is not None), default=0.0)
-            parts.append(f"the contact with the environment (stiffness {k:.3g} N/m)")
-        return " and ".join(parts) or "the plant"
+        mask = self._mask if self.stops is not None else None
+        return refinement_cause(self.robot, mask, self.envs)
 
     # -- the adaptive method ----------------------------------------------------------------
     def _adapt(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
@@ -294,12 +319,18 @@ class PeriodStepper:
         def solve(max_step: float) -> Any:
             return dop853(f, t, dt, x, ad.rtol, ad.atol, max_step=max_step, dense_output=True)
 
+        exact = self.exact
+        tau = None if exact is None or self._external is None else self._external(x)
+        if exact is not None and exact.holding(x, w, tau):
+            return self._refine(x, w, t)  # exact stops: their refined pass, RK4 with events
         if self.stops is not None:
             self._mask = np.isfinite(self.stops.lower) | np.isfinite(self.stops.upper)
         h = self._rk4.step_ratio / self._frequency(x, True)
         grid = np.linspace(t, t + dt, max(2, math.ceil(dt / h) + 1))
         sol = solve(math.inf)
         states = np.column_stack((sol.y, sol.sol(grid)))
+        if exact is not None and exact.engaged(states[:n].T):
+            return self._refine(x, w, t)
         if not any(loads(y)[0] is not None for y in states.T):
             return end_state(sol)
         sol = solve(h)
@@ -308,30 +339,27 @@ class PeriodStepper:
         pens = [p for _, _, p in evaluated if p is not None]
         if pens:
             stack = np.array(pens)
-            self._pen[self._period] = stack[np.argmax(np.abs(stack), axis=0), np.arange(n)]
+            self._records.pen[self._period] = stack[np.argmax(np.abs(stack), axis=0), np.arange(n)]
         peak = peak_of_samples(np.array([m for _, m, _ in evaluated]))
         if peak > 0.0:
-            self._peak[self._period] = peak
+            self._records.peak[self._period] = peak
         return end_state(sol)
 
     # -- records ----------------------------------------------------------------------------
+    @property
+    def min_step(self) -> float:
+        """The smallest step of a refined period so far [s] (``inf`` before one)."""
+        return self._records.min_step
+
     def record(
         self, xs: FloatArray, forces: FloatArray, done: int | None = None, base: Any = None
     ) -> StepRecord:
         """The per-sample records of the run, from the first ``done`` samples (all by
-        default; the rest is zero) and the refined periods; ``base``, when given, is
-        ``sample_record(robot, xs, forces, done)`` computed already (its arrays are updated)."""
+        default; the rest is zero) and the refined and locked periods; ``base``, when given,
+        is ``sample_record(robot, xs, forces, done)`` computed already (its arrays are
+        updated)."""
         base = sample_record(self.robot, xs, forces, done) if base is None else base
-        pen, peak = base.joint_limit_penetration, base.peak_contact_force
-        last = len(pen) if done is None else done
-        for k, p in self._pen.items():
-            if k < last:
-                pen[k] = np.where(np.abs(p) > np.abs(pen[k]), p, pen[k])
-        for k, v in self._peak.items():
-            if k < last:
-                peak[k] = max(peak[k], v)
-        at = np.sign(pen).astype(np.int8)
-        return StepRecord(at, pen, peak, min(self.min_step, self.step))
+        return self._records.record(xs, done, base, self.step)
 
 
 class _FreeMotion(NamedTuple):
@@ -402,39 +430,6 @@ def _plant_frequency(
         rk4 = integrator.refined()
         return 0.0, lambda x: rk4.step_ratio * rk4.substeps(robot, x, dt) / dt
     return robot.highest_frequency(x0), None
-
-
-def sample_record(
-    robot: ActuatedRobot, xs: FloatArray, forces: FloatArray, done: int | None = None
-) -> StepRecord:
-    """The records of the first ``done`` samples (all by default) from the samples alone:
-    penetration of the sampled q, and the larger force magnitude of each period's two ends."""
-    last = len(xs) if done is None else done
-    pen = np.zeros((len(xs), robot.n))
-    pen[:last] = sample_penetration(robot, xs[:last, : robot.n])
-    magnitude = np.zeros(len(xs))
-    magnitude[:last] = np.linalg.norm(forces[:last], axis=1)
-    peak = magnitude.copy()
-    peak[1:] = np.maximum(magnitude[1:], magnitude[:-1])
-    return StepRecord(np.sign(pen).astype(np.int8), pen, peak, float("nan"))
-
-
-def sample_records(
-    robot: ActuatedRobot, X: FloatArray, F: FloatArray, done: np.ndarray
-) -> list[StepRecord]:
-    """:func:`sample_record` of every member of a batch at once: ``X`` ``(B, N, nx)``, ``F``
-    ``(B, N, 3)``, ``done`` ``(B,)`` samples each; the same numbers, member by member, as
-    views of three ``(B, N, ·)`` arrays (the members share ``robot``'s arm and its limits)."""
-    after = np.arange(X.shape[1])[None, :] >= np.asarray(done)[:, None]
-    pen = sample_penetration(robot, X[:, :, : robot.n])
-    pen[after] = 0.0
-    magnitude = np.linalg.norm(F, axis=2)
-    magnitude[after] = 0.0
-    peak = magnitude.copy()
-    peak[:, 1:] = np.maximum(magnitude[:, 1:], magnitude[:, :-1])
-    at = np.sign(pen).astype(np.int8)
-    nan = float("nan")
-    return [StepRecord(at[i], pen[i], peak[i], nan) for i in range(len(X))]
 
 
 def period_stepper(

@@ -1,0 +1,329 @@
+"""Exact joint stops: the position limits as unilateral constraints, with impacts and locks.
+
+A joint j with an upper limit (side σ = +1) or a lower one (σ = −1) obeys σ(q_j − limit) ≤ 0.
+Each such constraint is *free* or *locked*. Free, it exerts nothing, and the link moves by the
+robot's own dynamics until the joint reaches its limit, an event located inside the step.
+There an *impact* changes the link velocities by an impulse on the joints at their limits.
+Positions do not jump, and the motors keep their velocities, since the finite springs pass no
+impulse. With v⁻ the velocity before, the plastic velocity v_p is the least-kinetic-energy
+velocity the stops allow, argmin ½(v − v⁻)ᵀM(v − v⁻) subject to σ_c v_{j_c} ≤ 0 for the
+constraints at their limits. It is found by an active set A of the constraints whose impulse
+pushes: v_p = v⁻ − M⁻¹_{:A}(M⁻¹_{AA})⁻¹v⁻_A. The velocity after is v⁺ = v_p + e(v_p − v⁻), with
+e ∈ [0, 1] the coefficient of restitution (Poisson's hypothesis: the restitution impulse is e
+times the compression impulse). v_p is the M-orthogonal projection of v⁻ onto a cone, so
+v_pᵀM(v⁻ − v_p) = 0 and ½v⁺ᵀMv⁺ = ½v_pᵀMv_p + e²·½(v⁻ − v_p)ᵀM(v⁻ − v_p) ≤ ½v⁻ᵀMv⁻: an
+impact never adds energy, and it removes (1 − e²) of the kinetic energy of the velocity it
+stops. An impact whose approach speed σv⁻ is below ``rest_velocity`` on every hit constraint is
+plastic (e = 0); the approach speeds of a bouncing joint fall as eᵏ, so the bouncing ends after
+finitely many impacts (no Zeno cascade). After a plastic impact the joint is *locked*: it rests
+at its limit, q_j = limit and q̇_j = 0 exactly. The constraint torque λ holds it there while the
+other links F move by M_FF q̈_F = b_F, with b = τ − h(q, q̇) the torques on the links besides
+inertia and q̈_S = 0 on the locked set S. These are the dynamics of the arm with the locked
+joints fixed, whose ABA is the one of Pinocchio's reduced model (a cheaper call than the full
+arm's). Then λ_S = (M q̈ + h − τ)_S = −(M⁻¹_SS)⁻¹ a₀_S with a₀ the unconstrained accelerations.
+A locked constraint holds while σλ ≤ 0 (it pushes) and releases where σλ turns positive (it
+would pull), the most pulled first when several are locked. The default is e = 0: the stops of
+geared and cable-driven arms are elastomer bumpers that take the impact without a rebound, and
+a plastic stop needs no rest velocity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..._validation import FloatArray
+from ...errors import InvalidArgument
+from ...models.base import ActuatedRobot
+from .stops import JointRange, StopSides
+
+__all__ = ["LOCK_TOLERANCE", "ExactStops", "Impact"]
+
+#: A joint within this distance of its limit [rad] (or [m]), relative to max(1, abs(limit)),
+#: counts as at the limit (for a lock, or for a constraint an impact sees).
+LOCK_TOLERANCE = 1e-12
+
+
+class Impact:
+    """One impact at the stops.
+
+    Attributes:
+        constraints: The constraints whose impulse acted (indices into the stops' sides).
+        energy_before: Kinetic energy of the links before the impact [J].
+        energy_after: Kinetic energy of the links after it [J].
+        restitution: The coefficient of restitution used (0 for an impact below the rest
+            velocity).
+    """
+
+    __slots__ = ("constraints", "energy_after", "energy_before", "restitution")
+
+    def __init__(
+        self,
+        constraints: np.ndarray,
+        energy_before: float,
+        energy_after: float,
+        restitution: float,
+    ) -> None:
+        self.constraints = constraints
+        self.energy_before = energy_before
+        self.energy_after = energy_after
+        self.restitution = restitution
+
+    def __repr__(self) -> str:
+        return (
+            f"Impact(constraints={self.constraints.tolist()}, energy_before="
+            f"{self.energy_before:.6g}, energy_after={self.energy_after:.6g}, "
+            f"restitution={self.restitution:.3g})"
+        )
+
+
+class ExactStops(JointRange):
+    """The exact stops of one run (module docstring): constraints, impacts, locked dynamics.
+
+    Args:
+        robot: The plant.
+        restitution: Coefficient of restitution e ∈ [0, 1].
+        rest_velocity: Approach speed below which an impact is plastic [rad/s] (or [m/s]).
+
+    Attributes:
+        sides: The constraints, one per finite limit (:class:`~.stops.StopSides`; no
+            stiffness or damping).
+        restitution: e.
+        rest_velocity: The rest velocity.
+        impacts: Every impact so far (:class:`Impact`), in time order; the steppers that keep
+            them clear it at the start of a run.
+    """
+
+    def __init__(self, robot: ActuatedRobot, restitution: float, rest_velocity: float) -> None:
+        arm = robot.arm
+        super().__init__(arm)
+        self.robot = robot
+        self._model, self._data = arm.model, arm.data
+        self.restitution = float(restitution)
+        self.rest_velocity = float(rest_velocity)
+        joints, sides, bounds = [], [], []
+        for j in range(self.n):
+            for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
+                if np.isfinite(limit):
+                    joints.append(j)
+                    sides.append(side)
+                    bounds.append(limit)
+        at = np.array(joints, dtype=int)
+        zero = np.zeros(at.size)
+        self.sides = StopSides(at, np.array(sides), np.array(bounds), zero, zero)
+        self._tol = LOCK_TOLERANCE * np.maximum(1.0, np.abs(self.sides.limits))
+        scale = self.quick_bounds[3]
+        widest = float(self._tol.max()) if self._tol.size else 0.0
+        self._margin = widest * (1.0 if scale is None else float(scale.max()))
+        self._vel = self.n + self.sides.joints
+        self._reduced: dict[tuple[int, ...], tuple[pin.Model, pin.Data, np.ndarray]] = {}
+        self.impacts: list[Impact] = []
+
+    # -- where the constraints are --------------------------------------------------------
+    def gaps(self, q: FloatArray) -> FloatArray:
+        """σ(q_j − limit) of every constraint: negative inside, positive beyond, ``(c,)``."""
+        s = self.sides
+        return np.asarray(s.sides * (q[s.joints] - s.limits))
+
+    def gaps_of(self, q: FloatArray) -> FloatArray:
+        """:meth:`gaps` of many link positions ``q`` ``(N, n)``, shape ``(N, c)``."""
+        s = self.sides
+        return np.asarray(s.sides * (q[:, s.joints] - s.limits))
+
+    @property
+    def tolerance(self) -> FloatArray:
+        """The distance within which each constraint's joint is at its limit, ``(c,)``."""
+        return self._tol
+
+    def mark_touching(self, q: FloatArray, at: np.ndarray) -> None:
+        """Set ``at`` ``(N, n)`` (int8) to each constraint's side where its joint is at its limit
+        (or beyond) at the positions ``q`` ``(N, n)``, in place."""
+        c = self.sides
+        on = self.gaps_of(q) >= -self._tol
+        for i in np.flatnonzero(on.any(axis=0)):
+            at[on[:, i], c.joints[i]] = c.sides[i]
+
+    def touching(self, q: FloatArray) -> np.ndarray:
+        """Which constraints are at their limit or beyond (within :data:`LOCK_TOLERANCE`)."""
+        return np.asarray(self.gaps(q) >= -self._tol)
+
+    def at_a_limit(self, q: FloatArray) -> bool:
+        """Whether any joint is at or beyond a limit: the quick test before a lock's check."""
+        lo_max, hi_min, every, scale = self.quick_bounds
+        if every:
+            scaled = q if scale is None else q * scale
+            margin = self.scaled_margin
+            if scaled.max() < hi_min - margin and scaled.min() > lo_max + margin:
+                return False
+        return bool(self.touching(q).any())
+
+    @property
+    def scaled_margin(self) -> float:
+        """A margin on the scaled positions of :attr:`quick_bounds` beyond which no joint is
+        within :data:`LOCK_TOLERANCE` of a limit (the largest tolerance, scaled)."""
+        return self._margin
+
+    def snap(self, x: FloatArray, constraints: np.ndarray) -> None:
+        """Put the joints of ``constraints`` exactly on their limits, in place."""
+        s = self.sides
+        x[s.joints[constraints]] = s.limits[constraints]
+
+    # -- the locked dynamics --------------------------------------------------------------
+    def _minv(self, q: FloatArray) -> FloatArray:
+        Minv = np.array(pin.computeMinverse(self._model, self._data, q))
+        return np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
+
+    def constrained(
+        self,
+        x: FloatArray,
+        w: FloatArray,
+        tau_ext: FloatArray | None,
+        locked: tuple[int, ...],
+    ) -> tuple[FloatArray, FloatArray]:
+        """ẋ with the constraints ``locked`` held, and their torques λ [N·m], ``(len(locked),)``.
+
+        Any model kind: the unconstrained ẋ from ``robot.state_derivative`` with its link
+        accelerations a₀ replaced by a₀ + M⁻¹_{:S}λ, λ = −(M⁻¹_SS)⁻¹a₀_S, so that q̈_S = 0;
+        q̇_S is zeroed too (a locked joint rests).
+        """
+        n = self.n
+        dx = self.robot.state_derivative(x, w, tau_ext)
+        if not locked:
+            return dx, np.zeros(0)
+        J = self.sides.joints[list(locked)]
+        Minv = self._minv(x[:n])
+        a0 = dx[n : 2 * n]
+        lam = -np.linalg.solve(Minv[np.ix_(J, J)], a0[J])
+        a = a0 + Minv[:, J] @ lam
+        a[J] = 0.0
+        dx[n : 2 * n] = a
+        dx[J] = 0.0
+        return dx, lam
+
+    def holding(
+        self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None = None
+    ) -> tuple[int, ...]:
+        """The constraints that lock at state ``x``: at their limit, at rest, and pushed into
+        it (σλ ≤ 0) with the others of the set held; the most pulled one is released first."""
+        n = self.n
+        s = self.sides
+        at_rest = self.touching(x[:n]) & (x[n + s.joints] == 0.0)
+        locked = [int(c) for c in np.flatnonzero(at_rest)]
+        while locked:
+            _, lam = self.constrained(x, w, tau_ext, tuple(locked))
+            pull = s.sides[locked] * lam
+            i = int(np.argmax(pull))
+            if pull[i] <= 0.0:
+                break
+            del locked[i]
+        return tuple(locked)
+
+    def pull(
+        self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None, locked: tuple[int, ...]
+    ) -> FloatArray:
+        """σλ of the locked constraints at ``x``: positive where one would pull (a release)."""
+        _, lam = self.constrained(x, w, tau_ext, locked)
+        return np.asarray(self.sides.sides[list(locked)] * lam)
+
+    def resting(self, x: FloatArray) -> tuple[int, ...]:
+        """The constraints whose joint rests at its limit at ``x`` (at it and at zero velocity):
+        the locks the state allows, before their torques are checked (:meth:`holding`)."""
+        s = self.sides
+        gaps = x.take(s.joints)
+        gaps -= s.limits
+        gaps *= s.sides
+        on = gaps >= -self._tol
+        if not on.any():
+            return ()
+        on &= x.take(self._vel) == 0.0
+        return tuple(np.flatnonzero(on).tolist())
+
+    def locked_arm(self, locked: tuple[int, ...]) -> tuple[pin.Model, pin.Data, np.ndarray]:
+        """Pinocchio's model of the arm with the joints of ``locked`` fixed at their limits,
+        its data, and the free joints (their velocity indices, increasing), built once per
+        locked set."""
+        key = tuple(sorted(locked))
+        found = self._reduced.get(key)
+        if found is None:
+            found = self._reduced[key] = self._build_locked_arm(key)
+        return found
+
+    def _build_locked_arm(self, locked: tuple[int, ...]) -> tuple[pin.Model, pin.Data, np.ndarray]:
+        model = self._model
+        s = self.sides
+        J = s.joints[list(locked)]
+        if len(set(J.tolist())) != len(J):
+            raise InvalidArgument(f"a joint cannot be locked at both limits, got {locked!r}")
+        q_ref = np.clip(pin.neutral(model), self.lower, self.upper)
+        q_ref[J] = s.limits[list(locked)]
+        # Arms have one-degree-of-freedom joints (nq = nv): a velocity index names a joint.
+        held = set(J.tolist())
+        ids = [i for i in range(1, model.njoints) if model.joints[i].idx_v in held]
+        reduced = pin.buildReducedModel(model, ids, q_ref)
+        return reduced, reduced.createData(), np.setdiff1d(np.arange(self.n), J)
+
+    def settle(
+        self,
+        x: FloatArray,
+        w: FloatArray,
+        tau_ext: FloatArray | None,
+        onset: np.ndarray | None = None,
+    ) -> tuple[int, ...]:
+        """The modes at ``x``, in place: the joints of the constraints ``onset`` (located
+        onsets) put on their limits, the impact of the joints at a limit moving into it, then
+        the constraints that lock (:meth:`holding`, with the input ``w`` and the external
+        torques ``tau_ext``)."""
+        if onset is not None:
+            self.snap(x, onset)
+        if not self.at_a_limit(x[: self.n]):
+            return ()
+        self.impact(x)
+        return self.holding(x, w, tau_ext)
+
+    # -- impacts --------------------------------------------------------------------------
+    def impact(self, x: FloatArray) -> Impact | None:
+        """Resolve an impact at state ``x``, in place: the joints at or beyond their limits are
+        put on them and the link velocities jump by the impact law (module docstring).
+
+        Returns:
+            The :class:`Impact`, or ``None`` when no joint at a limit moves into it.
+        """
+        n = self.n
+        s = self.sides
+        q, v = x[:n], x[n : 2 * n]
+        at = self.touching(q)
+        self.snap(x, at)
+        approach = s.sides * v[s.joints]
+        if not (at & (approach > 0.0)).any():
+            return None
+        Minv = self._minv(q)
+        v_before = v.copy()
+        active = [int(c) for c in np.flatnonzero(at & (approach > 0.0))]
+        v_p = v_before
+        for _ in range(2 * len(s.joints) + 2):
+            J = s.joints[active]
+            impulse = -np.linalg.solve(Minv[np.ix_(J, J)], v_before[J])
+            v_p = v_before + Minv[:, J] @ impulse
+            v_p[J] = 0.0
+            pulling = s.sides[active] * impulse
+            i = int(np.argmax(pulling))
+            if pulling[i] > 0.0 and len(active) > 1:
+                del active[i]
+                continue
+            entering = at & (s.sides * v_p[s.joints] > 0.0)
+            entering[active] = False
+            if not entering.any():
+                break
+            active.append(int(np.argmax(np.where(entering, s.sides * v_p[s.joints], -np.inf))))
+        hit = np.array(sorted(active), dtype=int)
+        e = self.restitution
+        if np.max(s.sides[hit] * v_before[s.joints[hit]]) < self.rest_velocity:
+            e = 0.0
+        v_after = v_p + e * (v_p - v_before)
+        if e == 0.0:
+            v_after[s.joints[hit]] = 0.0
+        v[:] = v_after
+        arm = self.robot.arm
+        record = Impact(hit, arm.kinetic_energy(q, v_before), arm.kinetic_energy(q, v_after), e)
+        self.impacts.append(record)
+        return record
