@@ -35,6 +35,7 @@ from ...environment import Environment
 from ...models.base import ActuatedRobot
 from ..stepping.fused import fused_steps
 from ..stepping.integrators import fused_maps
+from ..stepping.locked import locked_motion
 from ..stepping.runge_kutta import rk4_steps
 from .exact_stops import ExactStops
 from .location import crossing, earliest_crossing, hermite
@@ -109,7 +110,7 @@ class HybridPass:
         self.walls, self.loose = self._walls.walls, self._walls.loose
         self._ns = len(self.joints)
         self.active = np.zeros(len(self.joints) + len(self.walls), dtype=bool)
-        self._fused: dict[int, Callable[..., FloatArray]] = {}
+        self._fused: dict[tuple[int, tuple[int, ...]], Callable[..., FloatArray]] = {}
         #: Per joint, the side (+1 upper, −1 lower) of an exact stop it was locked on or hit
         #: in the last :meth:`run`, else 0.
         self.sides_touched = np.zeros(self.n, dtype=np.int8)
@@ -222,25 +223,18 @@ class HybridPass:
         """One RK4 step of size h in the current mode: end state and k1."""
         return rk4_steps(self._rhs, x, w, h)
 
-    def _fused_step(self, h: float) -> Callable[..., FloatArray]:
-        """One fused RK4 step of size h with the loads added to each stage's torque."""
-        robot, L = self.robot, self._L
-        assert L is not None
-        n = robot.n
-        stage_maps, end = fused_maps(robot, L, h)
-        loads = self.loads
-
-        def stage_torque(g: FloatArray) -> FloatArray | None:
-            return loads(g[:n], g[n : 2 * n])[0]
-
-        return fused_steps(robot, stage_maps, end, 1, stage_torque)[0]
-
     def _uniform(self, x: FloatArray, w: FloatArray, h: float, m: int) -> FloatArray:
-        if self._L is None or self._locked:
+        if self._L is None or (self._locked and (self.walls or self.loose)):
             return self._plain(x, w, h)[0]
-        step = self._fused.get(m)
+        key = (m, self._locked)
+        step = self._fused.get(key)
         if step is None:
-            step = self._fused[m] = self._fused_step(h)
+            if self._locked:  # the fused RK4 step of the locked arm
+                assert self.exact is not None
+                step = _locked_step(self.robot, self._L, h, self.exact, self._locked)
+            else:
+                step = _loaded_step(self.robot, self._L, h, self.loads)
+            self._fused[key] = step
         return step(x, w)
 
     def _step(
@@ -369,3 +363,37 @@ class HybridPass:
         return PassResult(
             x, np.array(times), np.array(forces), depth if seen else None, touched, engaged
         )
+
+
+def _loaded_step(
+    robot: ActuatedRobot,
+    L: FloatArray,
+    h: float,
+    loads: Callable[[FloatArray, FloatArray], tuple[FloatArray | None, float]],
+) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """One fused RK4 step of size h [s] with the ``loads`` (joint torques of (q, q̇)) added to
+    each stage's torque."""
+    n = robot.n
+    stage_maps, end = fused_maps(robot, L, h)
+
+    def stage_torque(g: FloatArray) -> FloatArray | None:
+        return loads(g[:n], g[n : 2 * n])[0]
+
+    return fused_steps(robot, stage_maps, end, 1, stage_torque)[0]
+
+
+def _locked_step(
+    robot: ActuatedRobot, L: FloatArray, h: float, exact: ExactStops, locked: tuple[int, ...]
+) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """One fused RK4 step of size h [s] of the arm with the exact stops ``locked`` holding
+    (:func:`~elastic_pin.simulation.stepping.locked.locked_motion`), the locked joints put
+    exactly on their limits at rest at its end."""
+    motion = locked_motion(robot, fused_maps(robot, L, h), 1, exact, locked)
+
+    def step(x: FloatArray, w: FloatArray) -> FloatArray:
+        x_end = motion.advance(x, w)
+        x_end[motion.joints] = motion.limits
+        x_end[motion.velocities] = 0.0
+        return x_end
+
+    return step

@@ -116,6 +116,7 @@ class ExactStops(JointRange):
         widest = float(self._tol.max()) if self._tol.size else 0.0
         self._margin = widest * (1.0 if scale is None else float(scale.max()))
         self._vel = self.n + self.sides.joints
+        self._threshold = self.sides.sides * self.sides.limits - self._tol
         self._reduced: dict[tuple[int, ...], tuple[pin.Model, pin.Data, np.ndarray]] = {}
         self.impacts: list[Impact] = []
 
@@ -190,9 +191,18 @@ class ExactStops(JointRange):
         dx = self.robot.state_derivative(x, w, tau_ext)
         if not locked:
             return dx, np.zeros(0)
+        a0 = dx[n : 2 * n]
+        if len(locked) == 1:  # one joint: the column of M⁻¹ from its upper triangle
+            j = int(self.sides.joints[locked[0]])
+            upper = pin.computeMinverse(self._model, self._data, x[:n])
+            column = np.concatenate((upper[: j + 1, j], upper[j, j + 1 :]))
+            lam = np.array([-a0[j] / column[j]])
+            a0 += column * lam[0]
+            a0[j] = 0.0
+            dx[j] = 0.0
+            return dx, lam
         J = self.sides.joints[list(locked)]
         Minv = self._minv(x[:n])
-        a0 = dx[n : 2 * n]
         lam = -np.linalg.solve(Minv[np.ix_(J, J)], a0[J])
         a = a0 + Minv[:, J] @ lam
         a[J] = 0.0
@@ -228,15 +238,12 @@ class ExactStops(JointRange):
     def resting(self, x: FloatArray) -> tuple[int, ...]:
         """The constraints whose joint rests at its limit at ``x`` (at it and at zero velocity):
         the locks the state allows, before their torques are checked (:meth:`holding`)."""
-        s = self.sides
-        gaps = x.take(s.joints)
-        gaps -= s.limits
-        gaps *= s.sides
-        on = gaps >= -self._tol
+        # σ q ≥ σ limit − tol: at the limit or beyond.
+        on = self.sides.sides * x.take(self.sides.joints) >= self._threshold
         if not on.any():
             return ()
-        on &= x.take(self._vel) == 0.0
-        return tuple(np.flatnonzero(on).tolist())
+        vel = self._vel
+        return tuple(c for c in on.nonzero()[0].tolist() if x[vel[c]] == 0.0)
 
     def locked_arm(self, locked: tuple[int, ...]) -> tuple[pin.Model, pin.Data, np.ndarray]:
         """Pinocchio's model of the arm with the joints of ``locked`` fixed at their limits,

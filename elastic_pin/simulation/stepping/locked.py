@@ -129,6 +129,17 @@ def locked_motion(
         if pull > pulls[0]:
             pulls[0] = pull
 
+    if joints.size == 1:  # one locked joint (the common case): the same numbers as scalars
+        j, side, at_tau = int(joints[0]), float(sides[0]), 3 * m
+
+        def check(g: FloatArray, a: FloatArray) -> None:
+            q_full[free] = g[:m]
+            v_full[free] = g[m : 2 * m]
+            a_full[free] = a
+            pull = side * (rnea(model, data, q_full, v_full, a_full)[j] - g[at_tau])
+            if pull > pulls[0]:
+                pulls[0] = pull
+
     advance, nodes = fused_steps(
         robot, locked_maps, locked_end, substeps, arm=(model_l, data_l, m), after_first=check
     )
@@ -140,18 +151,26 @@ def locked_motion(
     lo_max = float((lower * scale).max()) if finite else -np.inf
     hi_min = float((upper * scale).min()) if finite else np.inf
     q_nodes = nodes[:, :, :m]
-    scaled = np.empty(q_nodes.shape)
+    # The nodes and the end state's free positions (the locked ones count as 0, inside the
+    # quick bounds whenever the free ranges hold 0; else the exact test decides), scaled into
+    # one buffer: two reductions for both.
+    count = q_nodes.shape[0] * q_nodes.shape[1]
+    scaled = np.empty((count * m + n,))
+    scaled_nodes = scaled[: count * m].reshape(q_nodes.shape)
+    scaled_end = scaled[count * m :]
+    all_scale = np.zeros(n)
+    all_scale[free] = scale
     multiply, largest, smallest = np.multiply, np.maximum.reduce, np.minimum.reduce
 
     def beyond(x_end: FloatArray) -> bool:
         if m == 0:  # every joint locked
             return False
-        q_end = x_end[free]
-        multiply(q_nodes, scale, out=scaled)
-        if largest(scaled, axis=None) <= hi_min and smallest(scaled, axis=None) >= lo_max:
-            e = q_end * scale
-            if largest(e) <= hi_min and smallest(e) >= lo_max:
+        if finite:  # the quick test needs every free joint limited
+            multiply(q_nodes, scale, out=scaled_nodes)
+            multiply(x_end[:n], all_scale, out=scaled_end)
+            if largest(scaled) <= hi_min and smallest(scaled) >= lo_max:
                 return False
+        q_end = x_end[free]
         return bool(
             (q_nodes > upper).any()
             or (q_nodes < lower).any()
