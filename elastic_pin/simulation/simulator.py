@@ -35,6 +35,7 @@ from .friction.friction_stepper import friction_stepper
 from .friction.stick_slip import has_friction
 from .hybrid.contact import contact_force, external_torque_function
 from .hybrid.contact_step import contact_frequency
+from .hybrid.exact_stops import ExactStops
 from .hybrid.stops import (
     JointStops,
     joint_limit_options,
@@ -84,7 +85,7 @@ def simulate(
     dt_control: float = 1e-3,
     environment: Environment | Iterable[Environment] | None = None,
     *,
-    method: str | Integrator = "rk4",
+    method: str | Integrator = "auto",
     sensors: Iterable[str] | SensorModel = ("theta", "dtheta"),
     torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
@@ -303,15 +304,24 @@ def stick_slip_advance(
 ) -> tuple[Callable[[FloatArray, FloatArray, float], FloatArray], float]:
     """The stick-slip stepper of a run of a robot with dry friction and its step [s].
 
-    The stops act on it as external joint torques; while a stop or a wall acts, its steps are
-    refined from their frequency; ``joint_limits="error"`` is checked at its samples.
+    Exact stops (the default) are unilateral constraints of the stepper, with impacts located
+    inside its steps (:mod:`~elastic_pin.simulation.friction.stick_slip_stops`); compliant
+    stops act on it as external joint torques. While a compliant stop or a wall acts, its steps
+    are refined from their frequency; ``joint_limits="error"`` is checked at its samples.
     """
     robot, x, dt, external = plant
+    mode, options = joint_limit_options(joint_limits)
+    exact = (
+        ExactStops(robot, options.restitution, options.rest_velocity)
+        if mode == "stop" and options.exact and joint_range(robot.arm).any_limited
+        else None
+    )
     with_stops = stop_torque_function(robot, x, joint_limits, external)
     advance, step, _ = friction_stepper(
         integrator,
         plant._replace(external=with_stops),
         _stiff_rate(robot, x, joint_limits, envs, external),
+        exact,
     )
     return _limit_checked(robot, x, t0, dt, joint_limits, advance), step
 

@@ -1,5 +1,6 @@
 """The simulator's stepper for robots with friction: RK4 or DOP853 segments between the
-mode changes of :class:`~elastic_pin.simulation.friction.stick_slip.StickSlip`.
+mode changes of :class:`~elastic_pin.simulation.friction.stick_slip.StickSlip` (with exact joint
+stops, of :class:`~elastic_pin.simulation.friction.stick_slip_stops.StopStickSlip`).
 
 With :class:`~elastic_pin.simulation.stepping.integrators.RK4` the step comes from the plant's
 highest frequency at x0 (as without friction) and from the viscous friction b_v over the inertia
@@ -25,9 +26,11 @@ from numpy.typing import NDArray
 from ..._validation import FloatArray
 from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
+from ..hybrid.exact_stops import ExactStops
 from ..stepping.integrators import RK4, Adaptive, Integrator, Plant, Stepper
 from ..stepping.runge_kutta import dop853, end_state, rk4_steps
 from .stick_slip import StickSlip
+from .stick_slip_stops import StopStickSlip
 
 __all__ = ["FrictionSteps", "friction_stepper", "friction_steps"]
 
@@ -145,6 +148,7 @@ def friction_stepper(
     integrator: Integrator,
     plant: Plant,
     stiff_rate: Callable[[FloatArray], float] | None = None,
+    stops: ExactStops | None = None,
 ) -> tuple[Stepper, float, StickSlip]:
     """The stick-slip stepper over one control period, its step size h [s], and its model.
 
@@ -158,7 +162,10 @@ def friction_stepper(
     in steps with h·√(ω_coarse² + ω_stiff²) ≤ step_ratio (ω_coarse = step_ratio/h_coarse).
     With
     :class:`~elastic_pin.simulation.stepping.integrators.Adaptive` each period is one DOP853
-    segment (step ``nan``), events located the same way.
+    segment (step ``nan``), events located the same way. ``stops``, the run's exact stops, are
+    unilateral constraints of the stepper
+    (:class:`~elastic_pin.simulation.friction.stick_slip_stops.StopStickSlip`), their impacts
+    logged in ``stops.impacts``.
 
     Raises:
         InvalidArgument: The integrator is the exponential method, which has no stick-slip
@@ -169,7 +176,11 @@ def friction_stepper(
             f"`method` {integrator.name!r} does not integrate dry friction (stick-slip) of "
             f"{plant.robot.name!r}: use method='rk4', or friction=False"
         )
-    model = StickSlip(plant.robot, plant.external)
+    model = (
+        StickSlip(plant.robot, plant.external)
+        if stops is None
+        else StopStickSlip(plant.robot, plant.external, stops)
+    )
     dt = plant.dt
     if isinstance(integrator, Adaptive):
         integrate = _dop853_partial(model, integrator.rtol, integrator.atol)

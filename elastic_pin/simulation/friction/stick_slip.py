@@ -41,13 +41,18 @@ from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
 from ...models.friction import Friction, friction_for
 
+#: One smooth partial step ``integrate(x, w, τ)`` of length τ [s] in the current modes.
+Partial = Callable[[FloatArray, FloatArray, float], FloatArray]
+
 __all__ = [
     "EVENT_TOLERANCE",
     "MAX_ITERATIONS",
     "FrictionEvent",
+    "Partial",
     "StickSlip",
     "first_root",
     "has_friction",
+    "held_joints",
     "stop_joints",
 ]
 
@@ -155,6 +160,8 @@ class StickSlip:
         self.direction = np.zeros(len(self.velocity_indices))
         self._dir_j = np.zeros(n)
         self._dir_m = np.zeros(nu)
+        self._slots = len(self.velocity_indices)
+        self._max_events = 4 * len(self.direction) + 4
         self._set_directions()
         self._started = False
         self._memo: tuple[Any, ...] | None = None
@@ -179,12 +186,7 @@ class StickSlip:
         minus_inertia = -self._inertia_m[k]
         self._stuck_m = (nj + sm, self._mv[k], self._mp[k], minus_inertia) if len(sm) else None
         sj = np.flatnonzero(stuck[:nj])
-        if len(sj):
-            S = self.joint_tracked[sj]
-            F = np.setdiff1d(np.arange(self._n), S)
-            self._stuck_j: tuple[Any, ...] | None = (sj, S, F, np.ix_(F, F))
-        else:
-            self._stuck_j = None
+        self._stuck_j = held_joints(self._n, sj, self.joint_tracked[sj])
 
     # -- dynamics in the current modes ---------------------------------------------------
     def evaluate(self, x: FloatArray, w: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -212,7 +214,7 @@ class StickSlip:
         if self._has_motor:
             w_total = w + self._input_term(self._motor_law(x[self._mv], self._dir_m))
         dx = self._rhs(x, w_total, tau_ext)
-        lam = np.zeros(len(self.velocity_indices))
+        lam = np.zeros(self._slots)
         self._memo = (x, w, dx, lam)
         if not self._any_stuck:
             return dx, lam
@@ -255,7 +257,9 @@ class StickSlip:
         x[self._mv[self.motor_tracked[which[self._nj :]]]] = 0.0
         wj = which[: self._nj]
         if wj.any():
-            held = self.joint_tracked[wj | (self.direction[: self._nj] == 0.0)]
+            held = self.joint_tracked[wj]
+            if self._stuck_j is not None:  # with the joints held already
+                held = np.union1d(held, self._stuck_j[1])
             stop_joints(self.robot, x, held)
 
     def settle(self, x: FloatArray, w: FloatArray, t: float, candidates: FloatArray) -> None:
@@ -318,40 +322,25 @@ class StickSlip:
 
     # -- one step with events -------------------------------------------------------------
     def step(
-        self,
-        x: FloatArray,
-        w: FloatArray,
-        t: float,
-        h: float,
-        integrate: Callable[[FloatArray, FloatArray, float], FloatArray],
+        self, x: FloatArray, w: FloatArray, t: float, h: float, integrate: Partial
     ) -> FloatArray:
         """Advance ``x`` by ``h`` [s] from time ``t`` with ``integrate(x, w, τ)`` (one smooth
         partial step of length τ in the current modes), locating every mode change inside."""
         x = np.asarray(x, dtype=float)
         remaining = h
         elapsed = 0.0
-        for _ in range(4 * len(self.direction) + 4):
-            v_ref = np.abs(x[self.velocity_indices])
+        for _ in range(self._max_events):
+            v_ref = self._references(x, w)
             x_end = integrate(x, w, remaining)
-            g_end = self._events_at(x_end, w, v_ref)
+            g_end = self._events_at(x_end, w, v_ref, remaining)
             if not np.any(g_end <= 0.0):
                 return self._finish(x, x_end, w, t + h)
             tau, x_ev = self._locate(x, w, remaining, x_end, v_ref, integrate)
             elapsed += tau
-            g = self._events_at(x_ev, w, v_ref)
+            g = self._events_at(x_ev, w, v_ref, tau)
             hit = g <= EVENT_TOLERANCE
             hit[int(np.argmin(g))] = True
-            slipping = hit & (self.direction != 0.0)
-            self._zero_velocities(x_ev, slipping)
-            broke = hit & (self.direction == 0.0)
-            if broke.any():
-                # It slips the way the holding torque λ (the friction needed) would oppose.
-                _, lam = self.evaluate(x_ev, w)
-                self.direction[broke] = -np.sign(lam[broke])
-                self._set_directions()
-                for i in np.flatnonzero(broke):
-                    self.events.append(FrictionEvent(t + elapsed, self.labels[i], "breakaway"))
-            self.settle(x_ev, w, t + elapsed, slipping)
+            self._transition(x_ev, w, t + elapsed, hit)
             x = x_ev
             remaining = h - elapsed
             if remaining <= 1e-12 * h:
@@ -359,25 +348,38 @@ class StickSlip:
         # Too many events in one step (a Zeno-like sequence): finish it in the last modes.
         return self._finish(x, integrate(x, w, remaining), w, t + h)
 
-    def _events_at(self, x: FloatArray, w: FloatArray, v_ref: FloatArray) -> FloatArray:
+    def _transition(self, x: FloatArray, w: FloatArray, t: float, hit: np.ndarray) -> None:
+        """The mode changes of the events ``hit`` at ``x`` (time ``t``), in place."""
+        slipping = hit & (self.direction != 0.0)
+        self._zero_velocities(x, slipping)
+        broke = hit & (self.direction == 0.0)
+        if broke.any():
+            # It slips the way the holding torque λ (the friction needed) would oppose.
+            lam = self.evaluate(x, w)[1][: len(broke)]
+            self.direction[broke] = -np.sign(lam[broke])
+            self._set_directions()
+            for i in np.flatnonzero(broke):
+                self.events.append(FrictionEvent(t, self.labels[i], "breakaway"))
+        self.settle(x, w, t, slipping)
+
+    def _references(self, x: FloatArray, w: FloatArray) -> FloatArray:
+        """The scales of a step's event functions from its start ``x``: abs(v₀)."""
+        return np.abs(x[self.velocity_indices])
+
+    def _events_at(self, x: FloatArray, w: FloatArray, ref: Any, tau: float) -> FloatArray:
+        """The event functions at ``x``, ``tau`` [s] into the partial step."""
         lam = self.evaluate(x, w)[1] if self._any_stuck else np.zeros(len(self.direction))
-        return self.event_values(x, lam, v_ref)
+        return self.event_values(x, lam, ref)
 
     def _locate(
-        self,
-        x0: FloatArray,
-        w: FloatArray,
-        span: float,
-        x_end: FloatArray,
-        v_ref: FloatArray,
-        integrate: Callable[[FloatArray, FloatArray, float], FloatArray],
+        self, x0: FloatArray, w: FloatArray, span: float, x_end: FloatArray, ref: Any, f: Partial
     ) -> tuple[float, FloatArray]:
         """The earliest root of min_i g_i in (0, span], and the state there."""
 
-        def g(x: FloatArray) -> float:
-            return float(np.min(self._events_at(x, w, v_ref)))
+        def g(x: FloatArray, tau: float) -> float:
+            return float(np.min(self._events_at(x, w, ref, tau)))
 
-        return first_root(g, x0, span, x_end, lambda tau: integrate(x0, w, tau))
+        return first_root(g, x0, span, x_end, lambda tau: f(x0, w, tau))
 
     def _finish(self, x0: FloatArray, x_end: FloatArray, w: FloatArray, t: float) -> FloatArray:
         """End of a step: coordinates that slipped from rest and moved backwards stick again."""
@@ -391,6 +393,16 @@ class StickSlip:
             self._zero_velocities(x_end, back)
             self.settle(x_end, w, t, back)
         return x_end
+
+
+def held_joints(n: int, slots: np.ndarray, S: np.ndarray) -> tuple[Any, ...] | None:
+    """What :meth:`StickSlip.evaluate` holds: the joints ``S`` at rest among ``n``, the slots
+    of their holding torques in λ, the free joints F and the index of M_FF (``None`` when
+    ``S`` is empty)."""
+    if not len(S):
+        return None
+    F = np.setdiff1d(np.arange(n), S)
+    return (slots, S, F, np.ix_(F, F))
 
 
 def stop_joints(robot: ActuatedRobot, x: FloatArray, held: FloatArray) -> None:
@@ -408,21 +420,22 @@ def stop_joints(robot: ActuatedRobot, x: FloatArray, held: FloatArray) -> None:
 
 
 def first_root(
-    g: Callable[[FloatArray], float],
+    g: Callable[[FloatArray, float], float],
     x0: FloatArray,
     span: float,
     x_end: FloatArray,
     advance: Callable[[float], FloatArray],
 ) -> tuple[float, FloatArray]:
-    """The first τ in (0, span] where the event function g turns non-positive, and x(τ).
+    """The first τ in (0, span] where the event function g(x(τ), τ) turns non-positive, and
+    x(τ).
 
     Illinois regula falsi between g(x0) > 0 and g(x_end) ≤ 0; ``advance(τ)`` integrates the
     partial step from x0. Stops when abs(g) ≤ :data:`EVENT_TOLERANCE` (then either side of the
     root) or after :data:`MAX_ITERATIONS`, returning the side past the root.
     """
     # ga, gb are the bracket's weights: Illinois halves the one kept twice in a row.
-    a, ga = 0.0, g(x0)
-    b, gb, xb = span, g(x_end), x_end
+    a, ga = 0.0, g(x0, 0.0)
+    b, gb, xb = span, g(x_end, span), x_end
     if ga <= 0.0:
         return 0.0, x0.copy()
     side = 0
@@ -431,7 +444,7 @@ def first_root(
         if not a < tau < b:
             tau = 0.5 * (a + b)
         x_tau = advance(tau)
-        value = g(x_tau)
+        value = g(x_tau, tau)
         if abs(value) <= EVENT_TOLERANCE:
             return tau, x_tau
         if value < 0.0:

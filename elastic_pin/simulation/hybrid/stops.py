@@ -441,11 +441,11 @@ def stop_torque_function(
     joint_limits: object,
     external: Callable[[FloatArray], FloatArray | None] | None,
 ) -> Callable[[FloatArray], FloatArray | None] | None:
-    """``external`` plus the stop torques of ``joint_limits`` (``"stop"`` or a
-    :class:`JointStops`; the other modes add none), for a stepper that takes external joint
-    torques at every node as they are (the friction stepper)."""
+    """``external`` plus the torques of compliant stops (``joint_limits`` a :class:`JointStops`
+    with ``stiffness`` or ``stiffness_ratio``; exact stops and the other modes add none), for a
+    stepper that takes external joint torques at every node as they are (the friction stepper)."""
     mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or not joint_range(robot.arm).any_limited:
+    if mode != "stop" or options.exact or not joint_range(robot.arm).any_limited:
         return external
     stops = StopTorques(robot, x0, options)
 
@@ -462,11 +462,12 @@ def stop_torque_function(
 def stop_frequency_function(
     robot: ActuatedRobot, x0: FloatArray, joint_limits: object
 ) -> Callable[[FloatArray], float] | None:
-    """``rate(x)``: the highest frequency in [rad/s] of the stops engaged at state ``x`` (0 when
-    none is), for a stepper that refines its step while a stop acts (the friction stepper);
-    ``None`` when ``joint_limits`` adds no stops."""
+    """``rate(x)``: the highest frequency in [rad/s] of the compliant stops engaged at state
+    ``x`` (0 when none is), for a stepper that refines its step while a stop acts (the friction
+    stepper); ``None`` when ``joint_limits`` adds no compliant stops (exact stops have no
+    frequency)."""
     mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or not joint_range(robot.arm).any_limited:
+    if mode != "stop" or options.exact or not joint_range(robot.arm).any_limited:
         return None
     stops = StopTorques(robot, x0, options)
     n = robot.n

@@ -16,7 +16,8 @@ import dataclasses
 
 from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
-from ..hybrid.stops import JointStops
+from ..hybrid.exact_stops import ExactStops
+from ..hybrid.stops import JointStops, joint_limit_options, joint_range
 from ..stepping.integrators import Integrator
 from .records import truncated
 from .result import SimulationResult
@@ -56,7 +57,14 @@ def run_result(
         steps: The steppers' per-sample records.
         success: Whether the run reached its end.
         message: How it ended.
+
+    With exact stops a sample at a limit is at it: ``steps.at_joint_limit`` is set there (in
+    place), whichever stepper ran (the stick-slip one leaves the samples alone).
     """
+    mode, options = joint_limit_options(joint_limits)
+    if mode == "stop" and options.exact and joint_range(robot.arm).any_limited:
+        exact = ExactStops(robot, options.restitution, options.rest_velocity)
+        exact.mark_touching(xs[:, : robot.n], steps.at_joint_limit)
     return SimulationResult(
         robot=robot,
         time=times,
