@@ -85,7 +85,7 @@ def simulate(
     dt_control: float = 1e-3,
     environment: Environment | Iterable[Environment] | None = None,
     *,
-    method: str | Integrator = "auto",
+    method: str | Integrator = "rk4",
     sensors: Iterable[str] | SensorModel = ("theta", "dtheta"),
     torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
