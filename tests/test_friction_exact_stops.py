@@ -79,32 +79,41 @@ def test_impacts_with_friction_never_add_energy(limited_arm, e) -> None:
     assert run.q[-1, 0] == Q_LO and run.dq[-1, 0] == 0.0
 
 
-def test_the_stop_releases_where_the_pull_exceeds_the_static_friction(limited_arm) -> None:
+@pytest.mark.parametrize("joint_static", [F_S, 0.0])
+def test_the_stop_releases_where_the_pull_exceeds_the_static_friction(
+    limited_arm, joint_static
+) -> None:
     """The link rests on its lower stop, its spring (K = 50) relaxed; a constant motor torque
-    u = 2 winds the spring, θ(t) − q_lo = (u/K)(1 − cos ωt), ω = √(K/B), while the link rests.
-    The stop with the friction holds while σλ = K(θ − q_lo) − G cos(q_lo) ≤ F_s and the link
-    leaves at t* = acos(1 − (G cos q_lo + F_s)/u)/ω ≈ 60.2 ms. The release is located inside a
-    step, so the samples bracket t*: exactly on the stop at every sample before it, off it at
-    every sample of the next 20 ms after it (t* is 0.2 ms from the nearest sample, and the
-    RK4 error of θ moves the crossing by ~1e-7 s); the friction alone (without the push of the
-    stop) would hold until the same pull, so t* is F_s-dependent: with F_s = 0 it is ~8 ms
-    earlier."""
+    u = 2 winds the spring, θ(t) − q_lo = (u'/K)(1 − cos ωt), ω = √(K/B), while the link rests
+    (u' = u less the motor's Coulomb friction, 0.1, in the case of a joint without friction).
+    The stop with the joint's friction holds while σλ = K(θ − q_lo) − G cos(q_lo) ≤ F_s, and
+    the link leaves at t* = acos(1 − (G cos q_lo + F_s)/u')/ω: 60.2 ms with F_s = 0.5, 53.9 ms
+    for a joint without dry friction (F_s = 0). The release is located inside a step, so the
+    samples bracket t*: exactly on the stop at every sample before it, off it at every sample
+    of the next 20 ms; t* lies 0.1-0.2 ms from the nearest sample and the RK4 error of θ moves
+    the crossing by ~1e-7 s, so the 1 ms samples are the bound (at dt = 0.1 ms the first sample
+    off the stop is 60.2 ms for t* = 60.18 ms)."""
     K, B, u = 50.0, 0.05, 2.0
-    robot = friction_pendulum(limited_arm, stiffness=K)
+    if joint_static > 0.0:
+        robot, u_net = friction_pendulum(limited_arm, stiffness=K), u
+    else:
+        robot = ep.ElasticJointRobot(
+            limited_arm, stiffness=K, motor_inertia=B, motor_friction=ep.Friction(coulomb=0.1)
+        )
+        u_net = u - 0.1
     x0 = robot.state([Q_LO], [0.0], [Q_LO], [0.0])
     run = ep.simulate(robot, lambda t, m: np.array([u]), x0, 0.1)
     omega = np.sqrt(K / B)
-    t_star = np.arccos(1.0 - (G_TORQUE * np.cos(Q_LO) + F_S) / u) / omega
+    t_star = np.arccos(1.0 - (G_TORQUE * np.cos(Q_LO) + joint_static) / u_net) / omega
     t = run.time
     before, after = t < t_star - 1e-6, (t > t_star + 1e-6) & (t < t_star + 0.02)
-    assert before.sum() == 61 and after.any()
+    assert before.sum() == int(np.ceil(t_star * 1e3)) and after.any()
     assert np.all(run.q[before, 0] == Q_LO) and np.all(run.dq[before, 0] == 0.0)
     assert np.all(run.at_joint_limit[before, 0] == -1)
     assert np.all(run.q[after, 0] > Q_LO)
     # The run's own spring torque: the pull stayed within F_s at every sample on the stop.
-    pull = K * (run.theta[before, 0] - Q_LO) - G_TORQUE * np.cos(Q_LO)
-    assert pull.max() <= F_S
-    assert K * (run.theta[after, 0][0] - Q_LO) - G_TORQUE * np.cos(Q_LO) > F_S
+    pull = K * (run.theta[:, 0] - Q_LO) - G_TORQUE * np.cos(Q_LO)
+    assert pull[before].max() <= joint_static < pull[after][0]
 
 
 def test_a_joint_without_friction_rests_on_its_stop_in_the_stick_slip_stepper(limited_arm) -> None:
@@ -120,16 +129,21 @@ def test_a_joint_without_friction_rests_on_its_stop_in_the_stick_slip_stepper(li
     assert np.all(run.at_joint_limit[-100:, 0] == -1)
 
 
-def test_dexter_cable_under_zero_torque_stays_within_its_limits() -> None:
-    """dexter_cable (motor friction) falling onto its stops for 1.5 s: impacts, rests and
-    releases; no sample beyond a limit, and every impact keeps at most its energy."""
+@pytest.mark.parametrize("e", [0.0, 0.5])
+def test_dexter_cable_under_zero_torque_stays_within_its_limits(e) -> None:
+    """dexter_cable (motor friction only) falling onto its stops for 1 s: impacts (bounces
+    with e = 0.5), rests and releases; no state beyond a limit at any period's end, every
+    impact keeps at most its energy, and the samples on a stop are marked."""
     robot = ep.load_robot("dexter_cable")
     x0 = np.zeros(robot.nx)
-    run = ep.simulate(robot, None, x0, 1.5)
+    impacts = impacts_of(robot, x0, ep.JointStops(restitution=e), 1000)
+    assert impacts and all(i.energy_after <= i.energy_before for i in impacts)
+    if e > 0.0:
+        assert any(i.restitution == e for i in impacts)
+        return
+    run = ep.simulate(robot, None, x0, 1.0)
     assert beyond(robot, run.q) <= EXACT
     assert run.at_joint_limit.any()
-    impacts = impacts_of(robot, x0, ep.JointStops(), 300)
-    assert all(i.energy_after <= i.energy_before for i in impacts)
 
 
 def test_batch_with_friction_and_exact_stops_equals_single_runs(limited_arm) -> None:

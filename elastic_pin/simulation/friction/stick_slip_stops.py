@@ -220,8 +220,8 @@ class StopStickSlip(StickSlip):
         leaving, released, speed, scale = self._ref
         s = self.stops.sides
         gs = s.sides * (s.limits - x[s.joints])  # free: the gap, positive inside
-        if leaving.any():
-            gs = np.where(leaving, gs / (tau * speed) if tau > 0.0 else 1.0, gs)
+        if leaving.any():  # after a bounce: the mean speed away over the speed away at start
+            gs[leaving] = gs[leaving] / (tau * speed[leaving]) if tau > 0.0 else 1.0
         gs[released] = math.inf
         if self.resting.any():
             with np.errstate(divide="ignore", invalid="ignore"):
