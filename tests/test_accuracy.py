@@ -18,7 +18,8 @@ import elastic_pin as ep
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 ROWS = {
-    "`rk4` (default)": {},
+    '`"auto"` (default: exponential)': {},
+    "`rk4`": {"method": "rk4"},
     "`rk4`, `max_step=5e-4`": {"method": ep.RK4(max_step=5e-4)},
     "`rk4`, `max_step=2e-4`": {"method": ep.RK4(max_step=2e-4)},
     "`rk4`, `max_step=1e-4`": {"method": ep.RK4(max_step=1e-4)},

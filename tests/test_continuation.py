@@ -170,7 +170,7 @@ def test_t0_is_checked_and_names_its_arguments() -> None:
 def test_rk4_step_option_pins_the_step() -> None:
     robot = ep.load_robot("dexter")
     x0 = robot.rest_state(ep.robot_spec("dexter").start_configuration)
-    free = ep.simulate(robot, None, x0, 0.002)
+    free = ep.simulate(robot, None, x0, 0.002, method="rk4")
     assert free.integrator == ep.RK4(step=free.step)
     pinned = ep.simulate(robot, None, x0, 0.002, method=ep.RK4(step=free.step))
     assert pinned.step == free.step and np.array_equal(pinned.x, free.x)

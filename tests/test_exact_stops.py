@@ -205,10 +205,15 @@ def test_locked_periods_keep_the_methods_step() -> None:
     """Lying on its stops, Dexter's locked periods take the method's own step (RK4 here): the
     run's smallest step is its step, where the compliant stops refined it ~5 times."""
     robot = ep.load_robot("dexter")
-    res = ep.simulate(robot, None, np.zeros(robot.nx), 1.0)
+    res = ep.simulate(robot, None, np.zeros(robot.nx), 1.0, method="rk4")
     assert np.any(res.at_joint_limit != 0)
     soft = ep.simulate(
-        robot, None, np.zeros(robot.nx), 1.0, joint_limits=ep.JointStops(stiffness_ratio=25.0)
+        robot,
+        None,
+        np.zeros(robot.nx),
+        1.0,
+        method="rk4",
+        joint_limits=ep.JointStops(stiffness_ratio=25.0),
     )
     assert soft.min_step < soft.step
     assert res.min_step == res.step

@@ -139,7 +139,7 @@ def test_fourth_order_on_two_link() -> None:
     ]
     assert 14.0 < krogstad[0] / krogstad[1] < 18.0
     default = ep.simulate(robot, None, x0, 1.0, method="exponential", **kw)
-    rk4 = ep.simulate(robot, None, x0, 1.0, **kw)
+    rk4 = ep.simulate(robot, None, x0, 1.0, method="rk4", **kw)
     assert default.step == rk4.step == 1e-3  # ω_L = 133 rad/s: the period bounds the step
     assert np.abs(default.q - ref.q).max() < 0.05 * np.abs(rk4.q - ref.q).max()
 
@@ -152,7 +152,7 @@ def test_dexter_needs_fewer_aba_calls_than_rk4_at_better_accuracy() -> None:
     kw = {"joint_limits": "ignore"}
     ref = ep.simulate(robot, None, x0, 0.2, method=ep.Adaptive(rtol=1e-13, atol=1e-14), **kw)
     exp = ep.simulate(robot, None, x0, 0.2, method="exponential", **kw)
-    rk4 = ep.simulate(robot, None, x0, 0.2, **kw)
+    rk4 = ep.simulate(robot, None, x0, 0.2, method="rk4", **kw)
     assert round(1e-3 / exp.step) == 3 and round(1e-3 / rk4.step) == 5
     assert np.abs(exp.q - ref.q).max() < 0.7 * np.abs(rk4.q - ref.q).max()
 
@@ -178,7 +178,7 @@ def test_joint_stops_bounce_agrees_with_the_adaptive_method(limited_arm) -> None
     stops = ep.JointStops(stiffness=2e3, damping_ratio=1.0)
     ref = ep.simulate(robot, None, x0, 0.3, 1e-2, method="adaptive", joint_limits=stops)
     exp = ep.simulate(robot, None, x0, 0.3, 1e-2, method="exponential", joint_limits=stops)
-    rk4 = ep.simulate(robot, None, x0, 0.3, 1e-2, joint_limits=stops)
+    rk4 = ep.simulate(robot, None, x0, 0.3, 1e-2, method="rk4", joint_limits=stops)
     assert exp.min_step < exp.step  # the contact periods were refined
     assert exp.at_joint_limit.any()
     error = np.abs(exp.x - ref.x).max()
@@ -204,7 +204,7 @@ def test_wall_contact_agrees_with_rk4(one_link_path) -> None:
     push = lambda t, m: np.array([3.0])  # noqa: E731
     exp = ep.simulate(robot, push, x0, 0.4, environment=wall, method="exponential")
     fine = ep.simulate(robot, push, x0, 0.4, environment=wall, method=ep.RK4(max_step=1e-4))
-    rk4 = ep.simulate(robot, push, x0, 0.4, environment=wall)
+    rk4 = ep.simulate(robot, push, x0, 0.4, environment=wall, method="rk4")
     assert exp.min_step == rk4.min_step < exp.step  # the contact periods were refined alike
     # Measured 8.4e-6 and 1.0e-5 rad from the fine run.
     assert np.abs(exp.x - fine.x).max() < min(1e-5, np.abs(rk4.x - fine.x).max())

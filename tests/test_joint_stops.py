@@ -116,7 +116,7 @@ def _today(robot: ep.ActuatedRobot, x0: np.ndarray, t_final: float, dt: float) -
 def test_ignore_reproduces_the_free_run_bit_for_bit(limited_arm) -> None:
     robot = pendulum(limited_arm)
     x0 = robot.state([0.0], [0.0], [0.0], [0.0])
-    res = ep.simulate(robot, None, x0, 1.0, joint_limits="ignore")
+    res = ep.simulate(robot, None, x0, 1.0, method="rk4", joint_limits="ignore")
     assert np.array_equal(res.x, _today(robot, x0, 1.0, 1e-3))
     assert res.q.min() < -1.0  # it does pass the limit
 
@@ -168,7 +168,7 @@ def test_joints_without_limits_have_no_stops(limited_arm) -> None:
     model.upperPositionLimit = np.array([np.inf])
     robot = pendulum(ep.Arm(model, "tool"))
     x0 = robot.state([0.0], [0.0], [0.0], [0.0])
-    res = ep.simulate(robot, None, x0, 1.0)
+    res = ep.simulate(robot, None, x0, 1.0, method="rk4")
     assert np.array_equal(res.x, _today(robot, x0, 1.0, 1e-3))
     assert not res.at_joint_limit.any() and res.joint_limit_contacts == []
 

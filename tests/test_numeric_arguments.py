@@ -282,8 +282,13 @@ def test_a_frequency_needing_absurd_step_counts_is_refused_before_the_run(
 
 def test_a_motor_inertia_of_1e_300_is_refused_by_the_step_rule() -> None:
     robot = elastic(stiffness=1000.0, motor_inertia=1e-300)
+    law, x0 = control.JointPD(robot, Q_D, 100.0, 10.0), robot.rest_state(Q_D)
     with pytest.raises(ep.InvalidArgument, match=r"ω = 3\.162e\+151 rad/s"):
-        ep.simulate(robot, control.JointPD(robot, Q_D, 100.0, 10.0), robot.rest_state(Q_D), 0.002)
+        ep.simulate(robot, law, x0, 0.002, method="rk4")
+    # The default's exponential method integrates the motors exactly, so no step rule refuses
+    # them: the motor positions run away under u/B = 1e300·u and the divergence test stops it.
+    with pytest.raises(ep.SimulationDiverged, match=r"diverged at t = 0\.001 s"):
+        ep.simulate(robot, law, x0, 0.002)
 
 
 def test_a_pinned_step_needing_absurd_step_counts_is_refused() -> None:
@@ -295,7 +300,7 @@ def test_more_steps_are_allowed_when_asked_for() -> None:
     robot = elastic(stiffness=1e9, motor_inertia=0.1)  # ω ≈ 2.3e5 rad/s: ~1800 steps in 4 ms
     x0 = robot.rest_state(Q_D)
     with pytest.raises(ep.InvalidArgument, match="`max_substeps` 1000"):
-        ep.simulate(robot, None, x0, 0.004, 4e-3)
+        ep.simulate(robot, None, x0, 0.004, 4e-3, method="rk4")
     assert ep.simulate(robot, None, x0, 0.004, 4e-3, method=ep.RK4(max_substeps=2000)).success
 
 

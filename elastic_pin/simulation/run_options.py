@@ -25,9 +25,10 @@ from ..environment import Environment, as_environments
 from ..errors import InvalidArgument, UnknownOption
 from ..models.base import ActuatedRobot
 from .divergence import DivergenceTest
+from .friction.stick_slip import has_friction
 from .hybrid.stops import JointStops, joint_limit_options
 from .record.records import sample_times
-from .stepping.integrators import Integrator, integrator_from
+from .stepping.integrators import Integrator, integrator_for
 
 __all__ = [
     "INTEGRATOR_KEYWORDS",
@@ -162,7 +163,8 @@ def run_options(
     t0 = nonnegative_scalar("t0", t0)
     if not t_final > t0:
         raise InvalidArgument(f"`t_final` {t_final:g} must be after `t0` {t0:g}")
-    integrator = integrator_from(method)  # type: ignore[arg-type]
+    frictional = friction is True and has_friction(robot)
+    integrator = integrator_for(method, robot, frictional)  # type: ignore[arg-type]
     if on_range_violation not in ("error", "warn"):
         raise InvalidArgument(
             f"`on_range_violation` must be 'error' or 'warn', got {on_range_violation!r}"

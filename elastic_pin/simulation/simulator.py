@@ -85,7 +85,7 @@ def simulate(
     dt_control: float = 1e-3,
     environment: Environment | Iterable[Environment] | None = None,
     *,
-    method: str | Integrator = "rk4",
+    method: str | Integrator = "auto",
     sensors: Iterable[str] | SensorModel = ("theta", "dtheta"),
     torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
@@ -118,8 +118,11 @@ def simulate(
         dt_control: Sampling period of the controller in [s].
         environment: An :class:`~elastic_pin.environment.Environment` (or several) pushing on
             the tool.
-        method: ``"rk4"`` (fixed step), ``"exponential"`` (fixed-step exponential
-            Runge-Kutta, elastic-joint robots without dry friction), ``"adaptive"`` (DOP853),
+        method: ``"auto"`` (the default: the exponential method at step ratio 1.6 for
+            elastic-joint robots stepped without dry friction, else RK4;
+            :data:`~elastic_pin.simulation.stepping.integrators.AUTO`), ``"rk4"`` (fixed
+            step), ``"exponential"`` (fixed-step exponential Runge-Kutta, elastic-joint robots
+            without dry friction), ``"adaptive"`` (DOP853),
             or an option object :class:`~elastic_pin.simulation.stepping.integrators.RK4` /
             :class:`~elastic_pin.simulation.stepping.exponential.Exponential` /
             :class:`~elastic_pin.simulation.stepping.integrators.Adaptive`, which carries the

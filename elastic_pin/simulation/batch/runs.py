@@ -78,7 +78,7 @@ def simulate_batch(
     dt_control: float = 1e-3,
     environment: Environment | Iterable[Environment] | None = None,
     *,
-    method: str | RK4 | Adaptive | Exponential = "rk4",
+    method: str | RK4 | Adaptive | Exponential = "auto",
     sensors: Iterable[str] | SensorModel | Sequence[SensorModel] = ("theta", "dtheta"),
     torque_limit: ArrayLike | str | None = None,
     divergence_limit: float = 1e6,
@@ -113,7 +113,8 @@ def simulate_batch(
         t_final: End time in [s]; ``t_final − t0`` a whole number of periods.
         dt_control: Sampling period of the controller in [s].
         environment: Environments pushing on every member's tool.
-        method: As for ``simulate``: ``"rk4"``, ``"adaptive"`` or an option object; the batch
+        method: As for ``simulate``: ``"auto"`` (the default, chosen for the first member's
+            robot), ``"rk4"``, ``"exponential"``, ``"adaptive"`` or an option object; the batch
             computes the free-motion passes of fixed-step members.
         sensors: Names of ideal sensors (read for the batch at once), one sensor model (each
             member gets a copy), or a sequence of B.

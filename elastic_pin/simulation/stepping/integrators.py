@@ -162,6 +162,27 @@ class Adaptive:
 Integrator = RK4 | Adaptive | Exponential
 
 
+#: The ``method`` that ``simulate`` and ``simulate_batch`` take by default: the exponential method
+#: at :data:`AUTO_STEP_RATIO` for robots whose dynamics are linear but for the link accelerations
+#: (elastic joints) and that step without dry friction, RK4 at its defaults otherwise.
+AUTO = "auto"
+#: The exponential method's step ratio under ``method="auto"``: two steps per millisecond on
+#: Dexter (ω_L = 2057 rad/s), within 1.2e-7 rad of DOP853 at rtol 1e-11 over 2 s of free fall
+#: (RK4's default: five steps, 5.8e-8 rad), at 1.9 times RK4's speed
+#: (``benchmarks/bench_integrators.py``).
+AUTO_STEP_RATIO = 1.6
+
+
+def integrator_for(method: str | Integrator, robot: ActuatedRobot, frictional: bool) -> Integrator:
+    """The option object of ``simulate(method=...)`` for ``robot``: ``"auto"`` resolved
+    (:data:`AUTO`; ``frictional``: the run steps dry friction), else :func:`integrator_from`."""
+    if isinstance(method, str) and method == AUTO:
+        if robot.linear_part() is not None and not frictional:
+            return Exponential(step_ratio=AUTO_STEP_RATIO)
+        return RK4()
+    return integrator_from(method)
+
+
 def integrator_from(method: str | Integrator) -> Integrator:
     """The option object of ``simulate(method=...)``: the object itself, or the default object
     of a name (``"rk4"``, ``"exponential"``, ``"adaptive"``).
@@ -177,8 +198,8 @@ def integrator_from(method: str | Integrator) -> Integrator:
     if isinstance(method, str) and method in _NAMED:
         return _NAMED[method]()
     raise InvalidArgument(
-        "`method` must be 'rk4', 'exponential', 'adaptive', RK4(...), Exponential(...) or "
-        f"Adaptive(...), got {method!r}"
+        "`method` must be 'auto', 'rk4', 'exponential', 'adaptive', RK4(...), Exponential(...) "
+        f"or Adaptive(...), got {method!r}"
     )
 
 
