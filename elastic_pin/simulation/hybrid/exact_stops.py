@@ -35,9 +35,9 @@ import pinocchio as pin
 from ..._validation import FloatArray
 from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
-from .stops import JointRange, StopSides
+from .stops import JointRange, JointStops, StopSides
 
-__all__ = ["LOCK_TOLERANCE", "ExactStops", "Impact"]
+__all__ = ["LOCK_TOLERANCE", "ExactStops", "Impact", "exact_stops"]
 
 #: A joint within this distance of its limit [rad] (or [m]), relative to max(1, abs(limit)),
 #: counts as at the limit (for a lock, or for a constraint an impact sees).
@@ -334,3 +334,8 @@ class ExactStops(JointRange):
         record = Impact(hit, arm.kinetic_energy(q, v_before), arm.kinetic_energy(q, v_after), e)
         self.impacts.append(record)
         return record
+
+
+def exact_stops(robot: ActuatedRobot, options: JointStops) -> ExactStops:
+    """The :class:`ExactStops` of a run of ``robot`` with the stop ``options``."""
+    return ExactStops(robot, options.restitution, options.rest_velocity)

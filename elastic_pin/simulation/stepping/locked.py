@@ -27,7 +27,22 @@ from .exponential_maps import exponential_maps
 from .fused import fused_steps
 from .integrators import Plant, fused_maps
 
-__all__ = ["LockedMotion", "LockedPeriods", "locked_motion", "method_maps"]
+__all__ = [
+    "CLEAR",
+    "INSIDE",
+    "PAST",
+    "LockedMotion",
+    "LockedPeriods",
+    "locked_motion",
+    "method_maps",
+]
+
+#: :attr:`LockedMotion.where`: the free joints clear of every limit by the exact stops' margin.
+CLEAR = 0
+#: :attr:`LockedMotion.where`: the free joints within their limits.
+INSIDE = 1
+#: :attr:`LockedMotion.where`: a free joint past a limit.
+PAST = 2
 
 
 class LockedPeriods:
@@ -52,11 +67,13 @@ class LockedPeriods:
 
     def run(
         self, x: FloatArray, w: FloatArray, locked: tuple[int, ...]
-    ) -> tuple[FloatArray, np.ndarray] | None:
+    ) -> tuple[FloatArray, np.ndarray, bool] | None:
         """One period from ``x`` (input term ``w``) with the constraints ``locked`` held: the
-        end state (the locked joints exactly on their limits, at rest) and the sides per joint
-        (:attr:`LockedMotion.sides`), or ``None`` when a locked stop would pull at a step's
-        start or a free joint passed a limit (the period needs the refined pass)."""
+        end state (the locked joints exactly on their limits, at rest), the sides per joint
+        (:attr:`LockedMotion.sides`) and whether the free joints end clear of every limit (so
+        that ``locked`` is the end state's resting set), or ``None`` when a locked stop would
+        pull at a step's start or a free joint passed a limit (the period needs the refined
+        pass)."""
         motion = self._runs.get(locked)
         if motion is None:
             motion = self._runs[locked] = locked_motion(
@@ -64,11 +81,14 @@ class LockedPeriods:
             )
         motion.pulls[0] = 0.0
         x_next = motion.advance(x, w)
-        if motion.pulls[0] > 0.0 or motion.beyond(x_next):
+        if motion.pulls[0] > 0.0:
+            return None
+        place = motion.where(x_next)
+        if place == PAST:
             return None
         x_next[motion.joints] = motion.limits
         x_next[motion.velocities] = 0.0
-        return x_next, motion.sides
+        return x_next, motion.sides, place == CLEAR
 
 
 def method_maps(plant: Plant, h: float, scheme: str | None) -> tuple[list[FloatArray], FloatArray]:
@@ -162,26 +182,32 @@ def locked_motion(
     all_scale[free] = scale
     multiply, largest, smallest = np.multiply, np.maximum.reduce, np.minimum.reduce
 
-    def beyond(x_end: FloatArray) -> bool:
+    margin = exact.scaled_margin
+
+    def where(x_end: FloatArray) -> int:
         if m == 0:  # every joint locked
-            return False
+            return CLEAR
         if finite:  # the quick test needs every free joint limited
             multiply(q_nodes, scale, out=scaled_nodes)
             multiply(x_end[:n], all_scale, out=scaled_end)
-            if largest(scaled) <= hi_min and smallest(scaled) >= lo_max:
-                return False
+            top, bottom = largest(scaled), smallest(scaled)
+            if top < hi_min - margin and bottom > lo_max + margin:
+                return CLEAR
+            if top <= hi_min and bottom >= lo_max:
+                return INSIDE
         q_end = x_end[free]
-        return bool(
+        past = (
             (q_nodes > upper).any()
             or (q_nodes < lower).any()
             or (q_end > upper).any()
             or (q_end < lower).any()
         )
+        return PAST if past else INSIDE
 
     at = np.zeros(n, dtype=np.int8)
     at[joints] = sides
     at.setflags(write=False)
-    return LockedMotion(advance, pulls, beyond, joints, limits, n + joints, at)
+    return LockedMotion(advance, pulls, where, joints, limits, n + joints, at)
 
 
 class LockedMotion(NamedTuple):
@@ -191,8 +217,10 @@ class LockedMotion(NamedTuple):
         advance: ``x_next = advance(x, w)`` over one control period.
         pulls: One element: the largest σλ seen at a step's start since it was last set to
             zero (positive: a locked stop would pull).
-        beyond: ``beyond(x_end)``: whether a free joint's node of the last ``advance`` or its
-            end position ``x_end`` passed a limit.
+        where: ``where(x_end)``: :data:`PAST` where a free joint's node of the last
+            ``advance`` or its end position ``x_end`` passed a limit, :data:`CLEAR` where all
+            of them are clear of every limit by the exact stops' margin (no free joint can rest
+            on a stop at ``x_end``), else :data:`INSIDE`.
         joints: The locked joints, ``(k,)`` (int).
         limits: Their limits [rad] (or [m]), ``(k,)``.
         velocities: Their velocities' indices in the state, ``(k,)`` (int).
@@ -202,7 +230,7 @@ class LockedMotion(NamedTuple):
 
     advance: Callable[[FloatArray, FloatArray], FloatArray]
     pulls: FloatArray
-    beyond: Callable[[FloatArray], bool]
+    where: Callable[[FloatArray], int]
     joints: np.ndarray
     limits: FloatArray
     velocities: np.ndarray

@@ -40,7 +40,7 @@ from ..hybrid.contact_step import (
 )
 from ..hybrid.contact_step import refined_substeps as _substeps
 from ..hybrid.events import HybridPass
-from ..hybrid.exact_stops import ExactStops
+from ..hybrid.exact_stops import exact_stops
 from ..hybrid.stops import (
     JointRange,
     JointStops,
@@ -92,17 +92,16 @@ class PeriodStepper:
         limits = joint_range(robot.arm)
         limited = limits.any_limited
         stopped = limited and mode == "stop"
-        self.exact = (
-            ExactStops(robot, options.restitution, options.rest_velocity)
-            if stopped and options.exact
-            else None
-        )
+        self.exact = exact_stops(robot, options) if stopped and options.exact else None
         self.stops = StopTorques(robot, x0, options) if stopped and not options.exact else None
         self._external = plant.external
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
         self._hybrid = HybridPass(robot, self.stops, envs, self.exact)
         self._records = PeriodRecords(robot, dt, self.exact)
         self._locked_periods: LockedPeriods | None = None
+        # The end of the last locked period whose free joints ended clear of every limit, and
+        # its resting set (exact.resting of that state, known without it).
+        self._rests: tuple[FloatArray | None, tuple[int, ...]] = (None, ())
         self._check: Any = limits if limited and mode == "error" else None
         base, self.step = integrator.stepper(plant)
         wanted = (limited and mode == "stop") or bool(envs)
@@ -126,8 +125,7 @@ class PeriodStepper:
                 if guard is not None and not envs and fused is not None:
                     self.advance = self._fast_guard(fused, self._nodes, guard)
                 if self.exact is not None and not envs and robot.linear_part() is not None:
-                    maps = method_maps(plant, self.step, scheme)
-                    substeps = round(dt / self.step)
+                    maps, substeps = method_maps(plant, self.step, scheme), round(dt / self.step)
                     self._locked_periods = LockedPeriods(robot, maps, substeps, self.exact)
         if self._check is not None:
             # The guarded and adaptive passes count the periods themselves.
@@ -180,7 +178,7 @@ class PeriodStepper:
         def advance(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
             self._period += 1
             if exact is not None and x is not inside[0]:
-                locked = exact.resting(x)
+                locked = self._rests[1] if x is self._rests[0] else exact.resting(x)
                 if locked:
                     return self._locked(x, w, t, locked)
             x_next = fused(x, w)
@@ -217,7 +215,9 @@ class PeriodStepper:
         done = None if self._locked_periods is None else self._locked_periods.run(x, w, locked)
         if done is None:
             return self._refine(x, w, t)
-        x_next, self._records.at[self._period] = done
+        x_next, self._records.at[self._period], clear = done
+        if clear:  # the next period starts with the same joints resting, none other
+            self._rests = (x_next, locked)
         return x_next
 
     @property
