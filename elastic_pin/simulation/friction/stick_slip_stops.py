@@ -1,23 +1,23 @@
 """Exact joint stops in the stick-slip stepper: the limits as unilateral constraints beside the
 friction modes of :class:`~elastic_pin.simulation.friction.stick_slip.StickSlip`.
 
-Each finite limit is a constraint σ(q_j − limit) ≤ 0 (:mod:`~elastic_pin.simulation.hybrid.
-exact_stops`), *free* or *resting*. A free joint that reaches its limit is an event located inside
-the step like the friction's (event function: the gap σ(limit − q_j) [rad], or for a joint that
-starts the step at its limit moving away, after a bounce, the gap over τ·abs(q̇_j(0)), which starts
-at 1); there :meth:`~elastic_pin.simulation.hybrid.exact_stops.ExactStops.impact` snaps it onto the
-limit and applies the impact law (restitution e, the rest velocity ending the bouncing), which
-never adds kinetic energy. A joint at its limit at rest *rests on its stop*: like a stuck joint
-its position and velocity are exactly constant, the other joints F move by M_FF q̈_F = b_F and it
-needs the holding torque λ = M_jF q̈_F − b_j. The stop carries any push (σλ ≤ 0) and the joint's
-dry friction a pull up to its static friction F_s (F_s = 0 without dry friction), so the joint
-rests while σλ ≤ F_s; it leaves its stop, an event located with the function
-(F_s − σλ)/max(F_s, abs(λ₀)) (λ₀ at the step's start), where σλ exceeds F_s, and a joint with
-dry friction then slips away from the stop. The friction and the stops share one active set: the
-coordinate whose holding torque most exceeds what may hold it is released first. The friction
-passes no impulse, so an impact may set a stuck joint moving. A joint released at its limit at
-zero velocity is not located in its first step (its gap starts at zero); if it ends that step
-beyond its limit, it is put back on it by the impact law.
+Each finite limit is a constraint σ(q_j − limit) ≤ 0
+(:mod:`~elastic_pin.simulation.hybrid.exact_stops`), *free* or *resting*. A free joint that reaches
+its limit is an event located inside the step like the friction's (event function: the gap σ(limit
+− q_j) [rad], or for a joint that starts the step at its limit moving away, after a bounce, the gap
+over τ·abs(q̇_j(0)), which starts at 1); there
+:meth:`~elastic_pin.simulation.hybrid.exact_stops.ExactStops.impact` snaps it onto the limit and
+applies the impact law (restitution e, the rest velocity ending the bouncing), which never adds
+kinetic energy. A joint at its limit at rest *rests on its stop*: like a stuck joint its position
+and velocity are exactly constant, the other joints F move by M_FF q̈_F = b_F and it needs the
+holding torque λ = M_jF q̈_F − b_j. The stop carries any push (σλ ≤ 0) and the joint's dry friction
+a pull up to its static friction F_s (F_s = 0 without dry friction), so the joint rests while σλ ≤
+F_s; it leaves its stop, an event located with the function (F_s − σλ)/max(F_s, abs(λ₀)) (λ₀ at the
+step's start), where σλ exceeds F_s, and a joint with dry friction then slips away from the stop.
+The friction and the stops share one active set: the coordinate whose holding torque most exceeds
+what may hold it is released first. The friction passes no impulse, so an impact may set a stuck
+joint moving. A joint released at its limit at zero velocity is not located in its first step (its
+gap starts at zero); if it ends that step beyond its limit, it is put back on it by the impact law.
 """
 
 from __future__ import annotations

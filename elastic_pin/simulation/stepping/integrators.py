@@ -37,6 +37,8 @@ from .fused import fused_steps
 from .runge_kutta import dop853, end_state, rk4_steps
 
 __all__ = [
+    "AUTO",
+    "AUTO_STEP_RATIO",
     "RK4",
     "Adaptive",
     "FusedRK4",
@@ -45,6 +47,7 @@ __all__ = [
     "Stepper",
     "fused_maps",
     "fused_rk4",
+    "integrator_for",
     "integrator_from",
 ]
 
