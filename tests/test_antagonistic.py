@@ -279,8 +279,13 @@ def test_rest_state_is_equilibrium_with_the_requested_stiffness(kind, rng) -> No
             assert np.all(dx[robot.layout.motor_positions] == 0.0) and np.all(dx[:n] == 0.0)
             np.testing.assert_allclose(robot.stiffness(x), S, rtol=1e-9)
             assert robot.working_range_violation(x) is None
-    if kind == "custom":  # closed form unavailable: "auto" is the Newton solve
-        assert robot.spring._closed_form_pair(np.zeros(2), np.ones(2)) is None
+    if kind == "custom":  # closed form unavailable: "auto" is the Newton solve, bit for bit
+        spring = robot.spring
+        T, C = np.array([0.5, -0.2]), np.array([3000.0, 2500.0])
+        auto = spring.antagonistic_deflections(T, C, method="auto")
+        newton = spring.antagonistic_deflections(T, C, method="newton")
+        for a, b in zip(auto, newton, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_newton_preset_agrees_with_closed_forms(rng) -> None:
