@@ -61,6 +61,7 @@ class StopStickSlip(StickSlip):
         self._c = len(s.joints)
         self.resting = np.zeros(self._c, dtype=bool)
         self._released = np.zeros(self._c, dtype=bool)
+        self._held_sets: dict[tuple[bytes, bytes], Any] = {}
         super().__init__(robot, external)
         n, nt = self._n, len(self.direction)
         static = self._jf.static
@@ -84,12 +85,14 @@ class StopStickSlip(StickSlip):
         own = self._slot[on]
         self.direction[own[own >= 0]] = 0.0  # a joint on its stop has no slip direction
         super()._set_directions()
-        nj = self._nj
-        sj = np.flatnonzero(self.direction[:nj] == 0.0)
-        sj = np.setdiff1d(sj, own)  # a joint on its stop is held by the stop's slot
-        slots = np.concatenate((sj, len(self.direction) + on)).astype(int)
-        S = np.concatenate((self.joint_tracked[sj], self.stops.sides.joints[on])).astype(int)
-        self._stuck_j = held_joints(self._n, slots, S)
+        stuck = self.direction[: self._nj] == 0.0
+        key = (stuck.tobytes(), self.resting.tobytes())
+        if key not in self._held_sets:  # the held set of each mode, built once
+            sj = np.setdiff1d(np.flatnonzero(stuck), own)  # on its stop: the stop's slot
+            slots = np.concatenate((sj, len(self.direction) + on)).astype(int)
+            S = np.concatenate((self.joint_tracked[sj], self.stops.sides.joints[on])).astype(int)
+            self._held_sets[key] = held_joints(self._n, slots, S)
+        self._stuck_j = self._held_sets[key]
         self._any_stuck = bool(self._any_stuck or on.size)
 
     def settle(self, x: FloatArray, w: FloatArray, t: float, candidates: np.ndarray) -> None:
@@ -104,9 +107,9 @@ class StopStickSlip(StickSlip):
         gaps = self.stops.gaps(x[: self._n])
         on = (np.abs(gaps) <= self.stops.tolerance) & (x[self._vel] == 0.0)
         self.resting = (self.resting | on) & ~self._released
-        stick = np.asarray(candidates, dtype=bool) & ~np.isin(
-            np.arange(nt), self._slot[self.resting]
-        )
+        stick = np.array(candidates, dtype=bool)
+        own = self._slot[self.resting]
+        stick[own[own >= 0]] = False  # a joint on its stop is not stuck by its friction
         self.direction[stick] = 0.0
         self._set_directions()
         for _ in range(nt + self._c + 1):
