@@ -44,10 +44,11 @@ from _timing import stats as _stats
 
 ROBOTS = ("two_link", "dexter")
 DT_CONTROL = 1e-3
-#: The runs of table 2: (method, step ratio). RK4 at 0.5 is simulate's default; RK4 at 1.1
-#: takes two steps per ms on Dexter; the exponential method at 2.5 one step per ms (5 ABA
-#: calls, 3.5e-5 rad after 1 s on Dexter, ``bench_integrators.py``).
-RUNS = (("rk4", 0.5), ("rk4", 1.1), ("exponential", 2.5))
+#: The runs of table 2: (method, step ratio). The exponential method at 1.6 is what simulate's
+#: default (``method="auto"``) picks for these robots (two steps per ms on Dexter); RK4 at 0.5
+#: was the default before it; RK4 at 1.1 takes two steps per ms on Dexter; the exponential
+#: method at 2.5 one step per ms (5 ABA calls, ``bench_integrators.py``).
+RUNS = (("exponential", 1.6), ("rk4", 0.5), ("rk4", 1.1), ("exponential", 2.5))
 #: Right-hand sides (ABA calls) per step of each method.
 RHS_PER_STEP = {"rk4": 4, "exponential": scheme_stages("hochbruck-ostermann")}
 TARGET_DYNAMICS_RATIO = 2.0  # robot.dynamics ≤ 2× bare pin.aba

@@ -38,11 +38,11 @@ DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "integrators.json"
 DT = 1e-3
 #: (label, method, ABA calls per step) of the rows.
 METHODS: list[tuple[str, object, int]] = [
-    ("rk4 (default, 0.5)", ep.RK4(), 4),
+    ("rk4 (0.5)", ep.RK4(), 4),
     ("rk4, step_ratio=1.1", ep.RK4(step_ratio=1.1), 4),
     ("exponential, 0.4", ep.Exponential(step_ratio=0.4), 5),
     ("exponential (0.8)", ep.Exponential(), 5),
-    ("exponential, 1.6", ep.Exponential(step_ratio=1.6), 5),
+    ("exponential, 1.6 (method='auto')", ep.Exponential(step_ratio=1.6), 5),
     ("exponential, 2.5", ep.Exponential(step_ratio=2.5), 5),
     ("exponential krogstad (0.8)", ep.Exponential(scheme="krogstad"), 4),
     ("exponential krogstad, 1.6", ep.Exponential(step_ratio=1.6, scheme="krogstad"), 4),

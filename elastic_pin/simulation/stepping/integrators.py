@@ -170,9 +170,8 @@ Integrator = RK4 | Adaptive | Exponential
 #: (elastic joints) and that step without dry friction, RK4 at its defaults otherwise.
 AUTO = "auto"
 #: The exponential method's step ratio under ``method="auto"``: two steps per millisecond on
-#: Dexter (ω_L = 2057 rad/s), within 1.2e-7 rad of DOP853 at rtol 1e-11 over 2 s of free fall
-#: (RK4's default: five steps, 5.8e-8 rad), at 1.9 times RK4's speed
-#: (``benchmarks/bench_integrators.py``).
+#: Dexter (ω_L = 2057 rad/s), 1.5e-6 rad from DOP853 1 s after its start pose against RK4's
+#: 6.5e-7 at five steps, at twice RK4's speed (``benchmarks/bench_dynamics.py``).
 AUTO_STEP_RATIO = 1.6
 
 
