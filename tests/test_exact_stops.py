@@ -265,3 +265,31 @@ def test_an_antagonistic_arm_rests_on_its_exact_stop(two_link_vsa) -> None:
     res = ep.simulate(robot, hold, x0, 0.3)
     assert beyond(robot, res.q) <= EXACT
     assert np.any(res.at_joint_limit[:, 0] == 1)
+
+
+def test_the_contact_problem_is_solved_exactly(rng) -> None:
+    """Which stops push at an impact (or hold a resting arm) is a linear complementarity
+    problem: on random Dexter configurations with three joints at a limit and random rates,
+    every λ ≥ 0, no constraint's rate after points into its stop, and λ·rate = 0, each to
+    1e-12 of the problem's scale."""
+    import pinocchio as pin
+
+    robot = ep.load_robot("dexter")
+    stops = ExactStops(robot, 0.0, 0.01)
+    c = stops.sides
+    model, data = robot.arm.model, robot.arm.data
+    for _ in range(40):
+        q = robot.arm.random_configuration(rng)
+        Minv = np.array(pin.computeMinverse(model, data, q))
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        joints = rng.choice(robot.n, size=3, replace=False)
+        constraints = np.array([2 * j + int(rng.integers(2)) for j in joints])
+        assert np.array_equal(c.joints[constraints], joints)
+        rates = rng.normal(size=robot.n)
+        lam = stops.complementary(Minv, constraints, rates)
+        J, sig = c.joints[constraints], c.sides[constraints]
+        after = sig * (rates - Minv[:, J] @ (sig * lam))[J]
+        scale = float(np.abs(rates).max())
+        assert np.all(lam >= 0.0)
+        assert np.all(after <= 1e-12 * scale)
+        assert np.all(np.abs(lam * after) <= 1e-12 * scale * max(1.0, float(lam.max())))

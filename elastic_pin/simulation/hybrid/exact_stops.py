@@ -7,8 +7,10 @@ There an *impact* changes the link velocities by an impulse on the joints at the
 Positions do not jump, and the motors keep their velocities, since the finite springs pass no
 impulse. With v⁻ the velocity before, the plastic velocity v_p is the least-kinetic-energy
 velocity the stops allow, argmin ½(v − v⁻)ᵀM(v − v⁻) subject to σ_c v_{j_c} ≤ 0 for the
-constraints at their limits. It is found by an active set A of the constraints whose impulse
-pushes: v_p = v⁻ − M⁻¹_{:A}(M⁻¹_{AA})⁻¹v⁻_A. The velocity after is v⁺ = v_p + e(v_p − v⁻), with
+constraints at their limits: a linear complementarity problem in the impulses (each pushes or
+is zero, each constraint's velocity after is zero or leaves the stop), solved exactly as
+non-negative least squares; on the set A of the impulses that push,
+v_p = v⁻ − M⁻¹_{:A}(M⁻¹_{AA})⁻¹v⁻_A. The velocity after is v⁺ = v_p + e(v_p − v⁻), with
 e ∈ [0, 1] the coefficient of restitution (Poisson's hypothesis: the restitution impulse is e
 times the compression impulse). v_p is the M-orthogonal projection of v⁻ onto a cone, so
 v_pᵀM(v⁻ − v_p) = 0 and ½v⁺ᵀMv⁺ = ½v_pᵀMv_p + e²·½(v⁻ − v_p)ᵀM(v⁻ − v_p) ≤ ½v⁻ᵀMv⁻: an
@@ -22,7 +24,8 @@ inertia and q̈_S = 0 on the locked set S. These are the dynamics of the arm wit
 joints fixed, whose ABA is the one of Pinocchio's reduced model (a cheaper call than the full
 arm's). Then λ_S = (M q̈ + h − τ)_S = −(M⁻¹_SS)⁻¹ a₀_S with a₀ the unconstrained accelerations.
 A locked constraint holds while σλ ≤ 0 (it pushes) and releases where σλ turns positive (it
-would pull), the most pulled first when several are locked. The default is e = 0: the stops of
+would pull); which of several resting joints lock is the same complementarity problem in their
+torques and accelerations. The default is e = 0: the stops of
 geared and cable-driven arms are elastomer bumpers that take the impact without a rebound, and
 a plastic stop needs no rest velocity.
 """
@@ -31,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
+import scipy.optimize
 
 from ..._validation import FloatArray
 from ...errors import InvalidArgument
@@ -213,20 +218,40 @@ class ExactStops(JointRange):
     def holding(
         self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None = None
     ) -> tuple[int, ...]:
-        """The constraints that lock at state ``x``: at their limit, at rest, and pushed into
-        it (σλ ≤ 0) with the others of the set held; the most pulled one is released first."""
+        """The constraints that lock at state ``x``: of those at their limit and at rest, the
+        ones whose stop pushes in the solution of the contact problem, the linear
+        complementarity problem of accelerations: λ ≥ 0 into the stops, σq̈ ≤ 0, λ·σq̈ = 0
+        (:meth:`complementary`, with the unconstrained accelerations of ``robot``)."""
         n = self.n
         s = self.sides
-        at_rest = self.touching(x[:n]) & (x[n + s.joints] == 0.0)
-        locked = [int(c) for c in np.flatnonzero(at_rest)]
-        while locked:
-            _, lam = self.constrained(x, w, tau_ext, tuple(locked))
-            pull = s.sides[locked] * lam
-            i = int(np.argmax(pull))
-            if pull[i] <= 0.0:
-                break
-            del locked[i]
-        return tuple(locked)
+        at_rest = np.flatnonzero(self.touching(x[:n]) & (x[n + s.joints] == 0.0))
+        if at_rest.size == 0:
+            return ()
+        a0 = self.robot.state_derivative(x, w, tau_ext)[n : 2 * n]
+        lam = self.complementary(self._minv(x[:n]), at_rest, a0)
+        return tuple(int(c) for c in at_rest[lam > 0.0])
+
+    def complementary(
+        self, Minv: FloatArray, constraints: np.ndarray, rates: FloatArray
+    ) -> FloatArray:
+        """λ ≥ 0 of the linear complementarity problem of the stops ``constraints``: the link
+        velocities (or accelerations) ``rates`` changed by the impulses (or torques)
+        −Σ σ_c λ_c e_{j_c} give σ_c·rate_c ≤ 0 on each, with λ_c·σ_c·rate_c = 0.
+
+        With A = S M⁻¹ Sᵀ (S the rows σ_c e_{j_c}ᵀ, A positive definite: one constraint per
+        joint at a time) and b = S·rates, the problem is the convex one min ½λᵀAλ − bᵀλ over
+        λ ≥ 0, solved exactly (in finitely many steps) as non-negative least squares
+        ‖Lᵀλ − L⁻¹b‖ with A = LLᵀ (``scipy.optimize.nnls``).
+        """
+        s = self.sides
+        J, sig = s.joints[constraints], s.sides[constraints]
+        A = sig[:, None] * Minv[np.ix_(J, J)] * sig[None, :]
+        b = sig * rates[J]
+        if J.size == 1:
+            return np.array([max(0.0, float(b[0]) / float(A[0, 0]))])
+        L = np.linalg.cholesky(A)
+        lam, _ = scipy.optimize.nnls(L.T, scipy.linalg.solve_triangular(L, b, lower=True))
+        return np.asarray(lam)
 
     def pull(
         self, x: FloatArray, w: FloatArray, tau_ext: FloatArray | None, locked: tuple[int, ...]
@@ -290,7 +315,8 @@ class ExactStops(JointRange):
     # -- impacts --------------------------------------------------------------------------
     def impact(self, x: FloatArray) -> Impact | None:
         """Resolve an impact at state ``x``, in place: the joints at or beyond their limits are
-        put on them and the link velocities jump by the impact law (module docstring).
+        put on them and the link velocities jump by the impact law (module docstring), the
+        plastic velocity from the contact problem of the velocities (:meth:`complementary`).
 
         Returns:
             The :class:`Impact`, or ``None`` when no joint at a limit moves into it.
@@ -305,24 +331,15 @@ class ExactStops(JointRange):
             return None
         Minv = self._minv(q)
         v_before = v.copy()
-        active = [int(c) for c in np.flatnonzero(at & (approach > 0.0))]
-        v_p = v_before
-        for _ in range(2 * len(s.joints) + 2):
-            J = s.joints[active]
-            impulse = -np.linalg.solve(Minv[np.ix_(J, J)], v_before[J])
-            v_p = v_before + Minv[:, J] @ impulse
-            v_p[J] = 0.0
-            pulling = s.sides[active] * impulse
-            i = int(np.argmax(pulling))
-            if pulling[i] > 0.0 and len(active) > 1:
-                del active[i]
-                continue
-            entering = at & (s.sides * v_p[s.joints] > 0.0)
-            entering[active] = False
-            if not entering.any():
-                break
-            active.append(int(np.argmax(np.where(entering, s.sides * v_p[s.joints], -np.inf))))
-        hit = np.array(sorted(active), dtype=int)
+        touching = np.flatnonzero(at)
+        lam = self.complementary(Minv, touching, v_before)
+        pushing = lam > 0.0
+        hit = touching[pushing]
+        if hit.size == 0:  # rounding: no impulse needed after all
+            return None
+        J = s.joints[hit]
+        v_p = v_before - Minv[:, J] @ (s.sides[hit] * lam[pushing])
+        v_p[J] = 0.0  # exactly at rest on the stops the impulse acted on (rounding: ~1e-16)
         e = self.restitution
         if np.max(s.sides[hit] * v_before[s.joints[hit]]) < self.rest_velocity:
             e = 0.0
