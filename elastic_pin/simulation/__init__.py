@@ -12,17 +12,19 @@ result is saved with ``result.save(path)`` and read back by :func:`load_result`;
 by :func:`continue_simulation` (or ``simulate(..., t0=..., reset=False)``).
 
 The sub-packages name the concepts. :mod:`~elastic_pin.simulation.stepping` advances the plant
-between two samples: the method objects and their one step rule, the one RK4 step and DOP853
-helper, the fused stage maps and the exponential maps, and the period stepper that runs one control
-period, and the locked periods of a link resting on its stop. :mod:`~elastic_pin.simulation.hybrid`
-holds what makes the dynamics hybrid: joint stops (their options and the one test of link positions
-against the limits; the exact stops' impacts, locks and releases; the compliant stops), environment
-contact and walls, event location. :mod:`~elastic_pin.simulation.friction` is dry friction's
-stick-slip law and stepper. :mod:`~elastic_pin.simulation.record` is what a run leaves: the result,
-its construction, the rules a record follows, saving and loading.
-:mod:`~elastic_pin.simulation.batch` advances many runs together. Beside them, the pieces a single
-run and a batch share: the keyword check (:mod:`~elastic_pin.simulation.run_options`), the
-divergence test (:mod:`~elastic_pin.simulation.divergence`), the end messages
+between two samples: the one stepper concept every run's stepper implements (the period, the
+stick-slip and a batch member's), the method objects and their one step rule, the one RK4 step and
+DOP853 helper, the fused stage maps and the exponential maps, and the period stepper that runs one
+control period, and the locked periods of a link resting on its stop.
+:mod:`~elastic_pin.simulation.hybrid` holds what makes the dynamics hybrid: joint stops (their
+options and the one test of link positions against the limits; the exact stops' impacts, locks and
+releases; the compliant stops), environment contact and walls, event location.
+:mod:`~elastic_pin.simulation.friction` is dry friction's stick-slip law and stepper.
+:mod:`~elastic_pin.simulation.record` is what a run leaves: the result, its construction, the rules
+a record follows, saving and loading. :mod:`~elastic_pin.simulation.batch` advances many runs
+together. Beside them, the pieces a single run and a batch share: the keyword check
+(:mod:`~elastic_pin.simulation.run_options`), the divergence test
+(:mod:`~elastic_pin.simulation.divergence`), the end messages
 (:mod:`~elastic_pin.simulation.messages`), the protocols
 (:mod:`~elastic_pin.simulation.protocols`), sensors and saturation; and
 :mod:`~elastic_pin.simulation.simulator`, the single run's sample loop.

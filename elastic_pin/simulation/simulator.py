@@ -23,6 +23,7 @@ import math
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,17 +57,19 @@ from .protocols import Controller, SensorModel, reset_if_stateful
 from .record.records import attach_partial
 from .record.result import SimulationResult
 from .record.run_result import run_result
-from .record.step_records import sample_record
+from .record.step_records import StepRecord, sample_record
 from .run_options import MAX_RECORD_BYTES, progress_reporter, refuse_keywords, run_options
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stepping.exponential import Exponential
 from .stepping.integrators import RK4, Integrator, Plant
 from .stepping.periods import period_stepper
+from .stepping.stepper import Stepper
 
 __all__ = [
     "MAX_RECORD_BYTES",
     "ControlLaw",
+    "FrictionStepper",
     "controller_command",
     "pinned_step",
     "progress_reporter",
@@ -205,14 +208,14 @@ def simulate(
     saturate = saturation_from(robot, torque_limit)
     external = external_torque_function(robot, envs)
     plant = Plant(robot, x, dt, external)
-    stepping = None
     if isinstance(integrator, Exponential):
         integrator.linear_part(robot)  # InvalidArgument for robots with nonlinear springs
-    if friction and has_friction(robot):
-        advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
-    else:
-        stepping = period_stepper(integrator, plant, envs, joint_limits)
-        advance, step = stepping.advance, stepping.step
+    stepper: Stepper = (
+        FrictionStepper(integrator, plant, envs, joint_limits, t0)
+        if friction and has_friction(robot)
+        else period_stepper(integrator, plant, envs, joint_limits)
+    )
+    advance, step = stepper.advance, stepper.step
     if reset:
         reset_if_stateful(controller)
         reset_if_stateful(sense)
@@ -235,11 +238,7 @@ def simulate(
             step=step,
             dt=dt,
             joint_limits=stops_used,
-            steps=(
-                sample_record(robot, xs, forces, done)
-                if stepping is None
-                else stepping.record(xs, forces, done)
-            ),
+            steps=stepper.record(xs, forces, done),
             success=success,
             message=message,
         )
@@ -296,6 +295,44 @@ def pinned_step(integrator: Integrator, step: float) -> Integrator:
     if isinstance(integrator, RK4 | Exponential):
         return replace(integrator, step=step)
     return integrator
+
+
+class FrictionStepper:
+    """The stick-slip stepper of one run of a robot with dry friction, as a
+    :class:`~elastic_pin.simulation.stepping.stepper.Stepper` (:func:`stick_slip_advance`; its
+    records are the samples').
+
+    Args:
+        integrator: The option object (RK4 or the adaptive method).
+        plant: The plant, start state, period and contact torques.
+        envs: The environments.
+        joint_limits: ``"stop"``, ``"error"``, ``"ignore"`` or a :class:`JointStops`.
+        t0: The run's start time [s].
+
+    Attributes:
+        step: Its step [s] (``nan`` for the adaptive method).
+    """
+
+    def __init__(
+        self,
+        integrator: Integrator,
+        plant: Plant,
+        envs: list[Environment],
+        joint_limits: str | JointStops,
+        t0: float,
+    ) -> None:
+        self.robot = plant.robot
+        self._advance, self.step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
+
+    def advance(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
+        """The state one control period after ``x`` at ``t`` [s] under the input term ``w``."""
+        return self._advance(x, w, t)
+
+    def record(
+        self, xs: FloatArray, forces: FloatArray, done: int | None = None, base: Any = None
+    ) -> StepRecord:
+        """The records of the samples (:func:`sample_record`, or ``base`` when computed)."""
+        return sample_record(self.robot, xs, forces, done) if base is None else base
 
 
 def stick_slip_advance(

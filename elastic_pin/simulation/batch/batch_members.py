@@ -34,10 +34,11 @@ from ..hybrid.stops import (
 from ..protocols import SensorModel, is_batched
 from ..record.step_records import StepRecord, sample_record
 from ..sensors import IdealSensors, sensor_model
-from ..simulator import pinned_step, stick_slip_advance
+from ..simulator import FrictionStepper, pinned_step
 from ..stepping.exponential import Exponential, link_frequencies
 from ..stepping.integrators import RK4, Adaptive, Plant
 from ..stepping.periods import PeriodStepper, period_stepper
+from ..stepping.stepper import Stepper
 
 __all__ = [
     "BatchSensors",
@@ -59,11 +60,13 @@ class MemberStepper:
     so it is the stepper its single run builds (``simulate``), and a member that never needs
     one has that stepper's records (those of the samples alone, ``min_step`` the step).
 
+    A :class:`~elastic_pin.simulation.stepping.stepper.Stepper` itself: it advances and records
+    through the stepper it holds.
+
     Args:
-        make: Builds the member's period stepper, or ``None`` (the stick-slip stepper).
-        advance: ``x_next = advance(x, w, t)`` over one period (the member's own loop, used
-            when the batch does not compute its free-motion pass), or ``None`` (the period
-            stepper's).
+        robot: The member's robot.
+        make: Builds the member's period stepper, or ``None`` (``own`` is its stepper).
+        own: The member's stepper built already (the stick-slip stepper), or ``None``.
         step: Its free-motion step [s] (``nan`` for the adaptive method).
         integrator: The option object with the step pinned (``result.integrator``).
         joint_limits: The stops it used, pinned (``result.joint_limits``).
@@ -74,8 +77,9 @@ class MemberStepper:
 
     def __init__(
         self,
+        robot: ActuatedRobot,
         make: Callable[[], PeriodStepper] | None,
-        advance: Callable[[FloatArray, FloatArray, float], FloatArray] | None,
+        own: Stepper | None,
         step: float,
         integrator: RK4 | Adaptive | Exponential,
         joint_limits: object,
@@ -83,9 +87,10 @@ class MemberStepper:
         has_stops: bool,
         checked: bool,
     ) -> None:
+        self.robot = robot
         self._make = make
         self._periods: PeriodStepper | None = None
-        self._advance = advance
+        self._own = own
         self.step, self.integrator, self.joint_limits = step, integrator, joint_limits
         self.in_batch, self.has_stops, self.checked = in_batch, has_stops, checked
 
@@ -104,26 +109,21 @@ class MemberStepper:
 
     def advance(self, x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         """The member's own step over one period."""
-        if self._advance is not None:
-            return self._advance(x, w, t)
+        if self._own is not None:
+            return self._own.advance(x, w, t)
         periods = self.periods
         assert periods is not None
         return periods.advance(x, w, t)
 
     def record(
-        self,
-        robot: ActuatedRobot,
-        xs: FloatArray,
-        forces: FloatArray,
-        done: int,
-        base: StepRecord | None = None,
-    ) -> Any:
-        """The member's records (:class:`~elastic_pin.simulation.stepping.periods.StepRecord`);
+        self, xs: FloatArray, forces: FloatArray, done: int | None = None, base: Any = None
+    ) -> StepRecord:
+        """The member's records (:class:`~elastic_pin.simulation.record.step_records.StepRecord`);
         ``base`` is ``sample_record(robot, xs, forces, done)`` when computed already."""
         if base is None:
-            base = sample_record(robot, xs, forces, done)
-        if self._make is None:
-            return base
+            base = sample_record(self.robot, xs, forces, done)
+        if self._own is not None:
+            return self._own.record(xs, forces, done, base)
         if self._periods is None:  # never needed: the records of the samples alone
             return base._replace(min_step=self.step)
         return self._periods.record(xs, forces, done, base)
@@ -189,9 +189,11 @@ def member_steppers(
         has_stops, checked = limited and mode == "stop", limited and mode == "error"
         stops = pinned_joint_limits(robot, x, joint_limits)
         if frictional[id(robot)]:
-            advance, step = stick_slip_advance(integrator, plant, envs, joint_limits, t0)
-            ran_with = pinned_step(integrator, step)
-            member = MemberStepper(None, advance, step, ran_with, stops, False, False, False)
+            own = FrictionStepper(integrator, plant, envs, joint_limits, t0)
+            ran_with = pinned_step(integrator, own.step)
+            member = MemberStepper(
+                robot, None, own, own.step, ran_with, stops, False, False, False
+            )
         else:
 
             def make(plant: Plant = plant) -> PeriodStepper:
@@ -203,14 +205,14 @@ def member_steppers(
                 if step not in pinned:
                     pinned[step] = pinned_step(integrator, step)
                 member = MemberStepper(
-                    make, None, step, pinned[step], stops, True, has_stops, False
+                    robot, make, None, step, pinned[step], stops, True, has_stops, False
                 )
             else:  # the adaptive method, or limits that raise: built now, checked each period
                 periods = make()
                 step = periods.step
                 ran_with = pinned_step(integrator, step)
                 member = MemberStepper(
-                    make, None, step, ran_with, stops, periods.batchable, has_stops, checked
+                    robot, make, None, step, ran_with, stops, periods.batchable, has_stops, checked
                 )
                 member.keep(periods)
         out.append(member)

@@ -331,7 +331,7 @@ class BatchRun:
                 step=st.step,
                 dt=self.dt,
                 joint_limits=st.joint_limits,
-                steps=st.record(robot, X[i], F[i], done, bases[i]),
+                steps=st.record(X[i], F[i], done, bases[i]),
             )
             members.append(ended_result(record, done, bool(ok), str(self.message[i])))
         return BatchResult(

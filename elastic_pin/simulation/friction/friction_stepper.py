@@ -27,7 +27,7 @@ from ..._validation import FloatArray
 from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
 from ..hybrid.exact_stops import ExactStops
-from ..stepping.integrators import RK4, Adaptive, Integrator, Plant, Stepper
+from ..stepping.integrators import RK4, Adaptive, Advance, Integrator, Plant
 from ..stepping.runge_kutta import dop853, end_state, rk4_steps
 from .stick_slip import StickSlip
 from .stick_slip_stops import StopStickSlip
@@ -149,7 +149,7 @@ def friction_stepper(
     plant: Plant,
     stiff_rate: Callable[[FloatArray], float] | None = None,
     stops: ExactStops | None = None,
-) -> tuple[Stepper, float, StickSlip]:
+) -> tuple[Advance, float, StickSlip]:
     """The stick-slip stepper over one control period, its step size h [s], and its model.
 
     With :class:`~elastic_pin.simulation.stepping.integrators.RK4` each period is made of coarse
@@ -249,7 +249,7 @@ def _plain(
     integrate: Callable[[FloatArray, FloatArray, float], FloatArray],
     substeps: int,
     h: float,
-) -> Stepper:
+) -> Advance:
     def step(x: FloatArray, w: FloatArray, t: float) -> FloatArray:
         model.sync(x, w, t)
         for i in range(substeps):

@@ -9,7 +9,7 @@ the period stepper adds what its refined and locked periods saw between the samp
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,9 +17,6 @@ from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
 from ..hybrid.contact_step import peak_of_samples
 from ..hybrid.stops import joint_range
-
-if TYPE_CHECKING:
-    from ..hybrid.exact_stops import ExactStops
 
 __all__ = [
     "PeriodRecords",
@@ -98,7 +95,6 @@ class PeriodRecords:
     Args:
         robot: The plant.
         dt: The control period [s].
-        exact: The run's exact stops, or ``None``.
 
     Attributes:
         pen: Per period, the signed largest stop penetration per joint, ``(n,)``.
@@ -108,8 +104,8 @@ class PeriodRecords:
         min_step: The smallest step of a refined period so far [s].
     """
 
-    def __init__(self, robot: ActuatedRobot, dt: float, exact: ExactStops | None) -> None:
-        self.robot, self.dt, self.exact = robot, dt, exact
+    def __init__(self, robot: ActuatedRobot, dt: float) -> None:
+        self.robot, self.dt = robot, dt
         self.pen: dict[int, FloatArray] = {}
         self.peak: dict[int, float] = {}
         self.at: dict[int, np.ndarray] = {}
@@ -145,12 +141,10 @@ class PeriodRecords:
         if not last:
             self._tail = (0.0, 0.0)
 
-    def record(
-        self, xs: FloatArray, done: int | None, base: StepRecord, step: float
-    ) -> StepRecord:
+    def record(self, done: int | None, base: StepRecord, step: float) -> StepRecord:
         """``base`` (the records of the samples, :func:`sample_record`; its arrays are updated)
-        with what the periods saw, for the first ``done`` samples ``xs`` (all when ``None``);
-        ``step`` is the free-motion step [s]."""
+        with what the periods saw, for the first ``done`` samples (all when ``None``); ``step``
+        is the free-motion step [s]."""
         pen, peak = base.joint_limit_penetration, base.peak_contact_force
         last = len(pen) if done is None else done
         for k, p in self.pen.items():
@@ -163,6 +157,4 @@ class PeriodRecords:
         for k, sides in self.at.items():
             if k < last:
                 at[k] = np.where(sides != 0, sides, at[k])
-        if self.exact is not None and last:  # a sample on an exact stop is at it
-            self.exact.mark_touching(xs[:last, : self.robot.n], at[:last])
         return StepRecord(at, pen, peak, min(self.min_step, step))

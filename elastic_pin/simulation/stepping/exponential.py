@@ -64,7 +64,7 @@ from .fixed_step import FixedStep
 from .fused import fused_steps
 
 if TYPE_CHECKING:
-    from .integrators import RK4, Plant, Stepper
+    from .integrators import RK4, Advance, Plant
 
 __all__ = [
     "SCHEMES",
@@ -150,7 +150,7 @@ class Exponential(FixedStep):
 
         return RK4(max_step=self.max_step, max_substeps=self.max_substeps)
 
-    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+    def stepper(self, plant: Plant) -> tuple[Advance, float]:
         """The stepper over one period ``plant.dt`` and its step size h [s]."""
         robot, x0, dt, external = plant
         L = self.linear_part(robot)

@@ -41,10 +41,10 @@ __all__ = [
     "AUTO_STEP_RATIO",
     "RK4",
     "Adaptive",
+    "Advance",
     "FusedRK4",
     "Integrator",
     "Plant",
-    "Stepper",
     "fused_maps",
     "fused_rk4",
     "integrator_for",
@@ -54,8 +54,9 @@ __all__ = [
 #: External joint torques of a state, or ``None`` when nothing touches the robot.
 ExternalTorque = Callable[[FloatArray], "FloatArray | None"]
 #: A function that advances a state over one control period under the input term w,
-#: ``x_next = step(x, w, t)``.
-Stepper = Callable[[FloatArray, FloatArray, float], FloatArray]
+#: ``x_next = advance(x, w, t)`` (a :class:`~elastic_pin.simulation.stepping.stepper.Stepper`'s
+#: ``advance``).
+Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
 
 
 class Plant(NamedTuple):
@@ -112,7 +113,7 @@ class RK4(FixedStep):
         """ω_max: the largest eigenvalue modulus of the plant linearized at ``x0`` [rad/s]."""
         return robot.highest_frequency(x0)
 
-    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+    def stepper(self, plant: Plant) -> tuple[Advance, float]:
         """The stepper over one period ``plant.dt`` and its step size h [s]."""
         robot, x0, dt, external = plant
         substeps = self.substeps(robot, x0, dt)
@@ -146,7 +147,7 @@ class Adaptive:
         positive_scalar("rtol", self.rtol)
         positive_scalar("atol", self.atol)
 
-    def stepper(self, plant: Plant) -> tuple[Stepper, float]:
+    def stepper(self, plant: Plant) -> tuple[Advance, float]:
         """The stepper over one period ``plant.dt``; the step size is ``nan`` (it adapts)."""
         robot, x0, dt, external = plant
         RK4().substeps(robot, x0, dt)  # InvalidArgument for a plant too stiff for the period

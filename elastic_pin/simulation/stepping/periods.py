@@ -50,14 +50,11 @@ from ..hybrid.stops import (
 )
 from ..record.step_records import PeriodRecords, StepRecord, sample_record
 from .exponential import Exponential, fused_exponential
-from .integrators import RK4, Adaptive, Integrator, Plant, fused_rk4
+from .integrators import RK4, Adaptive, Advance, Integrator, Plant, fused_rk4
 from .locked import LockedPeriods, method_maps
 from .runge_kutta import dop853, end_state, rk4_steps
 
 __all__ = ["PeriodStepper", "period_stepper"]
-
-#: ``x_next = advance(x, w, t)`` over one control period.
-Advance = Callable[[FloatArray, FloatArray, float], FloatArray]
 
 
 class PeriodStepper:
@@ -97,7 +94,7 @@ class PeriodStepper:
         self._external = plant.external
         self._loads: NodeLoads = node_loads(robot, envs, self.stops)
         self._hybrid = HybridPass(robot, self.stops, envs, self.exact)
-        self._records = PeriodRecords(robot, dt, self.exact)
+        self._records = PeriodRecords(robot, dt)
         self._locked_periods: LockedPeriods | None = None
         # The end of the last locked period whose free joints ended clear of every limit, and
         # its resting set (exact.resting of that state, known without it).
@@ -359,7 +356,7 @@ class PeriodStepper:
         is ``sample_record(robot, xs, forces, done)`` computed already (its arrays are
         updated)."""
         base = sample_record(self.robot, xs, forces, done) if base is None else base
-        return self._records.record(xs, done, base, self.step)
+        return self._records.record(done, base, self.step)
 
 
 class _FreeMotion(NamedTuple):
