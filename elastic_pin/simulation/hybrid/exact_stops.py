@@ -40,7 +40,7 @@ import scipy.optimize
 from ..._validation import FloatArray
 from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
-from .stops import JointRange, JointStops, StopSides
+from .stops import JointRange, JointStops
 
 __all__ = ["LOCK_TOLERANCE", "ExactStops", "Impact", "exact_stops"]
 
@@ -106,16 +106,7 @@ class ExactStops(JointRange):
         self._model, self._data = arm.model, arm.data
         self.restitution = float(restitution)
         self.rest_velocity = float(rest_velocity)
-        joints, sides, bounds = [], [], []
-        for j in range(self.n):
-            for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
-                if np.isfinite(limit):
-                    joints.append(j)
-                    sides.append(side)
-                    bounds.append(limit)
-        at = np.array(joints, dtype=int)
-        zero = np.zeros(at.size)
-        self.sides = StopSides(at, np.array(sides), np.array(bounds), zero, zero)
+        self.sides = self.one_sided(np.zeros(self.n), np.zeros(self.n))
         self._tol = LOCK_TOLERANCE * np.maximum(1.0, np.abs(self.sides.limits))
         scale = self.quick_bounds[3]
         widest = float(self._tol.max()) if self._tol.size else 0.0

@@ -303,6 +303,19 @@ class JointRange:
         lower, upper = self._near
         return np.asarray(((q >= upper) | (q <= lower)).any(axis=1))
 
+    def one_sided(self, stiffness: FloatArray, damping: FloatArray) -> StopSides:
+        """The limits as one-sided constraints, one per finite limit (a joint's upper one
+        first), with the stop ``stiffness`` and ``damping`` of each joint ``(n,)``."""
+        joints, sides, bounds = [], [], []
+        for j in range(self.n):
+            for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
+                if np.isfinite(limit):
+                    joints.append(j)
+                    sides.append(side)
+                    bounds.append(limit)
+        at = np.array(joints, dtype=int)
+        return StopSides(at, np.array(sides), np.array(bounds), stiffness[at], damping[at])
+
     def penetration(self, q: FloatArray) -> FloatArray:
         """Signed penetration beyond the limits, shape of ``q``: δ > 0 past the upper limit,
         −δ past the lower one, 0 inside."""
@@ -391,17 +404,7 @@ class StopTorques(JointRange):
         self.stiffness = np.where(limited, k, 0.0)
         self.damping = np.where(limited, 2.0 * zeta * np.sqrt(k * m_eff), 0.0)
         self.damping_ratio = zeta
-        joints, sides, bounds = [], [], []
-        for j in range(n):
-            for side, limit in ((1.0, self.upper[j]), (-1.0, self.lower[j])):
-                if np.isfinite(limit):
-                    joints.append(j)
-                    sides.append(side)
-                    bounds.append(limit)
-        at = np.array(joints, dtype=int)
-        self.sides = StopSides(
-            at, np.array(sides), np.array(bounds), self.stiffness[at], self.damping[at]
-        )
+        self.sides = self.one_sided(self.stiffness, self.damping)
 
     def torque(self, x: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         """The stop torques on the links at state ``x`` in [N·m] and the signed penetration
