@@ -62,7 +62,7 @@ from .run_options import MAX_RECORD_BYTES, progress_reporter, refuse_keywords, r
 from .saturation import saturation_from
 from .sensors import sensor_model
 from .stepping.exponential import Exponential
-from .stepping.integrators import RK4, Integrator, Plant
+from .stepping.integrators import RK4, Adaptive, Integrator, Plant
 from .stepping.periods import period_stepper
 from .stepping.stepper import Stepper
 
@@ -315,7 +315,7 @@ class FrictionStepper:
 
     def __init__(
         self,
-        integrator: Integrator,
+        integrator: RK4 | Adaptive | Exponential,
         plant: Plant,
         envs: list[Environment],
         joint_limits: str | JointStops,
