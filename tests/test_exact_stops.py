@@ -293,3 +293,31 @@ def test_the_contact_problem_is_solved_exactly(rng) -> None:
         assert np.all(lam >= 0.0)
         assert np.all(after <= 1e-12 * scale)
         assert np.all(np.abs(lam * after) <= 1e-12 * scale * max(1.0, float(lam.max())))
+
+
+def test_the_two_stop_contact_problem_in_closed_form_is_the_general_one(rng) -> None:
+    """Two stops, the most common contact: the closed-form cases give the non-negative least
+    squares solution of the general problem (to 1e-12), over random inertias and rates."""
+    import pinocchio as pin
+    import scipy.linalg
+    import scipy.optimize
+
+    robot = ep.load_robot("dexter")
+    stops = ExactStops(robot, 0.0, 0.01)
+    c = stops.sides
+    model, data = robot.arm.model, robot.arm.data
+    for _ in range(200):
+        q = robot.arm.random_configuration(rng)
+        Minv = np.array(pin.computeMinverse(model, data, q))
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        joints = rng.choice(robot.n, size=2, replace=False)
+        constraints = np.array([2 * j + int(rng.integers(2)) for j in joints])
+        rates = rng.normal(size=robot.n)
+        lam = stops.complementary(Minv, constraints, rates)
+        J, sig = c.joints[constraints], c.sides[constraints]
+        A = sig[:, None] * Minv[np.ix_(J, J)] * sig[None, :]
+        L = np.linalg.cholesky(A)
+        general, _ = scipy.optimize.nnls(
+            L.T, scipy.linalg.solve_triangular(L, sig * rates[J], lower=True)
+        )
+        assert np.allclose(lam, general, rtol=1e-10, atol=1e-12 * np.abs(rates).max())

@@ -38,7 +38,7 @@ from ..stepping.integrators import fused_maps
 from ..stepping.locked import locked_motion
 from ..stepping.runge_kutta import rk4_steps
 from .exact_stops import ExactStops
-from .location import crossing, earliest_crossing, hermite
+from .location import BISECTIONS, RELEASE_BITS, crossing, earliest_crossing, hermite
 from .stops import StopSides, StopTorques
 from .walls import Walls
 
@@ -283,10 +283,12 @@ class HybridPass:
                 break
             f0 = self._rhs(x, w)
             f1 = self._rhs(x_end, w)
+            releases = self._locked and not (cand & ~self._active).any()
             hi = earliest_crossing(
                 crossing(self.triggers, x, f0, x_end, f1, left, cand),
                 float(start[cand].max()),
                 float(trig[cand].max()),
+                RELEASE_BITS if releases and not cand[self._ns :].any() else BISECTIONS,
             )
             firing = cand & (self.triggers(hermite(x, f0, x_end, f1, left, hi)) > 0.0)
             if not firing.any():

@@ -166,6 +166,12 @@ class ExactStops(JointRange):
         x[s.joints[constraints]] = s.limits[constraints]
 
     # -- the locked dynamics --------------------------------------------------------------
+    def _minv_columns(self, q: FloatArray, joints: list[int]) -> FloatArray:
+        """The columns M⁻¹ e_j of ``joints`` (rows of the result, ``(k, n)``), read from the
+        upper triangle Pinocchio fills."""
+        upper = pin.computeMinverse(self._model, self._data, q)
+        return np.array([np.concatenate((upper[: j + 1, j], upper[j, j + 1 :])) for j in joints])
+
     def _minv(self, q: FloatArray) -> FloatArray:
         Minv = np.array(pin.computeMinverse(self._model, self._data, q))
         return np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
@@ -188,21 +194,21 @@ class ExactStops(JointRange):
         if not locked:
             return dx, np.zeros(0)
         a0 = dx[n : 2 * n]
-        if len(locked) == 1:  # one joint: the column of M⁻¹ from its upper triangle
-            j = int(self.sides.joints[locked[0]])
-            upper = pin.computeMinverse(self._model, self._data, x[:n])
-            column = np.concatenate((upper[: j + 1, j], upper[j, j + 1 :]))
-            lam = np.array([-a0[j] / column[j]])
-            a0 += column * lam[0]
-            a0[j] = 0.0
-            dx[j] = 0.0
-            return dx, lam
-        J = self.sides.joints[list(locked)]
-        Minv = self._minv(x[:n])
-        lam = -np.linalg.solve(Minv[np.ix_(J, J)], a0[J])
-        a = a0 + Minv[:, J] @ lam
-        a[J] = 0.0
-        dx[n : 2 * n] = a
+        J = [int(self.sides.joints[c]) for c in locked]
+        columns = self._minv_columns(x[:n], J)  # M⁻¹ e_j of each locked joint, (k, n)
+        if len(J) == 1:
+            lam = np.array([-a0[J[0]] / columns[0, J[0]]])
+            a0 += columns[0] * lam[0]
+        elif len(J) == 2:  # Cramer's rule on the symmetric 2×2 block (the same solution)
+            i, j = J
+            a, b, d = columns[0, i], columns[0, j], columns[1, j]
+            det = a * d - b * b
+            lam = np.array([(b * a0[j] - d * a0[i]) / det, (b * a0[i] - a * a0[j]) / det])
+            a0 += lam @ columns
+        else:
+            lam = -np.linalg.solve(columns[:, J], a0[J])  # M⁻¹_SS is symmetric
+            a0 += lam @ columns
+        a0[J] = 0.0
         dx[J] = 0.0
         return dx, lam
 
@@ -240,6 +246,19 @@ class ExactStops(JointRange):
         b = sig * rates[J]
         if J.size == 1:
             return np.array([max(0.0, float(b[0]) / float(A[0, 0]))])
+        if J.size == 2:  # the problem is unique (A positive definite): the case that holds
+            (a00, a01), (_, a11) = A.tolist()
+            b0, b1 = b.tolist()
+            det = a00 * a11 - a01 * a01
+            both = ((a11 * b0 - a01 * b1) / det, (a00 * b1 - a01 * b0) / det)
+            if both[0] >= 0.0 and both[1] >= 0.0:
+                return np.array(both)
+            if b0 > 0.0 and a01 * b0 / a00 - b1 >= 0.0:
+                return np.array([b0 / a00, 0.0])
+            if b1 > 0.0 and a01 * b1 / a11 - b0 >= 0.0:
+                return np.array([0.0, b1 / a11])
+            if b0 <= 0.0 and b1 <= 0.0:
+                return np.zeros(2)
         L = np.linalg.cholesky(A)
         lam, _ = scipy.optimize.nnls(L.T, scipy.linalg.solve_triangular(L, b, lower=True))
         return np.asarray(lam)

@@ -16,10 +16,14 @@ import numpy as np
 
 from ..._validation import FloatArray
 
-__all__ = ["BISECTIONS", "crossing", "earliest_crossing", "hermite"]
+__all__ = ["BISECTIONS", "RELEASE_BITS", "crossing", "earliest_crossing", "hermite"]
 
 #: Halvings of the step that the located θ resolves (2⁻³⁰ ≈ 1e-9 of the step).
 BISECTIONS = 30
+#: The same for a release of an exact stop alone (2⁻²⁰ ≈ 1e-6 of the step): its torque is
+#: continuous there, so a release found that much early or late moves the link by
+#: O(λ̇ δt²/m), far below the stop's own 1e-9 rad; its event function is the costlier one.
+RELEASE_BITS = 20
 
 
 def hermite(
@@ -51,17 +55,19 @@ def crossing(
     return phi
 
 
-def earliest_crossing(phi: Callable[[float], float], phi0: float, phi1: float) -> float:
+def earliest_crossing(
+    phi: Callable[[float], float], phi0: float, phi1: float, bits: int = BISECTIONS
+) -> float:
     """A θ in (0, 1] where ``phi`` (φ(0) = ``phi0`` ≤ 0 < φ(1) = ``phi1``) has turned positive,
-    within 2⁻³⁰ ≈ 1e-9 of the crossing: the bracket of the crossing narrowed by the Illinois
-    variant of regula falsi while it shrinks by at least half every two evaluations, by
-    bisection otherwise (so never more than twice :data:`BISECTIONS` evaluations), then put
-    on the grid of spacing 2⁻³⁰."""
+    within 2⁻ᵇ of the crossing (b = ``bits``, by default 30: 1e-9): the bracket of the crossing
+    narrowed by the Illinois variant of regula falsi while it shrinks by at least half every
+    two evaluations, by bisection otherwise (so never more than 2b evaluations), then put on
+    the grid of spacing 2⁻ᵇ."""
     lo, hi, f_lo, f_hi = 0.0, 1.0, phi0, phi1
     side = 0
     width = 1.0
-    for k in range(2 * BISECTIONS):
-        if hi - lo <= 2.0**-BISECTIONS:
+    for k in range(2 * bits):
+        if hi - lo <= 2.0**-bits:
             break
         if k % 2 == 0:
             if hi - lo > 0.5 * width:  # the last two points did not halve it: bisect
@@ -87,7 +93,7 @@ def earliest_crossing(phi: Callable[[float], float], phi0: float, phi1: float) -
     # bisection would find it): a function of the crossing alone, not of the path that found
     # it, so that runs whose states agree to rounding (a batch and its single runs) cut their
     # steps at the same θ.
-    grid = 2.0**BISECTIONS
+    grid = 2.0**bits
     first = math.floor(lo * grid) + 1.0
     g = first / grid
     if g < hi and phi(g) <= 0.0:
