@@ -173,13 +173,14 @@ class HybridPass:
         on[list(locked)] = True
         self.active = np.concatenate((on, self._active[self._ns :]))
 
-    def triggers(self, x: FloatArray) -> FloatArray:
-        """Per constraint, a value that turns positive at its next event."""
+    def triggers(self, x: FloatArray, needed: np.ndarray | None = None) -> FloatArray:
+        """Per constraint, a value that turns positive at its next event (with ``needed``, a
+        boolean mask, the exact stops' locked values are computed only where needed)."""
         n = self.n
         q, v = x[:n], x[n : 2 * n]
         if self.exact is not None:
             stops = self.exact.gaps(q)
-            if self._locked:
+            if self._locked and (needed is None or needed[list(self._locked)].any()):
                 tau = self.loads(q, v)[0]
                 stops[list(self._locked)] = self.exact.pull(x, self._w, tau, self._locked)
             if not self.walls:

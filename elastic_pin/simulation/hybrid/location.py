@@ -38,7 +38,7 @@ def hermite(
 
 
 def crossing(
-    triggers: Callable[[FloatArray], FloatArray],
+    triggers: Callable[[FloatArray, np.ndarray], FloatArray],
     x0: FloatArray,
     f0: FloatArray,
     x1: FloatArray,
@@ -46,11 +46,11 @@ def crossing(
     h: float,
     cand: np.ndarray,
 ) -> Callable[[float], float]:
-    """φ(θ): the largest of ``triggers`` of the constraints ``cand`` on the step's Hermite
-    interpolant at θ ∈ [0, 1]."""
+    """φ(θ): the largest of ``triggers`` (of a state and the mask of the values needed) of the
+    constraints ``cand`` on the step's Hermite interpolant at θ ∈ [0, 1]."""
 
     def phi(th: float) -> float:
-        return float(triggers(hermite(x0, f0, x1, f1, h, th))[cand].max())
+        return float(triggers(hermite(x0, f0, x1, f1, h, th), cand)[cand].max())
 
     return phi
 
