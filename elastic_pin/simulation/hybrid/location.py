@@ -20,9 +20,9 @@ __all__ = ["BISECTIONS", "RELEASE_BITS", "crossing", "earliest_crossing", "hermi
 
 #: Halvings of the step that the located θ resolves (2⁻³⁰ ≈ 1e-9 of the step).
 BISECTIONS = 30
-#: The same for a release of an exact stop alone (2⁻²⁰ ≈ 1e-6 of the step): its torque is
-#: continuous there, so a release found that much early or late moves the link by
-#: O(λ̇ δt²/m), far below the stop's own 1e-9 rad; its event function is the costlier one.
+#: Halvings of the step for the release of an exact stop alone, 2⁻²⁰ ≈ 1e-6 of the step. Its
+#: torque is continuous there, so a release found that much early or late moves the link by
+#: O(λ̇ δt²/m), far below the stop's own 1e-9 rad, and its event function is the costlier one.
 RELEASE_BITS = 20
 
 
