@@ -36,14 +36,14 @@ from .friction.friction_stepper import friction_stepper
 from .friction.stick_slip import has_friction
 from .hybrid.contact import contact_force, external_torque_function
 from .hybrid.contact_step import contact_frequency
-from .hybrid.exact_stops import ExactStops
+from .hybrid.exact_stops import exact_stops
 from .hybrid.stops import (
     JointStops,
+    StopTorques,
+    compliant_stops,
     joint_limit_options,
     joint_range,
     pinned_joint_limits,
-    stop_frequency_function,
-    stop_torque_function,
 )
 from .messages import (
     bad_command,
@@ -352,15 +352,16 @@ def stick_slip_advance(
     robot, x, dt, external = plant
     mode, options = joint_limit_options(joint_limits)
     exact = (
-        ExactStops(robot, options.restitution, options.rest_velocity)
+        exact_stops(robot, options)
         if mode == "stop" and options.exact and joint_range(robot.arm).any_limited
         else None
     )
-    with_stops = stop_torque_function(robot, x, joint_limits, external)
+    compliant = compliant_stops(robot, x, joint_limits)
+    with_stops = external if compliant is None else compliant.plus(external)
     advance, step, _ = friction_stepper(
         integrator,
         plant._replace(external=with_stops),
-        _stiff_rate(robot, x, joint_limits, envs, external),
+        _stiff_rate(robot, compliant, envs, external),
         exact,
     )
     return _limit_checked(robot, x, t0, dt, joint_limits, advance), step
@@ -394,14 +395,13 @@ def _limit_checked(
 
 def _stiff_rate(
     robot: ActuatedRobot,
-    x0: FloatArray,
-    joint_limits: object,
+    compliant: StopTorques | None,
     envs: list[Environment],
     external: Callable[[FloatArray], FloatArray | None] | None,
 ) -> Callable[[FloatArray], float] | None:
-    """The frequency [rad/s] of the engaged stops and walls in contact at a state (0 when
-    nothing acts), or ``None`` when there are neither stops nor environments."""
-    stops = stop_frequency_function(robot, x0, joint_limits)
+    """The frequency [rad/s] of the engaged compliant stops and walls in contact at a state (0
+    when nothing acts), or ``None`` when there are neither compliant stops nor environments."""
+    stops = None if compliant is None else compliant.rate
     if stops is None and external is None:
         return None
     n = robot.n

@@ -122,23 +122,10 @@ class ExactStops(JointRange):
         s = self.sides
         return np.asarray(s.sides * (q[s.joints] - s.limits))
 
-    def gaps_of(self, q: FloatArray) -> FloatArray:
-        """:meth:`gaps` of many link positions ``q`` ``(N, n)``, shape ``(N, c)``."""
-        s = self.sides
-        return np.asarray(s.sides * (q[:, s.joints] - s.limits))
-
     @property
     def tolerance(self) -> FloatArray:
         """The distance within which each constraint's joint is at its limit, ``(c,)``."""
         return self._tol
-
-    def mark_touching(self, q: FloatArray, at: np.ndarray) -> None:
-        """Set ``at`` ``(N, n)`` (int8) to each constraint's side where its joint is at its limit
-        (or beyond) at the positions ``q`` ``(N, n)``, in place."""
-        c = self.sides
-        on = self.gaps_of(q) >= -self._tol
-        for i in np.flatnonzero(on.any(axis=0)):
-            at[on[:, i], c.joints[i]] = c.sides[i]
 
     def touching(self, q: FloatArray) -> np.ndarray:
         """Which constraints are at their limit or beyond (within :data:`LOCK_TOLERANCE`)."""

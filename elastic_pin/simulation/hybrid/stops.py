@@ -3,31 +3,29 @@
 The stops are exact unilateral constraints by default
 (:mod:`~elastic_pin.simulation.hybrid.exact_stops`); this module holds their options
 (:class:`JointStops`), the test of link positions against the limits every stepper uses
-(:class:`JointRange`), and the compliant stops, the position limits as stiff, damped,
-unilateral springs. With compliant stops a joint i with finite limits [q_lo, q_hi] feels,
-beyond a limit, the torque of a stop that
-pushes back and never pulls. With the penetration δ = q_i − q_hi > 0 past the upper limit the
-stop torque is τ_i = −max(0, k_i δ + d_i q̇_i); with δ = q_lo − q_i > 0 past the lower limit it is
-τ_i = max(0, k_i δ − d_i q̇_i); inside the limits it is zero. A link pressed into its stop by a
-torque τ rests at the limit plus the static penetration τ/k_i. The stops act on the link
-positions q only and only in the simulator: the smooth model that ``linearize``, the feedback
+(:class:`JointRange`), and the compliant stops, the position limits as stiff, damped, unilateral
+springs. With compliant stops a joint i with finite limits [q_lo, q_hi] feels, beyond a limit, the
+torque of a stop that pushes back and never pulls. With the penetration δ = q_i − q_hi > 0 past the
+upper limit the stop torque is τ_i = −max(0, k_i δ + d_i q̇_i); with δ = q_lo − q_i > 0 past the
+lower limit it is τ_i = max(0, k_i δ − d_i q̇_i); inside the limits it is zero. A link pressed into
+its stop by a torque τ rests at the limit plus the static penetration τ/k_i. The stops act on the
+link positions q only and only in the simulator: the smooth model that ``linearize``, the feedback
 linearization and the equilibrium analysis use has no stops.
 
-Compliant stops given ``JointStops(stiffness_ratio=25)``: the stop of joint i is 25 times
-as stiff as the joint's transmission, k_i = 25 S_i (S = ``robot.stiffness(x0)``, the constant K
-of elastic joints), at least m_i·(100 rad/s)², so that a link pressed in by its transmission
-stops within 1/26 ≈ 4 % of the spring's deflection past the limit (on Dexter driven into its
-limits by the eq. 6 law, within 8e-5 rad), and d_i = 2ζ sqrt(k_i m_i) with ζ = 1 (critically
-damped: a link alone on its stop leaves it with 0.14 of its impact speed, 0.30 at ζ = 0.5).
-m_i is the joint's effective inertia 1/(M⁻¹(q))_ii (the link inertia the stop decelerates),
-the smallest found at the neutral configuration and 64 configurations drawn within the
-limits (fixed seed): the effective inertia of a wrist joint changes by an order of magnitude
-over the workspace (15 times on Dexter's joint 5), and the smallest makes ζ an upper bound
-wherever the contact happens. The stop's frequency sqrt(k_i/m_i) = 5 sqrt(S_i/m_i) is then
-about 5 times the joint's own spring mode, and the fixed-step integrator takes about 5 times
-more steps, only in the control periods in which a stop is engaged. All of it is a property
-of the robot (not of the initial state, for elastic joints), so a continued run has the same
-stops.
+Compliant stops given ``JointStops(stiffness_ratio=25)``: the stop of joint i is 25 times as stiff
+as the joint's transmission, k_i = 25 S_i (S = ``robot.stiffness(x0)``, the constant K of elastic
+joints), at least m_i·(100 rad/s)², so that a link pressed in by its transmission stops within 1/26
+≈ 4 % of the spring's deflection past the limit (on Dexter driven into its limits by the eq. 6 law,
+within 8e-5 rad), and d_i = 2ζ sqrt(k_i m_i) with ζ = 1 (critically damped: a link alone on its
+stop leaves it with 0.14 of its impact speed, 0.30 at ζ = 0.5). m_i is the joint's effective
+inertia 1/(M⁻¹(q))_ii (the link inertia the stop decelerates), the smallest found at the neutral
+configuration and 64 configurations drawn within the limits (fixed seed): the effective inertia of
+a wrist joint changes by an order of magnitude over the workspace (15 times on Dexter's joint 5),
+and the smallest makes ζ an upper bound wherever the contact happens. The stop's frequency
+sqrt(k_i/m_i) = 5 sqrt(S_i/m_i) is then about 5 times the joint's own spring mode, and the
+fixed-step integrator takes about 5 times more steps, only in the control periods in which a stop
+is engaged. All of it is a property of the robot (not of the initial state, for elastic joints), so
+a continued run has the same stops.
 """
 
 from __future__ import annotations
@@ -60,13 +58,13 @@ __all__ = [
     "JointStops",
     "StopSides",
     "StopTorques",
+    "compliant_stops",
     "default_stop_stiffness",
     "joint_limit_options",
     "joint_range",
     "limit_violation_error",
     "pinned_joint_limits",
     "smallest_effective_inertia",
-    "stop_torque_function",
 ]
 
 #: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
@@ -298,10 +296,16 @@ class JointRange:
         return bool((q > upper).any() or (q < lower).any())
 
     def near(self, q: FloatArray) -> np.ndarray:
-        """Which rows of link positions ``q`` ``(B, n)`` have a joint at or beyond a limit
-        within 1e-12·max(1, abs(limit)) (the exact stops' tolerance), boolean ``(B,)``."""
+        """Which rows of ``q`` ``(B, n)`` have a joint at or beyond a limit (within the exact
+        stops' tolerance 1e-12·max(1, abs(limit))), boolean ``(B,)``."""
         lower, upper = self._near
         return np.asarray(((q >= upper) | (q <= lower)).any(axis=1))
+
+    def mark_at_limit(self, q: FloatArray, at: np.ndarray) -> None:
+        """Set ``at`` (int8) to +1 / −1 where ``q`` ``(N, n)`` is :meth:`near` an upper / lower
+        limit, in place."""
+        lower, upper = self._near
+        at[q >= upper], at[q <= lower] = 1, -1
 
     def one_sided(self, stiffness: FloatArray, damping: FloatArray) -> StopSides:
         """The limits as one-sided constraints, one per finite limit (a joint's upper one
@@ -424,6 +428,27 @@ class StopTorques(JointRange):
             s, np.where(pen < 0.0, -np.inf, 0.0), np.where(pen > 0.0, np.inf, 0.0)
         ), pen
 
+    def plus(
+        self, external: Callable[[FloatArray], FloatArray | None] | None
+    ) -> Callable[[FloatArray], FloatArray | None]:
+        """``external`` (joint torques of a state, or ``None``) plus the stop torques, for a
+        stepper that takes external joint torques at every node as they are (stick-slip)."""
+
+        def torque(x: FloatArray) -> FloatArray | None:
+            stop = self.torque(x)
+            contact = None if external is None else external(x)
+            if stop is None:
+                return contact
+            return stop[0] if contact is None else stop[0] + contact
+
+        return torque
+
+    def rate(self, x: FloatArray) -> float:
+        """The highest frequency [rad/s] of the stops engaged at state ``x`` (0 when none is),
+        for a stepper that refines its step while a stop acts."""
+        q = x[: self.n]
+        return self.frequency(q, self.beyond(q)) if self.engaged(q) else 0.0
+
     def frequency(self, q: FloatArray, joints: FloatArray) -> float:
         """Highest eigenvalue modulus in [rad/s] of the stops of ``joints`` (a boolean mask of
         shape ``(n,)``) on the arm at ``q``: of ``[[0, I], [−M⁻¹K, −M⁻¹D]]`` on those joints."""
@@ -438,50 +463,15 @@ class StopTorques(JointRange):
         return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-def stop_torque_function(
-    robot: ActuatedRobot,
-    x0: FloatArray,
-    joint_limits: object,
-    external: Callable[[FloatArray], FloatArray | None] | None,
-) -> Callable[[FloatArray], FloatArray | None] | None:
-    """``external`` plus the torques of compliant stops (``joint_limits`` a :class:`JointStops`
-    with ``stiffness`` or ``stiffness_ratio``; exact stops and the other modes add none), for a
-    stepper that takes external joint torques at every node as they are (the friction stepper)."""
-    mode, options = joint_limit_options(joint_limits)
-    if mode != "stop" or options.exact or not joint_range(robot.arm).any_limited:
-        return external
-    stops = StopTorques(robot, x0, options)
-
-    def torque(x: FloatArray) -> FloatArray | None:
-        stop = stops.torque(x)
-        contact = None if external is None else external(x)
-        if stop is None:
-            return contact
-        return stop[0] if contact is None else stop[0] + contact
-
-    return torque
-
-
-def stop_frequency_function(
+def compliant_stops(
     robot: ActuatedRobot, x0: FloatArray, joint_limits: object
-) -> Callable[[FloatArray], float] | None:
-    """``rate(x)``: the highest frequency in [rad/s] of the compliant stops engaged at state
-    ``x`` (0 when none is), for a stepper that refines its step while a stop acts (the friction
-    stepper); ``None`` when ``joint_limits`` adds no compliant stops (exact stops have no
-    frequency)."""
+) -> StopTorques | None:
+    """The compliant stops of a run (``joint_limits`` a :class:`JointStops` with ``stiffness``
+    or ``stiffness_ratio``, on an arm with limits), else ``None`` (exact stops, other modes)."""
     mode, options = joint_limit_options(joint_limits)
     if mode != "stop" or options.exact or not joint_range(robot.arm).any_limited:
         return None
-    stops = StopTorques(robot, x0, options)
-    n = robot.n
-
-    def rate(x: FloatArray) -> float:
-        q = x[:n]
-        if not stops.engaged(q):
-            return 0.0
-        return stops.frequency(q, stops.beyond(q))
-
-    return rate
+    return StopTorques(robot, x0, options)
 
 
 def limit_violation_error(

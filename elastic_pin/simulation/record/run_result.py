@@ -16,7 +16,6 @@ import dataclasses
 
 from ..._validation import FloatArray
 from ...models.base import ActuatedRobot
-from ..hybrid.exact_stops import ExactStops
 from ..hybrid.stops import JointStops, joint_limit_options, joint_range
 from ..stepping.integrators import Integrator
 from .records import truncated
@@ -62,9 +61,8 @@ def run_result(
     place), whichever stepper ran (the stick-slip one leaves the samples alone).
     """
     mode, options = joint_limit_options(joint_limits)
-    if mode == "stop" and options.exact and joint_range(robot.arm).any_limited:
-        exact = ExactStops(robot, options.restitution, options.rest_velocity)
-        exact.mark_touching(xs[:, : robot.n], steps.at_joint_limit)
+    if mode == "stop" and options.exact:
+        joint_range(robot.arm).mark_at_limit(xs[:, : robot.n], steps.at_joint_limit)
     return SimulationResult(
         robot=robot,
         time=times,
