@@ -267,25 +267,34 @@ def test_an_antagonistic_arm_rests_on_its_exact_stop(two_link_vsa) -> None:
     assert np.any(res.at_joint_limit[:, 0] == 1)
 
 
+def _random_contacts(rng, count: int, stops_at: int):
+    """Dexter's exact stops and ``count`` random contact problems with ``stops_at`` joints at
+    a limit: (stops, [(M⁻¹, constraints, rates), ...]), M⁻¹ whole from Pinocchio's triangle."""
+    import pinocchio as pin
+
+    robot = ep.load_robot("dexter")
+    stops = ExactStops(robot, 0.0, 0.01)
+    model, data = robot.arm.model, robot.arm.data
+    problems = []
+    for _ in range(count):
+        q = robot.arm.random_configuration(rng)
+        Minv = np.array(pin.computeMinverse(model, data, q))
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T
+        joints = rng.choice(robot.n, size=stops_at, replace=False)
+        constraints = np.array([2 * j + int(rng.integers(2)) for j in joints])
+        assert np.array_equal(stops.sides.joints[constraints], joints)  # upper, lower per joint
+        problems.append((Minv, constraints, rng.normal(size=robot.n)))
+    return stops, problems
+
+
 def test_the_contact_problem_is_solved_exactly(rng) -> None:
     """Which stops push at an impact (or hold a resting arm) is a linear complementarity
     problem: on random Dexter configurations with three joints at a limit and random rates,
     every λ ≥ 0, no constraint's rate after points into its stop, and λ·rate = 0, each to
     1e-12 of the problem's scale."""
-    import pinocchio as pin
-
-    robot = ep.load_robot("dexter")
-    stops = ExactStops(robot, 0.0, 0.01)
+    stops, problems = _random_contacts(rng, 40, 3)
     c = stops.sides
-    model, data = robot.arm.model, robot.arm.data
-    for _ in range(40):
-        q = robot.arm.random_configuration(rng)
-        Minv = np.array(pin.computeMinverse(model, data, q))
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        joints = rng.choice(robot.n, size=3, replace=False)
-        constraints = np.array([2 * j + int(rng.integers(2)) for j in joints])
-        assert np.array_equal(c.joints[constraints], joints)
-        rates = rng.normal(size=robot.n)
+    for Minv, constraints, rates in problems:
         lam = stops.complementary(Minv, constraints, rates)
         J, sig = c.joints[constraints], c.sides[constraints]
         after = sig * (rates - Minv[:, J] @ (sig * lam))[J]
@@ -298,21 +307,12 @@ def test_the_contact_problem_is_solved_exactly(rng) -> None:
 def test_the_two_stop_contact_problem_in_closed_form_is_the_general_one(rng) -> None:
     """Two stops, the most common contact: the closed-form cases give the non-negative least
     squares solution of the general problem (to 1e-12), over random inertias and rates."""
-    import pinocchio as pin
     import scipy.linalg
     import scipy.optimize
 
-    robot = ep.load_robot("dexter")
-    stops = ExactStops(robot, 0.0, 0.01)
+    stops, problems = _random_contacts(rng, 200, 2)
     c = stops.sides
-    model, data = robot.arm.model, robot.arm.data
-    for _ in range(200):
-        q = robot.arm.random_configuration(rng)
-        Minv = np.array(pin.computeMinverse(model, data, q))
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T
-        joints = rng.choice(robot.n, size=2, replace=False)
-        constraints = np.array([2 * j + int(rng.integers(2)) for j in joints])
-        rates = rng.normal(size=robot.n)
+    for Minv, constraints, rates in problems:
         lam = stops.complementary(Minv, constraints, rates)
         J, sig = c.joints[constraints], c.sides[constraints]
         A = sig[:, None] * Minv[np.ix_(J, J)] * sig[None, :]

@@ -124,11 +124,12 @@ def fused_steps(
             copyto(z_x, x_end)
         return x_end.copy()
 
+    split = [(stages[0], stages[1:]) for stages in plan]  # each step's first stage apart
+
     def advance_checked(x: FloatArray, w: FloatArray) -> FloatArray:
         assert after_first is not None
         load(x, w)
-        for stages in plan:
-            (G, zi, a, g, g_q, g_v, g_tau), rest = stages[0], stages[1:]
+        for (G, zi, a, g, g_q, g_v, g_tau), rest in split:
             dot(G, zi, out=g)
             copyto(a, aba(model, data, g_q, g_v, g_tau, world))
             after_first(g, a)
