@@ -40,13 +40,9 @@ import scipy.optimize
 from ..._validation import FloatArray
 from ...errors import InvalidArgument
 from ...models.base import ActuatedRobot
-from .stops import JointRange, JointStops
+from .stops import LOCK_TOLERANCE, JointRange, JointStops
 
-__all__ = ["LOCK_TOLERANCE", "ExactStops", "Impact", "exact_stops"]
-
-#: A joint within this distance of its limit [rad] (or [m]), relative to max(1, abs(limit)),
-#: counts as at the limit (for a lock, or for a constraint an impact sees).
-LOCK_TOLERANCE = 1e-12
+__all__ = ["ExactStops", "Impact", "exact_stops"]
 
 
 class Impact:
@@ -128,7 +124,8 @@ class ExactStops(JointRange):
         return self._tol
 
     def touching(self, q: FloatArray) -> np.ndarray:
-        """Which constraints are at their limit or beyond (within :data:`LOCK_TOLERANCE`)."""
+        """Which constraints are at their limit or beyond (within
+        :data:`~elastic_pin.simulation.hybrid.stops.LOCK_TOLERANCE`)."""
         return np.asarray(self.gaps(q) >= -self._tol)
 
     def at_a_limit(self, q: FloatArray) -> bool:
@@ -144,7 +141,8 @@ class ExactStops(JointRange):
     @property
     def scaled_margin(self) -> float:
         """A margin on the scaled positions of :attr:`quick_bounds` beyond which no joint is
-        within :data:`LOCK_TOLERANCE` of a limit (the largest tolerance, scaled)."""
+        within :data:`~elastic_pin.simulation.hybrid.stops.LOCK_TOLERANCE` of a limit (the
+        largest tolerance, scaled)."""
         return self._margin
 
     def snap(self, x: FloatArray, constraints: np.ndarray) -> None:

@@ -53,6 +53,7 @@ from ...models.base import ActuatedRobot
 __all__ = [
     "INERTIA_SAMPLES",
     "JOINT_LIMIT_MODES",
+    "LOCK_TOLERANCE",
     "MIN_STOP_FREQUENCY",
     "JointRange",
     "JointStops",
@@ -69,6 +70,9 @@ __all__ = [
 
 #: The names ``simulate(joint_limits=...)`` accepts (or a :class:`JointStops`).
 JOINT_LIMIT_MODES = ("stop", "error", "ignore")
+#: A joint within this distance of its limit [rad] (or [m]), relative to max(1, abs(limit)),
+#: counts as at the limit (for a lock, or for a constraint an impact sees).
+LOCK_TOLERANCE = 1e-12
 #: Lowest default natural frequency of a stop on its joint's inertia in [rad/s] (a floor for
 #: very soft transmissions).
 MIN_STOP_FREQUENCY = 100.0
@@ -227,8 +231,8 @@ class JointRange:
         self.upper = np.where(np.isfinite(hi), hi, np.inf)
         self._columns = (self.lower[:, None], self.upper[:, None])
         with np.errstate(invalid="ignore"):  # no tolerance at infinite limits
-            tol_lo = np.where(np.isfinite(lo), 1e-12 * np.maximum(1.0, np.abs(lo)), 0.0)
-            tol_hi = np.where(np.isfinite(hi), 1e-12 * np.maximum(1.0, np.abs(hi)), 0.0)
+            tol_lo = np.where(np.isfinite(lo), LOCK_TOLERANCE * np.maximum(1.0, np.abs(lo)), 0.0)
+            tol_hi = np.where(np.isfinite(hi), LOCK_TOLERANCE * np.maximum(1.0, np.abs(hi)), 0.0)
         self._near = (self.lower + tol_lo, self.upper - tol_hi)
         # Quick test for the common case of every joint limited: with the nodes scaled joint by
         # joint so that every range becomes [−1, 1] around its middle (symmetric limits: no
@@ -297,7 +301,7 @@ class JointRange:
 
     def near(self, q: FloatArray) -> np.ndarray:
         """Which rows of ``q`` ``(B, n)`` have a joint at or beyond a limit (within the exact
-        stops' tolerance 1e-12·max(1, abs(limit))), boolean ``(B,)``."""
+        stops' :data:`LOCK_TOLERANCE`·max(1, abs(limit))), boolean ``(B,)``."""
         lower, upper = self._near
         return np.asarray(((q >= upper) | (q <= lower)).any(axis=1))
 
